@@ -19,6 +19,7 @@ from atlantis.sequencer import parse, transcript
 from atlantis.sequencer.backends import (
     AlfaBackend,
     Outcome,
+    RoutedProcesses,
     ScriptedBackend,
     ScriptedProcesses,
     ScriptTable,
@@ -37,6 +38,7 @@ __all__ = [
     "MissionRun",
     "Outcome",
     "PrimitiveStatus",
+    "RoutedProcesses",
     "SchemaError",
     "ScriptTable",
     "ScriptedBackend",

@@ -22,12 +22,20 @@ from atlantis.sequencer.model import PrimitiveDef, Value, render_value
 
 @dataclass(frozen=True)
 class Outcome:
-    """How an activity ended: success, or a named failure; facts it posts to the database."""
+    """How an activity ended: success, or a named failure; facts it posts to the database.
+
+    A result that is not ``final`` (an anytime process's better plan so far) posts its facts and
+    leaves the activity running; ``succeeded`` and ``reason`` mean nothing then. ``time`` is when
+    the result came to be in simulated time, if the back end knows it (a deliberative result's
+    time follows from its work), for the transcript; facts are asserted at the poll's time.
+    """
 
     succeeded: bool
     reason: str = ""
     asserts: tuple[str, ...] = ()
     retracts: tuple[str, ...] = ()
+    final: bool = True
+    time: float | None = None
 
 
 class RobotLike(Protocol):
@@ -66,7 +74,8 @@ class ProcessBackend(Protocol):
         """Start a process; return its handle."""
 
     def poll(self, handle: object, now: float) -> Outcome | None:
-        """An outcome once the process has ended (its results in ``asserts``), else None."""
+        """An outcome once the process has ended (its results in ``asserts``), else None; or a
+        result that is not ``final`` while it runs on (the sequencer then polls again at once)."""
 
     def stop(self, handle: object, now: float) -> None:
         """Interrupt the process (a computation that never ends can be stopped)."""
@@ -261,3 +270,44 @@ class ScriptedProcesses:
     def stop(self, handle: object, now: float) -> None:
         """Forget the process."""
         assert isinstance(handle, _ScriptedActivity)
+
+
+@dataclass(frozen=True)
+class _Routed:
+    backend: ProcessBackend
+    handle: object
+
+
+class RoutedProcesses:
+    """Processes sent by name to different back ends (the deliberative layer for the processes
+    it has, the script for the rest); ``close`` closes each back end that can be closed."""
+
+    def __init__(self, routes: Mapping[str, ProcessBackend], default: ProcessBackend) -> None:
+        self.routes = dict(routes)
+        self.default = default
+
+    def start(self, name: str, args: tuple[Value, ...], now: float) -> object:
+        """Start the process on its back end."""
+        backend = self.routes.get(name, self.default)
+        return _Routed(backend, backend.start(name, args, now))
+
+    def poll(self, handle: object, now: float) -> Outcome | None:
+        """Poll it on its back end."""
+        assert isinstance(handle, _Routed)
+        return handle.backend.poll(handle.handle, now)
+
+    def stop(self, handle: object, now: float) -> None:
+        """Stop it on its back end."""
+        assert isinstance(handle, _Routed)
+        handle.backend.stop(handle.handle, now)
+
+    def close(self) -> None:
+        """Close the back ends (stopping what still runs on them)."""
+        seen: list[ProcessBackend] = []
+        for b in [*self.routes.values(), self.default]:
+            if any(b is s for s in seen):
+                continue
+            seen.append(b)
+            close = getattr(b, "close", None)
+            if callable(close):
+                close()

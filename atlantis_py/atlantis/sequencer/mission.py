@@ -9,7 +9,9 @@ described in ``docs/sequencer.md``.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
+import sys
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +23,8 @@ from atlantis.sequencer import parse, transcript
 from atlantis.sequencer.backends import (
     AlfaBackend,
     PrimitiveBackend,
+    ProcessBackend,
+    RoutedProcesses,
     ScriptedBackend,
     ScriptedProcesses,
     ScriptTable,
@@ -118,7 +122,12 @@ def run_mission(
     else:
         script = data
         script_name = str(mpath)
-    processes = ScriptedProcesses(ScriptTable.from_mapping(script, "process", script_name))
+    realtime = False
+    processes: ProcessBackend = ScriptedProcesses(
+        ScriptTable.from_mapping(script, "process", script_name)
+    )
+    if "deliberative" in data:
+        processes, realtime = _deliberative(data["deliberative"], db, processes, mpath)
 
     advance: Callable[[float], float]
     prims: PrimitiveBackend
@@ -175,9 +184,106 @@ def run_mission(
     # read once before an initiator notes the channels' starting values.
     now = period if kind == "simulator" else 0.0
     cycles = 0
-    while not seq.idle and now <= horizon and cycles < max_cycles:
-        now = advance(now)
-        seq.step(now)
-        cycles += 1
-        now += period
+    # Real-time processes think by the wall clock, so the cycles are paced to it; a
+    # deterministic run never reads it.
+    pace = _pacer() if realtime else None
+    try:
+        while not seq.idle and now <= horizon and cycles < max_cycles:
+            if pace is not None:
+                pace(now)
+            now = advance(now)
+            seq.step(now)
+            cycles += 1
+            now += period
+    finally:
+        # Processes still thinking when the mission ends hold threads and solvers: stop them.
+        close = getattr(processes, "close", None)
+        if callable(close):
+            close()
     return MissionRun(name, seq, seq.idle)
+
+
+def _pacer() -> Callable[[float], None]:
+    """Sleep until the wall clock has caught up with simulated time (real-time mode only)."""
+    import time
+
+    origin = time.monotonic()
+
+    def pace(now: float) -> None:
+        delay = origin + now - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
+
+    return pace
+
+
+def _deliberative(
+    table: Any, facts: FactsLike, scripted: ProcessBackend, mpath: Path
+) -> tuple[ProcessBackend, bool]:
+    """The ``[deliberative]`` table: the layer for the processes it names, the script for the
+    rest; and whether it runs in real time."""
+    from atlantis.deliberative.layer import DeliberativeLayer, ProcessSpec
+
+    if not isinstance(table, dict):
+        raise MissionError(f"{mpath}: [deliberative] must be a table")
+    registry: dict[str, ProcessSpec] = {}
+    for i, entry in enumerate(table.get("process", [])):
+        where = f"{mpath}: [[deliberative.process]] #{i + 1}"
+        try:
+            pname = str(entry["name"])
+            where += f" ({pname})"
+            factory = _factory(str(entry["factory"]), mpath.parent)
+            registry[pname] = ProcessSpec(
+                factory,
+                float(entry.get("seconds_per_unit", 0.01)),
+                float(entry.get("startup", 0.0)),
+            )
+        except MissionError as err:
+            raise MissionError(f"{where}: {err}") from err
+        except (KeyError, TypeError, ValueError) as err:
+            raise MissionError(f"{where}: {err}") from err
+    try:
+        layer = DeliberativeLayer(
+            registry,
+            facts,
+            mode=str(table.get("mode", "deterministic")),
+            slice_units=int(table.get("slice_units", 1000)),
+        )
+    except (TypeError, ValueError) as err:
+        raise MissionError(f"{mpath}: [deliberative]: {err}") from err
+    return RoutedProcesses(dict.fromkeys(registry, layer), scripted), layer.mode == "realtime"
+
+
+def _factory(spec: str, base: Path) -> Any:
+    """``module:function`` (importable) or ``file.py:function`` (relative to the mission)."""
+    module_name, sep, attr = spec.rpartition(":")
+    if not sep or not module_name or not attr:
+        raise MissionError(f"factory {spec!r} is not module:function or file.py:function")
+    try:
+        if module_name.endswith(".py"):
+            path = (base / module_name).resolve()
+            # Named by its path and kept in sys.modules, as an import would be: dataclasses and
+            # pickling look a module up there, and two missions sharing a file share its state.
+            key = "_atlantis_process_" + "".join(c if c.isalnum() else "_" for c in str(path))
+            module = sys.modules.get(key)
+            if module is None:
+                mspec = importlib.util.spec_from_file_location(key, path)
+                if mspec is None or mspec.loader is None:
+                    raise MissionError(f"cannot load {path}")
+                module = importlib.util.module_from_spec(mspec)
+                sys.modules[key] = module
+                try:
+                    mspec.loader.exec_module(module)
+                except BaseException:
+                    del sys.modules[key]
+                    raise
+        else:
+            module = importlib.import_module(module_name)
+    except MissionError:
+        raise
+    except Exception as err:
+        raise MissionError(f"factory {spec!r}: {type(err).__name__}: {err}") from err
+    fn = getattr(module, attr, None)
+    if not callable(fn):
+        raise MissionError(f"factory {spec!r}: {module_name} has no function {attr}")
+    return fn

@@ -2,7 +2,8 @@
 
 Each call of :meth:`Sequencer.step` is one cycle at the robot's time ``now``:
 
-1. every running activity's monitor is polled once (it never blocks); ends go to their tasks;
+1. every running activity's monitor is polled (it never blocks); ends go to their tasks;
+   results that are not final (an anytime process's) are posted and the monitor polled again;
 2. every eligible task (constraints hold, not waiting) runs, highest priority first (ties: the
    older task first), each executing its steps until one has to wait.
 
@@ -833,20 +834,41 @@ class Sequencer:
 
     def _monitor(self, act: Activity) -> None:
         outcome: Outcome | None
-        if act.kind == "primitive":
-            outcome = self.primitives.poll(act.handle, self.now)
-            if outcome is None and act.deadline is not None and self.now >= act.deadline:
-                outcome = Outcome(False, "timeout")
-        else:
-            assert self.processes is not None
-            outcome = self.processes.poll(act.handle, self.now)
-        if outcome is None:
-            return
+        while True:
+            if act.kind == "primitive":
+                outcome = self.primitives.poll(act.handle, self.now)
+                if outcome is None and act.deadline is not None and self.now >= act.deadline:
+                    outcome = Outcome(False, "timeout")
+            else:
+                assert self.processes is not None
+                outcome = self.processes.poll(act.handle, self.now)
+            if outcome is None:
+                return
+            self._post(outcome)
+            if outcome.final:
+                break
+            # An anytime result: posted while the activity runs on; the back end may have more.
+            self._result(act, outcome)
+        self._finish(act, outcome)
+
+    def _post(self, outcome: Outcome) -> None:
         for text in outcome.retracts:
             self.facts.retract(text)
         for text in outcome.asserts:
             self.facts.assert_fact(text, time=self.now, lifetime=None)
-        self._finish(act, outcome)
+
+    def _result(self, act: Activity, outcome: Outcome) -> None:
+        data: dict[str, Any] = {
+            act.kind: act.name,
+            "args": list(act.args),
+            "id": act.id,
+            "task_id": act.task.id,
+            "asserts": list(outcome.asserts),
+            "retracts": list(outcome.retracts),
+        }
+        if outcome.time is not None:
+            data["at"] = outcome.time
+        self._emit(f"{act.kind}-result", act.task.depth + 1, **data)
 
     def _finish(self, act: Activity, outcome: Outcome) -> None:
         act.outcome = outcome
@@ -865,6 +887,8 @@ class Sequencer:
             data["reason"] = outcome.reason
         if outcome.asserts:
             data["asserts"] = list(outcome.asserts)
+        if outcome.time is not None:
+            data["at"] = outcome.time
         if act.kind == "primitive" and self.state_reporter is not None:
             state = self.state_reporter(self.now)
             if state:

@@ -46,9 +46,17 @@ def lines(events: Iterable[Event], cycles: bool = False) -> list[str]:
             out.append(str(d["text"]))
         elif k == "process-start":
             out.append(f"{dash}Starting process {_upper(d['process'])}.")
+        elif k in ("process-result", "primitive-result"):
+            what = "Process" if k == "process-result" else "Primitive"
+            name = _upper(d["process" if k == "process-result" else "primitive"])
+            posted = " ".join(d.get("asserts", ())) or "nothing"
+            retracted = " ".join(d.get("retracts", ()))
+            also = f", retracting {retracted}" if retracted else ""
+            out.append(f"{dash}{what} {name} posted {posted}{also}.")
         elif k == "process-end":
             word = {"completed": "completed.", "failed": "FAILED!"}.get(d["outcome"], "stopped.")
-            out.append(f"{dash}Process {_upper(d['process'])} {word}")
+            why = f" ({d['reason']})" if d["outcome"] == "failed" and d.get("reason") else ""
+            out.append(f"{dash}Process {_upper(d['process'])} {word}{why}")
         elif k == "interrupt":
             out.append(
                 f"{dash}*** {_upper(d['task'])} interrupted by {_upper(d['by'])}, "
