@@ -197,17 +197,6 @@ def test_generator_results_depend_on_total_work_only(slices: list[int]) -> None:
     assert run(slices) == run([])
 
 
-def test_docstring_examples() -> None:
-    import doctest
-
-    import atlantis.deliberative.clingo_process as cp
-    import atlantis.deliberative.process as pr
-
-    for module in (pr, cp):
-        result = doctest.testmod(module)
-        assert result.attempted > 0 and result.failed == 0
-
-
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.integers(min_value=0, max_value=40), min_size=1, max_size=30))
 def test_clingo_results_depend_on_total_work_only(slices: list[int]) -> None:

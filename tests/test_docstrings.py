@@ -6,11 +6,24 @@ import types
 import pytest
 
 import atlantis.alfa
+import atlantis.deliberative.clingo_process
+import atlantis.deliberative.corridor_planner
+import atlantis.deliberative.process
+import atlantis.deliberative.task_planner
 import atlantis.sequencer
 import atlantis.sexp
 import atlantis.sim
 
-MODULES = [atlantis.alfa, atlantis.sequencer, atlantis.sexp, atlantis.sim]
+MODULES = [
+    atlantis.alfa,
+    atlantis.deliberative.clingo_process,
+    atlantis.deliberative.corridor_planner,
+    atlantis.deliberative.process,
+    atlantis.deliberative.task_planner,
+    atlantis.sequencer,
+    atlantis.sexp,
+    atlantis.sim,
+]
 
 
 @pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__)

@@ -775,7 +775,9 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "ATLANTIS: Erann Gat's three-layer robot control architecture. The control layer is "
             "written in ALFA (docs/alfa.md); these commands compile, inspect and run ALFA "
-            "programs, and run robots under them in the simulator (docs/sim.md)."
+            "programs, run robots under them in the simulator (docs/sim.md), run missions "
+            "through the sequencer (docs/sequencer.md) and run the deliberative layer's "
+            "planners (docs/planners.md)."
         ),
         epilog="Exit status: 0 ok, 1 the job failed, 2 usage error.",
     )
@@ -966,6 +968,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-cycles", action="store_true", help="leave the cycle banners out of the transcript"
     )
     mission_run.set_defaults(handler=cmd_mission_run)
+
+    from atlantis.cli_plan import add_plan_commands
+
+    add_plan_commands(commands)
     return parser
 
 

@@ -59,9 +59,11 @@ __all__ = [
     "RouteStep",
     "centimetres",
     "corridor_facts",
+    "decode_route",
     "generate_corridor_instance",
     "plan_corridors",
     "plan_facts",
+    "route_facts",
     "route_points",
     "unknown_ground_distances",
     "write_corridor_instance",
@@ -286,6 +288,28 @@ def _route(instance: CorridorInstance, symbols: Sequence[clingo.Symbol]) -> list
     return route
 
 
+def decode_route(
+    instance: CorridorInstance, symbols: Sequence[clingo.Symbol]
+) -> tuple[tuple[RouteStep, ...], dict[str, Spin]]:
+    """The route and the spins of the corridors it drives, from the shown symbols of one answer
+    set (what :func:`plan_corridors` keeps of its best model, and the corridor process of each
+    improving one)."""
+    route = _route(instance, symbols)
+    asp_spins: dict[str, Spin] = {}
+    for s in symbols:
+        if s.name == "spin":
+            spin: Spin = "clockwise" if s.arguments[1].name == "clockwise" else "counterclockwise"
+            asp_spins[s.arguments[0].name] = spin
+    spins: dict[str, Spin] = {}
+    for step in route:
+        if step.corridor is not None:
+            c = instance.map.corridor(step.corridor)
+            for b in (c.left, c.right):
+                if b in asp_spins:
+                    spins[b] = asp_spins[b]
+    return tuple(route), spins
+
+
 def plan_corridors(
     instance: CorridorInstance,
     encoding: str | Path | None = None,
@@ -305,21 +329,9 @@ def plan_corridors(
         raise PlannerError(
             f"no route from {instance.start} to {instance.goal} ({result.statistics.result})"
         )
-    route = _route(instance, best.symbols)
-    asp_spins: dict[str, Spin] = {}
-    for s in best.symbols:
-        if s.name == "spin":
-            spin: Spin = "clockwise" if s.arguments[1].name == "clockwise" else "counterclockwise"
-            asp_spins[s.arguments[0].name] = spin
-    spins: dict[str, Spin] = {}
-    for step in route:
-        if step.corridor is not None:
-            c = instance.map.corridor(step.corridor)
-            for b in (c.left, c.right):
-                if b in asp_spins:
-                    spins[b] = asp_spins[b]
+    route, spins = decode_route(instance, best.symbols)
     return CorridorPlan(
-        tuple(route),
+        route,
         spins,
         sum(best.cost),
         result.statistics,
@@ -330,9 +342,15 @@ def plan_corridors(
 def plan_facts(plan: CorridorPlan) -> list[str]:
     """The plan as facts for the sequencer's database: ``(corridor-route i c dir)`` in route
     order, ``(spin b s)`` for each constrained boulder, and ``(corridor-route-cost cm)``."""
-    out = [f"(corridor-route {i} {c} {d})" for i, (c, d) in enumerate(plan.corridors, start=1)]
-    out += [f"(spin {b} {s})" for b, s in plan.spins.items()]
-    out.append(f"(corridor-route-cost {plan.cost})")
+    return route_facts(plan.route, plan.spins, plan.cost)
+
+
+def route_facts(route: Sequence[RouteStep], spins: dict[str, Spin], cost: int) -> list[str]:
+    """The facts of :func:`plan_facts` from a decoded route, its spins and its cost (cm)."""
+    driven = [(s.corridor, s.direction) for s in route if s.kind == "corridor"]
+    out = [f"(corridor-route {i} {c} {d})" for i, (c, d) in enumerate(driven, start=1)]
+    out += [f"(spin {b} {s})" for b, s in spins.items()]
+    out.append(f"(corridor-route-cost {cost})")
     return out
 
 

@@ -1,0 +1,466 @@
+"""The task planner of Experiment 3: an answer-set program (``planners/asp/task.lp``) run with
+clingo that says where the robot should go next and what to do there, and the rest of the plan.
+
+>>> from atlantis.deliberative.task_generator import generate_task_instance
+>>> plan = plan_tasks(generate_task_instance(orders=4, seed=1))
+>>> plan.optimal, plan.delivered, plan.wanted
+(True, 11, 11)
+>>> plan.next.action in ("collect", "deliver", "photograph", "unload")
+True
+
+The planner is anytime: every better plan clingo finds is decoded and handed to ``on_plan`` as
+it is found (the deliberative process posts each as facts), and the last is optimal once clingo
+has proven it. Rocks, trips and times in a plan are the planner's own claims; the independent
+checker (:mod:`atlantis.deliberative.plan_checker`) recomputes them from the instance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import clingo
+
+from atlantis.deliberative.asp import (
+    AspModel,
+    PlannerError,
+    SolveResult,
+    SolveStatistics,
+    encoding_path,
+    load_control,
+    solve,
+)
+from atlantis.deliberative.task_instance import HOME, TaskInstance
+from atlantis.deliberative.trip_candidates import Part, Trip, TripSet, candidate_trips
+from atlantis.deliberative.trip_routes import FIRST
+
+__all__ = [
+    "DEFAULT_ARGUMENTS",
+    "PlanStop",
+    "PlannedTrip",
+    "TaskPlan",
+    "TaskProblem",
+    "parse_rocks",
+    "plan_tasks",
+    "rocks_term",
+    "situation_facts",
+    "solve_task",
+    "task_facts",
+]
+
+
+DEFAULT_ARGUMENTS = ("--configuration=crafty",)
+"""clingo's options for the task planner: its "crafty" configuration proved optimality at 12
+orders about three times faster than the default in our measurements."""
+
+
+@dataclass(frozen=True)
+class PlanStop:
+    """One stop of a trip: the place, the action there and the rocks it concerns
+    ((order, count) pairs), with the planner's times, fuel and load after the action."""
+
+    place: str
+    action: str  # "collect", "deliver", "photograph", "unload" or "pass"
+    rocks: tuple[tuple[str, int], ...]
+    arrive: int
+    depart: int
+    fuel: int
+    load: int
+
+
+@dataclass(frozen=True)
+class PlannedTrip:
+    """A trip from its origin (``start``, ``home`` or a martian) back to the home base."""
+
+    origin: str
+    departs: int
+    stops: tuple[PlanStop, ...]
+
+    @property
+    def duration(self) -> int:
+        """Seconds from departure to the end of unloading and refuelling at home."""
+        return self.stops[-1].depart - self.departs
+
+
+@dataclass(frozen=True)
+class TaskPlan:
+    """A plan: its trips, what it delivers, how long it takes (seconds, from now until the
+    robot is home and refuelled after the last trip), the photograph it takes, clingo's cost
+    vector (highest priority first) and whether clingo proved it optimal."""
+
+    trips: tuple[PlannedTrip, ...]
+    delivered: int
+    wanted: int
+    duration: int
+    photo_value: int
+    cost: tuple[int, ...]
+    optimal: bool
+    seconds: float
+    kept: tuple[str, ...] = ()
+    statistics: SolveStatistics | None = None
+    improvements: tuple[tuple[tuple[int, ...], float], ...] = field(default=())
+
+    @property
+    def next(self) -> PlanStop:
+        """Where to go next and what to do there: the first stop of the first trip."""
+        return self.trips[0].stops[0]
+
+    def lines(self) -> list[str]:
+        """The plan as text: one line a stop."""
+        out = [
+            f"plan: {self.delivered} of {self.wanted} rocks delivered in {self.duration} s"
+            + (f", a photograph worth {self.photo_value} s" if self.photo_value else "")
+            + (" (optimal)" if self.optimal else " (best so far)")
+        ]
+        stops = [s for trip in self.trips for s in trip.stops]
+        place = max(len(s.place) for s in stops)
+        rocks = [" ".join(f"{o}:{n}" for o, n in s.rocks) for s in stops]
+        width = max(len(r) for r in rocks)
+        k = 0
+        for i, trip in enumerate(self.trips, 1):
+            out.append(f"trip {i} from {trip.origin} at {trip.departs} s:")
+            for s in trip.stops:
+                out.append(
+                    f"  {s.arrive:6d} s  {s.action:<10} {s.place:<{place}}  {rocks[k]:<{width}}"
+                    f"  load {s.load}  fuel {s.fuel}"
+                )
+                k += 1
+        if self.kept:
+            out.append(f"kept aboard, not delivered by this plan: {' '.join(self.kept)}")
+        return out
+
+    def facts(self) -> list[str]:
+        """The plan as facts for the sequencer's database: ``(plan-next place action rocks)``,
+        ``(plan-cost delivered seconds photo-value)``, one ``(plan-step trip stop place action
+        rocks arrival)`` a stop, and ``(plan-optimal)`` once proven; rocks as
+        :func:`rocks_term` writes them."""
+        nxt = self.next
+        out = [
+            f"(plan-next {nxt.place} {nxt.action} {rocks_term(nxt.rocks)})",
+            f"(plan-cost {self.delivered} {self.duration} {self.photo_value})",
+        ]
+        for t, trip in enumerate(self.trips, 1):
+            for i, s in enumerate(trip.stops, 1):
+                out.append(
+                    f"(plan-step {t} {i} {s.place} {s.action} {rocks_term(s.rocks)} {s.arrive})"
+                )
+        if self.optimal:
+            out.append("(plan-optimal)")
+        return out
+
+
+@dataclass(frozen=True)
+class TaskProblem:
+    """An instance made ready for the encoding: the candidate trips and their facts."""
+
+    instance: TaskInstance
+    trips: TripSet
+    facts: str
+
+    def trip(self, name: str) -> Trip:
+        """The trip named ``t<k>`` in the facts."""
+        return self.trips.trips[int(name[1:]) - 1]
+
+
+def task_facts(instance: TaskInstance) -> TaskProblem:
+    """The ASP facts of an instance (see the head of ``planners/asp/task.lp``)."""
+    trips = candidate_trips(instance)
+    aboard = sum(instance.aboard.values())
+    kept = _kept_load(instance)
+    size = {k.name: len(k.parts) for k in trips.classes}
+    lines = situation_facts(instance)
+    lines += ["% the candidate trips", f"aboard_total({aboard}).", f"kept_aboard({kept})."]
+    lines += [f"class({k.name},{len(k.parts)},{k.count})." for k in trips.classes]
+    for i, t in enumerate(trips.trips, 1):
+        lines.append(f"trip(t{i},{t.kind},{t.route.duration},{t.load}).")
+        uses = t.class_use()
+        lines += [f"carries(t{i},{k},{n})." for k, n in sorted(uses.items())]
+        lines += [f"takes(t{i},{q},{n})." for q, n in sorted(t.quarry_use().items())]
+        if t.kind == "home":
+            lines.append(f"most(t{i},{min(size[k] // n for k, n in uses.items())}).")
+        if t.route.photo_value:
+            lines.append(f"photo(t{i},{t.route.origin},{t.route.photo_value}).")
+        if t.kind == "first" and aboard:
+            if _keeps_aboard(instance, t):
+                lines.append(f"keeps(t{i}).")
+                if aboard - kept:  # rocks aboard for home are unloaded all the same
+                    lines.append(f"delivers_aboard(t{i},{aboard - kept}).")
+            else:
+                lines.append(f"delivers_aboard(t{i},{aboard}).")
+    return TaskProblem(instance, trips, "\n".join(lines) + "\n")
+
+
+def situation_facts(instance: TaskInstance) -> list[str]:
+    """The problem itself as facts, for encodings that plan from scratch rather than choose
+    among the candidate trips: places, travel times, stock, orders, fuel, storage, durations."""
+    places = ["start", HOME, *(q.name for q in instance.quarries)]
+    places += [s.name for s in instance.sites]
+    d = instance.durations
+    lines = ["% the situation", "start(start).", f"home({HOME})."]
+    lines += [f"location({p})." for p in places]
+    lines += [
+        f"travel({a},{b},{instance.travel_time(a, b)})." for a in places for b in places if a != b
+    ]
+    lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
+    lines += [f"site({s.name})." for s in instance.sites]
+    lines += [
+        f"order({o.name},{o.colour},{instance.still_needed(o)},{o.destination})."
+        for o in instance.orders
+    ]
+    lines += [f"aboard({o},{n})." for o, n in sorted(instance.aboard.items()) if n > 0]
+    lines += [
+        f"fuel({instance.fuel}).",
+        f"capacity({instance.fuel_capacity}).",
+        f"storage({instance.storage}).",
+        f"duration(collect,{d.collect}).",
+        f"duration(deliver,{d.deliver}).",
+        f"duration(refuel,{d.refuel}).",
+        f"duration(photograph,{d.photograph}).",
+    ]
+    for m in instance.martians:
+        meet = instance.meeting(m.name)
+        if meet is not None:
+            lines.append(f"martian({m.name},{meet[0]},{m.value}).")
+    return lines
+
+
+def _kept_load(instance: TaskInstance) -> int:
+    """Rocks a first trip that only goes home leaves aboard: those bound for sites."""
+    return sum(n for o, n in instance.aboard.items() if instance.order(o).destination != HOME)
+
+
+def _keeps_aboard(instance: TaskInstance, trip: Trip) -> bool:
+    """A first trip that does not go to where the rocks aboard are bound."""
+    return any(
+        n > 0
+        and instance.order(o).destination != HOME
+        and instance.order(o).destination not in trip.route.sites
+        for o, n in instance.aboard.items()
+    )
+
+
+# ------------------------------------------------------------------------------- decoding
+
+
+def _stops(
+    instance: TaskInstance,
+    trip: Trip,
+    parts: Sequence[tuple[Part, str]],
+    start: int,
+    fuel: int,
+    load: int,
+) -> PlannedTrip:
+    """The stops of a trip carrying (part, quarry) pairs, with the planner's times, fuel and
+    load after each action."""
+    d = instance.durations
+    collect: dict[str, dict[str, int]] = {}
+    deliver: dict[str, dict[str, int]] = {}
+    for p, q in parts:
+        collect.setdefault(q, {}).setdefault(p.order, 0)
+        collect[q][p.order] += p.count
+        deliver.setdefault(p.destination, {}).setdefault(p.order, 0)
+        deliver[p.destination][p.order] += p.count
+    if trip.kind == "first":
+        keeps = _keeps_aboard(instance, trip)
+        for o, n in instance.aboard.items():
+            # A trip that keeps the rocks for sites aboard still unloads those for home.
+            if n > 0 and (not keeps or instance.order(o).destination == HOME):
+                deliver.setdefault(instance.order(o).destination, {}).setdefault(o, 0)
+                deliver[instance.order(o).destination][o] += n
+    here = "start" if trip.kind == "first" else HOME
+    t = start
+    stops = []
+    for place in trip.route.stops:
+        if place == trip.route.origin and place not in (FIRST, HOME):  # a martian, met first
+            arrive = start + _intercept_time(instance, place)
+            t = arrive + d.photograph
+            stops.append(PlanStop(place, "photograph", (), arrive, t, fuel - (t - start), load))
+            here = place
+            continue
+        arrive = t + _leg(instance, here, place)
+        if place == HOME:
+            rocks = tuple(sorted(deliver.get(HOME, {}).items()))
+            load -= sum(n for _, n in rocks)
+            fuel_left = fuel - (arrive - start)
+            t = arrive + (d.refuel if trip.route.duration else 0)  # 0: home and full already
+            stops.append(PlanStop(HOME, "unload", rocks, arrive, t, fuel_left, load))
+        elif place in collect:
+            rocks = tuple(sorted(collect[place].items()))
+            load += sum(n for _, n in rocks)
+            t = arrive + d.collect
+            stops.append(PlanStop(place, "collect", rocks, arrive, t, fuel - (t - start), load))
+        else:
+            rocks = tuple(sorted(deliver.get(place, {}).items()))
+            load -= sum(n for _, n in rocks)
+            t = arrive + d.deliver
+            stops.append(PlanStop(place, "deliver", rocks, arrive, t, fuel - (t - start), load))
+        here = place
+    return PlannedTrip(trip.route.origin, start, tuple(stops))
+
+
+def _intercept_time(instance: TaskInstance, martian: str) -> int:
+    meet = instance.meeting(martian)
+    assert meet is not None
+    return meet[0]
+
+
+def _leg(instance: TaskInstance, a: str, b: str) -> int:
+    """Travel seconds between places, a martian's name standing for where it is met."""
+    martians = {m.name: m for m in instance.martians}
+    if a not in martians and b not in martians:
+        return instance.travel_time(a, b)
+
+    def where(p: str) -> tuple[float, float]:
+        if p not in martians:
+            return instance.places[p]
+        meet = instance.meeting(p)
+        assert meet is not None
+        return meet[1]
+
+    return instance.seconds_between(where(a), where(b))
+
+
+def decode(problem: TaskProblem, symbols: Sequence[clingo.Symbol]) -> TaskPlan:
+    """A plan from the symbols of an answer set: first/1 and times/2. The parts of each class
+    are handed out to the trips that carry the class, in order."""
+    inst = problem.instance
+    first = [problem.trip(s.arguments[0].name) for s in symbols if s.name == "first"]
+    if len(first) != 1:
+        raise PlannerError("the encoding's answer must name exactly one first trip (first/1)")
+    homes: list[Trip] = []
+    for s in symbols:
+        if s.name == "times":
+            homes += [problem.trip(s.arguments[0].name)] * s.arguments[1].number
+    homes.sort(key=lambda t: (-t.cost, t.route.stops, sorted(t.class_use().items())))
+    left = {k.name: list(k.parts) for k in problem.trips.classes}
+
+    def hand_out(trip: Trip) -> list[tuple[Part, str]]:
+        return [(left[k.name].pop(0), q) for k, q, n in trip.loads for _ in range(n)]
+
+    return plan_from_trips(inst, [(t, hand_out(t)) for t in [first[0], *homes]])
+
+
+def plan_from_trips(
+    instance: TaskInstance, trips: Sequence[tuple[Trip, Sequence[tuple[Part, str]]]]
+) -> TaskPlan:
+    """A plan from its trips in order (the first one first), each with the (part, quarry)
+    pairs it carries."""
+    aboard = sum(instance.aboard.values())
+    kept = _keeps_aboard(instance, trips[0][0])
+    kept_load = _kept_load(instance) if kept else 0
+    planned: list[PlannedTrip] = []
+    photo_value = trips[0][0].route.photo_value
+    if len(trips) > 1 and not trips[0][1] and trips[0][0].route.duration == 0:
+        trips = trips[1:]  # at home with a full tank: the first trip is the first home trip
+    for i, (trip, parts) in enumerate(trips):
+        start = planned[-1].stops[-1].depart if planned else 0
+        fuel = instance.fuel if i == 0 else instance.fuel_capacity
+        planned.append(_stops(instance, trip, parts, start, fuel, aboard if i == 0 else kept_load))
+    delivered = sum(
+        n
+        for trip in planned
+        for s in trip.stops
+        if s.action in ("deliver", "unload")
+        for _, n in s.rocks
+    )
+    return TaskPlan(
+        trips=tuple(planned),
+        delivered=delivered,
+        wanted=sum(o.count for o in instance.orders),
+        duration=planned[-1].stops[-1].depart,
+        photo_value=photo_value,
+        cost=(),
+        optimal=False,
+        seconds=0.0,
+        kept=tuple(
+            sorted(
+                o
+                for o, n in instance.aboard.items()
+                if n > 0 and instance.order(o).destination != HOME
+            )
+        )
+        if kept
+        else (),
+    )
+
+
+def solve_task(
+    problem: TaskProblem,
+    encoding: str | Path | None = None,
+    time_limit: float | None = None,
+    on_model: Callable[[AspModel], None] | None = None,
+    arguments: Sequence[str] | None = None,
+) -> SolveResult:
+    """Run an encoding (``planners/asp/task.lp`` by default) on a problem's facts and keep
+    clingo's answer as it is; encodings with a vocabulary of their own
+    (``planners/asp/task_steps.lp``) are run so."""
+    path = encoding_path(str(encoding)) if encoding is not None else encoding_path("task")
+    args = DEFAULT_ARGUMENTS if arguments is None else tuple(arguments)
+    ctl = load_control([path], problem.facts, f"<{problem.instance.name}>", args)
+    return solve(ctl, time_limit=time_limit, on_model=on_model)
+
+
+def plan_tasks(
+    instance: TaskInstance,
+    encoding: str | Path | None = None,
+    time_limit: float | None = None,
+    on_plan: Callable[[TaskPlan], None] | None = None,
+    arguments: Sequence[str] | None = None,
+) -> TaskPlan:
+    """Plan with clingo; the best plan found (optimal unless ``time_limit`` cut the proof
+    short). ``on_plan`` sees every improving plan as soon as clingo finds it. The encoding must
+    answer with first/1 and times/2, as ``planners/asp/task.lp`` does."""
+    problem = task_facts(instance)
+
+    def improved(model: AspModel) -> None:
+        if on_plan is not None:
+            on_plan(_with_model(decode(problem, model.symbols), model))
+
+    result = solve_task(problem, encoding, time_limit, improved if on_plan else None, arguments)
+    best = result.best
+    if best is None:
+        if result.statistics.result == "unsatisfiable":
+            raise PlannerError(
+                f"{instance.name}: no plan: the robot cannot reach the home base with the "
+                f"{instance.fuel} s of fuel it has"
+            )
+        raise PlannerError(f"{instance.name}: no plan found within {time_limit} s")
+    plan = _with_model(decode(problem, best.symbols), best, result.statistics)
+    return replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+
+
+def rocks_term(rocks: Sequence[tuple[str, int]]) -> str:
+    """The rocks of a stop as one symbol (facts are flat): ``none`` or ``o1*2+o3*1``.
+
+    >>> rocks_term([("o1", 2), ("o3", 1)]), rocks_term([])
+    ('o1*2+o3*1', 'none')
+    """
+    return "+".join(f"{o}*{n}" for o, n in rocks) if rocks else "none"
+
+
+def parse_rocks(term: str) -> tuple[tuple[str, int], ...]:
+    """The (order, count) pairs of a :func:`rocks_term` symbol.
+
+    >>> parse_rocks("o1*2+o3*1")
+    (('o1', 2), ('o3', 1))
+    """
+    if term == "none":
+        return ()
+    out = []
+    for part in term.split("+"):
+        order, _, count = part.rpartition("*")
+        out.append((order, int(count)))
+    return tuple(out)
+
+
+def _with_model(
+    plan: TaskPlan, model: AspModel, statistics: SolveStatistics | None = None
+) -> TaskPlan:
+    return replace(
+        plan,
+        cost=model.cost,
+        optimal=model.optimality_proven,
+        seconds=model.seconds,
+        statistics=statistics,
+    )

@@ -1,0 +1,242 @@
+"""The trips a plan can be made of: which rocks a trip carries, from which quarries, and what
+its route costs. The task planner's encoding chooses among them; the baseline builds its plans
+from the same routes, so the two are compared on one model.
+
+Rocks of an order travel together: an order is one *part* unless it is larger than the
+storage, when it is split into full loads and a remainder. A trip carries parts whose rocks fit
+the storage (less the rocks already aboard, on the first trip), each part from one quarry of its
+colour, to their destinations. Rocks already aboard are delivered by the first trip, unless the
+first trip only goes home; then they stay aboard and every later trip has less room.
+
+Parts of one colour, size and destination are interchangeable (which order they belong to does
+not change any route), so a trip is described by how many parts of each such *class* it carries,
+and a home trip may be made several times. Two reductions keep the choice small without losing
+the optimum: where every quarry of a colour holds enough rocks for all that colour's orders, a
+trip keeps only its best choice of quarries; and a trip that costs at least as much as two trips
+carrying the same parts between them is dropped.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from atlantis.deliberative.task_instance import HOME, TaskInstance
+from atlantis.deliberative.trip_routes import FIRST, TripRoute, at_home_full, trip_routes
+
+__all__ = ["Part", "PartClass", "Trip", "TripSet", "candidate_trips", "order_parts"]
+
+
+@dataclass(frozen=True)
+class Part:
+    """Rocks of one order that travel together."""
+
+    name: str
+    order: str
+    colour: str
+    count: int
+    destination: str
+
+
+@dataclass(frozen=True)
+class PartClass:
+    """Interchangeable parts: one colour, size and destination."""
+
+    name: str
+    colour: str
+    count: int
+    destination: str
+    parts: tuple[Part, ...]
+
+
+@dataclass(frozen=True)
+class Trip:
+    """A trip along ``route`` carrying, for each (class, quarry, n) of ``loads``, n parts of the
+    class collected at the quarry."""
+
+    kind: str  # "first" or "home"
+    loads: tuple[tuple[PartClass, str, int], ...]
+    route: TripRoute
+
+    @property
+    def load(self) -> int:
+        """Rocks collected on the trip."""
+        return sum(k.count * n for k, _, n in self.loads)
+
+    @property
+    def cost(self) -> int:
+        """The route's duration less what its photograph is worth."""
+        return self.route.duration - self.route.photo_value
+
+    def quarry_use(self) -> dict[str, int]:
+        """Rocks taken from each quarry."""
+        use: dict[str, int] = {}
+        for k, q, n in self.loads:
+            use[q] = use.get(q, 0) + k.count * n
+        return use
+
+    def class_use(self) -> dict[str, int]:
+        """Parts carried of each class."""
+        use: dict[str, int] = {}
+        for k, _, n in self.loads:
+            use[k.name] = use.get(k.name, 0) + n
+        return use
+
+
+@dataclass(frozen=True)
+class TripSet:
+    """The parts of an instance, their classes, and the trips worth choosing among."""
+
+    parts: tuple[Part, ...]
+    classes: tuple[PartClass, ...]
+    trips: tuple[Trip, ...]
+    routes: dict[tuple[str, frozenset[str], frozenset[str]], TripRoute]
+    binding: frozenset[str]  # colours whose stock may run short
+
+    def route(self, origin: str, quarries: frozenset[str], sites: frozenset[str]) -> TripRoute:
+        """The quickest route from origin over exactly these quarries and sites."""
+        return self.routes[(origin, quarries, sites)]
+
+
+def order_parts(instance: TaskInstance) -> list[Part]:
+    """Every order's rocks still to collect, in parts that fit the storage."""
+    parts = []
+    for o in instance.orders:
+        left = instance.still_needed(o)
+        k = 0
+        while left > 0:
+            n = min(left, instance.storage)
+            k += 1
+            parts.append(Part(f"{o.name}_{k}", o.name, o.colour, n, o.destination))
+            left -= n
+    return parts
+
+
+def part_classes(parts: list[Part]) -> list[PartClass]:
+    """The parts grouped by colour, size and destination, in a fixed order."""
+    groups: dict[tuple[str, int, str], list[Part]] = {}
+    for p in parts:
+        groups.setdefault((p.colour, p.count, p.destination), []).append(p)
+    return [
+        PartClass(f"k{i}", colour, count, dest, tuple(members))
+        for i, ((colour, count, dest), members) in enumerate(sorted(groups.items()), 1)
+    ]
+
+
+def binding_colours(instance: TaskInstance, parts: list[Part]) -> frozenset[str]:
+    """Colours where some quarry could run short: there the choice of quarry matters."""
+    need: dict[str, int] = {}
+    for p in parts:
+        need[p.colour] = need.get(p.colour, 0) + p.count
+    return frozenset(
+        c
+        for c in need
+        if any(q.rocks < need[c] for q in instance.quarries if q.colour == c)
+        or not any(q.colour == c for q in instance.quarries)
+    )
+
+
+Item = tuple[PartClass, str]  # a class collected at a quarry
+
+
+def _loads(items: list[Item], room: int, start: int = 0) -> Iterator[tuple[tuple[Item, int], ...]]:
+    """Ways to fill ``room`` with items (each as many times as its class has parts), the
+    empty way first; a class collected at two quarries never takes more parts than it has."""
+    yield ()
+    for i in range(start, len(items)):
+        k = items[i][0]
+        for n in range(1, min(len(k.parts), room // k.count) + 1):
+            for rest in _loads(items, room - n * k.count, i + 1):
+                if n + sum(m for (kk, _), m in rest if kk is k) <= len(k.parts):
+                    yield ((items[i], n), *rest)
+
+
+def candidate_trips(instance: TaskInstance) -> TripSet:
+    """Every trip a plan may use: first trips from the start (and by way of each martian it can
+    catch), home trips from the base, within fuel, storage and quarry stock."""
+    parts = order_parts(instance)
+    classes = part_classes(parts)
+    binding = binding_colours(instance, parts)
+    routes = {(r.origin, r.quarries, r.sites): r for r in trip_routes(instance)}
+    items = [
+        (k, q.name)
+        for k in classes
+        for q in instance.quarries
+        if q.colour == k.colour and q.rocks >= k.count
+    ]
+    aboard = sum(instance.aboard.values())
+    aboard_sites = frozenset(
+        instance.order(o).destination
+        for o, n in instance.aboard.items()
+        if n > 0 and instance.order(o).destination != HOME
+    )
+    first_origins = sorted({origin for origin, _, _ in routes} - {HOME})
+    trips: list[Trip] = []
+    for kind, origins, room, fuel in (
+        ("first", first_origins, instance.storage - aboard, instance.fuel),
+        ("home", [HOME], instance.storage, instance.fuel_capacity),
+    ):
+        for origin in origins:
+            # At home with a full tank the first trip is just a home trip: it is left empty.
+            only_empty = kind == "first" and origin == FIRST and at_home_full(instance)
+            best: dict[tuple[object, ...], Trip] = {}
+            for loads in _loads(items, room):
+                if (kind == "home" and not loads) or (only_empty and loads):
+                    continue
+                quarries = frozenset(q for (_, q), _ in loads)
+                sites = frozenset(k.destination for (k, _), _ in loads if k.destination != HOME)
+                if kind == "first":
+                    sites |= aboard_sites
+                route = routes.get((origin, quarries, sites))
+                if route is None or route.fuel_needed > fuel:
+                    continue
+                trip = Trip(kind, tuple((k, q, n) for (k, q), n in loads), route)
+                if any(instance.quarry(q).rocks < n for q, n in trip.quarry_use().items()):
+                    continue
+                key = _variant_key(trip, binding)
+                if key not in best or trip.cost < best[key].cost:
+                    best[key] = trip
+            trips.extend(best.values())
+    if aboard and aboard_sites:
+        # The first trip that only goes home keeps the rocks aboard for sites.
+        home_only = routes.get((FIRST, frozenset(), frozenset()))
+        if home_only is not None and home_only.fuel_needed <= instance.fuel:
+            trips.append(Trip("first", (), home_only))
+    kept = _undominated(trips, binding)
+    return TripSet(tuple(parts), tuple(classes), tuple(kept), routes, binding)
+
+
+def _variant_key(trip: Trip, binding: frozenset[str]) -> tuple[object, ...]:
+    """Trips with one key differ only in quarries that cannot run short: keep the cheapest."""
+    classes = tuple(sorted(trip.class_use().items()))
+    use = tuple(sorted((k.name, q, n) for k, q, n in trip.loads if k.colour in binding))
+    return (trip.route.origin, classes, use, trip.route.sites)
+
+
+def _undominated(trips: list[Trip], binding: frozenset[str]) -> list[Trip]:
+    """Drop trips that two trips carrying the same parts between them do as cheaply."""
+    cheapest: dict[tuple[str, tuple[tuple[str, int], ...]], int] = {}
+    for t in trips:
+        key = (t.route.origin, tuple(sorted(t.class_use().items())))
+        cheapest[key] = min(cheapest.get(key, t.cost), t.cost)
+    kept = []
+    for t in trips:
+        use = sorted(t.class_use().items())
+        if sum(n for _, n in use) < 2 or any(k.colour in binding for k, _, _ in t.loads):
+            kept.append(t)
+            continue
+        dominated = False
+        for split in itertools.product(*(range(n + 1) for _, n in use)):
+            ours = tuple((c, m) for (c, _), m in zip(use, split, strict=True) if m)
+            rest = tuple((c, n - m) for (c, n), m in zip(use, split, strict=True) if n - m)
+            if not ours or not rest:
+                continue
+            a = cheapest.get((t.route.origin, ours))
+            b = cheapest.get((HOME, rest))
+            if a is not None and b is not None and a + b <= t.cost:
+                dominated = True
+                break
+        if not dominated:
+            kept.append(t)
+    return kept

@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""How fast is the answer-set task planner next to the thesis's own method?
+
+Generated instances of Experiment 3 (``atlantis plan generate task``: the Mars world, five
+quarries of four colours, two delivery sites, storage for four rocks, 40 minutes of fuel, orders
+of one to five rocks) with 5, 8, 10, 12 and 15 orders are planned two ways in one run:
+
+- the answer-set planner (``planners/asp/task.lp`` with clingo): the time to its first plan and
+  to the proven optimum, each counted from the call, so building the facts and grounding are in;
+- the baseline, the thesis's linear planner over total orderings implemented plainly: every
+  ordering of the orders simulated for fuel and storage, the best kept
+  (``atlantis.deliberative.baseline``). It runs only while it can finish within --baseline-limit
+  seconds (a minute by default); beyond, its time is estimated from the number of orderings and
+  the rate measured at the largest size it finished, and the ratio is marked ``~``.
+
+Reference points measured on these machines: the exhaustive ordering in Python takes about 15 s
+at 10 orders; straightforward ASP encodings with fuel do not prove optimality at 10 orders within
+a minute (ours with time steps did not prove it at 5 orders; see docs/planners.md). Goal: the
+proven optimum at 10 orders at least 10x faster than the baseline, and a first plan within
+100 ms at 15 orders. The baseline's and the planner's best costs are printed side by side: the
+planner's is never worse.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+
+from atlantis.deliberative.baseline import plan_by_orderings
+from atlantis.deliberative.task_generator import generate_task_instance
+from atlantis.deliberative.task_planner import TaskPlan, plan_tasks
+
+
+def time_asp(orders: int, seed: int, limit: float) -> tuple[float, float | None, TaskPlan]:
+    """Seconds to the first plan and to the proven optimum (None if not proven in ``limit``)."""
+    instance = generate_task_instance(orders=orders, seed=seed)
+    first: list[float] = []
+    began = time.perf_counter()
+
+    def found(plan: TaskPlan) -> None:
+        if not first:
+            first.append(time.perf_counter() - began)
+
+    plan = plan_tasks(instance, time_limit=limit, on_plan=found)
+    total = time.perf_counter() - began
+    return first[0], (total if plan.optimal else None), plan
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Measure and print the table; exit status 0."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 8, 10, 12, 15])
+    ap.add_argument("--seeds", type=int, default=3, help="instances per size (3)")
+    ap.add_argument(
+        "--limit", type=float, default=60.0, help="the ASP planner's time limit, seconds (60)"
+    )
+    ap.add_argument(
+        "--baseline-limit",
+        type=float,
+        default=60.0,
+        help="run the baseline only where it should finish within this, seconds (60)",
+    )
+    ap.add_argument("--quick", action="store_true", help="sizes 5 and 8, one seed, for CI")
+    args = ap.parse_args(argv)
+    sizes = [5, 8] if args.quick else args.sizes
+    seeds = 1 if args.quick else args.seeds
+
+    print(
+        f"{'orders':>6} {'seed':>4} {'ASP first':>10} {'ASP optimum':>12} {'baseline':>11} "
+        f"{'ratio':>8}  {'ASP cost':>14} {'baseline cost':>14}"
+    )
+    rate: float | None = None  # baseline orderings a second at the largest size it finished
+    ratios: dict[int, list[float]] = {}
+    firsts: dict[int, list[float]] = {}
+    for n in sizes:
+        for seed in range(1, seeds + 1):
+            first, optimum, plan = time_asp(n, seed, args.limit)
+            firsts.setdefault(n, []).append(first)
+            instance = generate_task_instance(orders=n, seed=seed)
+            starts = 1 + len(instance.martians)
+            orderings = math.factorial(n) * starts
+            expected = None if rate is None else orderings / rate
+            base_text, base_cost, ratio_text = "-", "-", "-"
+            if expected is None or expected <= args.baseline_limit:
+                result = plan_by_orderings(instance, time_limit=args.baseline_limit * 1.5)
+                if result.complete and result.plan is not None:
+                    rate = result.orderings / max(result.seconds, 1e-9)
+                    base_text = f"{result.seconds:9.3f} s"
+                    base_cost = " ".join(str(c) for c in result.plan.cost)
+                    if optimum is not None:
+                        ratios.setdefault(n, []).append(result.seconds / optimum)
+                        ratio_text = f"{result.seconds / optimum:7.1f}x"
+                    if tuple(plan.cost) > tuple(result.plan.cost):
+                        print(f"  the ASP plan is worse than the baseline's at {n}/{seed}!")
+                else:
+                    base_text = f"> {args.baseline_limit * 1.5:.0f} s"
+            elif expected is not None:
+                base_text = f"~{expected:8.0f} s"
+                if optimum is not None:
+                    ratio_text = f"~{expected / optimum:6.0f}x"
+            opt_text = f"{optimum:10.3f} s" if optimum is not None else f"> {args.limit:.0f} s"
+            print(
+                f"{n:>6} {seed:>4} {first * 1000:7.1f} ms {opt_text:>12} {base_text:>11} "
+                f"{ratio_text:>8}  {' '.join(str(c) for c in plan.cost):>14} {base_cost:>14}",
+                flush=True,
+            )
+    print()
+    for n in sizes:
+        line = f"{n:>2} orders: first plan median {statistics.median(firsts[n]) * 1000:.1f} ms"
+        if n in ratios:
+            line += f", baseline / proven optimum median {statistics.median(ratios[n]):.1f}x"
+        print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

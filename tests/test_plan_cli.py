@@ -1,0 +1,141 @@
+"""`atlantis plan`: the planners from the command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from atlantis.cli import main
+from atlantis.deliberative.task_instance import load_task_instance
+from atlantis.deliberative.task_planner import plan_tasks
+
+ROOT = Path(__file__).resolve().parent.parent
+INSTANCES = ROOT / "planners" / "asp" / "instances"
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_plan_task_prints_the_plan_the_next_stop_and_the_statistics(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    path = INSTANCES / "task_8_orders.toml"
+    status, out, err = run(capsys, "plan", "task", str(path), "--stats")
+    assert status == 0
+    plan = plan_tasks(load_task_instance(path))
+    assert out.startswith(plan.lines()[0])
+    assert f"next: go to {plan.next.place} and {plan.next.action}" in out
+    assert "result        optimum" in out and "choices" in out and "conflicts" in out
+    assert "model: cost" in err  # each improving model reported as it is found
+
+
+def test_plan_task_json_and_baseline_agree_on_small_instances(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    path = str(INSTANCES / "task_5_orders.toml")
+    status, out, _ = run(capsys, "plan", "task", path, "--json", "-q")
+    assert status == 0
+    asp = json.loads(out)
+    assert asp["optimal"] and asp["violations"] == []
+    assert asp["statistics"]["result"] == "optimum"
+    status, out, _ = run(capsys, "plan", "task", path, "--baseline", "--json", "-q")
+    assert status == 0
+    base = json.loads(out)
+    assert tuple(asp["cost"]) <= tuple(base["cost"])
+    assert base["delivered"] == asp["delivered"]
+
+
+def test_plan_task_runs_a_foreign_encoding_and_prints_its_atoms(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    path = str(INSTANCES / "task_5_orders.toml")
+    steps = str(ROOT / "planners" / "asp" / "task_steps.lp")
+    status, out, _ = run(
+        capsys, "plan", "task", path, "--encoding", steps, "--time-limit", "0.5", "--stats", "-q"
+    )
+    assert status == 0
+    assert "visit(" in out and "statistics:" in out
+
+
+def test_plan_task_facts_and_plot(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    path = str(INSTANCES / "task_martians.toml")
+    status, out, _ = run(capsys, "plan", "task", path, "--facts")
+    assert status == 0 and "trip(t1," in out and "travel(start,home," in out
+    png = tmp_path / "plan.png"
+    status, _, _ = run(capsys, "plan", "task", path, "-q", "--plot", str(png))
+    assert status == 0 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_errors_name_the_file_and_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    text = (INSTANCES / "task_5_orders.toml").read_text("utf-8")
+    bad.write_text(text.replace('destination = "home"', 'destination = "mars"', 1), "utf-8")
+    status, _, err = run(capsys, "plan", "task", str(bad))
+    line = next(n for n, t in enumerate(bad.read_text("utf-8").splitlines(), 1) if '"mars"' in t)
+    assert status == 1 and f"{bad}:{line}:" in err and "expected home or one of" in err
+    enc = tmp_path / "broken.lp"
+    enc.write_text("first(T) :- trip(T,first,_,_)\n", "utf-8")
+    status, _, err = run(
+        capsys, "plan", "task", str(INSTANCES / "task_5_orders.toml"), "--encoding", str(enc)
+    )
+    assert status == 1 and f"{enc}:2:" in err and "syntax error" in err
+    status, _, err = run(capsys, "plan", "corridor", str(bad))
+    assert status == 1 and str(bad) in err
+
+
+def test_plan_corridor_prints_route_spins_and_facts(capsys: pytest.CaptureFixture[str]) -> None:
+    path = str(INSTANCES / "corridor_detour.toml")
+    status, out, _ = run(capsys, "plan", "corridor", path, "--stats", "--as-facts")
+    assert status == 0
+    assert "(spin g1 clockwise)" in out and "(corridor-route 1 c3 backward)" in out
+    assert "result        optimum" in out
+
+
+def test_generate_is_reproducible_and_plannable(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    for out in (a, b):
+        status, _, _ = run(
+            capsys,
+            "plan",
+            "generate",
+            "task",
+            "--orders",
+            "6",
+            "--seed",
+            "9",
+            "--martians",
+            "1",
+            "--out",
+            str(out),
+        )
+        assert status == 0
+    assert a.read_bytes() == b.read_bytes()
+    assert "--orders 6 --seed 9" in a.read_text("utf-8").splitlines()[0]
+    status, out, _ = run(capsys, "plan", "task", str(a), "-q")
+    assert status == 0 and "(optimal)" in out
+    status, out, _ = run(capsys, "plan", "generate", "corridor", "--seed", "4")
+    assert status == 0 and "[[boulder]]" in out
+    c = tmp_path / "c.toml"
+    c.write_text(out, "utf-8")
+    status, out, _ = run(capsys, "plan", "corridor", str(c))
+    assert status == 0 and out.startswith("route cost") and "(optimal" in out
+
+
+def test_the_shipped_task_instances_plan_and_check(capsys: pytest.CaptureFixture[str]) -> None:
+    for path in sorted(INSTANCES.glob("task_*.toml")):
+        if "15" in path.name or "12" in path.name:
+            continue  # their proofs take seconds; the benchmark runs them
+        status, out, err = run(capsys, "plan", "task", str(path), "-q")
+        assert status == 0, (path, err)
+        assert "(optimal)" in out.splitlines()[0]
+    status, out, _ = run(
+        capsys, "plan", "task", str(INSTANCES / "task_15_orders.toml"), "-q", "--time-limit", "0.3"
+    )
+    assert status == 0 and "(best so far)" in out.splitlines()[0]

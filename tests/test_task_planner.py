@@ -1,0 +1,611 @@
+"""The task planner of Experiment 3 (thesis 5.4.3) against an independent checker and the
+thesis's own linear planner (the baseline over total orderings of the orders).
+
+Random instances (small enough for the exponential baseline) must give plans the checker
+accepts from both planners, and the answer-set plan must never be worse than the baseline's.
+The checker itself is tested the other way round: valid plans broken on purpose must be caught.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from atlantis.deliberative.asp import PlannerError
+from atlantis.deliberative.baseline import plan_by_orderings
+from atlantis.deliberative.plan_checker import PlanViolation, assert_valid_plan, check_plan
+from atlantis.deliberative.task_generator import generate_task_instance
+from atlantis.deliberative.task_instance import (
+    HOME,
+    InstanceError,
+    Martian,
+    TaskInstance,
+    load_task_instance,
+    parse_task_instance,
+    task_instance_toml,
+)
+from atlantis.deliberative.task_planner import PlannedTrip, PlanStop, TaskPlan, plan_tasks
+from atlantis.facts import FactBase
+
+# ------------------------------------------------------------------------------ strategies
+
+
+@st.composite
+def generated(draw: st.DrawFn) -> TaskInstance:
+    """An instance as the generator makes them: the robot at home with a full tank."""
+    return generate_task_instance(
+        orders=draw(st.integers(1, 6)),
+        seed=draw(st.integers(0, 10_000)),
+        quarries=draw(st.integers(1, 5)),
+        sites=draw(st.integers(0, 3)),
+        martians=draw(st.integers(0, 2)),
+        storage=draw(st.integers(1, 6)),
+        fuel_capacity=draw(st.integers(900, 5000)),
+        max_count=draw(st.integers(1, 6)),
+    )
+
+
+@st.composite
+def midway(draw: st.DrawFn) -> TaskInstance:
+    """An instance in the middle of things: the robot away from home, partly fuelled (perhaps
+    too little to do anything but go home), with rocks aboard for some orders."""
+    inst = draw(generated())
+    x = draw(st.floats(-22.0, 22.0, allow_nan=False))
+    y = draw(st.floats(-17.0, 17.0, allow_nan=False))
+    fuel = draw(st.integers(inst.fuel_capacity // 6, inst.fuel_capacity))
+    aboard: dict[str, int] = {}
+    room = inst.storage
+    for order in inst.orders:
+        n = draw(st.integers(0, min(order.count, room)))
+        room -= n
+        if n:
+            aboard[order.name] = n
+    return dataclasses.replace(inst, position=(round(x, 2), round(y, 2)), fuel=fuel, aboard=aboard)
+
+
+def any_instance() -> st.SearchStrategy[TaskInstance]:
+    return st.one_of(generated(), midway())
+
+
+def _plan_or_none(inst: TaskInstance) -> TaskPlan | None:
+    try:
+        return plan_tasks(inst)
+    except PlannerError:
+        return None
+
+
+# ------------------------------------------------------------ planners against the checker
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(any_instance())
+def test_asp_and_baseline_plans_are_valid_and_asp_is_no_worse(inst: TaskInstance) -> None:
+    plan = _plan_or_none(inst)
+    base = plan_by_orderings(inst)
+    assert base.complete
+    # Both find a plan, or neither does (the robot cannot get home with the fuel it has).
+    assert (plan is None) == (base.plan is None)
+    if plan is None or base.plan is None:
+        return
+    assert_valid_plan(inst, plan)
+    assert_valid_plan(inst, base.plan)
+    # The cost vectors are what the plans say: most rocks, then least time less the photo.
+    for p in (plan, base.plan):
+        assert p.cost == (-p.delivered, p.duration - p.photo_value)
+    assert plan.cost <= base.plan.cost
+    if plan.optimal:
+        assert plan.delivered >= base.plan.delivered
+
+
+@settings(max_examples=25, deadline=None)
+@given(any_instance())
+def test_planning_is_deterministic(inst: TaskInstance) -> None:
+    first = _plan_or_none(inst)
+    second = _plan_or_none(inst)
+    if first is None or second is None:
+        assert first is second
+        return
+    assert first.trips == second.trips
+    assert first.cost == second.cost
+    assert first.facts() == second.facts()
+
+
+@settings(max_examples=60, deadline=None)
+@given(any_instance())
+def test_instance_toml_round_trip(inst: TaskInstance) -> None:
+    text = task_instance_toml(inst, comment="a round trip")
+    assert parse_task_instance(text, "round.toml", inst.name) == inst
+
+
+# ------------------------------------------------------------ the checker catches mistakes
+
+INSTANCE = """\
+home = [0.0, 0.0]
+
+[robot]
+position = [0.0, 0.0]
+fuel_capacity = 5000
+storage = 3
+
+[[quarry]]
+name = "q1"
+colour = "red"
+rocks = 4
+position = [10.0, 0.0]
+
+[[quarry]]
+name = "q2"
+colour = "blue"
+rocks = 3
+position = [0.0, 10.0]
+
+[[site]]
+name = "s1"
+position = [10.0, 10.0]
+
+[[site]]
+name = "s2"
+position = [-10.0, 10.0]
+
+[[order]]
+name = "o1"
+colour = "red"
+count = 2
+destination = "s1"
+
+[[order]]
+name = "o2"
+colour = "blue"
+count = 1
+destination = "home"
+
+[[order]]
+name = "o3"
+colour = "red"
+count = 2
+destination = "home"
+"""
+
+
+@pytest.fixture(scope="module")
+def planned() -> tuple[TaskInstance, TaskPlan]:
+    """A small instance and its optimal plan: two trips (five rocks, room for three), both
+    collecting at q1, one delivering at s1."""
+    inst = parse_task_instance(INSTANCE, "fixed.toml", "fixed")
+    plan = plan_tasks(inst)
+    assert check_plan(inst, plan) == []
+    collects = [s for t in plan.trips for s in t.stops if s.action == "collect"]
+    assert sum(1 for s in collects if s.place == "q1") == 2
+    assert any(s.action == "deliver" and s.place == "s1" for t in plan.trips for s in t.stops)
+    return inst, plan
+
+
+def _find(plan: TaskPlan, action: str, place: str | None = None) -> tuple[int, int]:
+    """(trip index, stop index) of the first stop with that action (and place)."""
+    for i, trip in enumerate(plan.trips):
+        for j, s in enumerate(trip.stops):
+            if s.action == action and (place is None or s.place == place):
+                return i, j
+    raise AssertionError(f"no {action} stop")
+
+
+def _with_stop(plan: TaskPlan, at: tuple[int, int], **changes: object) -> TaskPlan:
+    """The plan with one stop changed."""
+    i, j = at
+    trip = plan.trips[i]
+    stops = list(trip.stops)
+    stops[j] = dataclasses.replace(stops[j], **changes)  # type: ignore[arg-type]
+    trips = list(plan.trips)
+    trips[i] = dataclasses.replace(trip, stops=tuple(stops))
+    return dataclasses.replace(plan, trips=tuple(trips))
+
+
+def _reported(violations: list[str], *words: str) -> bool:
+    return any(all(w in v for w in words) for v in violations)
+
+
+def test_too_much_load_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    # The same plan on a robot with room for one rock fewer than it carries at once.
+    most = max(s.load for t in plan.trips for s in t.stops)
+    smaller = dataclasses.replace(inst, storage=most - 1)
+    violations = check_plan(smaller, plan)
+    assert _reported(violations, "storage holds")
+
+
+def test_a_collect_of_the_wrong_colour_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = _find(plan, "collect", "q2")  # blue
+    bad = _with_stop(plan, at, rocks=(("o3", 1),))  # o3 is red
+    assert _reported(check_plan(inst, bad), "o3", "blue quarry")
+
+
+def test_a_collect_away_from_a_quarry_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = _find(plan, "collect", "q1")
+    assert _reported(check_plan(inst, _with_stop(plan, at, place="s2")), "no quarry")
+
+
+def test_a_quarry_emptied_twice_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    # q1 with only the rocks for one of the two trips that collect there.
+    taken = plan.trips[_find(plan, "collect", "q1")[0]]
+    first = next(s for s in taken.stops if s.place == "q1")
+    quarries = tuple(
+        dataclasses.replace(q, rocks=sum(n for _, n in first.rocks)) if q.name == "q1" else q
+        for q in inst.quarries
+    )
+    violations = check_plan(dataclasses.replace(inst, quarries=quarries), plan)
+    assert _reported(violations, "taken from q1")
+
+
+def test_fuel_too_low_to_get_home_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    # Less fuel at the start, and the plan's fuel figures lowered to match, so only the rule
+    # "never unable to get home" is broken: the first trip's longest need is a little short.
+    trip = plan.trips[0]
+    spare = min(s.fuel - _home_seconds(inst, s.place) for s in trip.stops[:-1])
+    cut = spare + 1
+    low = dataclasses.replace(inst, fuel=inst.fuel - cut)
+    stops = tuple(dataclasses.replace(s, fuel=s.fuel - cut) for s in trip.stops)
+    bad = dataclasses.replace(plan, trips=(dataclasses.replace(trip, stops=stops), *plan.trips[1:]))
+    violations = check_plan(low, bad)
+    assert _reported(violations, "could not get home")
+    assert not _reported(violations, "reports")
+
+
+def _home_seconds(inst: TaskInstance, place: str) -> int:
+    return inst.travel_time(place, HOME)
+
+
+def test_misreported_fuel_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = _find(plan, "deliver")
+    fuel = plan.trips[at[0]].stops[at[1]].fuel
+    assert _reported(check_plan(inst, _with_stop(plan, at, fuel=fuel + 5)), "fuel")
+
+
+def test_a_wrong_arrival_time_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = (0, 1)
+    stop = plan.trips[0].stops[1]
+    bad = _with_stop(plan, at, arrive=stop.arrive - 1)
+    assert _reported(check_plan(inst, bad), "arrives at")
+
+
+def test_a_wrong_departure_time_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = _find(plan, "collect")
+    stop = plan.trips[at[0]].stops[at[1]]
+    assert _reported(check_plan(inst, _with_stop(plan, at, depart=stop.depart - 10)), "departs")
+
+
+def test_delivery_at_the_wrong_site_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = _find(plan, "deliver", "s1")
+    assert _reported(check_plan(inst, _with_stop(plan, at, place="s2")), "bound for s1")
+
+
+def test_unloading_rocks_for_a_site_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = _find(plan, "deliver", "s1")
+    stop = plan.trips[at[0]].stops[at[1]]
+    # Skip the delivery at s1 and unload o1's rocks at home instead.
+    bad = _with_stop(plan, at, rocks=())
+    end = (at[0], len(plan.trips[at[0]].stops) - 1)
+    unload = bad.trips[end[0]].stops[end[1]]
+    bad = _with_stop(bad, end, rocks=(*unload.rocks, *stop.rocks))
+    assert _reported(check_plan(inst, bad), "bound for s1")
+
+
+def test_delivering_rocks_not_aboard_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    at = _find(plan, "deliver", "s1")
+    bad = _with_stop(plan, at, rocks=(("o1", 3),))
+    violations = check_plan(inst, bad)
+    assert _reported(violations, "only 2 are aboard")
+
+
+def test_delivering_more_than_ordered_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    orders = tuple(dataclasses.replace(o, count=1) if o.name == "o1" else o for o in inst.orders)
+    violations = check_plan(dataclasses.replace(inst, orders=orders), plan)
+    assert _reported(violations, "asked for 1")
+
+
+def test_a_trip_not_ending_at_home_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    last = plan.trips[-1]
+    bad = dataclasses.replace(
+        plan, trips=(*plan.trips[:-1], dataclasses.replace(last, stops=last.stops[:-1]))
+    )
+    assert _reported(check_plan(inst, bad), "not unload at home")
+
+
+def test_a_later_trip_out_of_time_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    second = plan.trips[1]
+    bad = dataclasses.replace(
+        plan, trips=(plan.trips[0], dataclasses.replace(second, departs=second.departs - 60))
+    )
+    assert _reported(check_plan(inst, bad), "previous trip ended")
+
+
+def test_wrong_totals_are_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    violations = check_plan(
+        inst,
+        dataclasses.replace(
+            plan,
+            delivered=plan.delivered + 1,
+            duration=plan.duration - 1,
+            photo_value=100,
+        ),
+    )
+    assert _reported(violations, "rocks delivered")
+    assert _reported(violations, "duration")
+    assert _reported(violations, "photograph worth")
+
+
+def test_a_late_photograph_is_caught(planned: tuple[TaskInstance, TaskPlan]) -> None:
+    inst, plan = planned
+    martian = Martian("m1", (5.0, 5.0), (0.0, 0.0), 300)
+    with_martian = dataclasses.replace(inst, martians=(martian,))
+    second = plan.trips[1]
+    photo = PlanStop("m1", "photograph", (), second.departs, second.departs + 10, 0, 0)
+    bad = dataclasses.replace(
+        plan,
+        trips=(plan.trips[0], PlannedTrip(HOME, second.departs, (photo, *second.stops))),
+    )
+    assert _reported(check_plan(with_martian, bad), "not the first thing")
+
+
+def test_a_photograph_of_a_martian_not_there_is_caught() -> None:
+    # A martian standing still 10 m away: met 130 s after setting off (13 s a metre).
+    martian = Martian("m1", (10.0, 0.0), (0.0, 0.0), 300)
+    inst = dataclasses.replace(
+        parse_task_instance(INSTANCE, "fixed.toml", "fixed"), martians=(martian,)
+    )
+    plan = plan_tasks(inst)
+    assert check_plan(inst, plan) == []
+    # On the way to q1 and worth 300 s: the optimal plan photographs it first.
+    assert plan.next.action == "photograph"
+    early = _with_stop(plan, (0, 0), arrive=plan.next.arrive - 20)
+    assert _reported(check_plan(inst, early), "meeting point")
+    moved = dataclasses.replace(inst, martians=(dataclasses.replace(martian, velocity=(0.1, 0)),))
+    assert check_plan(moved, plan) != []
+
+
+def test_assert_valid_plan_raises_with_the_violations(
+    planned: tuple[TaskInstance, TaskPlan],
+) -> None:
+    inst, plan = planned
+    assert_valid_plan(inst, plan)
+    bad = dataclasses.replace(plan, delivered=0)
+    with pytest.raises(PlanViolation) as caught:
+        assert_valid_plan(inst, bad)
+    assert isinstance(caught.value, AssertionError)
+    assert caught.value.violations
+    assert "rocks delivered" in str(caught.value)
+
+
+# ------------------------------------------------------------------ the planner's interface
+
+
+def test_anytime_plans_improve_and_end_with_the_result() -> None:
+    inst = generate_task_instance(orders=8, seed=3)
+    seen: list[TaskPlan] = []
+    plan = plan_tasks(inst, on_plan=seen.append)
+    assert seen
+    for earlier, later in itertools.pairwise(seen):
+        assert later.cost < earlier.cost
+    for p in seen:
+        assert_valid_plan(inst, p)
+    assert seen[-1].trips == plan.trips
+    assert seen[-1].cost == plan.cost
+    # The last model is found before clingo proves it optimal, so only the result says so.
+    assert plan.optimal
+    assert [c for c, _ in plan.improvements] == [p.cost for p in seen]
+
+
+def test_plan_facts_parse_and_next_is_the_first_stop(
+    planned: tuple[TaskInstance, TaskPlan],
+) -> None:
+    _, plan = planned
+    assert plan.next == plan.trips[0].stops[0]
+    facts = plan.facts()
+    assert facts[0].startswith(f"(plan-next {plan.next.place} {plan.next.action} ")
+    db = FactBase()
+    for fact in facts:
+        assert db.assert_fact(fact) == 1
+    assert "(plan-optimal)" in facts
+
+
+# --------------------------------------------------------------------------------- errors
+
+
+def _error_line(tmp_path: Path, text: str) -> tuple[str | None, int | None, str]:
+    path = tmp_path / "broken.toml"
+    path.write_text(text)
+    with pytest.raises(InstanceError) as caught:
+        load_task_instance(path)
+    assert caught.value.file == str(path)
+    assert str(path) in str(caught.value)
+    return caught.value.file, caught.value.line, str(caught.value)
+
+
+def _line_of(text: str, needle: str) -> int:
+    return next(i for i, line in enumerate(text.splitlines(), 1) if needle in line)
+
+
+def test_a_toml_syntax_error_names_its_line(tmp_path: Path) -> None:
+    text = INSTANCE.replace('colour = "blue"', 'colour = "blue')
+    _, line, _ = _error_line(tmp_path, text)
+    assert line == _line_of(INSTANCE, 'colour = "blue"')
+
+
+def test_a_missing_key_names_its_table(tmp_path: Path) -> None:
+    text = INSTANCE.replace('colour = "blue"\n', "")
+    _, line, message = _error_line(tmp_path, text)
+    # The second [[quarry]] table is the one without a colour.
+    headers = [i + 1 for i, t in enumerate(text.splitlines()) if t == "[[quarry]]"]
+    assert line == headers[1]
+    assert "colour" in message
+
+
+def test_a_wrong_type_names_its_line(tmp_path: Path) -> None:
+    text = INSTANCE.replace("rocks = 3", 'rocks = "three"')
+    _, line, message = _error_line(tmp_path, text)
+    assert line == _line_of(text, 'rocks = "three"')
+    assert "rocks" in message
+
+
+def test_an_unknown_destination_names_its_line(tmp_path: Path) -> None:
+    text = INSTANCE.replace('destination = "s1"', 'destination = "s9"')
+    _, line, message = _error_line(tmp_path, text)
+    assert line == _line_of(text, 'destination = "s9"')
+    assert "s9" in message
+
+
+def test_an_encoding_syntax_error_names_its_file_and_line(tmp_path: Path) -> None:
+    path = tmp_path / "broken.lp"
+    path.write_text("% a broken encoding\n1 { first(T) : trip(T,first,_,_) } 1.\nfoo(X :- bar.\n")
+    inst = parse_task_instance(INSTANCE, "fixed.toml", "fixed")
+    with pytest.raises(PlannerError) as caught:
+        plan_tasks(inst, encoding=path)
+    assert caught.value.file == str(path)
+    assert caught.value.line == 3
+
+
+# ----------------------------------------------------------- regressions: rocks already aboard
+
+SAME_SITE = """\
+home = [0.0, 0.0]
+
+[robot]
+position = [20.0, 0.0]
+fuel = 3000
+fuel_capacity = 5000
+storage = 4
+
+[[quarry]]
+name = "q1"
+colour = "red"
+rocks = 5
+position = [0.0, 20.0]
+
+[[site]]
+name = "s1"
+position = [20.0, 10.0]
+
+[[site]]
+name = "s2"
+position = [-20.0, 10.0]
+
+[[order]]
+name = "o1"
+colour = "red"
+count = 1
+destination = "s1"
+
+[[order]]
+name = "o2"
+colour = "red"
+count = 1
+destination = "s1"
+
+[[order]]
+name = "o3"
+colour = "red"
+count = 1
+destination = "s2"
+
+[[aboard]]
+order = "o1"
+count = 1
+
+[[aboard]]
+order = "o2"
+count = 1
+"""
+
+
+def test_baseline_delivers_rocks_aboard_for_one_site() -> None:
+    # Two orders aboard bound for one site: the baseline once added the site's bit twice,
+    # which named another site, and kept the rocks aboard instead of delivering them.
+    inst = parse_task_instance(SAME_SITE, "same_site.toml", "same_site")
+    plan = plan_tasks(inst)
+    base = plan_by_orderings(inst).plan
+    assert base is not None
+    assert_valid_plan(inst, plan)
+    assert_valid_plan(inst, base)
+    assert plan.delivered == base.delivered == 3
+    assert not base.kept
+
+
+GO_HOME = """\
+home = [0.0, 0.0]
+
+[robot]
+position = [20.0, 0.0]
+fuel = 300
+fuel_capacity = 5000
+storage = 2
+
+[[quarry]]
+name = "q1"
+colour = "red"
+rocks = 5
+position = [0.0, 10.0]
+
+[[site]]
+name = "s1"
+position = [20.0, 20.0]
+
+[[order]]
+name = "o1"
+colour = "red"
+count = 1
+destination = "s1"
+
+[[order]]
+name = "o2"
+colour = "red"
+count = 1
+destination = "home"
+
+[[order]]
+name = "o3"
+colour = "red"
+count = 1
+destination = "home"
+
+[[aboard]]
+order = "o1"
+count = 1
+
+[[aboard]]
+order = "o2"
+count = 1
+"""
+
+
+def test_going_home_first_unloads_the_rocks_for_home() -> None:
+    # Fuel enough only to go home: the rock aboard for home is unloaded there and only the one
+    # for s1 stays aboard, so the next trip has room for o3. (The planner once kept both aboard
+    # and so delivered nothing; the baseline delivered at s1 with fuel it did not have.)
+    inst = parse_task_instance(GO_HOME, "go_home.toml", "go_home")
+    plan = plan_tasks(inst)
+    base = plan_by_orderings(inst).plan
+    assert base is not None
+    assert_valid_plan(inst, plan)
+    assert_valid_plan(inst, base)
+    assert plan.trips[0].stops == (plan.trips[0].stops[0],)
+    assert plan.trips[0].stops[0].rocks == (("o2", 1),)
+    assert plan.kept == ("o1",)
+    assert plan.delivered == base.delivered == 2
