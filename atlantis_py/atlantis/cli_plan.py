@@ -13,19 +13,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from atlantis.cli import _positive
+
 __all__ = ["add_plan_commands"]
 
 EXIT_OK, EXIT_FAILED = 0, 1
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
 
 
 def _count(text: str) -> int:
