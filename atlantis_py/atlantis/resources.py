@@ -1,8 +1,9 @@
-"""Where the data ATLANTIS ships lives: robots/, sim/worlds/ and schemas/.
+"""Where the data ATLANTIS ships lives: robots/, sim/worlds/, schemas/ and planners/asp/.
 
-They are found, in order, under ``$ATLANTIS_DATA``; in the checkout this package runs from (an
-editable install); or in the nearest folder at or above the working directory that holds both
-``robots/`` and ``sim/worlds/`` (a checkout that was installed with ``pip install .``).
+They are part of the package (``atlantis/data/``, which the checkout's top-level ``robots``,
+``sim``, ``schemas`` and ``planners`` point into), so an installed wheel runs a mission or a
+planner from any folder. ``$ATLANTIS_DATA`` names another folder of the same shape to use
+instead: a researcher's own robots and worlds.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 from atlantis.errors import AtlantisError
 
-_PACKAGE_CHECKOUT = Path(__file__).resolve().parent.parent.parent
+_PACKAGED = Path(__file__).resolve().parent / "data"
 
 
 def _holds_data(folder: Path) -> bool:
@@ -24,10 +25,7 @@ def find_data_root() -> Path | None:
     configured = os.environ.get("ATLANTIS_DATA")
     if configured:
         return Path(configured).resolve()
-    if _holds_data(_PACKAGE_CHECKOUT):
-        return _PACKAGE_CHECKOUT
-    here = Path.cwd().resolve()
-    return next((p for p in (here, *here.parents) if _holds_data(p)), None)
+    return _PACKAGED if _holds_data(_PACKAGED) else None
 
 
 def data_root() -> Path:
@@ -35,7 +33,7 @@ def data_root() -> Path:
     root = find_data_root()
     if root is None:
         raise AtlantisError(
-            "cannot find ATLANTIS's robots/ and sim/worlds/: run from a checkout of the project "
-            "or set ATLANTIS_DATA to the folder that holds them"
+            f"cannot find ATLANTIS's robots/ and sim/worlds/ in {_PACKAGED} (a broken "
+            "install?): reinstall the package, or set ATLANTIS_DATA to a folder that holds them"
         )
     return root

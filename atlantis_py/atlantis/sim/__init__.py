@@ -45,7 +45,7 @@ from atlantis.errors import RobotError, SimulationError, WorldError
 from atlantis.resources import find_data_root
 
 #: Where the worlds that ship with ATLANTIS live (see :mod:`atlantis.resources`).
-WORLDS = (find_data_root() or Path(__file__).resolve().parents[3]) / "sim" / "worlds"
+WORLDS = (find_data_root() or Path(__file__).resolve().parents[1] / "data") / "sim" / "worlds"
 
 __all__ = [
     "WORLDS",
