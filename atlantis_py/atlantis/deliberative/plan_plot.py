@@ -38,6 +38,10 @@ def plot_task_plan(instance: TaskInstance, plan: TaskPlan, path: Path) -> None:
     for m in instance.martians:
         ax.plot(*m.position, marker="$\\mu$", markersize=13, color="purple", linestyle="none")
         ax.annotate(m.name, m.position, textcoords="offset points", xytext=(8, -12))
+        if m.name in places:  # where it will be met, along its predicted straight path
+            (mx, my), (px, py) = m.position, places[m.name]
+            ax.plot([mx, px], [my, py], color="purple", linestyle=":")
+            ax.plot(px, py, marker="x", markersize=9, color="purple", linestyle="none")
     if places["start"] != instance.home:
         ax.plot(*places["start"], marker="*", markersize=15, color="black", linestyle="none")
     cmap = plt.get_cmap("tab10")
