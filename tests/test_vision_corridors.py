@@ -38,12 +38,6 @@ from atlantis.deliberative.vision import (
 ROOT = Path(__file__).resolve().parents[1]
 WORLD = ROOT / "tests" / "vision" / "two_boulders.toml"
 
-# Robbie as shipped has a gyro but no wheel odometry (its joint encoders are not simulated), so
-# the test gives it dead reckoning from its wheels: the simulator's odometry sensor.
-ODOMETRY = (
-    '\n[[sensor]]\nkind = "odometry"\n'
-    'interfaces = { x = "_odo_x", y = "_odo_y", heading = "_odo_heading" }\n'
-)
 # drive.alfa drives at a heading but leaves the camera head alone: a module aims it where the
 # test says (LOOK, rad), as a sequencer aiming the cameras would.
 HEAD = """
@@ -85,9 +79,7 @@ def true_boulders() -> list[tuple[float, float, float]]:
 @pytest.fixture(scope="module")
 def drive() -> DriveThrough:
     began = time.perf_counter()
-    robot = sim.robot_from_toml(
-        (ROOT / "robots" / "robbie" / "robot.toml").read_text() + ODOMETRY, "robbie+odometry"
-    )
+    robot = sim.load_robot(ROOT / "robots" / "robbie" / "robot.toml")  # odometry: its pose
     program = alfa.compile(
         (ROOT / "robots" / "robbie" / "alfa" / "drive.alfa").read_text() + HEAD, "drive+head"
     )
@@ -414,9 +406,7 @@ def test_boulder_facts_are_flat_and_round_trip() -> None:
 
 
 def test_a_robot_frame_source_grabs_a_frame_once_per_frame_cost() -> None:
-    robot = sim.robot_from_toml(
-        (ROOT / "robots" / "robbie" / "robot.toml").read_text() + ODOMETRY, "robbie+odometry"
-    )
+    robot = sim.load_robot(ROOT / "robots" / "robbie" / "robot.toml")  # odometry: its pose
     run = sim.Simulation(sim.load_world(WORLD), robot, None, seed=1)
     face = run.robot
     source = RobotFrameSource(

@@ -122,21 +122,22 @@ def run_mission(
     else:
         script = data
         script_name = str(mpath)
-    realtime = False
-    processes: ProcessBackend = ScriptedProcesses(
-        ScriptTable.from_mapping(script, "process", script_name)
-    )
-    if "deliberative" in data:
-        processes, realtime = _deliberative(data["deliberative"], db, processes, mpath)
-
     advance: Callable[[float], float]
     prims: PrimitiveBackend
     reporter: Callable[[float], str | None] | None = None
+    # What deliberative builders are given: the robot face (simulator only) and the clock.
+    face: Any = None
+    clock: Callable[[], float]
     if kind == "scripted":
         prims = ScriptedBackend(ScriptTable.from_mapping(script, "primitive", script_name))
+        scripted_now = [0.0]
 
         def advance(t: float) -> float:
+            scripted_now[0] = t
             return t
+
+        def clock() -> float:
+            return scripted_now[0]
     elif kind == "simulator":
         from atlantis import alfa, sim
 
@@ -159,6 +160,9 @@ def run_mission(
             run.advance(until=t)
             return float(face.time)
 
+        def clock() -> float:
+            return float(face.time)
+
         def reporter(t: float) -> str | None:
             try:
                 x, y = face.sensor("_odo_x"), face.sensor("_odo_y")
@@ -168,6 +172,13 @@ def run_mission(
             return f"#{{{robot.upper()} state: X:{x:5.2f}m Y:{y:5.2f}m Theta:{h:5.1f} degrees}}"
     else:
         raise MissionError(f"{mpath}: unknown backend {kind!r}; expected scripted or simulator")
+
+    realtime = False
+    processes: ProcessBackend = ScriptedProcesses(
+        ScriptTable.from_mapping(script, "process", script_name)
+    )
+    if "deliberative" in data:
+        processes, realtime = _deliberative(data["deliberative"], db, processes, mpath, face, clock)
 
     seq = Sequencer(library, db, prims, processes, state_reporter=reporter)
     tasks = data.get("task", [])
@@ -218,21 +229,53 @@ def _pacer() -> Callable[[float], None]:
 
 
 def _deliberative(
-    table: Any, facts: FactsLike, scripted: ProcessBackend, mpath: Path
+    table: Any,
+    facts: FactsLike,
+    scripted: ProcessBackend,
+    mpath: Path,
+    robot: Any,
+    clock: Callable[[], float],
 ) -> tuple[ProcessBackend, bool]:
     """The ``[deliberative]`` table: the layer for the processes it names, the script for the
-    rest; and whether it runs in real time."""
+    rest; and whether it runs in real time.
+
+    An entry names its ``factory``, or a ``builder`` given a
+    :class:`~atlantis.deliberative.builders.ProcessContext` (the robot face, None on the
+    scripted back end, and the clock) that returns the factory."""
+    from atlantis.deliberative.builders import BUILTIN_BUILDERS, ProcessContext
     from atlantis.deliberative.layer import DeliberativeLayer, ProcessSpec
 
     if not isinstance(table, dict):
         raise MissionError(f"{mpath}: [deliberative] must be a table")
+    mode = str(table.get("mode", "deterministic"))
     registry: dict[str, ProcessSpec] = {}
     for i, entry in enumerate(table.get("process", [])):
         where = f"{mpath}: [[deliberative.process]] #{i + 1}"
         try:
             pname = str(entry["name"])
             where += f" ({pname})"
-            factory = _factory(str(entry["factory"]), mpath.parent)
+            if ("factory" in entry) == ("builder" in entry):
+                raise MissionError("give one of factory and builder")
+            options = entry.get("options", {})
+            if not isinstance(options, dict):
+                raise MissionError("options must be a table")
+            if "factory" in entry:
+                if options:
+                    raise MissionError("options are for a builder")
+                factory = _factory(str(entry["factory"]), mpath.parent)
+            else:
+                spec = str(entry["builder"])
+                if ":" not in spec and spec not in BUILTIN_BUILDERS:
+                    known = ", ".join(sorted(BUILTIN_BUILDERS))
+                    raise MissionError(f"no built-in builder named {spec!r} ({known})")
+                builder = _factory(BUILTIN_BUILDERS.get(spec, spec), mpath.parent)
+                context = ProcessContext(robot, clock, mode, dict(options))
+                try:
+                    factory = builder(context)
+                except Exception as err:
+                    raise MissionError(f"builder {spec!r}: {type(err).__name__}: {err}") from err
+                if not callable(factory):
+                    raise MissionError(f"builder {spec!r} returned no factory")
             registry[pname] = ProcessSpec(
                 factory,
                 float(entry.get("seconds_per_unit", 0.01)),
@@ -246,7 +289,7 @@ def _deliberative(
         layer = DeliberativeLayer(
             registry,
             facts,
-            mode=str(table.get("mode", "deterministic")),
+            mode=mode,
             slice_units=int(table.get("slice_units", 1000)),
         )
     except (TypeError, ValueError) as err:
@@ -255,7 +298,8 @@ def _deliberative(
 
 
 def _factory(spec: str, base: Path) -> Any:
-    """``module:function`` (importable) or ``file.py:function`` (relative to the mission)."""
+    """``module:function`` (importable) or ``file.py:function`` (relative to the mission): a
+    factory or a builder."""
     module_name, sep, attr = spec.rpartition(":")
     if not sep or not module_name or not attr:
         raise MissionError(f"factory {spec!r} is not module:function or file.py:function")

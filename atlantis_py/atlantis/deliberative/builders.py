@@ -1,0 +1,159 @@
+"""Process builders: how a mission gives a deliberative process what it needs from the robot.
+
+A factory ``fn(args, facts, now)`` sees only the step's arguments, the fact database and the
+time; a process such as vision also needs the robot's frames and its own pose estimate. The
+mission runner holds the simulator's *robot face*, so it builds a :class:`ProcessContext` (the
+face, the simulated clock, the entry's options) and hands it to a *builder*,
+``builder(context) -> factory``. The layer itself never sees the face: only the factory a
+builder closes over it does, and the world face (ground truth) is never in the context.
+
+Built-in builders, by the names a mission's ``[[deliberative.process]] builder`` may give:
+``vision`` (:func:`vision_builder`), ``task-planner`` and ``corridor-planner``
+(:func:`task_planner_builder`, :func:`corridor_planner_builder`). See "Giving processes the
+robot face" in ``docs/deliberative.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from atlantis.deliberative.layer import Factory
+
+__all__ = [
+    "BUILTIN_BUILDERS",
+    "Builder",
+    "ProcessContext",
+    "RobotFaceLike",
+    "corridor_planner_builder",
+    "task_planner_builder",
+    "vision_builder",
+]
+
+
+class RobotFaceLike(Protocol):
+    """What a builder may use of the robot: the simulator's robot face (sensor values, frames,
+    the robot's clock), never the world face."""
+
+    @property
+    def time(self) -> float: ...
+
+    def sensor(self, interface: str) -> float: ...
+
+    def frame(self) -> tuple[Any, float] | None: ...
+
+
+@dataclass(frozen=True)
+class ProcessContext:
+    """What a builder is given: the robot face (None on the scripted back end, which has no
+    robot), the simulated clock, the layer's mode, and the entry's ``options`` table."""
+
+    robot: RobotFaceLike | None
+    clock: Callable[[], float]
+    mode: str = "deterministic"
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    def require_robot(self, process: str) -> RobotFaceLike:
+        """The robot face, or a ValueError saying that ``process`` needs the simulator."""
+        if self.robot is None:
+            raise ValueError(f"{process} needs the robot: run the mission on the simulator")
+        return self.robot
+
+
+Builder = Callable[[ProcessContext], Factory]
+"""``builder(context) -> factory``."""
+
+#: Built-in builders by name, as ``module:function`` so that a mission imports (numpy, clingo)
+#: only what it uses.
+BUILTIN_BUILDERS: dict[str, str] = {
+    "vision": "atlantis.deliberative.builders:vision_builder",
+    "task-planner": "atlantis.deliberative.builders:task_planner_builder",
+    "corridor-planner": "atlantis.deliberative.builders:corridor_planner_builder",
+}
+
+_POSE = ("_odo_x", "_odo_y", "_odo_heading")
+_MAPPER_OPTIONS = (
+    "cell",
+    "min_points",
+    "min_frames",
+    "min_range",
+    "max_range",
+    "noise",
+    "outlier",
+    "min_radius",
+    "max_radius",
+    "match",
+    "prefix",
+)
+
+
+def vision_builder(context: ProcessContext) -> Factory:
+    """The vision process on the robot's own stereo frames (``face.frame()``) and its own pose
+    estimate: the sensors named by option ``pose`` (default the odometry's ``_odo_x``,
+    ``_odo_y``, ``_odo_heading``).
+
+    Options: ``pose``, ``frame_units``, ``wait_units`` (see :func:`vision_process`) and the
+    :class:`BoulderMapper` parameters (``cell``, ``min_points``, ...). One mapper is shared by
+    every start of the process, since the robot keeps what it has seen. The frames are grabbed
+    from the process's thread, so the layer must be deterministic.
+    """
+    from atlantis.deliberative.vision import BoulderMapper, RobotFrameSource, vision_process
+
+    face = context.require_robot("the vision process")
+    if context.mode != "deterministic":
+        # RobotFrameSource calls the face from the worker thread in real time.
+        raise ValueError("the vision builder needs mode = deterministic")
+    opts = dict(context.options)
+    unknown = sorted(set(opts) - {"pose", "frame_units", "wait_units", *_MAPPER_OPTIONS})
+    if unknown:
+        raise ValueError(f"unknown vision options: {', '.join(unknown)}")
+    pose_names = opts.pop("pose", _POSE)
+    if not isinstance(pose_names, Sequence) or isinstance(pose_names, str) or len(pose_names) != 3:
+        raise ValueError("pose = [x, y, heading] sensor interfaces")
+    px, py, ph = (str(n) for n in pose_names)
+    for name in (px, py, ph):
+        try:
+            face.sensor(name)
+        except Exception as err:
+            # Said at start-up, not at the first frame: the robot has no such sensor.
+            raise ValueError(
+                f"the vision process reads the pose from sensor {name!r}, which the robot "
+                f"does not have (fit an odometry sensor): {err}"
+            ) from err
+    frame_units = int(opts.pop("frame_units", 1))
+    wait_units = int(opts.pop("wait_units", 1))
+    mapper = BoulderMapper(**opts)
+
+    def pose() -> tuple[float, float, float]:
+        return (face.sensor(px), face.sensor(py), face.sensor(ph))
+
+    return vision_process(
+        RobotFrameSource(face, pose),
+        mapper=mapper,
+        frame_units=frame_units,
+        wait_units=wait_units,
+    )
+
+
+def _no_options(context: ProcessContext, process: str) -> None:
+    if context.options:
+        raise ValueError(
+            f"the {process} takes no options, got {', '.join(sorted(context.options))}"
+        )
+
+
+def task_planner_builder(context: ProcessContext) -> Factory:
+    """The task planner (it reads everything from the fact database; the robot is not used)."""
+    from atlantis.deliberative.planner_processes import task_planner
+
+    _no_options(context, "task planner")
+    return task_planner
+
+
+def corridor_planner_builder(context: ProcessContext) -> Factory:
+    """The corridor planner (it reads everything from the fact database)."""
+    from atlantis.deliberative.planner_processes import corridor_planner
+
+    _no_options(context, "corridor planner")
+    return corridor_planner
