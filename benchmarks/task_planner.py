@@ -31,12 +31,12 @@ import time
 
 from atlantis.deliberative.baseline import plan_by_orderings
 from atlantis.deliberative.task_generator import generate_task_instance
+from atlantis.deliberative.task_instance import TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_tasks
 
 
-def time_asp(orders: int, seed: int, limit: float) -> tuple[float, float | None, TaskPlan]:
+def time_asp(instance: TaskInstance, limit: float) -> tuple[float, float | None, TaskPlan]:
     """Seconds to the first plan and to the proven optimum (None if not proven in ``limit``)."""
-    instance = generate_task_instance(orders=orders, seed=seed)
     first: list[float] = []
     began = time.perf_counter()
 
@@ -77,9 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     firsts: dict[int, list[float]] = {}
     for n in sizes:
         for seed in range(1, seeds + 1):
-            first, optimum, plan = time_asp(n, seed, args.limit)
-            firsts.setdefault(n, []).append(first)
             instance = generate_task_instance(orders=n, seed=seed)
+            first, optimum, plan = time_asp(instance, args.limit)
+            firsts.setdefault(n, []).append(first)
             starts = 1 + len(instance.martians)
             orderings = math.factorial(n) * starts
             expected = None if rate is None else orderings / rate

@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -159,12 +159,6 @@ class TaskInstance:
         if meet is None:
             return None
         return round(meet[0]), meet[1]
-
-    def with_orders(self, orders: Sequence[Order]) -> TaskInstance:
-        """The same situation with other orders (and nothing aboard for orders dropped)."""
-        names = {o.name for o in orders}
-        aboard = {k: v for k, v in self.aboard.items() if k in names}
-        return replace(self, orders=tuple(orders), aboard=aboard)
 
 
 def intercept(

@@ -33,7 +33,7 @@ from atlantis.deliberative.asp import (
 )
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 from atlantis.deliberative.trip_candidates import Part, Trip, TripSet, candidate_trips
-from atlantis.deliberative.trip_routes import FIRST
+from atlantis.deliberative.trip_routes import FIRST, leg_times
 
 __all__ = [
     "DEFAULT_ARGUMENTS",
@@ -250,9 +250,10 @@ def _stops(
     start: int,
     fuel: int,
     load: int,
+    travel: Callable[[str, str], int],
 ) -> PlannedTrip:
     """The stops of a trip carrying (part, quarry) pairs, with the planner's times, fuel and
-    load after each action."""
+    load after each action; ``travel`` gives the seconds between places (:func:`leg_times`)."""
     d = instance.durations
     collect: dict[str, dict[str, int]] = {}
     deliver: dict[str, dict[str, int]] = {}
@@ -278,7 +279,7 @@ def _stops(
             stops.append(PlanStop(place, "photograph", (), arrive, t, fuel - (t - start), load))
             here = place
             continue
-        arrive = t + _leg(instance, here, place)
+        arrive = t + travel(here, place)
         if place == HOME:
             rocks = tuple(sorted(deliver.get(HOME, {}).items()))
             load -= sum(n for _, n in rocks)
@@ -303,22 +304,6 @@ def _intercept_time(instance: TaskInstance, martian: str) -> int:
     meet = instance.meeting(martian)
     assert meet is not None
     return meet[0]
-
-
-def _leg(instance: TaskInstance, a: str, b: str) -> int:
-    """Travel seconds between places, a martian's name standing for where it is met."""
-    martians = {m.name: m for m in instance.martians}
-    if a not in martians and b not in martians:
-        return instance.travel_time(a, b)
-
-    def where(p: str) -> tuple[float, float]:
-        if p not in martians:
-            return instance.places[p]
-        meet = instance.meeting(p)
-        assert meet is not None
-        return meet[1]
-
-    return instance.seconds_between(where(a), where(b))
 
 
 def decode(problem: TaskProblem, symbols: Sequence[clingo.Symbol]) -> TaskPlan:
@@ -350,13 +335,15 @@ def plan_from_trips(
     kept = _keeps_aboard(instance, trips[0][0])
     kept_load = _kept_load(instance) if kept else 0
     planned: list[PlannedTrip] = []
+    travel = leg_times(instance)
     photo_value = trips[0][0].route.photo_value
     if len(trips) > 1 and not trips[0][1] and trips[0][0].route.duration == 0:
         trips = trips[1:]  # at home with a full tank: the first trip is the first home trip
     for i, (trip, parts) in enumerate(trips):
         start = planned[-1].stops[-1].depart if planned else 0
         fuel = instance.fuel if i == 0 else instance.fuel_capacity
-        planned.append(_stops(instance, trip, parts, start, fuel, aboard if i == 0 else kept_load))
+        load = aboard if i == 0 else kept_load
+        planned.append(_stops(instance, trip, parts, start, fuel, load, travel))
     delivered = sum(
         n
         for trip in planned

@@ -86,17 +86,10 @@ class Trip:
 
 @dataclass(frozen=True)
 class TripSet:
-    """The parts of an instance, their classes, and the trips worth choosing among."""
+    """The classes of an instance's parts and the trips worth choosing among."""
 
-    parts: tuple[Part, ...]
     classes: tuple[PartClass, ...]
     trips: tuple[Trip, ...]
-    routes: dict[tuple[str, frozenset[str], frozenset[str]], TripRoute]
-    binding: frozenset[str]  # colours whose stock may run short
-
-    def route(self, origin: str, quarries: frozenset[str], sites: frozenset[str]) -> TripRoute:
-        """The quickest route from origin over exactly these quarries and sites."""
-        return self.routes[(origin, quarries, sites)]
 
 
 def order_parts(instance: TaskInstance) -> list[Part]:
@@ -204,7 +197,7 @@ def candidate_trips(instance: TaskInstance) -> TripSet:
         if home_only is not None and home_only.fuel_needed <= instance.fuel:
             trips.append(Trip("first", (), home_only))
     kept = _undominated(trips, binding)
-    return TripSet(tuple(parts), tuple(classes), tuple(kept), routes, binding)
+    return TripSet(tuple(classes), tuple(kept))
 
 
 def _variant_key(trip: Trip, binding: frozenset[str]) -> tuple[object, ...]:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 
-__all__ = ["FIRST", "TripRoute", "at_home_full", "relevant_places", "trip_routes"]
+__all__ = ["FIRST", "TripRoute", "at_home_full", "leg_times", "relevant_places", "trip_routes"]
 
 FIRST = "start"
 """The origin of the first trip: the robot's position."""
@@ -72,20 +72,7 @@ def trip_routes(instance: TaskInstance) -> list[TripRoute]:
     intercept and from home, over every subset of the relevant quarries and sites."""
     quarries, sites = relevant_places(instance)
     d = instance.durations
-    places = instance.places
-    intercepts: dict[str, tuple[float, float]] = {}
-    for m in instance.martians:
-        meet = instance.meeting(m.name)
-        if meet is not None:
-            intercepts[m.name] = meet[1]
-
-    def travel(a: str, b: str) -> int:
-        if a in intercepts or b in intercepts:
-            pa = intercepts.get(a, places.get(a))
-            pb = intercepts.get(b, places.get(b))
-            assert pa is not None and pb is not None
-            return instance.seconds_between(pa, pb)
-        return instance.travel_time(a, b)
+    travel = leg_times(instance)
 
     # Orderings of every subset of sites, visited after the quarries (few sites: enumerate).
     site_orders: dict[frozenset[str], list[tuple[str, ...]]] = {}
@@ -116,7 +103,7 @@ def trip_routes(instance: TaskInstance) -> list[TripRoute]:
         for mask, entries in sorted(by_mask.items()):
             chosen = frozenset(quarries[i] for i in _bits(mask))
             for site_set, orderings in site_orders.items():
-                route = _best_route(entries, orderings, place, travel, instance, origin)
+                route = _best_route(entries, orderings, place, spent, travel, instance)
                 if route is None:
                     continue
                 stops, duration, fuel = route
@@ -126,6 +113,24 @@ def trip_routes(instance: TaskInstance) -> list[TripRoute]:
                     duration = 0  # already home with a full tank: the first trip is no trip
                 routes.append(TripRoute(origin, chosen, site_set, stops, duration, fuel, value))
     return routes
+
+
+def leg_times(instance: TaskInstance) -> Callable[[str, str], int]:
+    """Travel seconds between named places, a martian's name standing for where the robot meets
+    it (over unknown ground: the navigation layer has no estimate for a moving target)."""
+    places = instance.places
+    for m in instance.martians:
+        meet = instance.meeting(m.name)
+        if meet is not None:
+            places[m.name] = meet[1]
+    martians = {m.name for m in instance.martians}
+
+    def travel(a: str, b: str) -> int:
+        if a in martians or b in martians:
+            return instance.seconds_between(places[a], places[b])
+        return instance.travel_time(a, b)
+
+    return travel
 
 
 def at_home_full(instance: TaskInstance) -> bool:
@@ -142,9 +147,9 @@ def _best_route(
     entries: Iterable[tuple[int, tuple[str, ...]]],
     orderings: list[tuple[str, ...]],
     origin_place: str,
+    spent: int,
     travel: Callable[[str, str], int],
     instance: TaskInstance,
-    origin: str,
 ) -> tuple[tuple[str, ...], int, int] | None:
     """The quickest completion (sites, then home) over the quarry paths given."""
     d = instance.durations
@@ -162,24 +167,20 @@ def _best_route(
     if choice is None:
         return None
     total, stops = choice
-    return stops, total + d.refuel, _fuel_needed(stops, origin, origin_place, travel, instance)
+    return stops, total + d.refuel, _fuel_needed(stops, spent, origin_place, travel, instance)
 
 
 def _fuel_needed(
     stops: tuple[str, ...],
-    origin: str,
+    spent: int,
     origin_place: str,
     travel: Callable[[str, str], int],
     instance: TaskInstance,
 ) -> int:
-    """Fuel at departure that leaves, after every action, enough to drive straight home."""
+    """Fuel at departure that leaves, after every action, enough to drive straight home;
+    ``spent`` is the time already taken at ``origin_place`` (meeting a martian)."""
     d = instance.durations
-    if origin not in (FIRST, HOME):
-        meet = _martian_spent(instance, origin)
-        elapsed = meet
-        need = elapsed + travel(origin_place, HOME)
-    else:
-        elapsed, need = 0, travel(origin_place, HOME)
+    elapsed, need = spent, spent + travel(origin_place, HOME)
     here = origin_place
     quarries = {q.name for q in instance.quarries}
     for s in stops:
@@ -191,12 +192,6 @@ def _fuel_needed(
         need = max(need, elapsed + travel(s, HOME))
         here = s
     return need
-
-
-def _martian_spent(instance: TaskInstance, name: str) -> int:
-    meet = instance.meeting(name)
-    assert meet is not None
-    return meet[0] + instance.durations.photograph
 
 
 def _bits(mask: int) -> list[int]:
