@@ -4,6 +4,7 @@
 //! | file | what |
 //! |---|---|
 //! | `world.rs` | world files (the ground truth a run starts from) |
+//! | `geometry.rs` | the plane geometry world files are checked with (polygons, obstacles) |
 //! | `robot.rs` | robot files (body, drive, sensors, their interfaces) |
 //! | `physics.rs` | the rapier2d scene built from a world and a robot; ray casts |
 //! | `drive.rs` | drive kinematics: synchro, differential, steered |
@@ -15,6 +16,7 @@
 
 pub mod drive;
 pub mod error;
+pub mod geometry;
 pub mod physics;
 pub mod robot;
 pub mod sensors;

@@ -1,6 +1,7 @@
 //! The rapier2d scene: static obstacles from a world, the robot's body, toys and martians; and the
 //! ray casts every range sensor is built on. Physics runs in f32; the rest of the simulator in f64.
 
+use crate::geometry::triangulate;
 use crate::robot::{Robot, Shape};
 use crate::world::{Point, World};
 use rapier2d::prelude::*;
@@ -86,26 +87,41 @@ fn is_convex(points: &[Point]) -> bool {
     turns.iter().all(|t| *t > 0.0) || turns.iter().all(|t| *t < 0.0)
 }
 
-fn polygon(points: &[Point]) -> Collider {
+fn polygon(points: &[Point]) -> Option<Collider> {
     let vertices: Vec<Vector> = points.iter().map(|p| v(*p)).collect();
-    // A convex outline is one shape; a concave one is split into convex parts (slower to build).
+    // A convex outline is one shape; a concave one is cut into triangles by ear clipping, which,
+    // unlike parry's voxel decomposition, cannot fail on a thin or finely detailed outline.
     let hull = is_convex(points)
         .then(|| ColliderBuilder::convex_hull(&vertices))
         .flatten();
-    let builder = hull.unwrap_or_else(|| {
-        let n = vertices.len() as u32;
-        let indices: Vec<[u32; 2]> = (0..n).map(|i| [i, (i + 1) % n]).collect();
-        ColliderBuilder::convex_decomposition(&vertices, &indices)
-    });
-    builder
-        .user_data(Tag::Obstacle as u128)
-        .friction(0.3)
-        .build()
+    let builder = match hull {
+        Some(builder) => builder,
+        None => {
+            let parts: Vec<(Pose, SharedShape)> = triangulate(points)
+                .into_iter()
+                .map(|[a, b, c]| {
+                    let shape = SharedShape::triangle(vertices[a], vertices[b], vertices[c]);
+                    (Pose::IDENTITY, shape)
+                })
+                .collect();
+            if parts.is_empty() {
+                return None;
+            }
+            ColliderBuilder::compound(parts)
+        }
+    };
+    Some(
+        builder
+            .user_data(Tag::Obstacle as u128)
+            .friction(0.3)
+            .build(),
+    )
 }
 
 impl Scene {
-    /// Builds the scene with the robot at `start` (x, y, heading).
-    pub fn new(world: &World, robot: &Robot, start: [f64; 3]) -> Scene {
+    /// Builds the scene with the robot at `start` (x, y, heading); `None` names a polygon that
+    /// gave no shape (a world that passed [`World::parse`] always gives one).
+    pub fn new(world: &World, robot: &Robot, start: [f64; 3]) -> Result<Scene, String> {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::ZERO;
         let ground = physics.insert_body(RigidBodyBuilder::fixed());
@@ -128,8 +144,10 @@ impl Scene {
         for d in world.doors.iter().filter(|d| !d.open) {
             add(&mut physics, slab(d.from, d.to, d.thickness));
         }
-        for p in &world.polygons {
-            add(&mut physics, polygon(&p.points));
+        for (i, p) in world.polygons.iter().enumerate() {
+            let collider = polygon(&p.points)
+                .ok_or_else(|| format!("polygon {} of the world has no area", i + 1))?;
+            add(&mut physics, collider);
         }
         for c in &world.circles {
             add(
@@ -190,7 +208,7 @@ impl Scene {
         // One step with no time passing fills the broad phase, so the first ray casts see everything.
         scene.physics.integration_parameters.dt = 0.0;
         scene.physics.step();
-        scene
+        Ok(scene)
     }
 
     /// Advances the physics by `dt` seconds.

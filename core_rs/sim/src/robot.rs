@@ -350,28 +350,211 @@ fn default_reach() -> f64 {
     0.06
 }
 
-/// The sensor tables with their keys' positions, read only to point an error at a field.
-#[derive(Deserialize)]
-struct RawSensors {
+/// A table with its keys' positions, read only to point an error at a field.
+type RawTable = BTreeMap<Spanned<String>, toml::Value>;
+
+/// The robot file's tables with their keys' positions.
+#[derive(Deserialize, Default)]
+struct RawRobot {
     #[serde(default)]
-    sensor: Vec<Spanned<BTreeMap<Spanned<String>, toml::Value>>>,
+    robot: Option<RawTable>,
+    #[serde(default)]
+    drive: Option<RawTable>,
+    #[serde(default)]
+    sensor: Vec<Spanned<RawTable>>,
+    #[serde(default)]
+    gripper: Option<RawTable>,
+}
+
+fn key_in(table: Option<&RawTable>, name: &str) -> Option<usize> {
+    table?
+        .keys()
+        .find(|k| k.get_ref() == name)
+        .map(|k| k.span().start)
 }
 
 /// Serde reports an unknown field of a tagged sensor table at the whole table; find the key.
-fn unknown_sensor_field(text: &str, e: &toml::de::Error) -> Option<usize> {
+fn unknown_sensor_field(raw: &RawRobot, e: &toml::de::Error) -> Option<usize> {
     let message = e.message();
     let name = message
         .split('`')
         .nth(1)
         .filter(|_| message.starts_with("unknown field"))?;
     let at = e.span()?.start;
-    let raw: RawSensors = toml::from_str(text).ok()?;
     raw.sensor
         .iter()
         .filter(|t| t.span().contains(&at))
-        .flat_map(|t| t.get_ref().keys())
-        .find(|k| k.get_ref() == name)
-        .map(|k| k.span().start)
+        .find_map(|t| key_in(Some(t.get_ref()), name))
+}
+
+/// What a number of a robot file must be.
+#[derive(Clone, Copy)]
+enum Rule {
+    /// Any finite number.
+    Finite,
+    /// Finite and at least 0.
+    NonNegative,
+    /// Finite and above 0.
+    Positive,
+    /// An angular width in degrees: above 0, at most 360.
+    Width,
+}
+
+impl Rule {
+    fn holds(self, v: f64) -> bool {
+        v.is_finite()
+            && match self {
+                Rule::Finite => true,
+                Rule::NonNegative => v >= 0.0,
+                Rule::Positive => v > 0.0,
+                Rule::Width => v > 0.0 && v <= 360.0,
+            }
+    }
+
+    fn expected(self) -> &'static str {
+        match self {
+            Rule::Finite => "a finite number",
+            Rule::NonNegative => "a finite number of at least 0",
+            Rule::Positive => "a positive finite number",
+            Rule::Width => "a width in degrees above 0 and at most 360",
+        }
+    }
+}
+
+impl Sensor {
+    /// Every number of the sensor with its field name and what it must be.
+    fn numbers(&self) -> Vec<(&'static str, f64, Rule)> {
+        use Rule::*;
+        use Sensor::*;
+        match *self {
+            Sonar {
+                x,
+                y,
+                angle_deg,
+                beam_width_deg,
+                min_range,
+                max_range,
+                resolution,
+                accurate_range,
+                error_growth,
+                period,
+                ..
+            } => vec![
+                ("x", x, Finite),
+                ("y", y, Finite),
+                ("angle_deg", angle_deg, Finite),
+                ("beam_width_deg", beam_width_deg, Width),
+                ("min_range", min_range, NonNegative),
+                ("max_range", max_range, Positive),
+                ("resolution", resolution, Positive),
+                ("accurate_range", accurate_range, Positive),
+                ("error_growth", error_growth, NonNegative),
+                ("period", period, Positive),
+            ],
+            Bump {
+                angle_deg,
+                width_deg,
+                ..
+            }
+            | Photocell {
+                angle_deg,
+                width_deg,
+                ..
+            } => vec![
+                ("angle_deg", angle_deg, Finite),
+                ("width_deg", width_deg, Width),
+            ],
+            Infrared {
+                x,
+                y,
+                angle_deg,
+                range,
+                ..
+            } => vec![
+                ("x", x, Finite),
+                ("y", y, Finite),
+                ("angle_deg", angle_deg, Finite),
+                ("range", range, Positive),
+            ],
+            Compass { noise_deg, .. } => vec![("noise_deg", noise_deg, NonNegative)],
+            DriveCurrent { gain, .. } => vec![("gain", gain, Positive)],
+            Gyro {
+                drift_deg_per_hour,
+                noise_deg,
+                ..
+            } => vec![
+                ("drift_deg_per_hour", drift_deg_per_hour, Finite),
+                ("noise_deg", noise_deg, NonNegative),
+            ],
+            Fuel {
+                burn_per_hour,
+                refuel_per_minute,
+                ..
+            } => vec![
+                ("burn_per_hour", burn_per_hour, NonNegative),
+                ("refuel_per_minute", refuel_per_minute, Positive),
+            ],
+            Stereo {
+                fov_deg,
+                pan_deg,
+                min_range,
+                max_range,
+                noise,
+                myopia,
+                phantoms,
+                frame_cost,
+                ..
+            } => vec![
+                ("fov_deg", fov_deg[0], Width),
+                ("fov_deg", fov_deg[1], Width),
+                ("pan_deg", pan_deg[0], Finite),
+                ("pan_deg", pan_deg[1], Finite),
+                ("min_range", min_range, NonNegative),
+                ("max_range", max_range, Positive),
+                ("noise", noise, NonNegative),
+                ("myopia", myopia, NonNegative),
+                ("phantoms", phantoms, NonNegative),
+                ("frame_cost", frame_cost, Positive),
+            ],
+            Scanner {
+                x,
+                y,
+                fov_deg,
+                max_range,
+                noise,
+                ..
+            } => vec![
+                ("x", x, Finite),
+                ("y", y, Finite),
+                ("fov_deg", fov_deg, Width),
+                ("max_range", max_range, Positive),
+                ("noise", noise, NonNegative),
+            ],
+            Odometry { .. }
+            | Tachometer { .. }
+            | Inclinometer { .. }
+            | Storage { .. }
+            | Grasp { .. }
+            | BreakBeam { .. } => vec![],
+        }
+    }
+
+    /// The sensor's (min_range, max_range), for the kinds that have both.
+    fn range(&self) -> Option<(f64, f64)> {
+        match *self {
+            Sensor::Sonar {
+                min_range,
+                max_range,
+                ..
+            }
+            | Sensor::Stereo {
+                min_range,
+                max_range,
+                ..
+            } => Some((min_range, max_range)),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Deserialize, Debug)]
@@ -382,7 +565,7 @@ struct RobotFile {
     #[serde(default)]
     sensor: Vec<Spanned<Sensor>>,
     #[serde(default)]
-    gripper: Option<Gripper>,
+    gripper: Option<Spanned<Gripper>>,
 }
 
 /// A robot description.
@@ -407,25 +590,53 @@ pub struct Robot {
 impl Robot {
     /// Parses a robot file's text; `filename` is shown in errors.
     pub fn parse(text: &str, filename: &str) -> Result<Robot, SimError> {
+        // The same text read loosely, only to find the line of a field an error is about.
+        let raw: RawRobot = toml::from_str(text).unwrap_or_default();
         let file: RobotFile = toml::from_str(text).map_err(|e| {
             let mut err = from_toml("robot", filename, text, &e);
-            if let Some(key_at) = unknown_sensor_field(text, &e) {
+            if let Some(key_at) = unknown_sensor_field(&raw, &e) {
                 err = SimError::at("robot", filename, text, key_at, e.message().trim());
             }
             err
         })?;
         let err = |offset: usize, msg: String| SimError::at("robot", filename, text, offset, msg);
         let r = &file.robot;
+        let header = raw.robot.as_ref();
+        let header_at = |key: &str| key_in(header, key).unwrap_or(0);
         let size_ok = match r.shape {
             Shape::Circle(radius) => radius > 0.0 && radius.is_finite(),
             Shape::Box([l, w]) => l > 0.0 && w > 0.0 && l.is_finite() && w.is_finite(),
         };
-        let valid = size_ok && r.mass > 0.0 && r.control_rate > 0.0 && r.control_rate <= 1000.0;
-        if !valid {
-            return Err(err(0, "the robot's shape must have positive sizes, its mass be positive and its control_rate lie in (0, 1000] cycles per second".into()));
+        if !size_ok {
+            return Err(err(
+                header_at("shape"),
+                format!(
+                    "the robot's shape must have positive finite sizes in m, found {:?}",
+                    r.shape
+                ),
+            ));
+        }
+        if !Rule::Positive.holds(r.mass) {
+            return Err(err(
+                header_at("mass"),
+                format!(
+                    "the robot's mass must be a positive finite number of kg, found {}",
+                    r.mass
+                ),
+            ));
+        }
+        if !(r.control_rate > 0.0 && r.control_rate <= 1000.0) {
+            return Err(err(
+                header_at("control_rate"),
+                format!(
+                    "the robot's control_rate must lie in (0, 1000] cycles per second, found {}",
+                    r.control_rate
+                ),
+            ));
         }
         let d = file.drive.get_ref();
         let at = file.drive.span().start;
+        let drive_at = |key: &str| key_in(raw.drive.as_ref(), key).unwrap_or(at);
         let needs = |have: bool, what: &str| -> Result<(), SimError> {
             if have {
                 Ok(())
@@ -451,13 +662,100 @@ impl Robot {
                 "`speed` (or `left` and `right`) and `steer` (or `curvature`)",
             )?,
         }
-        if !(d.max_speed > 0.0
-            && d.max_turn_rate > 0.0
-            && d.acceleration > 0.0
-            && d.track > 0.0
-            && d.wheelbase > 0.0)
-        {
-            return Err(err(at, "the drive's max_speed, max_turn_rate, acceleration, track and wheelbase must be positive".into()));
+        let mut drive_numbers = vec![
+            ("max_speed", d.max_speed, Rule::Positive, "m/s"),
+            ("max_turn_rate", d.max_turn_rate, Rule::Positive, "rad/s"),
+            ("acceleration", d.acceleration, Rule::Positive, "m/s^2"),
+            ("track", d.track, Rule::Positive, "m"),
+            ("wheelbase", d.wheelbase, Rule::Positive, "m"),
+            (
+                "misalignment_deg_per_m",
+                d.misalignment_deg_per_m,
+                Rule::NonNegative,
+                "degrees per m",
+            ),
+        ];
+        if let Some(radius) = d.min_turn_radius {
+            drive_numbers.push(("min_turn_radius", radius, Rule::Positive, "m"));
+        }
+        for (field, value, rule, unit) in drive_numbers {
+            if !rule.holds(value) {
+                return Err(err(
+                    drive_at(field),
+                    format!(
+                        "the drive's {field} must be {} ({unit}), found {value}",
+                        rule.expected()
+                    ),
+                ));
+            }
+        }
+        if !(d.max_steer_deg > 0.0 && d.max_steer_deg < 90.0) {
+            return Err(err(
+                drive_at("max_steer_deg"),
+                format!(
+                    "the drive's max_steer_deg must lie in (0, 90) degrees, found {}",
+                    d.max_steer_deg
+                ),
+            ));
+        }
+        if let Some(g) = &file.gripper {
+            if !Rule::Positive.holds(g.get_ref().reach) {
+                return Err(err(
+                    key_in(raw.gripper.as_ref(), "reach").unwrap_or(g.span().start),
+                    format!(
+                        "the gripper's reach must be a positive finite number of m, found {}",
+                        g.get_ref().reach
+                    ),
+                ));
+            }
+        }
+        for (index, s) in file.sensor.iter().enumerate() {
+            let table = raw.sensor.get(index).map(Spanned::get_ref);
+            let field_at = |key: &str| key_in(table, key).unwrap_or(s.span().start);
+            let sensor = s.get_ref();
+            for (field, value, rule) in sensor.numbers() {
+                if !rule.holds(value) {
+                    return Err(err(
+                        field_at(field),
+                        format!(
+                            "a sensor's {field} must be {}, found {value}",
+                            rule.expected()
+                        ),
+                    ));
+                }
+            }
+            if let Some((lo, hi)) = sensor.range() {
+                if lo >= hi {
+                    return Err(err(
+                        field_at("min_range"),
+                        format!(
+                            "a sensor's min_range ({lo} m) must be below its max_range ({hi} m)"
+                        ),
+                    ));
+                }
+            }
+            if let Sensor::Stereo { pan_deg, .. } = sensor {
+                if pan_deg[0] > pan_deg[1] {
+                    return Err(err(
+                        field_at("pan_deg"),
+                        format!("a stereo head's pan_deg is [lowest, highest], found {pan_deg:?}"),
+                    ));
+                }
+            }
+            if let Sensor::Storage { capacity: 0, .. } = sensor {
+                return Err(err(
+                    field_at("capacity"),
+                    "a storage's capacity must be at least 1 rock".into(),
+                ));
+            }
+            if let Sensor::Sonar { pair, .. } = sensor {
+                if *pair > 5 {
+                    return Err(err(
+                        field_at("pair"),
+                        format!("a sonar's pair is 0 to 5, found {pair}"),
+                    ));
+                }
+            }
         }
         let mut seen = std::collections::HashSet::new();
         for s in &file.sensor {
@@ -470,17 +768,6 @@ impl Robot {
                 }
             }
             match s.get_ref() {
-                Sensor::Sonar {
-                    pair,
-                    period,
-                    beam_width_deg,
-                    ..
-                } if *pair > 5 || *period <= 0.0 || *beam_width_deg <= 0.0 => {
-                    return Err(err(
-                        s.span().start,
-                        "a sonar's pair is 0 to 5, its period and beam width positive".into(),
-                    ));
-                }
                 Sensor::Tachometer { wheel, .. } if wheel != "left" && wheel != "right" => {
                     return Err(err(
                         s.span().start,
@@ -521,7 +808,7 @@ impl Robot {
             control_rate: r.control_rate,
             drive: file.drive.into_inner(),
             sensors: file.sensor.into_iter().map(Spanned::into_inner).collect(),
-            gripper: file.gripper,
+            gripper: file.gripper.map(Spanned::into_inner),
         })
     }
 
@@ -611,5 +898,66 @@ interfaces = { x = "_x", y = "_y", heading = "_h" }
             .unwrap_err()
             .to_string()
             .contains("radar"));
+    }
+    #[test]
+    fn range_errors_name_the_field_line() {
+        let cases: &[(&str, &str, usize, &str)] = &[
+            (
+                "interface = \"_sonar_0\"",
+                "interface = \"_sonar_0\"\nmin_range = 7.0",
+                12,
+                "below its max_range",
+            ),
+            (
+                "interface = \"_sonar_0\"",
+                "interface = \"_sonar_0\"\nperiod = 0.0",
+                12,
+                "period",
+            ),
+            (
+                "interface = \"_sonar_0\"",
+                "interface = \"_sonar_0\"\nmax_range = nan",
+                12,
+                "max_range",
+            ),
+            (
+                "interface = \"_sonar_0\"",
+                "interface = \"_sonar_0\"\npair = 9",
+                12,
+                "pair",
+            ),
+            (
+                "shape = { circle = 0.15 }",
+                "shape = { circle = 0.15 }\nmass = -1.0",
+                5,
+                "mass",
+            ),
+            (
+                "shape = { circle = 0.15 }",
+                "shape = { circle = 0.15 }\ncontrol_rate = 0.0",
+                5,
+                "control_rate",
+            ),
+            (
+                "turn_rate = \"_turn\"",
+                "turn_rate = \"_turn\"\nmax_speed = inf",
+                9,
+                "max_speed",
+            ),
+        ];
+        for (from, to, line, needle) in cases {
+            let bad = TOTO.replace(from, to);
+            match Robot::parse(&bad, "toto.toml").unwrap_err() {
+                SimError::File {
+                    line: found,
+                    message,
+                    ..
+                } => {
+                    assert_eq!(found, *line, "{to}: {message}");
+                    assert!(message.contains(needle), "{to}: {message}");
+                }
+                e => panic!("{e:?}"),
+            }
+        }
     }
 }

@@ -201,14 +201,19 @@ impl Simulation {
     ) -> Result<Simulation, SimError> {
         let valid = options.physics_rate > 0.0
             && options.physics_rate <= 10_000.0
-            && options.log_period > 0.0;
+            && options.log_period > 0.0
+            && options.log_period.is_finite();
         if !valid {
             return Err(SimError::Binding {
                 message: "physics_rate must lie in (0, 10000] steps per second and log_period be positive".into(),
             });
         }
+        world
+            .check_start(options.start)
+            .map_err(|message| SimError::Binding { message })?;
         let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-        let scene = Scene::new(&world, &robot, options.start);
+        let scene = Scene::new(&world, &robot, options.start)
+            .map_err(|message| SimError::Binding { message })?;
         let mut models = Vec::new();
         let mut parts = Vec::new();
         let mut stereo = None;

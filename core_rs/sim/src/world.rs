@@ -1,6 +1,7 @@
 //! World files: the ground truth a simulation starts from (docs/sim.md, "World files").
 
 use crate::error::{from_toml, SimError};
+use crate::geometry::{in_polygon, polygon_defect, segment_distance, MAX_COORDINATE, MIN_FEATURE};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -257,6 +258,9 @@ pub struct World {
     pub landmarks: Vec<Landmark>,
 }
 
+/// The fastest a martian may move, m/s: faster ones would tunnel through the bounds in one step.
+const MAX_SPEED: f64 = 100.0;
+
 fn take<T>(v: Vec<Spanned<T>>) -> Vec<T> {
     v.into_iter().map(Spanned::into_inner).collect()
 }
@@ -266,7 +270,9 @@ fn finite(p: &[f64]) -> bool {
 }
 
 impl World {
-    /// Parses a world file's text; `filename` is shown in errors.
+    /// Parses a world file's text; `filename` is shown in errors. Everything the physics could
+    /// choke on (degenerate or self-crossing polygons, non-finite numbers, sizes below a
+    /// millimetre, a start inside an obstacle) is refused here, with the line of its entry.
     pub fn parse(text: &str, filename: &str) -> Result<World, SimError> {
         let file: WorldFile =
             toml::from_str(text).map_err(|e| from_toml("world", filename, text, &e))?;
@@ -274,16 +280,23 @@ impl World {
             SimError::at("world", filename, text, span.start, msg)
         };
         let b = *file.world.bounds.get_ref();
-        if !finite(&b) || b[2] <= b[0] || b[3] <= b[1] {
+        if !finite(&b) || b[2] <= b[0] || b[3] <= b[1] || b.iter().any(|v| v.abs() > MAX_COORDINATE)
+        {
             return Err(err(
                 file.world.bounds.span(),
-                format!("bounds must be [xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin, found {b:?}"),
+                format!("bounds must be [xmin, ymin, xmax, ymax] of finite metres within ±{MAX_COORDINATE} with xmax > xmin and ymax > ymin, found {b:?}"),
             ));
         }
         let inside = |p: &Point| p[0] >= b[0] && p[0] <= b[2] && p[1] >= b[1] && p[1] <= b[3];
         let check_point =
             |p: &Point, span: std::ops::Range<usize>, what: &str| -> Result<(), SimError> {
-                if !finite(p) || !inside(p) {
+                if !finite(p) {
+                    return Err(err(
+                        span,
+                        format!("{what} must be finite numbers, found {p:?}"),
+                    ));
+                }
+                if !inside(p) {
                     return Err(err(
                         span,
                         format!("{what} {p:?} lies outside the world's bounds {b:?}"),
@@ -291,63 +304,96 @@ impl World {
                 }
                 Ok(())
             };
-        let check_radius =
-            |r: f64, span: std::ops::Range<usize>, what: &str| -> Result<(), SimError> {
-                if !(r.is_finite() && r > 0.0) {
-                    return Err(err(
-                        span,
-                        format!("{what} must be a positive number of metres, found {r}"),
-                    ));
-                }
-                Ok(())
-            };
-        if let Some(st) = &file.world.start {
-            let [x, y, _] = *st.get_ref();
-            check_point(&[x, y], st.span(), "the start")?;
+        // Every positive quantity says its unit, so that seconds are not called metres.
+        let check_positive = |value: f64,
+                              least: f64,
+                              span: std::ops::Range<usize>,
+                              what: &str,
+                              unit: &str|
+         -> Result<(), SimError> {
+            if !(value.is_finite() && value >= least && value > 0.0) {
+                let floor = if least > 0.0 {
+                    format!(" of at least {least}")
+                } else {
+                    String::new()
+                };
+                return Err(err(
+                    span,
+                    format!(
+                        "{what} must be a positive finite number{floor} ({unit}), found {value}"
+                    ),
+                ));
+            }
+            Ok(())
+        };
+        let check_size = |value: f64, span: std::ops::Range<usize>, what: &str| {
+            check_positive(value, MIN_FEATURE, span, what, "m")
+        };
+        if let Some(nap) = &file.world.carpet_nap {
+            if !finite(nap) || nap.iter().any(|v| v.abs() >= 1.0) {
+                return Err(err(
+                    file.world.bounds.span(),
+                    format!("carpet_nap must be finite metres of drift per metre travelled, each below 1 in size, found {nap:?}"),
+                ));
+            }
         }
         for w in &file.wall {
-            check_point(&w.get_ref().from, w.span(), "the wall's start")?;
-            check_point(&w.get_ref().to, w.span(), "the wall's end")?;
-            check_radius(w.get_ref().thickness, w.span(), "a wall's thickness")?;
-            if w.get_ref().from == w.get_ref().to {
-                return Err(err(w.span(), "a wall needs two different ends".into()));
+            let wr = w.get_ref();
+            check_point(&wr.from, w.span(), "the wall's start")?;
+            check_point(&wr.to, w.span(), "the wall's end")?;
+            check_size(wr.thickness, w.span(), "a wall's thickness")?;
+            if (wr.to[0] - wr.from[0]).hypot(wr.to[1] - wr.from[1]) < MIN_FEATURE {
+                return Err(err(
+                    w.span(),
+                    format!("a wall needs two ends at least {MIN_FEATURE} m apart"),
+                ));
             }
         }
         for d in &file.door {
-            check_point(&d.get_ref().from, d.span(), "the door's jamb")?;
-            check_point(&d.get_ref().to, d.span(), "the door's jamb")?;
-            check_radius(d.get_ref().thickness, d.span(), "a door's thickness")?;
+            let dr = d.get_ref();
+            check_point(&dr.from, d.span(), "the door's jamb")?;
+            check_point(&dr.to, d.span(), "the door's jamb")?;
+            check_size(dr.thickness, d.span(), "a door's thickness")?;
+            if (dr.to[0] - dr.from[0]).hypot(dr.to[1] - dr.from[1]) < MIN_FEATURE {
+                return Err(err(
+                    d.span(),
+                    format!("a door needs two jambs at least {MIN_FEATURE} m apart"),
+                ));
+            }
         }
         for p in &file.polygon {
             let pts = &p.get_ref().points;
-            if pts.len() < 3 {
-                return Err(err(
-                    p.span(),
-                    format!("a polygon needs at least 3 points, found {}", pts.len()),
-                ));
-            }
             for q in pts {
                 check_point(q, p.span(), "a polygon's point")?;
+            }
+            if let Some(defect) = polygon_defect(pts) {
+                return Err(err(p.span(), defect));
             }
         }
         for c in &file.circle {
             check_point(&c.get_ref().center, c.span(), "a circle's centre")?;
-            check_radius(c.get_ref().radius, c.span(), "a circle's radius")?;
+            check_size(c.get_ref().radius, c.span(), "a circle's radius")?;
         }
         for r in &file.rock {
             check_point(&r.get_ref().center, r.span(), "a rock's centre")?;
-            check_radius(r.get_ref().radius, r.span(), "a rock's radius")?;
-            check_radius(r.get_ref().height, r.span(), "a rock's height")?;
+            check_size(r.get_ref().radius, r.span(), "a rock's radius")?;
+            check_size(r.get_ref().height, r.span(), "a rock's height")?;
         }
         if let Some(h) = &file.home_base {
             check_point(&h.get_ref().center, h.span(), "the home base's centre")?;
-            check_radius(h.get_ref().radius, h.span(), "the home base's radius")?;
+            check_size(h.get_ref().radius, h.span(), "the home base's radius")?;
         }
         for q in &file.quarry {
             let qr = q.get_ref();
             check_point(&qr.center, q.span(), "a quarry's centre")?;
-            check_radius(qr.radius, q.span(), "a quarry's radius")?;
-            check_radius(qr.mean_interval, q.span(), "a quarry's mean_interval")?;
+            check_size(qr.radius, q.span(), "a quarry's radius")?;
+            check_positive(
+                qr.mean_interval,
+                0.0,
+                q.span(),
+                "a quarry's mean_interval",
+                "s",
+            )?;
             if qr.colours.is_empty() {
                 return Err(err(
                     q.span(),
@@ -365,32 +411,55 @@ impl World {
             }
         }
         for m in &file.martian {
-            check_point(&m.get_ref().position, m.span(), "a martian's position")?;
-            check_radius(
-                m.get_ref().turn_interval,
+            let mr = m.get_ref();
+            check_point(&mr.position, m.span(), "a martian's position")?;
+            check_positive(
+                mr.turn_interval,
+                0.0,
                 m.span(),
                 "a martian's turn_interval",
+                "s",
             )?;
-            if !finite(&m.get_ref().velocity) {
-                return Err(err(m.span(), "a martian's velocity must be finite".into()));
+            if !finite(&mr.velocity) || mr.velocity[0].hypot(mr.velocity[1]) > MAX_SPEED {
+                return Err(err(
+                    m.span(),
+                    format!(
+                        "a martian's velocity must be finite, at most {MAX_SPEED} m/s, found {:?}",
+                        mr.velocity
+                    ),
+                ));
             }
         }
         if let Some(bc) = &file.beacon {
             check_point(&bc.get_ref().position, bc.span(), "the beacon")?;
-            check_radius(bc.get_ref().power, bc.span(), "the beacon's power")?;
+            check_positive(
+                bc.get_ref().power,
+                0.0,
+                bc.span(),
+                "the beacon's power",
+                "W",
+            )?;
         }
         for t in &file.toy {
             check_point(&t.get_ref().position, t.span(), "a toy")?;
-            check_radius(t.get_ref().radius, t.span(), "a toy's radius")?;
+            check_size(t.get_ref().radius, t.span(), "a toy's radius")?;
         }
         for a in &file.compass_anomaly {
             check_point(&a.get_ref().center, a.span(), "a compass anomaly's centre")?;
-            check_radius(a.get_ref().radius, a.span(), "a compass anomaly's radius")?;
+            check_size(a.get_ref().radius, a.span(), "a compass anomaly's radius")?;
+            let dev = a.get_ref().deviation_deg;
+            if !(dev.is_finite() && dev.abs() <= 180.0) {
+                return Err(err(
+                    a.span(),
+                    format!("a compass anomaly's deviation_deg must be finite degrees in [-180, 180], found {dev}"),
+                ));
+            }
         }
         for l in &file.landmark {
             check_point(&l.get_ref().position, l.span(), "a landmark")?;
         }
-        Ok(World {
+        let start_span = file.world.start.as_ref().map(|s| s.span());
+        let world = World {
             name: file.world.name,
             bounds: b,
             carpet_nap: file.world.carpet_nap.unwrap_or([0.0, 0.0]),
@@ -410,7 +479,57 @@ impl World {
             toys: take(file.toy),
             compass_anomalies: take(file.compass_anomaly),
             landmarks: take(file.landmark),
-        })
+        };
+        if let Some(st) = &start_span {
+            if let Err(message) = world.check_start(world.default_start()) {
+                return Err(err(st.clone(), message));
+            }
+        }
+        Ok(world)
+    }
+
+    /// Why a robot cannot start at `start` (x, y, heading in radians): a non-finite number, a
+    /// point outside the bounds or inside an obstacle (a wall, a closed door, a polygon, a circle).
+    pub fn check_start(&self, start: [f64; 3]) -> Result<(), String> {
+        if !finite(&start) {
+            return Err(format!("the start must be finite numbers, found {start:?}"));
+        }
+        let p = [start[0], start[1]];
+        let b = self.bounds;
+        if !(p[0] >= b[0] && p[0] <= b[2] && p[1] >= b[1] && p[1] <= b[3]) {
+            return Err(format!(
+                "the start {p:?} lies outside the world's bounds {b:?}"
+            ));
+        }
+        match self.obstacle_at(p) {
+            Some(what) => Err(format!("the start {p:?} lies inside {what}")),
+            None => Ok(()),
+        }
+    }
+
+    /// The obstacle covering a point, described for a message, if any.
+    pub fn obstacle_at(&self, p: Point) -> Option<String> {
+        for (i, w) in self.walls.iter().enumerate() {
+            if segment_distance(p, w.from, w.to) <= w.thickness / 2.0 {
+                return Some(format!("wall {} (from {:?} to {:?})", i + 1, w.from, w.to));
+            }
+        }
+        for d in self.doors.iter().filter(|d| !d.open) {
+            if segment_distance(p, d.from, d.to) <= d.thickness / 2.0 {
+                return Some(format!("the closed door \"{}\"", d.name));
+            }
+        }
+        for (i, poly) in self.polygons.iter().enumerate() {
+            if in_polygon(p, &poly.points) {
+                return Some(format!("polygon {}", i + 1));
+            }
+        }
+        for (i, c) in self.circles.iter().enumerate() {
+            if (p[0] - c.center[0]).hypot(p[1] - c.center[1]) <= c.radius {
+                return Some(format!("circle {} (centre {:?})", i + 1, c.center));
+            }
+        }
+        None
     }
 
     /// Whether a point lies inside the home base.
@@ -476,5 +595,91 @@ mod tests {
             }
             e => panic!("{e:?}"),
         }
+    }
+    /// A small world's text with `extra` appended at line 4.
+    fn world_with(extra: &str) -> String {
+        format!("[world]\nname = \"t\"\nbounds = [0.0, 0.0, 10.0, 5.0]\n{extra}")
+    }
+
+    #[test]
+    fn refusals_name_the_entry_line_and_say_what_was_expected() {
+        let cases: &[(&str, usize, &str)] = &[
+            ("[[polygon]]\npoints = [[1.0, 1.0], [2.0, 1.0], [3.0, 1.0]]\n", 4, "collinear"),
+            ("[[polygon]]\npoints = [[1.0, 1.0], [1.0, 1.0], [3.0, 2.0]]\n", 4, "repeated"),
+            ("[[polygon]]\npoints = [[1.0, 1.0], [1.000000000001, 1.0], [1.0, 1.000000000001]]\n", 4, "at least"),
+            ("[[polygon]]\npoints = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]\n", 4, "crosses itself"),
+            ("[[circle]]\ncenter = [1.0, 1.0]\nradius = nan\n", 4, "radius"),
+            ("[[circle]]\ncenter = [1.0, 1.0]\nradius = -1.0\n", 4, "positive"),
+            ("[[wall]]\nfrom = [1.0, 1.0]\nto = [2.0, 1.0]\nthickness = 0.0\n", 4, "thickness"),
+            ("[[door]]\nname = \"d\"\nfrom = [1.0, 1.0]\nto = [1.0, 1.0]\nopen = false\n", 4, "jambs"),
+            ("[[quarry]]\nname = \"q\"\ncenter = [1.0, 1.0]\ncolours = [\"blue\"]\nmean_interval = 0.0\n", 4, "(s)"),
+            ("[[martian]]\nposition = [1.0, 1.0]\nvelocity = [inf, 0.0]\n", 4, "velocity"),
+            ("[[martian]]\nposition = [1.0, 1.0]\nvelocity = [0.1, 0.0]\nturn_interval = -5.0\n", 4, "(s)"),
+            ("[[compass_anomaly]]\ncenter = [1.0, 1.0]\nradius = 1.0\ndeviation_deg = nan\n", 4, "deviation_deg"),
+            ("\n[[quarryx]]\nname = \"q\"\n", 5, "quarryx"),
+        ];
+        for (extra, line, needle) in cases {
+            match World::parse(&world_with(extra), "t.toml") {
+                Err(SimError::File {
+                    line: found,
+                    message,
+                    ..
+                }) => {
+                    assert_eq!(found, *line, "{extra}: {message}");
+                    assert!(message.contains(needle), "{extra}: {message}");
+                }
+                other => panic!("{extra}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_start_inside_an_obstacle_or_outside_is_refused_at_its_line() {
+        let inside = "[world]\nname = \"t\"\nbounds = [0.0, 0.0, 10.0, 5.0]\nstart = [5.0, 2.0, 0.0]\n[[circle]]\ncenter = [5.0, 2.0]\nradius = 0.5\n";
+        let e = World::parse(inside, "t.toml").unwrap_err();
+        assert!(
+            matches!(&e, SimError::File { line: 4, message, .. } if message.contains("circle 1")),
+            "{e}"
+        );
+        let outside =
+            "[world]\nname = \"t\"\nbounds = [0.0, 0.0, 10.0, 5.0]\nstart = [50.0, 2.0, 0.0]\n";
+        let e = World::parse(outside, "t.toml").unwrap_err();
+        assert!(
+            matches!(&e, SimError::File { line: 4, message, .. } if message.contains("outside")),
+            "{e}"
+        );
+        let wall = "[world]\nname = \"t\"\nbounds = [0.0, 0.0, 10.0, 5.0]\nstart = [1.5, 1.0, 0.0]\n[[wall]]\nfrom = [1.0, 1.0]\nto = [2.0, 1.0]\n";
+        assert!(World::parse(wall, "t.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("wall 1"));
+    }
+
+    #[test]
+    fn every_accepted_polygon_builds_a_scene() {
+        // A comb: concave, thin teeth, many corners; it must triangulate into a scene.
+        let mut points = vec![[1.0, 1.0]];
+        for k in 0..20 {
+            let x = 1.0 + 0.2 * f64::from(k);
+            points.push([x + 0.05, 1.0]);
+            points.push([x + 0.05, 3.0]);
+            points.push([x + 0.1, 3.0]);
+            points.push([x + 0.1, 1.0 + 0.001]);
+        }
+        points.push([5.5, 1.0]);
+        points.push([5.5, 0.5]);
+        points.push([1.0, 0.5]);
+        let list: Vec<String> = points
+            .iter()
+            .map(|p| format!("[{}, {}]", p[0], p[1]))
+            .collect();
+        let text = world_with(&format!("[[polygon]]\npoints = [{}]\n", list.join(", ")));
+        let world = World::parse(&text, "t.toml").unwrap();
+        let robot = crate::robot::Robot::parse(
+            "[robot]\nname = \"r\"\nshape = { circle = 0.1 }\n[drive]\nkind = \"synchro\"\nspeed = \"s\"\nturn_rate = \"t\"\n",
+            "r.toml",
+        )
+        .unwrap();
+        assert!(crate::physics::Scene::new(&world, &robot, [8.0, 4.0, 0.0]).is_ok());
     }
 }
