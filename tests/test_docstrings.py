@@ -10,6 +10,7 @@ import atlantis.deliberative.clingo_process
 import atlantis.deliberative.corridor_planner
 import atlantis.deliberative.process
 import atlantis.deliberative.task_planner
+import atlantis.resources
 import atlantis.sequencer
 import atlantis.sexp
 import atlantis.sim
@@ -20,6 +21,7 @@ MODULES = [
     atlantis.deliberative.corridor_planner,
     atlantis.deliberative.process,
     atlantis.deliberative.task_planner,
+    atlantis.resources,
     atlantis.sequencer,
     atlantis.sexp,
     atlantis.sim,

@@ -56,3 +56,67 @@ def test_a_planner_runs_from_any_folder(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert "(optimal)" in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("kind", "name", "relative"),
+    [
+        ("mission", "toto/follow_wall", "robots/toto/missions/follow_wall.toml"),
+        ("mission", "follow_wall", "robots/toto/missions/follow_wall.toml"),
+        ("mission", "toto/follow_wall.toml", "robots/toto/missions/follow_wall.toml"),
+        ("world", "office_floor", "sim/worlds/office_floor.toml"),
+        ("robot", "toto", "robots/toto/robot.toml"),
+        ("program", "toto/wander", "robots/toto/alfa/wander.alfa"),
+        ("program", "child_chaser", "examples/child_chaser.alfa"),
+        ("instance", "task_5_orders", "planners/asp/instances/task_5_orders.toml"),
+        ("encoding", "task", "planners/asp/task.lp"),
+        ("example", "child_chaser_trace", "examples/child_chaser_trace.csv"),
+        ("example", "child_chaser.alfa", "examples/child_chaser.alfa"),
+    ],
+)
+def test_shipped_names_resolve_from_any_folder(
+    kind: str, name: str, relative: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert resources.resolve(kind, name) == resources.data_root() / relative
+
+
+def test_a_program_is_looked_up_beside_its_robot_first(tmp_path: Path) -> None:
+    robot = tmp_path / "mybot"
+    (robot / "alfa").mkdir(parents=True)
+    (robot / "robot.toml").write_text("", encoding="utf-8")
+    mine = robot / "alfa" / "wander.alfa"
+    mine.write_text("", encoding="utf-8")
+    assert resources.resolve("robot", robot) == robot / "robot.toml"
+    assert resources.resolve("program", "wander", robot=robot / "robot.toml") == mine
+    shipped = resources.resolve("program", "wander", robot=resources.resolve("robot", "toto"))
+    assert shipped == resources.data_root() / "robots" / "toto" / "alfa" / "wander.alfa"
+
+
+def test_a_path_wins_over_a_shipped_name(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "office_floor").write_text("mine", encoding="utf-8")
+    assert resources.resolve("world", "office_floor") == Path("office_floor")
+
+
+def test_an_unknown_name_suggests_near_ones() -> None:
+    with pytest.raises(resources.NotFoundError, match="did you mean office_floor"):
+        resources.resolve("world", "ofice_floor")
+    with pytest.raises(resources.NotFoundError, match="atlantis data list mission"):
+        resources.resolve("mission", "toto/nothing_like_it")
+    with pytest.raises(AtlantisError, match="expected one of mission, world"):
+        resources.resolve("planet", "mars")
+
+
+def test_the_catalogue_lists_every_kind() -> None:
+    shipped = resources.catalogue()
+    assert list(shipped) == list(resources.KINDS)
+    assert ("toto/follow_wall", resources.resolve("mission", "toto/follow_wall")) in shipped[
+        "mission"
+    ]
+    for entries in shipped.values():
+        for name, path in entries:
+            assert path.is_file(), name
+    assert [n for n, _ in resources.catalogue("world")["world"]] == sorted(
+        n for n, _ in shipped["world"]
+    )
