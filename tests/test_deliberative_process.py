@@ -25,6 +25,7 @@ from atlantis.deliberative import (
     ProcessSpec,
 )
 from atlantis.facts import FactBase
+from atlantis.missions import run_mission
 from atlantis.sequencer import (
     MissionError,
     ScriptedBackend,
@@ -32,7 +33,6 @@ from atlantis.sequencer import (
     ScriptTable,
     Sequencer,
     parse,
-    run_mission,
     transcript,
 )
 from atlantis.sequencer.__main__ import main as mission_main

@@ -37,13 +37,13 @@ from atlantis.deliberative.planner_processes import (
 from atlantis.deliberative.task_generator import generate_task_instance
 from atlantis.deliberative.task_planner import parse_rocks, plan_tasks, rocks_term
 from atlantis.facts import FactBase
+from atlantis.missions import run_mission
 from atlantis.resources import data_root
 from atlantis.sequencer import (
     ScriptedBackend,
     ScriptTable,
     Sequencer,
     parse,
-    run_mission,
     transcript,
 )
 from atlantis.sequencer.__main__ import main as mission_main

@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import doctest
 import json
+import re
 from pathlib import Path
 
 import pytest
 from test_sequencer_fake import new_facts
 
 import atlantis.sequencer
-from atlantis.sequencer import MissionError, SchemaError, ScriptedBackend, run_mission
+from atlantis.missions import MissionError, run_mission
+from atlantis.sequencer import SchemaError, ScriptedBackend
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = ROOT / "robots" / "toto" / "missions"
@@ -67,18 +69,24 @@ def test_a_scripted_mission_with_a_separate_script(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("body", "words"),
     [
-        ('[mission]\nschemas = ["."]\n[[task]]\nname = "t"\n', "robot"),
-        ('[mission]\nrobot = "toto"\nschemas = ["."]\n', "no [[task]]"),
-        ('[mission]\nrobot = "toto"\nschemas = ["."]\n[[task]]\nname = "zz"\n', "zz"),
+        (
+            '[mission]\nschemas = ["."]\n[[task]]\nname = "t"\n',
+            "m.toml:1: [mission] robot: required",
+        ),
+        ('[mission]\nrobot = "toto"\nschemas = ["."]\n', "m.toml: [[task]]: required"),
+        (
+            '[mission]\nrobot = "toto"\nschemas = ["."]\n[[task]]\nname = "zz"\n',
+            "m.toml:5: [[task]] #1 name: 'zz' names no task schema",
+        ),
         (
             '[mission]\nrobot = "toto"\nschemas = ["."]\nbackend = "x"\n[[task]]\nname = "t"\n',
-            "unknown backend",
+            "m.toml:4: [mission] backend: expected 'scripted' or 'simulator', got 'x'",
         ),
-        ("[task\n", "m.toml"),
+        ("[task\n", "m.toml:1: not valid TOML"),
     ],
 )
 def test_mission_errors_say_what_is_wrong(tmp_path: Path, body: str, words: str) -> None:
-    with pytest.raises(MissionError, match=words.replace("[", r"\[")):
+    with pytest.raises(MissionError, match=re.escape(words)):
         run_mission(_mission(tmp_path, body), facts=new_facts())
 
 
@@ -93,21 +101,22 @@ def test_a_schema_error_in_a_mission_names_the_schema_file(tmp_path: Path) -> No
     assert info.value.filename.endswith("s.schema") and info.value.line == 2
 
 
-def test_the_command_line_runs_a_mission(
+def test_the_old_entry_point_runs_a_mission(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """``python -m atlantis.sequencer`` is kept for old scripts: it is ``atlantis mission run``."""
     from atlantis.sequencer.__main__ import main
 
     out = tmp_path / "events.jsonl"
-    assert main([str(MISSIONS / "door_jamb.toml"), "--no-cycles", "--jsonl", str(out)]) == 0
+    argv = [str(MISSIONS / "door_jamb.toml"), "--no-cycles", "--jsonl", str(out)]
+    assert main([*argv, "--out", str(tmp_path / "run")]) == 0
     text = capsys.readouterr().out
     assert "----Invoking primitive TOTO-GO-FORWARD...FAILED!" in text
     assert "Beginning cycle" not in text
     assert all(json.loads(line)["time"] >= 0.0 for line in out.read_text().splitlines())
+    assert (tmp_path / "run" / "transcript.txt").read_text() == text
     assert main([str(tmp_path / "missing.toml")]) == 1
-    with pytest.raises(SystemExit) as info:
-        main(["--backend", "nonsense", "x.toml"])
-    assert info.value.code == 2
+    assert main(["--backend", "nonsense", "x.toml"]) == 2
 
 
 def test_dead_reckoning_on_the_simulator_measures_odometry_from_initiation() -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from test_sequencer_fake import FakeFactBase, new_facts
 
-from atlantis.sequencer import run_mission
+from atlantis.missions import run_mission
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "robots" / "toto" / "missions" / "door_jamb.toml"

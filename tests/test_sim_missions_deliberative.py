@@ -21,8 +21,7 @@ from test_sequencer_fake import new_facts
 
 from atlantis.cli import main as atlantis_main
 from atlantis.deliberative.builders import ProcessContext
-from atlantis.sequencer import MissionError, run_mission
-from atlantis.sequencer.mission import MissionRun
+from atlantis.missions import MissionError, MissionRun, run_mission
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "robots" / "robbie" / "missions" / "look_and_plan.toml"
@@ -104,7 +103,10 @@ def test_two_runs_with_the_same_seed_are_byte_identical(look: tuple[MissionRun, 
     assert again.jsonl() == run.jsonl()
 
 
-def test_the_command_line_runs_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_command_line_runs_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # the run's folder goes to runs/ here
     out = tmp_path / "events.jsonl"
     assert atlantis_main(["mission", "run", str(MISSION), "--no-cycles", "--jsonl", str(out)]) == 0
     text = capsys.readouterr().out

@@ -33,8 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from atlantis.deliberative.process import Computation, Post, Progress, describe
-from atlantis.sequencer.backends import Outcome
-from atlantis.sequencer.model import Value, render_value
+from atlantis.vocabulary import Outcome, Value, render_value
 
 Factory = Callable[[tuple[Value, ...], Any, float], Computation]
 """``factory(args, facts, now)``: the computation of one invocation of a process."""

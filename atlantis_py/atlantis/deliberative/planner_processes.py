@@ -91,7 +91,7 @@ from atlantis.deliberative.task_instance import (
     TaskInstance,
 )
 from atlantis.deliberative.task_planner import DEFAULT_ARGUMENTS, decode, task_facts
-from atlantis.sequencer.model import Value
+from atlantis.vocabulary import Value
 
 __all__ = [
     "CORRIDOR_OUTPUT",

@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-from atlantis.sequencer.model import Value
+from atlantis.vocabulary import Value
 
 
 @dataclass(frozen=True)

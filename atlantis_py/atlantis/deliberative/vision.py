@@ -36,7 +36,7 @@ import numpy.typing as npt
 
 from atlantis.deliberative.corridors import Boulder
 from atlantis.deliberative.process import Found, GeneratorComputation
-from atlantis.sequencer.model import Value
+from atlantis.vocabulary import Value
 
 __all__ = [
     "BOULDER_PATTERN",

@@ -12,7 +12,8 @@ problem); cachable computations; a transcript as the thesis prints it and as JSO
 >>> sorted(lib.tasks), sorted(lib.primitives)
 (['hello'], ['beep'])
 
-The schema language, the mission files and the back ends are described in ``docs/sequencer.md``.
+The schema language and the back ends are described in ``docs/sequencer.md``; missions (which
+build a sequencer over a robot and run it) are the missions layer's, :mod:`atlantis.missions`.
 """
 
 from atlantis.sequencer import parse, transcript
@@ -25,7 +26,6 @@ from atlantis.sequencer.backends import (
     ScriptTable,
 )
 from atlantis.sequencer.errors import MissionError, SchemaError, SequencerError
-from atlantis.sequencer.mission import MissionRun, run_mission
 from atlantis.sequencer.model import Library, PrimitiveStatus, TaskStatus
 from atlantis.sequencer.taskbin import Event, Failure, Sequencer, Task
 
@@ -35,7 +35,6 @@ __all__ = [
     "Failure",
     "Library",
     "MissionError",
-    "MissionRun",
     "Outcome",
     "PrimitiveStatus",
     "RoutedProcesses",
@@ -48,6 +47,5 @@ __all__ = [
     "Task",
     "TaskStatus",
     "parse",
-    "run_mission",
     "transcript",
 ]

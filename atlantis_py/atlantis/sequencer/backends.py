@@ -17,25 +17,9 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from atlantis.sequencer.errors import MissionError
-from atlantis.sequencer.model import PrimitiveDef, Value, render_value
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """How an activity ended: success, or a named failure; facts it posts to the database.
-
-    A result that is not ``final`` (an anytime process's better plan so far) posts its facts and
-    leaves the activity running; ``succeeded`` and ``reason`` mean nothing then. ``time`` is when
-    the result came to be in simulated time, if the back end knows it (a deliberative result's
-    time follows from its work), for the transcript; facts are asserted at the poll's time.
-    """
-
-    succeeded: bool
-    reason: str = ""
-    asserts: tuple[str, ...] = ()
-    retracts: tuple[str, ...] = ()
-    final: bool = True
-    time: float | None = None
+from atlantis.sequencer.model import PrimitiveDef
+from atlantis.vocabulary import Outcome as Outcome
+from atlantis.vocabulary import Value, render_value
 
 
 class RobotLike(Protocol):
@@ -170,6 +154,15 @@ class ScriptTable:
 
     scripts: list[_Script] = field(default_factory=list)
     default: ScriptedOutcome | None = ScriptedOutcome(1.0, Outcome(True))
+
+    def add(
+        self, name: str, args: Sequence[Value] | None, outcomes: Sequence[ScriptedOutcome]
+    ) -> None:
+        """Script the invocations of ``name`` (with ``args``, or any when None)."""
+        if not outcomes:
+            raise MissionError(f"the script of {name} has no outcomes")
+        rendered = None if args is None else tuple(render_value(a) for a in args)
+        self.scripts.append(_Script(name, rendered, list(outcomes)))
 
     def next(self, name: str, args: Sequence[Value]) -> ScriptedOutcome:
         """The outcome of the next invocation of name with args."""

@@ -12,9 +12,9 @@ import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-#: A ground value: what a variable binds to and what a primitive takes as an argument.
-Value = int | float | str | bool
-#: A term in a step: a literal value or a variable (``Var``).
+# The shared vocabulary, re-exported: the sequencer's model has always offered these names.
+from atlantis.vocabulary import Value as Value
+from atlantis.vocabulary import render_value as render_value
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,7 @@ class Var:
     name: str
 
 
+#: A term in a step: a literal value or a variable (``Var``).
 Term = Value | Var
 
 
@@ -68,17 +69,6 @@ class Template:
             else:
                 out.append(p)
         return "".join(out)
-
-
-def render_value(value: Value) -> str:
-    """A value as the schema and query languages write it."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if value and all(c.isalnum() or c in "-_+*/<>=!.?" for c in value) and not value[0].isdigit():
-        return value
-    return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 class TaskStatus(enum.Enum):

@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from atlantis.sequencer.backends import Outcome, PrimitiveBackend, ProcessBackend
+from atlantis.sequencer.backends import PrimitiveBackend, ProcessBackend
 from atlantis.sequencer.errors import SchemaError, SequencerError
 from atlantis.sequencer.model import (
     AssertStep,
@@ -52,6 +52,7 @@ from atlantis.sequencer.model import (
     WaitStep,
     WhenStep,
 )
+from atlantis.vocabulary import Outcome
 
 log = logging.getLogger(__name__)
 log.addHandler(logging.NullHandler())

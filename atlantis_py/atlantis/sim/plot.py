@@ -26,7 +26,7 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle, Wedge
 
-__all__ = ["WorldSource", "load_world_table", "plot_run", "plot_world"]
+__all__ = ["WorldSource", "load_world_table", "plot_mission", "plot_run", "plot_world"]
 
 WorldSource = str | os.PathLike[str] | Mapping[str, Any]
 """A world file's path, its TOML text (anything containing ``[world]``), or the parsed table."""
@@ -40,6 +40,9 @@ HOME = "tab:blue"
 ANOMALY = "tab:purple"
 LANDMARK = "tab:red"
 PATH = "tab:orange"
+BELIEVED = "tab:blue"
+BELIEVED_BOULDER = "tab:red"
+GOAL = "gold"
 
 _COLOURS = {"white": "whitesmoke"}
 
@@ -107,6 +110,39 @@ def plot_run(world: WorldSource, poses: npt.ArrayLike, ax: Axes | None = None) -
             )
         t0, t1 = track[0, 0], track[-1, 0]
         ax.set_title(f"{ax.get_title()}  t = {t0:g} .. {t1:g} s".strip())
+    _legend(ax, legend)
+    return ax
+
+
+def plot_mission(
+    world: WorldSource,
+    poses: npt.ArrayLike,
+    believed: npt.ArrayLike | None = None,
+    boulders: Sequence[tuple[float, float, float]] = (),
+    goals: Sequence[tuple[str, float, float]] = (),
+    ax: Axes | None = None,
+) -> Axes:
+    """A mission's figure, drawn as the thesis draws its runs: the world (its true boulders
+    shaded), the true path, the path the robot believed it drove (``believed``, (n, 3) of t, x,
+    y: its odometry), the boulders it believed in ((x, y, radius) each, dashed red circles) and
+    its goals ((label, x, y) each, stars)."""
+    ax = plot_run(world, poses, ax)
+    legend = _legend_entries(ax)
+    if legend.get("path") is not None:
+        legend["true path"] = legend.pop("path")
+    if believed is not None:
+        track = np.asarray(believed, dtype=float)
+        if track.ndim == 2 and track.shape[1] >= 3 and len(track):
+            (line,) = ax.plot(track[:, 1], track[:, 2], color=BELIEVED, lw=1.2, ls="--", zorder=6)
+            legend["believed path (odometry)"] = line
+    for x, y, radius in boulders:
+        ring = Circle((x, y), radius, fill=False, ec=BELIEVED_BOULDER, lw=1.2, ls="--", zorder=8)
+        ax.add_patch(ring)
+        legend["boulders believed"] = ring
+    for label, x, y in goals:
+        (star,) = ax.plot([x], [y], marker="*", ms=13, color=GOAL, mec="black", zorder=9)
+        ax.annotate(label, (x, y), xytext=(4, 4), textcoords="offset points", fontsize="small")
+        legend["goals"] = star
     _legend(ax, legend)
     return ax
 

@@ -1,0 +1,339 @@
+"""Building the layers of a mission: the simulator (both faces), the primitive and process back
+ends, the deliberative layer, the fact database and the sequencer over them.
+
+This is the composition root's wiring: only here is a simulator built and handed, robot face
+only, to the deciding layers; the world face stays with :class:`Assembly` for metrics and
+figures (ARCHITECTURE.md, "Two faces of the simulator").
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from atlantis.errors import AtlantisError
+from atlantis.missions import names
+from atlantis.missions.errors import MissionError, MissionFileError
+from atlantis.missions.load import KeyLines, load_script_file, read_text
+from atlantis.missions.mission import Mission
+from atlantis.missions.spec import (
+    DefaultResult,
+    DeliberativeTable,
+    ScriptedResult,
+    ScriptEntry,
+    ScriptFile,
+)
+from atlantis.missions.timing import LayerTimes, TimedPrimitives, TimedProcesses
+from atlantis.sequencer import parse
+from atlantis.sequencer.backends import (
+    AlfaBackend,
+    PrimitiveBackend,
+    ProcessBackend,
+    RoutedProcesses,
+    ScriptedBackend,
+    ScriptedOutcome,
+    ScriptedProcesses,
+    ScriptTable,
+)
+from atlantis.sequencer.taskbin import FactsLike, Sequencer
+from atlantis.vocabulary import Outcome
+
+__all__ = ["Assembly", "assemble"]
+
+
+@dataclass
+class Assembly:
+    """A mission's layers, wired: the sequencer, how to advance the clock, and the simulator
+    (None on the scripted back end) whose world face only the missions layer reads."""
+
+    mission: Mission
+    sequencer: Sequencer
+    advance: Callable[[float], float]
+    clock: Callable[[], float]
+    first_cycle: float
+    processes: ProcessBackend
+    realtime: bool
+    simulation: Any = None
+    world_path: Path | None = None
+    times: LayerTimes = field(default_factory=LayerTimes)
+
+    def believed_pose(self) -> tuple[float, float] | None:
+        """Where the robot thinks it is (its odometry), or None when it has none."""
+        if self.simulation is None:
+            return None
+        face = self.simulation.robot
+        try:
+            return (float(face.sensor("_odo_x")), float(face.sensor("_odo_y")))
+        except Exception:
+            return None
+
+    def close(self) -> None:
+        """Stop the processes still thinking (they hold threads and solvers)."""
+        close = getattr(self.processes, "close", None)
+        if callable(close):
+            close()
+
+
+def _default_facts() -> FactsLike:
+    from atlantis.facts import FactBase
+
+    db: FactsLike = FactBase()
+    return db
+
+
+def _table(
+    entries: list[ScriptEntry], default: DefaultResult | None, use_default: bool
+) -> ScriptTable:
+    """The sequencer's script table from validated entries."""
+    table = ScriptTable()
+    for e in entries:
+        table.add(e.name, e.args, [_scripted(o) for o in e.outcomes])
+    if use_default and default is not None:
+        table.default = None if default.result == "none" else _scripted(default)
+    return table
+
+
+def _scripted(o: ScriptedResult) -> ScriptedOutcome:
+    ok = o.result != "failed"
+    reason = o.reason if o.reason is not None else ("" if ok else "failed")
+    return ScriptedOutcome(o.after, Outcome(ok, reason, tuple(o.asserts), tuple(o.retracts)))
+
+
+def assemble(
+    mission: Mission,
+    *,
+    facts: FactsLike | None = None,
+    times: LayerTimes | None = None,
+) -> Assembly:
+    """Build every layer of ``mission``; a :class:`MissionError` names what cannot be built."""
+    spec = mission.spec
+    m = spec.mission
+    times = times if times is not None else LayerTimes()
+    text = _text_of(mission)
+    lines = KeyLines.scan(text)
+    library = parse.load(names.schema_paths(m.schemas, m.robot, mission.base))
+    parse.check(library)
+    db = facts if facts is not None else _default_facts()
+    for i, fact in enumerate(m.facts):
+        try:
+            db.assert_fact(fact, time=0.0, lifetime=None)
+        except AtlantisError as err:
+            raise MissionFileError(
+                mission.source,
+                f"the fact database refuses {fact!r}: {err}",
+                line=lines.line(("mission", "facts")),
+                table="[mission]",
+                key=f"facts[{i}]",
+            ) from None
+    script: ScriptFile | Any = spec
+    if m.script is not None:
+        script = load_script_file(mission.base / m.script)
+    prims: PrimitiveBackend
+    advance: Callable[[float], float]
+    clock: Callable[[], float]
+    simulation: Any = None
+    world_path: Path | None = None
+    reporter: Callable[[float], str | None] | None = None
+    if m.backend == "scripted":
+        prims = ScriptedBackend(_table(script.primitive, script.default, True))
+        scripted_now = [0.0]
+
+        def advance(t: float) -> float:
+            scripted_now[0] = t
+            return t
+
+        def clock() -> float:
+            return scripted_now[0]
+
+        first = 0.0
+    else:
+        simulation, world_path = _simulation(mission)
+        face = simulation.robot
+        prims = AlfaBackend(face)
+
+        def advance(t: float) -> float:
+            simulation.advance(until=t)
+            return float(face.time)
+
+        def clock() -> float:
+            return float(face.time)
+
+        reporter = _state_reporter(face, m.robot)
+        # The first cycle comes after one period, so that the sensors have been read once
+        # before an initiator notes the channels' starting values.
+        first = m.cycle
+    processes: ProcessBackend = ScriptedProcesses(_table(script.process, script.default, True))
+    realtime = False
+    layer_processes = dict(mission.processes)
+    if spec.deliberative is not None or layer_processes:
+        processes, realtime = _deliberative(
+            spec.deliberative or DeliberativeTable(),
+            layer_processes,
+            db,
+            processes,
+            mission,
+            simulation.robot if simulation is not None else None,
+            clock,
+        )
+    timed_prims = TimedPrimitives(prims, times)
+    timed_processes = TimedProcesses(processes, times)
+    seq = Sequencer(library, db, timed_prims, timed_processes, state_reporter=reporter)
+    for i, task in enumerate(spec.task):
+        if task.name not in library.tasks:
+            known = ", ".join(sorted(library.tasks)) or "none"
+            raise MissionFileError(
+                mission.source,
+                f"{task.name!r} names no task schema (the schemas define {known})",
+                line=lines.line(("task", i, "name")),
+                table=f"[[task]] #{i + 1}",
+                key="name",
+            )
+        seq.add_task(task.name, list(task.args), task.priority)
+    return Assembly(
+        mission,
+        seq,
+        advance,
+        clock,
+        first,
+        timed_processes,
+        realtime,
+        simulation,
+        world_path,
+        times,
+    )
+
+
+def _text_of(mission: Mission) -> str:
+    """The mission file's text, for the lines of later errors ("" for a mission built in code)."""
+    if mission.source == "<python>":
+        return ""
+    try:
+        return read_text(Path(mission.source))
+    except MissionError:
+        return ""
+
+
+def _simulation(mission: Mission) -> tuple[Any, Path]:
+    """The simulator of a mission on the simulator back end, and its world file."""
+    from atlantis import alfa, sim
+
+    m = mission.spec.mission
+    assert m.world is not None and m.program is not None  # checked by the model
+    world_path = names.world_file(m.world, mission.base)
+    robot_path = names.robot_file(m.robot)
+    program_path = names.program_path(m.program, m.robot, mission.base)
+    try:
+        world = sim.load_world(world_path)
+        robot = sim.load_robot(robot_path)
+    except (OSError, UnicodeDecodeError) as err:
+        raise MissionError(f"{mission.source}: cannot read a file it names: {err}") from None
+    program = alfa.compile_file(str(program_path))
+    start = None if m.start is None else (m.start[0], m.start[1], m.start[2])
+    try:
+        simulation = sim.Simulation(world, robot, program, seed=m.seed, start=start)
+    except (ValueError, OverflowError) as err:
+        raise MissionError(
+            f"{mission.source}: [mission]: the simulator refuses it: {err}"
+        ) from None
+    return simulation, world_path
+
+
+def _state_reporter(face: Any, robot: str) -> Callable[[float], str | None]:
+    """The thesis's ``#{TOTO state: X:..m Y:..m Theta:.. degrees}`` line, from odometry."""
+
+    def reporter(t: float) -> str | None:
+        try:
+            x, y = face.sensor("_odo_x"), face.sensor("_odo_y")
+            h = math.degrees(face.sensor("_odo_heading")) % 360.0
+        except Exception:
+            return None
+        return f"#{{{robot.upper()} state: X:{x:5.2f}m Y:{y:5.2f}m Theta:{h:5.1f} degrees}}"
+
+    return reporter
+
+
+def _deliberative(
+    table: DeliberativeTable,
+    given: Mapping[str, Any],
+    facts: FactsLike,
+    scripted: ProcessBackend,
+    mission: Mission,
+    robot: Any,
+    clock: Callable[[], float],
+) -> tuple[ProcessBackend, bool]:
+    """The deliberative layer for the processes the table names (and those given in code), the
+    script for the rest; and whether it runs in real time.
+
+    An entry names its ``factory``, or a ``builder`` given a
+    :class:`~atlantis.deliberative.builders.ProcessContext` (the robot face, None on the
+    scripted back end, and the clock) that returns the factory."""
+    from atlantis.deliberative.builders import BUILTIN_BUILDERS, ProcessContext
+    from atlantis.deliberative.layer import DeliberativeLayer, ProcessSpec
+
+    registry: dict[str, ProcessSpec] = dict(given)
+    for i, entry in enumerate(table.process):
+        where = f"{mission.source}: [[deliberative.process]] #{i + 1} ({entry.name})"
+        try:
+            if entry.factory is not None:
+                factory = _factory(entry.factory, mission.base)
+            else:
+                assert entry.builder is not None  # one of the two, by the model
+                spec = entry.builder
+                if ":" not in spec and spec not in BUILTIN_BUILDERS:
+                    known = ", ".join(sorted(BUILTIN_BUILDERS))
+                    raise MissionError(f"no built-in builder named {spec!r} ({known})")
+                builder = _factory(BUILTIN_BUILDERS.get(spec, spec), mission.base)
+                context = ProcessContext(robot, clock, table.mode, dict(entry.options))
+                try:
+                    factory = builder(context)
+                except Exception as err:
+                    raise MissionError(f"builder {spec!r}: {type(err).__name__}: {err}") from err
+                if not callable(factory):
+                    raise MissionError(f"builder {spec!r} returned no factory")
+            registry[entry.name] = ProcessSpec(factory, entry.seconds_per_unit, entry.startup)
+        except MissionError as err:
+            raise MissionError(f"{where}: {err}") from err
+    layer = DeliberativeLayer(registry, facts, mode=table.mode, slice_units=table.slice_units)
+    return RoutedProcesses(dict.fromkeys(registry, layer), scripted), layer.mode == "realtime"
+
+
+def _factory(spec: str, base: Path) -> Any:
+    """``module:function`` (importable) or ``file.py:function`` (relative to the mission): a
+    factory or a builder."""
+    module_name, sep, attr = spec.rpartition(":")
+    if not sep or not module_name or not attr:
+        raise MissionError(f"factory {spec!r} is not module:function or file.py:function")
+    try:
+        if module_name.endswith(".py"):
+            path = (base / module_name).resolve()
+            # Named by its path and kept in sys.modules, as an import would be: dataclasses and
+            # pickling look a module up there, and two missions sharing a file share its state.
+            key = "_atlantis_process_" + "".join(c if c.isalnum() else "_" for c in str(path))
+            module = sys.modules.get(key)
+            if module is None:
+                mspec = importlib.util.spec_from_file_location(key, path)
+                if mspec is None or mspec.loader is None:
+                    raise MissionError(f"cannot load {path}")
+                module = importlib.util.module_from_spec(mspec)
+                sys.modules[key] = module
+                try:
+                    mspec.loader.exec_module(module)
+                except BaseException:
+                    del sys.modules[key]
+                    raise
+        else:
+            module = importlib.import_module(module_name)
+    except MissionError:
+        raise
+    except Exception as err:
+        raise MissionError(f"factory {spec!r}: {type(err).__name__}: {err}") from err
+    fn = getattr(module, attr, None)
+    if not callable(fn):
+        raise MissionError(f"factory {spec!r}: {module_name} has no function {attr}")
+    return fn

@@ -1,0 +1,193 @@
+"""What a run did, measured: the figures of ``metrics.json``.
+
+From the sequencer's events: tasks done and failed, every failure with the layer that detected
+it, planner calls with their latency (simulated, and wall seconds spent in their calls). From
+the world face (ground truth, which only this layer reads): the distance driven, collisions
+and whether a failure was reported soon after each, fuel outages, photographs. And the speed
+against real time. Every figure but the wall-clock ones is the same for the same seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from atlantis.missions.timing import layer_of_process
+
+if TYPE_CHECKING:
+    from atlantis.missions.run import MissionRun
+
+__all__ = ["DETECTION_WINDOW", "Collision", "FailureRecord", "Metrics", "PlannerCall", "measure"]
+
+#: A collision counts as detected when some layer reports a failure within this many simulated
+#: seconds after the contact began (the thesis's claim is that every failure is noticed).
+DETECTION_WINDOW = 5.0
+
+
+@dataclass(frozen=True)
+class FailureRecord:
+    """One failure: when, what failed (a primitive, process or task), why, and which layer
+    detected it (``control`` a monitor on ALFA channels, ``sequencer`` a timeout, a busy
+    resource or no method left, ``deliberative`` a process)."""
+
+    time: float
+    what: str
+    reason: str
+    layer: str
+
+
+@dataclass(frozen=True)
+class Collision:
+    """A contact between the robot and an obstacle (ground truth), and whether it was detected."""
+
+    time: float
+    x: float
+    y: float
+    detected: bool
+
+
+@dataclass(frozen=True)
+class PlannerCall:
+    """One run of a deliberative process: simulated latency and wall seconds in its calls."""
+
+    process: str
+    layer: str
+    started: float
+    latency: float
+    outcome: str
+    wall_seconds: float | None = None
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """The figures of a run (see the module's docstring); :meth:`as_json` is ``metrics.json``."""
+
+    mission: str
+    seed: int
+    stopped_by: str
+    succeeded: bool
+    simulated_seconds: float
+    cycles: int
+    distance_m: float | None
+    tasks_done: int
+    tasks_failed: int
+    failures: list[FailureRecord] = field(default_factory=list)
+    collisions: list[Collision] = field(default_factory=list)
+    fuel_outages: list[float] = field(default_factory=list)
+    photographs: int = 0
+    planner_calls: list[PlannerCall] = field(default_factory=list)
+    wall_seconds: float = 0.0
+    speed: float | None = None
+    layer_seconds: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def undetected_collisions(self) -> int:
+        """Collisions no layer reported a failure for within :data:`DETECTION_WINDOW`."""
+        return sum(not c.detected for c in self.collisions)
+
+    def as_json(self) -> dict[str, Any]:
+        """The metrics as a JSON-ready mapping."""
+        data = asdict(self)
+        data["undetected_collisions"] = self.undetected_collisions
+        return data
+
+
+def _layer(event: dict[str, Any]) -> str:
+    """Which layer detected a failure, from its event."""
+    if event["event"] == "process-end":
+        return layer_of_process(str(event["process"]))
+    reason = str(event.get("reason", ""))
+    if event["event"] == "primitive-end":
+        return "sequencer" if reason in ("timeout", "resource-busy", "busy") else "control"
+    return "sequencer"
+
+
+def measure(run: MissionRun) -> Metrics:
+    """The metrics of ``run`` (finished or not)."""
+    events = [e.as_json() for e in run.sequencer.events]
+    failures: list[FailureRecord] = []
+    done = failed = 0
+    starts: dict[int, dict[str, Any]] = {}
+    calls: list[PlannerCall] = []
+    photographs = 0
+    for e in events:
+        kind = e["event"]
+        if kind == "task-end" and e["depth"] == 0:
+            done += e["outcome"] == "completed"
+            failed += e["outcome"] == "failed"
+        if kind in ("primitive-end", "process-end") and e.get("outcome") == "failed":
+            what = f"{kind.split('-')[0]} {e.get('primitive') or e.get('process')}"
+            failures.append(FailureRecord(e["time"], what, str(e.get("reason", "")), _layer(e)))
+        if kind == "primitive-end" and e.get("outcome") == "completed":
+            photographs += "photograph" in str(e.get("primitive", ""))
+        if kind == "process-start":
+            starts[e["id"]] = e
+        if kind == "process-end":
+            begun = starts.pop(e["id"], None)
+            if begun is not None:
+                calls.append(
+                    PlannerCall(
+                        str(e["process"]),
+                        layer_of_process(str(e["process"])),
+                        begun["time"],
+                        round(e["time"] - begun["time"], 9),
+                        str(e["outcome"]),
+                    )
+                )
+    walls = _wall_seconds(run)
+    calls = [
+        PlannerCall(c.process, c.layer, c.started, c.latency, c.outcome, walls.get(i))
+        for i, c in enumerate(calls)
+    ]
+    simulated = float(run.sequencer.now)
+    distance, collisions, outages, shots = _ground_truth(run, failures)
+    wall = run.wall_seconds
+    return Metrics(
+        mission=run.name,
+        seed=run.mission.spec.mission.seed,
+        stopped_by=run.stopped_by or "running",
+        succeeded=run.succeeded,
+        simulated_seconds=simulated,
+        cycles=run.cycles,
+        distance_m=distance,
+        tasks_done=done,
+        tasks_failed=failed,
+        failures=failures,
+        collisions=collisions,
+        fuel_outages=outages,
+        photographs=photographs + shots,
+        planner_calls=calls,
+        wall_seconds=round(wall, 6),
+        speed=round(simulated / wall, 3) if wall > 0 else None,
+        layer_seconds=run.times.as_json(),
+    )
+
+
+def _wall_seconds(run: MissionRun) -> dict[int, float]:
+    """Wall seconds of each ended process, in the order they ended (as the calls are)."""
+    finished = getattr(run.assembly.processes, "finished", [])
+    return {i: round(s, 6) for i, (_, s) in enumerate(finished)}
+
+
+def _ground_truth(
+    run: MissionRun, failures: list[FailureRecord]
+) -> tuple[float | None, list[Collision], list[float], int]:
+    """Distance, collisions, fuel outages and photographs from the world face."""
+    simulation = run.assembly.simulation
+    if simulation is None:
+        return None, [], [], 0
+    world = simulation.world
+    poses = np.asarray(world.poses(), dtype=float)
+    distance = 0.0
+    if len(poses) > 1:
+        distance = float(np.sum(np.hypot(np.diff(poses[:, 1]), np.diff(poses[:, 2]))))
+    times = sorted(f.time for f in failures)
+    collisions = []
+    for t, x, y in world.contacts():
+        detected = any(t - 1e-9 <= ft <= t + DETECTION_WINDOW for ft in times)
+        collisions.append(Collision(float(t), float(x), float(y), detected))
+    outages = [float(e["time"]) for e in world.events() if e["kind"] == "fuel_out"]
+    shots = sum(1 for e in world.events() if "photo" in str(e["kind"]))
+    return round(distance, 6), collisions, outages, shots

@@ -1,0 +1,277 @@
+"""Sweeps: one mission over many seeds, each run in its own folder, one summary row a run.
+
+Two engines run the same job, :func:`run_one`: ``local``, a pool of processes on this machine,
+and ``dask``, a ``dask.distributed`` cluster (a ``LocalCluster`` when no scheduler address is
+given; install the ``sweep`` extra). A run that fails, raises or takes its worker down with it
+is a row with its error; the sweep goes on. ``summary.csv`` has a row a seed, in seed order.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import json
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from atlantis.missions.errors import MissionError
+
+__all__ = ["SweepRow", "format_table", "run_one", "sweep", "write_summary"]
+
+SUMMARY = "summary.csv"
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    """One run of a sweep: its seed, how it ended and its main figures (``error`` when it could
+    not be run or crashed; its folder holds what was done)."""
+
+    seed: int
+    succeeded: bool
+    stopped_by: str
+    simulated_seconds: float = 0.0
+    distance_m: float | None = None
+    tasks_done: int = 0
+    tasks_failed: int = 0
+    failures: int = 0
+    collisions: int = 0
+    undetected_collisions: int = 0
+    fuel_outages: int = 0
+    photographs: int = 0
+    wall_seconds: float = 0.0
+    folder: str = ""
+    error: str = ""
+
+
+def run_one(
+    mission: str, seed: int, folder: str, until: float | None = None, plot: bool = True
+) -> SweepRow:
+    """Run ``mission`` under ``seed`` into ``folder`` (its transcript, events, metrics and
+    figure, as ``atlantis mission run`` writes them); its row. Never raises for a bad run."""
+    from atlantis.errors import AtlantisError
+    from atlantis.missions.build import assemble
+    from atlantis.missions.mission import Mission
+    from atlantis.missions.record import EventSink, JsonLines, Transcript, open_for_writing
+    from atlantis.missions.run import MissionRun
+
+    out = Path(folder)
+    run: MissionRun | None = None
+    try:
+        m = Mission.from_file(mission).with_seed(seed)
+        assembly = assemble(m)
+        sinks: list[EventSink] = [
+            Transcript(open_for_writing(out / "transcript.txt")),
+            JsonLines(open_for_writing(out / "events.jsonl")),
+        ]
+        run = MissionRun(assembly, sinks, until)
+        run.run()
+        metrics = run.metrics()
+        with open_for_writing(out / "metrics.json") as stream:
+            json.dump(metrics.as_json(), stream, indent=2, sort_keys=True)
+            stream.write("\n")
+        if plot and run.assembly.simulation is not None:
+            run.figure().savefig(out / "run.png", dpi=90)
+    except (AtlantisError, Exception) as err:
+        stopped = run.stopped_by if run is not None and run.stopped_by else "error"
+        return SweepRow(seed, False, stopped, folder=str(out), error=_one_line(err))
+    return SweepRow(
+        seed,
+        run.succeeded,
+        run.stopped_by or "running",
+        metrics.simulated_seconds,
+        metrics.distance_m,
+        metrics.tasks_done,
+        metrics.tasks_failed,
+        len(metrics.failures),
+        len(metrics.collisions),
+        metrics.undetected_collisions,
+        len(metrics.fuel_outages),
+        metrics.photographs,
+        metrics.wall_seconds,
+        str(out),
+    )
+
+
+def _one_line(err: BaseException) -> str:
+    return " ".join(f"{type(err).__name__}: {err}".split())
+
+
+def sweep(
+    mission: str | Path,
+    seeds: Sequence[int],
+    out: Path,
+    *,
+    workers: int | None = None,
+    engine: str = "local",
+    scheduler: str | None = None,
+    until: float | None = None,
+    plot: bool = True,
+    progress: Callable[[SweepRow], object] | None = None,
+    processes: bool = True,
+) -> list[SweepRow]:
+    """Run ``mission`` once a seed into ``out/seed<N>``; the rows in seed order, also written
+    to ``out/summary.csv``. ``processes=False`` runs a Dask LocalCluster's workers as threads."""
+    from atlantis.missions.names import mission_path
+
+    source = str(mission_path(mission).resolve())
+    if not seeds:
+        raise MissionError("a sweep needs at least one seed")
+    jobs = [(source, s, str(out / f"seed{s}"), until, plot) for s in seeds]
+    n = workers or min(len(jobs), os.cpu_count() or 1)
+    if engine == "local":
+        rows = _local(jobs, n, progress)
+    elif engine == "dask":
+        rows = _dask(jobs, n, scheduler, progress, processes)
+    else:
+        raise MissionError(f"unknown sweep engine {engine!r}; expected local or dask")
+    rows.sort(key=lambda r: seeds.index(r.seed))
+    write_summary(out / SUMMARY, rows)
+    return rows
+
+
+Job = tuple[str, int, str, float | None, bool]
+
+
+def _local(
+    jobs: list[Job], workers: int, progress: Callable[[SweepRow], object] | None
+) -> list[SweepRow]:
+    """A process pool; a worker that dies loses only its run: the others are run again, and a
+    run that takes its worker down twice is a row with that error."""
+    rows: list[SweepRow] = []
+    pending = list(jobs)
+    broken: set[int] = set()
+    # Spawned workers start clean: no thread of this process (clingo's, a progress bar's)
+    # is copied half-way through what it was doing, as fork would.
+    context = multiprocessing.get_context("spawn")
+    while pending:
+        again: list[Job] = []
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = {pool.submit(run_one, *job): job for job in pending}
+            for future in concurrent.futures.as_completed(futures):
+                job = futures[future]
+                try:
+                    row = future.result()
+                except concurrent.futures.process.BrokenProcessPool as err:
+                    if job[1] in broken:
+                        row = SweepRow(
+                            job[1], False, "crashed", folder=job[2], error=_one_line(err)
+                        )
+                    else:
+                        broken.add(job[1])
+                        again.append(job)
+                        continue
+                except Exception as err:
+                    row = SweepRow(job[1], False, "crashed", folder=job[2], error=_one_line(err))
+                rows.append(row)
+                if progress is not None:
+                    progress(row)
+        # After a crash, run the others one at a time, so the culprit is the only one lost.
+        pending, workers = again, 1
+    return rows
+
+
+def _dask(
+    jobs: list[Job],
+    workers: int,
+    scheduler: str | None,
+    progress: Callable[[SweepRow], object] | None,
+    processes: bool,
+) -> list[SweepRow]:
+    """A Dask cluster: the scheduler's, or a LocalCluster of ``workers`` workers."""
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise MissionError(
+            "the dask engine needs dask.distributed: pip install 'atlantis-robotics[sweep]'"
+        ) from None
+    cluster: Any = None
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(  # type: ignore[no-untyped-call]
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=processes,
+                dashboard_address=None,
+            )
+            client = Client(cluster)  # type: ignore[no-untyped-call]
+        else:
+            client = Client(scheduler)  # type: ignore[no-untyped-call]
+    except (OSError, TimeoutError, ValueError) as err:
+        raise MissionError(f"cannot reach the Dask scheduler {scheduler}: {err}") from None
+    rows: list[SweepRow] = []
+    try:
+        futures = {client.submit(run_one, *job, pure=False): job for job in jobs}
+        for future in as_completed(list(futures)):  # type: ignore[no-untyped-call]
+            job = futures[future]
+            try:
+                row = future.result()
+            except Exception as err:
+                row = SweepRow(job[1], False, "crashed", folder=job[2], error=_one_line(err))
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+    finally:
+        client.close()  # type: ignore[no-untyped-call]
+        if cluster is not None:
+            cluster.close()
+    return rows
+
+
+def write_summary(path: Path, rows: Sequence[SweepRow]) -> None:
+    """``summary.csv``: a header, then a row a run."""
+    from atlantis.missions.record import open_for_writing
+
+    names = [f.name for f in fields(SweepRow)]
+    with open_for_writing(path) as stream:
+        writer = csv.DictWriter(stream, names, lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow(asdict(row))
+
+
+def format_table(rows: Sequence[SweepRow]) -> str:
+    """The summary as a plain text table, and a line of totals."""
+    headers = [
+        "seed",
+        "ok",
+        "stopped",
+        "sim s",
+        "dist m",
+        "done",
+        "failed",
+        "failures",
+        "collisions",
+        "undetected",
+        "fuel outs",
+        "wall s",
+        "error",
+    ]
+    body = [
+        [
+            str(r.seed),
+            "yes" if r.succeeded else "NO",
+            r.stopped_by,
+            f"{r.simulated_seconds:.1f}",
+            "-" if r.distance_m is None else f"{r.distance_m:.1f}",
+            str(r.tasks_done),
+            str(r.tasks_failed),
+            str(r.failures),
+            str(r.collisions),
+            str(r.undetected_collisions),
+            str(r.fuel_outages),
+            f"{r.wall_seconds:.2f}",
+            r.error[:60],
+        ]
+        for r in rows
+    ]
+    widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(headers)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(headers, widths, strict=True)).rstrip()]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(c.ljust(w) for c, w in zip(b, widths, strict=True)).rstrip() for b in body]
+    ok = sum(r.succeeded for r in rows)
+    lines.append(f"{ok} of {len(rows)} runs succeeded")
+    return "\n".join(lines) + "\n"
