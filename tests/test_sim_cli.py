@@ -265,7 +265,7 @@ def test_ctrl_c_writes_what_was_simulated(
         status = main(["sim", "run", *paths, "--until", "5", "--realtime", "--out", str(out)])
     finally:
         timer.cancel()
-    assert status == 1
+    assert status == 130  # as a shell reports a process ended by SIGINT
     last = trajectory(out)[-1][0]
     assert 0.3 < last < 4.0
     captured = capsys.readouterr()
@@ -276,9 +276,11 @@ def test_ctrl_c_writes_what_was_simulated(
 
 
 def one_error_line(text: str) -> str:
+    """The message of the one ``atlantis: error:`` line every failed command ends with."""
     lines = text.strip().splitlines()
     assert len(lines) == 1, text
-    return lines[0]
+    assert lines[0].startswith("atlantis: error: "), text
+    return lines[0].removeprefix("atlantis: error: ")
 
 
 def test_bad_world_names_file_and_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -325,8 +327,10 @@ def test_bad_program_names_file_and_line(
     program = FORWARD + "(define-module m\n  (drive nothing 1.0))\n"
     paths = files(tmp_path, program=program)
     assert main(["sim", "run", *paths, "--until", "1", "--out", str(tmp_path / "o")]) == 1
-    line = one_error_line(capsys.readouterr().err)
-    assert re.fullmatch(re.escape(paths[2]) + r":3:\d+: error\[\w+\]: .*nothing.*", line)
+    head, source, caret, last = capsys.readouterr().err.splitlines()
+    assert re.fullmatch(re.escape(paths[2]) + r":3:\d+: error\[\w+\]: .*nothing.*", head)
+    assert source.endswith("| " + program.splitlines()[2]) and caret.endswith("^")
+    assert last == f"atlantis: error: 1 error in {paths[2]}"
 
 
 def test_program_that_does_not_fit_the_robot(
@@ -336,7 +340,7 @@ def test_program_that_does_not_fit_the_robot(
     paths = files(tmp_path, program=program)
     assert main(["sim", "run", *paths, "--until", "1", "--out", str(tmp_path / "o")]) == 1
     line = one_error_line(capsys.readouterr().err)
-    assert line.startswith("atlantis: error: ") and '"_range"' in line
+    assert '"_range"' in line
 
 
 def test_actuator_the_robot_does_not_read_is_a_warning(
@@ -354,7 +358,7 @@ def test_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     world, _, program = files(tmp_path)
     missing = str(tmp_path / "nope.toml")
     assert main(["sim", "run", world, missing, program, "--until", "1"]) == 1
-    assert one_error_line(capsys.readouterr().err) == f"atlantis: error: {missing}: no such file"
+    assert one_error_line(capsys.readouterr().err) == f"{missing}: no such file"
 
 
 def test_start_outside_the_world(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

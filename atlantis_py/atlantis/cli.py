@@ -24,11 +24,16 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+from atlantis.errors import AlfaError, AtlantisError
+from atlantis.resources import resolve
+
 logger = logging.getLogger(__name__)
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+#: A run stopped by Ctrl-C, as shells report a process ended by SIGINT.
+EXIT_INTERRUPTED = 130
 
 DUMP_STAGES = ("read", "expand", "lower")
 
@@ -36,58 +41,11 @@ _TRUE = frozenset({"true", ":true", "#t", "t", "on", ":on", "yes"})
 _FALSE = frozenset({"false", ":false", "#f", "nil", "off", ":off", "no"})
 
 
-class JobFailed(Exception):
+class JobFailed(AtlantisError):
     """A job that cannot be done; the message says why, and the command exits with status 1."""
 
 
 # --------------------------------------------------------------------------- errors
-
-
-def _source_line(filename: str, line: int, sources: dict[str, str]) -> str | None:
-    """Line ``line`` (1-based) of ``filename``, read once and kept in ``sources``."""
-    if filename not in sources:
-        try:
-            sources[filename] = Path(filename).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError):
-            return None
-    lines = sources[filename].splitlines()
-    if 1 <= line <= len(lines):
-        return lines[line - 1]
-    return None
-
-
-def _field(diagnostic: Any, name: str) -> Any:
-    """A field of a diagnostic: an ``AlfaError`` attribute or a key of one of its dicts."""
-    if isinstance(diagnostic, dict):
-        return diagnostic.get(name)
-    return getattr(diagnostic, name, None)
-
-
-def _diagnostic_head(diagnostic: Any) -> str:
-    """``file:line:column: error[code]: message``, on one line."""
-    filename = str(_field(diagnostic, "filename") or "<unknown>")
-    line = int(_field(diagnostic, "line") or 0)
-    column = int(_field(diagnostic, "column") or 0)
-    code = _field(diagnostic, "code") or "error"
-    message = _field(diagnostic, "message") or str(diagnostic)
-    return f"{filename}:{line}:{column}: error[{code}]: {message}"
-
-
-def format_diagnostic(diagnostic: Any, sources: dict[str, str] | None = None) -> str:
-    """``file:line:column: error[code]: message``, then the source line with a caret under the
-    column (when the line can be found)."""
-    sources = {} if sources is None else sources
-    filename = str(_field(diagnostic, "filename") or "<unknown>")
-    line = int(_field(diagnostic, "line") or 0)
-    column = int(_field(diagnostic, "column") or 0)
-    head = _diagnostic_head(diagnostic)
-    text = _source_line(filename, line, sources) if line > 0 else None
-    if text is None:
-        return head
-    gutter = str(line)
-    # Tabs stay tabs under the caret, so that it lines up however the terminal shows them.
-    pad = "".join("\t" if ch == "\t" else " " for ch in text[: max(column - 1, 0)])
-    return f"{head}\n {gutter} | {text}\n {' ' * len(gutter)} | {pad}^"
 
 
 def _diagnostics(error: Exception) -> list[Any]:
@@ -98,22 +56,41 @@ def _diagnostics(error: Exception) -> list[Any]:
     return [error]
 
 
-def report_errors(error: Exception, source_name: str, source: str, stream: TextIO) -> None:
-    sources = {source_name: source}
-    for diagnostic in _diagnostics(error):
-        print(format_diagnostic(diagnostic, sources), file=stream)
-    count = len(_diagnostics(error))
-    print(f"atlantis: {count} error{'s' if count != 1 else ''} in {source_name}", file=stream)
+def _rendered(diagnostic: Any) -> str:
+    """A diagnostic as the Rust core renders it: the location, the code and the message, then
+    the source line with a caret (one renderer for the library and the command line)."""
+    if isinstance(diagnostic, dict):
+        return str(diagnostic.get("rendered") or diagnostic.get("message"))
+    return str(getattr(diagnostic, "rendered", None) or diagnostic)
+
+
+def error_lines(error: BaseException) -> list[str]:
+    """What the command line prints for an error: an ALFA compile error's diagnostics, each
+    rendered with its caret, then one ``atlantis: error: …`` line that every error ends with
+    (``file:line:column: message`` where the error has a location)."""
+    if isinstance(error, AlfaError):
+        diagnostics = _diagnostics(error)
+        count = len(diagnostics)
+        filename = getattr(error, "filename", None) or "the program"
+        return [
+            *(_rendered(d) for d in diagnostics),
+            f"atlantis: error: {count} error{'s' if count != 1 else ''} in {filename}",
+        ]
+    filename = getattr(error, "filename", None)
+    line = getattr(error, "line", None)
+    message = getattr(error, "message", None)
+    if filename and line and message:
+        column = getattr(error, "column", None) or 1
+        return [f"atlantis: error: {filename}:{line}:{column}: {message}"]
+    return [f"atlantis: error: {error}"]
 
 
 def _compile(path: Path) -> Any:
     """The compiled program of ``path``; raises the ``AlfaError`` of a failed compilation."""
     from atlantis import alfa
 
-    if not path.is_file():
-        raise JobFailed(f"{path}: no such file")
     logger.info("compiling %s", path)
-    return alfa.compile_file(str(path))
+    return _load(alfa.compile_file, path)
 
 
 # --------------------------------------------------------------------------- the report
@@ -216,7 +193,7 @@ def format_report(report: dict[str, Any], name: str) -> str:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    path = Path(args.file)
+    path = resolve("program", args.file)
     program = _compile(path)
     if args.dump:
         text = str(program.dump(args.dump))
@@ -231,7 +208,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_format(args: argparse.Namespace) -> int:
     from atlantis import alfa
 
-    path = Path(args.file)
+    path = resolve("program", args.file)
     source = _read(path)
     text = str(alfa.format(source))
     sys.stdout.write(text if text.endswith("\n") else text + "\n")
@@ -409,10 +386,10 @@ def write_outputs(stream: TextIO, times: Any, outputs: dict[str, Any], names: li
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    path = Path(args.file)
+    path = resolve("program", args.file)
     program = _compile(path)
     report = program.report()
-    sensors, times, missing = read_trace(Path(args.trace), report, args.dt)
+    sensors, times, missing = read_trace(resolve("example", args.trace), report, args.dt)
     for name in missing:
         logger.warning("sensor %s is not in the trace; it reads its default every cycle", name)
     actuators = _actuators(report)
@@ -529,19 +506,10 @@ def _simulate(run: Any, until: float, realtime: bool, progress: _Progress) -> bo
     return False
 
 
-def _location_error(error: Any) -> str:
-    """``file:line:column: message`` of a WorldError or RobotError."""
-    filename = getattr(error, "filename", None) or "<unknown>"
-    line = int(getattr(error, "line", 0) or 0)
-    column = int(getattr(error, "column", 0) or 0)
-    message = getattr(error, "message", None) or str(error)
-    return f"{filename}:{line}:{column}: {message}"
-
-
 def _load(loader: Any, path: Path) -> Any:
     """``loader(path)``, with an I/O error naming the file."""
     try:
-        return loader(path)
+        return loader(str(path))
     except (OSError, UnicodeDecodeError) as err:
         raise JobFailed(f"{path}: cannot read: {err}") from None
 
@@ -612,23 +580,14 @@ def _count(n: int, what: str) -> str:
 
 def cmd_sim_run(args: argparse.Namespace) -> int:
     from atlantis import alfa, sim
-    from atlantis.errors import AlfaError, RobotError, SimulationError, WorldError
+    from atlantis.errors import SimulationError
 
-    world_file, robot_file, program_file = Path(args.world), Path(args.robot), Path(args.program)
-    for path in (world_file, robot_file, program_file):
-        if not path.is_file():
-            raise JobFailed(f"{path}: no such file")
-    try:
-        world = _load(sim.load_world, world_file)
-        robot = _load(sim.load_robot, robot_file)
-        program = _load(alfa.compile_file, program_file)
-    except (WorldError, RobotError) as err:
-        print(_location_error(err), file=sys.stderr)
-        return EXIT_FAILED
-    except AlfaError as err:
-        for diagnostic in _diagnostics(err):
-            print(_diagnostic_head(diagnostic), file=sys.stderr)
-        return EXIT_FAILED
+    world_file = resolve("world", args.world)
+    robot_file = resolve("robot", args.robot)
+    program_file = resolve("program", args.program, robot=robot_file)
+    world = _load(sim.load_world, world_file)
+    robot = _load(sim.load_robot, robot_file)
+    program = _load(alfa.compile_file, program_file)
 
     if args.start is not None:
         x, y, heading_deg = args.start
@@ -711,8 +670,8 @@ def cmd_sim_run(args: argparse.Namespace) -> int:
     ]
     print("\n".join(lines))
     if interrupted:
-        print("atlantis: error: interrupted; the results so far are written", file=sys.stderr)
-        return EXIT_FAILED
+        print("atlantis: interrupted; the results so far are written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return EXIT_OK
 
 
@@ -769,6 +728,9 @@ def cmd_mission_run(args: argparse.Namespace) -> int:
     return run_mission_main(argv)
 
 
+PROGRAM_HELP = "the ALFA program (.alfa), or a shipped one's name (toto/wander, child_chaser)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="atlantis",
@@ -780,6 +742,9 @@ def build_parser() -> argparse.ArgumentParser:
             "planners (docs/planners.md)."
         ),
         epilog="Exit status: 0 ok, 1 the job failed, 2 usage error.",
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"atlantis {_version()}", help="print the version"
     )
     parser.add_argument(
         "-v", "--verbose", action="count", default=0, help="say more on stderr (-vv: debug)"
@@ -807,7 +772,7 @@ def build_parser() -> argparse.ArgumentParser:
             "exit with status 1."
         ),
     )
-    check.add_argument("file", metavar="FILE", help="the ALFA program (.alfa)")
+    check.add_argument("file", metavar="FILE", help=PROGRAM_HELP)
     shape = check.add_mutually_exclusive_group()
     shape.add_argument("--json", action="store_true", help="print the report as JSON")
     shape.add_argument(
@@ -833,9 +798,12 @@ def build_parser() -> argparse.ArgumentParser:
             "their default."
         ),
     )
-    run.add_argument("file", metavar="FILE", help="the ALFA program (.alfa)")
+    run.add_argument("file", metavar="FILE", help=PROGRAM_HELP)
     run.add_argument(
-        "--trace", required=True, metavar="CSV", help="the sensor readings, one row a cycle"
+        "--trace",
+        required=True,
+        metavar="CSV",
+        help="the sensor readings, one row a cycle (a path, or a shipped example's name)",
     )
     run.add_argument(
         "--dt",
@@ -851,7 +819,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="print a program in canonical form",
         description="Print FILE in canonical form (alfa.format).",
     )
-    fmt.add_argument("file", metavar="FILE", help="the ALFA program (.alfa)")
+    fmt.add_argument("file", metavar="FILE", help=PROGRAM_HELP)
     fmt.set_defaults(handler=cmd_format)
 
     simulator = commands.add_parser(
@@ -865,6 +833,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a robot under an ALFA program in a world",
         description=(
             "Load WORLD (sim/worlds/*.toml) and ROBOT (robots/*/robot.toml), compile PROGRAM, "
+            "each a path or a shipped name (`atlantis sim run office_floor toto wander`), "
             "and run the robot under it from simulated time 0 to --until. Write into --out: "
             f"{TRAJECTORY} (t,x,y,heading: the robot's true pose, heading in radians), {EVENTS} "
             f"(one JSON object per event: time, kind, detail, position) and {FIGURE} (the world "
@@ -878,9 +847,17 @@ def build_parser() -> argparse.ArgumentParser:
             "and writes what has been simulated so far (status 1)."
         ),
     )
-    sim_run.add_argument("world", metavar="WORLD", help="the world file (.toml)")
-    sim_run.add_argument("robot", metavar="ROBOT", help="the robot file (robot.toml)")
-    sim_run.add_argument("program", metavar="PROGRAM", help="the robot's ALFA program (.alfa)")
+    sim_run.add_argument(
+        "world", metavar="WORLD", help="the world file (.toml), or a shipped world's name"
+    )
+    sim_run.add_argument(
+        "robot", metavar="ROBOT", help="the robot file (robot.toml) or folder, or a robot's name"
+    )
+    sim_run.add_argument(
+        "program",
+        metavar="PROGRAM",
+        help="the ALFA program (.alfa), or the name of one in the robot's alfa/ folder",
+    )
     sim_run.add_argument(
         "--until",
         type=_positive,
@@ -969,10 +946,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     mission_run.set_defaults(handler=cmd_mission_run)
 
+    from atlantis.cli_data import add_data_commands
     from atlantis.cli_plan import add_plan_commands
 
     add_plan_commands(commands)
+    add_data_commands(commands)
     return parser
+
+
+def _version() -> str:
+    from atlantis import __version__
+
+    return str(__version__)
 
 
 class _StderrHandler(logging.Handler):
@@ -1005,27 +990,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as stop:  # --help (0) or a usage error (2)
         return int(stop.code) if isinstance(stop.code, int) else EXIT_USAGE
     _configure_logging(args.verbose, args.quiet)
-    from atlantis.errors import AlfaError
-
     try:
         status: int = args.handler(args)
         return status
-    except AlfaError as err:
-        name = str(args.file)
-        try:
-            source = Path(name).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError):
-            source = ""
-        report_errors(err, name, source, sys.stderr)
+    except AtlantisError as err:
+        print("\n".join(error_lines(err)), file=sys.stderr)
         return EXIT_FAILED
-    except JobFailed as err:
-        print(f"atlantis: error: {err}", file=sys.stderr)
-        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("atlantis: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # Whoever read our output stopped early (`| head`): end quietly, as Unix tools do, and
         # point stdout at /dev/null so the interpreter's final flush cannot fail again.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILED
+    except Exception as err:
+        # A bug of ours, not the user's mistake: say so in one line and keep the traceback for -vv.
+        logger.debug("internal error", exc_info=True)
+        print(
+            f"atlantis: error: internal error ({type(err).__name__}: {err}); this is a bug in "
+            "atlantis, please report it with the output of the same command run with -vv",
+            file=sys.stderr,
+        )
         return EXIT_FAILED
 
 

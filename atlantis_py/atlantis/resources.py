@@ -170,9 +170,9 @@ def resolve(kind: str, name: str | os.PathLike[str], *, robot: Path | None = Non
 
 
 def _not_found(kind: Kind, text: str, root: Path | None) -> str:
+    if root is None or Path(text).is_absolute():
+        return f"{text}: no such file"
     message = f"{text}: no such file, and no shipped {kind.name} of that name"
-    if root is None:
-        return message
     names = [n for n, _ in kind.entries(root)]
     near = difflib.get_close_matches(text.removesuffix(kind.suffix), names, n=3, cutoff=0.5)
     if near:

@@ -141,20 +141,33 @@ impl CompileError {
         &self.diagnostics[0]
     }
 
-    /// `file:line:column: error[code]: message` with a caret excerpt, for one diagnostic.
+    /// `file:line:column: error[code]: message`, then the source line in a numbered gutter and
+    /// a caret under the column. This is the one rendering of a diagnostic: the command line
+    /// prints it as it is.
     pub fn render(&self, d: &Diagnostic) -> String {
         let loc = self.sources.locate(d.span);
-        let line = self.sources.line_text(d.span);
-        let caret = " ".repeat(loc.column.saturating_sub(1));
-        format!(
-            "{}:{}:{}: error[{}]: {}\n    {}\n    {}^",
+        let head = format!(
+            "{}:{}:{}: error[{}]: {}",
             loc.filename,
             loc.line,
             loc.column,
             d.code.as_str(),
-            d.message,
-            line,
-            caret
+            d.message
+        );
+        let text = self.sources.line_text(d.span);
+        if text.is_empty() && loc.column <= 1 {
+            return head;
+        }
+        let gutter = loc.line.to_string();
+        // Tabs stay tabs under the caret, so that it lines up however a terminal shows them.
+        let pad: String = text
+            .chars()
+            .take(loc.column.saturating_sub(1))
+            .map(|c| if c == '\t' { '\t' } else { ' ' })
+            .collect();
+        format!(
+            "{head}\n {gutter} | {text}\n {} | {pad}^",
+            " ".repeat(gutter.len())
         )
     }
 }
@@ -176,3 +189,43 @@ impl fmt::Display for CompileError {
 }
 
 impl std::error::Error for CompileError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::{SourceMap, Span};
+
+    fn rendered(text: &str, start: usize) -> String {
+        let mut sources = SourceMap::default();
+        let file = sources.add("prog.alfa", text);
+        let d = Diagnostic::new(
+            ErrorCode::UnboundName,
+            Span::new(file, start, start + 1),
+            "no channel named `x`",
+        );
+        let e = CompileError {
+            diagnostics: vec![d],
+            sources,
+        };
+        e.render(e.primary())
+    }
+
+    #[test]
+    fn a_diagnostic_shows_its_line_in_a_gutter_with_a_caret() {
+        let text = "(define-channel y :average)\n(define-module m (drive x 1.0))\n";
+        let at = text.find("x 1.0").unwrap();
+        assert_eq!(
+            rendered(text, at),
+            "prog.alfa:2:25: error[unbound_name]: no channel named `x`\n \
+             2 | (define-module m (drive x 1.0))\n   \
+             |                         ^"
+        );
+    }
+
+    #[test]
+    fn tabs_stay_tabs_under_the_caret() {
+        let text = "\t(drive x 1.0)";
+        let out = rendered(text, text.find('x').unwrap());
+        assert!(out.ends_with(" 1 | \t(drive x 1.0)\n   | \t       ^"), "{out}");
+    }
+}
