@@ -226,6 +226,9 @@ mod tests {
     fn tabs_stay_tabs_under_the_caret() {
         let text = "\t(drive x 1.0)";
         let out = rendered(text, text.find('x').unwrap());
-        assert!(out.ends_with(" 1 | \t(drive x 1.0)\n   | \t       ^"), "{out}");
+        assert!(
+            out.ends_with(" 1 | \t(drive x 1.0)\n   | \t       ^"),
+            "{out}"
+        );
     }
 }
