@@ -15,7 +15,7 @@ import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from atlantis.errors import AtlantisError
 from atlantis.missions import names
@@ -41,10 +41,13 @@ from atlantis.sequencer.backends import (
     ScriptedProcesses,
     ScriptTable,
 )
+from atlantis.sequencer.errors import SequencerError
 from atlantis.sequencer.taskbin import FactsLike, Sequencer
 from atlantis.vocabulary import Outcome
 
 __all__ = ["Assembly", "assemble"]
+
+_T = TypeVar("_T")
 
 
 @dataclass
@@ -117,7 +120,22 @@ def assemble(
     times = times if times is not None else LayerTimes()
     text = _text_of(mission)
     lines = KeyLines.scan(text)
-    library = parse.load(names.schema_paths(m.schemas, m.robot, mission.base))
+    paths = _named(
+        mission,
+        lines,
+        "robot" if m.schemas is None else "schemas",
+        lambda: names.schema_paths(m.schemas, m.robot, mission.base),
+    )
+    try:
+        library = parse.load(paths)
+    except (OSError, UnicodeDecodeError) as err:
+        raise MissionFileError(
+            mission.source,
+            f"cannot read a schema file: {err}",
+            line=lines.line(("mission", "schemas")),
+            table="[mission]",
+            key="schemas",
+        ) from None
     parse.check(library)
     db = facts if facts is not None else _default_facts()
     for i, fact in enumerate(m.facts):
@@ -153,7 +171,7 @@ def assemble(
 
         first = 0.0
     else:
-        simulation, world_path = _simulation(mission)
+        simulation, world_path = _simulation(mission, lines)
         face = simulation.robot
         prims = AlfaBackend(face)
 
@@ -194,7 +212,15 @@ def assemble(
                 table=f"[[task]] #{i + 1}",
                 key="name",
             )
-        seq.add_task(task.name, list(task.args), task.priority)
+        try:
+            seq.add_task(task.name, list(task.args), task.priority)
+        except SequencerError as err:
+            raise MissionFileError(
+                mission.source,
+                str(err),
+                line=lines.tables.get(("task", i), 0),
+                table=f"[[task]] #{i + 1} ({task.name})",
+            ) from None
     return Assembly(
         mission,
         seq,
@@ -219,15 +245,30 @@ def _text_of(mission: Mission) -> str:
         return ""
 
 
-def _simulation(mission: Mission) -> tuple[Any, Path]:
+def _named(mission: Mission, lines: KeyLines, key: str, find: Callable[[], _T]) -> _T:
+    """What ``[mission] key`` names, or a MissionFileError at that key's line."""
+    try:
+        return find()
+    except MissionFileError:
+        raise
+    except MissionError as err:
+        raise MissionFileError(
+            mission.source, str(err), line=lines.line(("mission", key)), table="[mission]", key=key
+        ) from None
+
+
+def _simulation(mission: Mission, lines: KeyLines) -> tuple[Any, Path]:
     """The simulator of a mission on the simulator back end, and its world file."""
     from atlantis import alfa, sim
 
     m = mission.spec.mission
-    assert m.world is not None and m.program is not None  # checked by the model
-    world_path = names.world_file(m.world, mission.base)
-    robot_path = names.robot_file(m.robot)
-    program_path = names.program_path(m.program, m.robot, mission.base)
+    world_name, program_name = m.world, m.program
+    assert world_name is not None and program_name is not None  # checked by the model
+    robot_path = _named(mission, lines, "robot", lambda: names.robot_file(m.robot))
+    world_path = _named(mission, lines, "world", lambda: names.world_file(world_name, mission.base))
+    program_path = _named(
+        mission, lines, "program", lambda: names.program_path(program_name, m.robot, mission.base)
+    )
     try:
         world = sim.load_world(world_path)
         robot = sim.load_robot(robot_path)

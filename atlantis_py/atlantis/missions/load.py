@@ -171,6 +171,7 @@ def _expected(error: Mapping[str, Any]) -> str:
     message = message.replace("a valid string", "a string").replace("a valid number", "a number")
     message = message.replace("a valid integer", "an integer").replace("a valid list", "an array")
     message = message.replace("a valid dictionary or instance of", "a table for")
+    message = message.replace("List should have", "expected an array with")
     given = error.get("input")
     if kind not in ("value_error",) and not isinstance(given, (dict, list)):
         shown = repr(given)

@@ -13,7 +13,14 @@ from pathlib import Path
 from atlantis.missions.errors import MissionError
 from atlantis.resources import data_root
 
-__all__ = ["mission_path", "program_path", "robot_file", "shipped_missions", "world_file"]
+__all__ = [
+    "mission_path",
+    "program_path",
+    "robot_file",
+    "schema_paths",
+    "shipped_missions",
+    "world_file",
+]
 
 
 def shipped_missions() -> list[str]:
@@ -82,7 +89,12 @@ def schema_paths(schemas: list[str] | None, robot: str, base: Path) -> list[Path
     """The schema files and folders: the mission's (relative to it), else the shared ones and
     the robot's."""
     if schemas is None:
-        return [data_root() / "schemas", data_root() / "robots" / robot / "schemas"]
+        folder = data_root() / "robots" / robot
+        if not folder.is_dir():
+            known = sorted(p.name for p in (data_root() / "robots").iterdir() if p.is_dir())
+            raise _near(robot, known, "robot")
+        own = folder / "schemas"
+        return [data_root() / "schemas", *([own] if own.is_dir() else [])]
     paths = [base / s for s in schemas]
     for p in paths:
         if not p.exists():
