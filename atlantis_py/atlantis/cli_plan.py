@@ -17,7 +17,7 @@ from atlantis.cli import _positive
 
 __all__ = ["add_plan_commands"]
 
-EXIT_OK, EXIT_FAILED = 0, 1
+EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
 
 def _count(text: str) -> int:
@@ -32,7 +32,23 @@ def _count(text: str) -> int:
 
 def _fail(err: Exception) -> int:
     print(f"atlantis: error: {err}", file=sys.stderr)
+    if getattr(err, "code", None) == "interrupted":
+        return EXIT_INTERRUPTED
     return EXIT_FAILED
+
+
+def _interrupted_early() -> int:
+    print("atlantis: error: interrupted before any plan was found", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def _stop_note(stopped: str | None) -> list[str]:
+    """What cut the search short, for the lines after a plan."""
+    if stopped == "time limit":
+        return ["stopped by --time-limit: this is the best plan found so far"]
+    if stopped == "interrupted":
+        return ["interrupted (Ctrl-C): this is the best plan found so far"]
+    return []
 
 
 def _progress(enabled: bool) -> Any:
@@ -45,7 +61,15 @@ def _progress(enabled: bool) -> Any:
 
 
 def cmd_plan_task(args: argparse.Namespace) -> int:
-    """Plan an instance of Experiment 3 with the answer-set task planner (or the baseline)."""
+    """Plan an instance of Experiment 3 with the answer-set task planner (or the baseline).
+    Ctrl-C stops clingo and prints the best plan so far, with exit status 130."""
+    try:
+        return _plan_task(args)
+    except KeyboardInterrupt:
+        return _interrupted_early()
+
+
+def _plan_task(args: argparse.Namespace) -> int:
     from atlantis.deliberative.asp import PlannerError
     from atlantis.deliberative.baseline import plan_by_orderings
     from atlantis.deliberative.plan_checker import check_plan
@@ -81,7 +105,7 @@ def cmd_plan_task(args: argparse.Namespace) -> int:
                 time_limit=args.time_limit,
                 on_plan=found,
             )
-            summary = []
+            summary = _stop_note(plan.statistics.stopped if plan.statistics else None)
     except PlannerError as err:
         return _fail(err)
     problems = check_plan(instance, plan)
@@ -106,6 +130,8 @@ def cmd_plan_task(args: argparse.Namespace) -> int:
         for p in problems:
             print(f"  {p}", file=sys.stderr)
         return EXIT_FAILED
+    if plan.statistics is not None and plan.statistics.stopped == "interrupted":
+        return EXIT_INTERRUPTED
     return EXIT_OK
 
 
@@ -113,21 +139,29 @@ def _speaks_task_vocabulary(encoding: Path) -> bool:
     """Whether an encoding answers as task.lp does (first/1, times/2), so its answer is a plan."""
     try:
         text = encoding.read_text("utf-8")
-    except OSError:
-        return True  # let the planner report the missing file
+    except (OSError, UnicodeDecodeError):
+        return True  # let the planner report the missing or malformed file
     return "#show first/1" in text
 
 
 def _foreign_answer(instance: Any, args: argparse.Namespace, report: Any) -> int:
     """Run an encoding with a vocabulary of its own and print its best answer as atoms."""
-    from atlantis.deliberative.asp import AspModel
+    from atlantis.deliberative.asp import AspModel, Deadline, PlannerError
     from atlantis.deliberative.task_planner import solve_task, task_facts
 
     def found(m: AspModel) -> None:
         report(m.cost, m.seconds)
 
-    result = solve_task(task_facts(instance), args.encoding, args.time_limit, found)
+    deadline = Deadline(args.time_limit)
+    try:
+        result = solve_task(
+            task_facts(instance, deadline), args.encoding, None, found, deadline=deadline
+        )
+    except PlannerError as err:
+        return _fail(err)
     best = result.best
+    for line in _stop_note(result.statistics.stopped):
+        print(line)
     if best is None:
         print(f"no answer ({result.statistics.result})")
     else:
@@ -138,6 +172,8 @@ def _foreign_answer(instance: Any, args: argparse.Namespace, report: Any) -> int
     if args.stats:
         print("statistics:")
         print("\n".join(f"  {line}" for line in result.statistics.lines()))
+    if result.statistics.stopped == "interrupted":
+        return EXIT_INTERRUPTED
     return EXIT_OK if best is not None else EXIT_FAILED
 
 
@@ -177,7 +213,15 @@ def _plan_json(plan: Any, problems: list[str]) -> dict[str, Any]:
 
 
 def cmd_plan_corridor(args: argparse.Namespace) -> int:
-    """Plan a way home over recorded corridors (Experiment 4)."""
+    """Plan a way home over recorded corridors (Experiment 4). Ctrl-C stops clingo and prints
+    the best route so far, with exit status 130."""
+    try:
+        return _plan_corridor(args)
+    except KeyboardInterrupt:
+        return _interrupted_early()
+
+
+def _plan_corridor(args: argparse.Namespace) -> int:
     from atlantis.deliberative.asp import PlannerError
     from atlantis.deliberative.corridor_planner import corridor_facts, plan_corridors, plan_facts
     from atlantis.deliberative.corridors import load_corridor_instance
@@ -191,11 +235,15 @@ def cmd_plan_corridor(args: argparse.Namespace) -> int:
     except PlannerError as err:
         return _fail(err)
     print("\n".join(plan.lines()))
+    for line in _stop_note(plan.statistics.stopped):
+        print(line)
     if args.as_facts:
         print("\n".join(plan_facts(plan)))
     if args.stats:
         print("statistics:")
         print("\n".join(f"  {line}" for line in plan.statistics.lines()))
+    if plan.statistics.stopped == "interrupted":
+        return EXIT_INTERRUPTED
     return EXIT_OK
 
 
@@ -279,7 +327,10 @@ def add_plan_commands(commands: Any) -> None:
         "--time-limit",
         type=_positive,
         metavar="S",
-        help="stop the search after S wall-clock seconds and print the best plan so far",
+        help=(
+            "stop after S wall-clock seconds (candidate trips, grounding and search together) "
+            "and print the best plan so far"
+        ),
     )
     task.add_argument("--stats", action="store_true", help="print clingo's statistics")
     task.add_argument(
@@ -313,7 +364,10 @@ def add_plan_commands(commands: Any) -> None:
         help="an answer-set program to use instead of planners/asp/corridor.lp",
     )
     corridor.add_argument(
-        "--time-limit", type=_positive, metavar="S", help="stop the search after S seconds"
+        "--time-limit",
+        type=_positive,
+        metavar="S",
+        help="stop after S wall-clock seconds (grounding and search) and print the best route",
     )
     corridor.add_argument("--stats", action="store_true", help="print clingo's statistics")
     corridor.add_argument(

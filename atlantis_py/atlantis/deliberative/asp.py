@@ -17,27 +17,52 @@ from typing import Any
 
 import clingo
 
+from atlantis.deliberative.sources import read_source
 from atlantis.errors import AtlantisError
 from atlantis.resources import data_root
 
 __all__ = [
+    "GROUND_BYTES_PER_SECOND",
+    "PLANNER_ERROR_CODES",
     "AspModel",
+    "Deadline",
     "PlannerError",
     "SolveResult",
     "SolveStatistics",
     "encoding_path",
     "load_control",
+    "located_failure",
     "solve",
 ]
 
 _LOCATION = re.compile(r"^(?P<file>.*?):(?P<line>\d+):(?P<col>\d+)(?:-[\d:]+)?: (?P<kind>\w+): ")
 
 
+PLANNER_ERROR_CODES: dict[str, str] = {
+    "planner_error": "a planner was asked something it cannot do",
+    "missing_file": "an encoding or instance file cannot be read",
+    "file_too_large": "a file is larger than the planners read (16 MiB)",
+    "not_utf8": "a file holds a byte that is not UTF-8 (the line and column of the byte)",
+    "toml_syntax": "an instance is not TOML (tomllib's line and column)",
+    "not_finite": "an instance holds NaN or an infinite number",
+    "unknown_key": "an instance has a key or table the format does not know",
+    "bad_value": "an instance's field has the wrong type or lies outside its range",
+    "encoding_error": "clingo refused an encoding or the facts (its file, line and column)",
+    "instance_too_large": "the candidate trips or places exceed what the planner enumerates",
+    "unsatisfiable": "the encoding has no answer set for the instance",
+    "no_fuel": "the robot cannot reach the home base with the fuel it has",
+    "time_limit": "the time limit ran out before any plan was found",
+    "interrupted": "the run was interrupted (Ctrl-C) before any plan was found",
+}
+"""The stable codes of :class:`PlannerError` and what each means (docs/planners.md)."""
+
+
 class PlannerError(AtlantisError):
     """An encoding or instance clingo refused, or a planner asked something impossible.
 
-    ``file``, ``line`` and ``column`` locate the first error clingo named (None when it named
-    none); ``messages`` holds everything clingo said.
+    ``code`` is one of :data:`PLANNER_ERROR_CODES`; ``file``, ``line`` and ``column`` locate
+    the mistake (None when there is no place to name); ``messages`` holds everything clingo
+    said.
     """
 
     def __init__(
@@ -47,20 +72,35 @@ class PlannerError(AtlantisError):
         line: int | None = None,
         column: int | None = None,
         messages: Sequence[str] = (),
+        code: str = "planner_error",
     ) -> None:
         super().__init__(message)
+        self.code = code
         self.file = file
         self.line = line
         self.column = column
         self.messages = tuple(messages)
 
 
+def located_failure(
+    filename: str, error: type[PlannerError] | None = None
+) -> Callable[[str, int, int, str], PlannerError]:
+    """An error maker for :mod:`atlantis.deliberative.sources`: ``file:line:column: message``."""
+    cls = error or PlannerError
+
+    def fail(code: str, line: int, column: int, message: str) -> PlannerError:
+        return cls(f"{filename}:{line}:{column}: {message}", filename, line, column, code=code)
+
+    return fail
+
+
 def encoding_path(name: str) -> Path:
-    """An encoding by name (``task`` finds ``planners/asp/task.lp``) or by path."""
+    """An encoding by name (``task`` finds ``planners/asp/task.lp``) or by path: anything
+    ending in ``.lp`` is a path, so that a missing ``enc.lp`` is reported as ``enc.lp``."""
     p = Path(name)
-    if p.suffix == ".lp" and (p.is_file() or p.is_absolute() or len(p.parts) > 1):
+    if p.suffix == ".lp":
         return p
-    return data_root() / "planners" / "asp" / f"{name.removesuffix('.lp')}.lp"
+    return data_root() / "planners" / "asp" / f"{name}.lp"
 
 
 def _planner_error(what: str, messages: list[str], block_name: str) -> PlannerError:
@@ -74,9 +114,10 @@ def _planner_error(what: str, messages: list[str], block_name: str) -> PlannerEr
                 int(found["line"]),
                 int(found["col"]),
                 text,
+                code="encoding_error",
             )
     detail = text[0].strip() if text else "clingo gave no message"
-    return PlannerError(f"{what}: {detail}", messages=text)
+    return PlannerError(f"{what}: {detail}", messages=text, code="encoding_error")
 
 
 def load_control(
@@ -84,17 +125,23 @@ def load_control(
     facts: str = "",
     facts_name: str = "<instance>",
     arguments: Sequence[str] = (),
+    deadline: Deadline | None = None,
 ) -> clingo.Control:
     """A grounded clingo control: the encoding files, then the instance's facts.
 
     clingo runs on one thread (``-t1``) unless ``arguments`` say otherwise, so a search is the
     same from run to run. Errors in an encoding or in the facts raise :class:`PlannerError`
-    naming the file (``facts_name`` for the facts), line and column.
+    naming the file (``facts_name`` for the facts), line and column; ``deadline`` bounds the
+    grounding (a ``time_limit`` error when it runs out).
     """
     messages: list[str] = []
 
     def logger(code: clingo.MessageCode, message: str) -> None:
-        messages.append(message)
+        # clingo calls this where an exception would abort the process: it must not raise.
+        try:
+            messages.append(str(message))
+        except BaseException:  # nothing may escape into clingo
+            pass
 
     args = list(arguments)
     if not any(a.startswith(("-t", "--parallel-mode")) for a in args):
@@ -102,18 +149,76 @@ def load_control(
     ctl = clingo.Control(args, logger=logger, message_limit=20)
     for enc in encodings:
         path = Path(enc)
-        if not path.is_file():
-            raise PlannerError(f"no encoding {path}", str(path))
+        # Read first: a byte clingo's logger cannot decode would abort the process.
+        read_source(path, located_failure(str(path)))
         try:
             ctl.load(str(path))
         except RuntimeError as err:
             raise _planner_error(f"cannot load {path}", messages, facts_name) from err
+    _check_grounding_fits(facts, deadline)
     try:
         ctl.add("base", [], facts)
         ctl.ground([("base", [])])
     except RuntimeError as err:
         raise _planner_error("cannot ground the program", messages, facts_name) from err
+    if deadline is not None:
+        deadline.check("grounding")
     return ctl
+
+
+def _check_grounding_fits(facts: str, deadline: Deadline | None) -> None:
+    """Refuse to begin a grounding that would not finish in the time left.
+
+    clingo cannot stop reading and grounding facts once begun (and holds the interpreter while
+    it works, so a worker thread would not help), so under a deadline a grounding that would
+    outlast it, at :data:`GROUND_BYTES_PER_SECOND`, is not begun: the limit is then kept to
+    within that estimate instead of being overrun by the whole grounding.
+    """
+    if deadline is None:
+        return
+    deadline.check("grounding")
+    left = deadline.remaining()
+    expected = len(facts) / GROUND_BYTES_PER_SECOND
+    if left is not None and expected > left:
+        raise PlannerError(
+            f"the time limit of {deadline.seconds} s would run out while grounding: "
+            f"{len(facts)} bytes of facts take about {expected:.0f} s to ground and "
+            f"{left:.1f} s are left; no plan was found",
+            code="time_limit",
+        )
+
+
+GROUND_BYTES_PER_SECOND = 4_000_000
+"""How fast clingo reads and grounds the task planner's facts, bytes a second (2.8 MB/s
+measured on the development machine for 84,000 candidate trips, rounded up so that a grounding
+is begun whenever it might fit)."""
+
+_WAIT_SLICE = 0.05
+"""Seconds the solver is waited on at a time, so that Ctrl-C is noticed this quickly."""
+
+
+class Deadline:
+    """A wall-clock budget shared by every stage of a plan (candidates, grounding, solving), so
+    that ``--time-limit`` bounds the whole run and not the search alone."""
+
+    def __init__(self, seconds: float | None) -> None:
+        self.seconds = seconds
+        self._began = time.perf_counter()
+
+    def remaining(self) -> float | None:
+        """Seconds left (never below 0), or None without a limit."""
+        if self.seconds is None:
+            return None
+        return max(0.0, self.seconds - (time.perf_counter() - self._began))
+
+    def check(self, stage: str) -> None:
+        """Raise a ``time_limit`` :class:`PlannerError` naming ``stage`` once time is up."""
+        left = self.remaining()
+        if left is not None and left <= 0.0:
+            raise PlannerError(
+                f"the time limit of {self.seconds} s ran out while {stage}; no plan was found",
+                code="time_limit",
+            )
 
 
 @dataclass(frozen=True)
@@ -133,6 +238,7 @@ class SolveStatistics:
     """The figures a researcher compares encodings by, from clingo's statistics."""
 
     result: str  # "optimum", "satisfiable", "unsatisfiable" or "unknown"
+    stopped: str | None  # why the search ended early: "time limit", "interrupted", or None
     models: int
     cost: tuple[int, ...]
     choices: int
@@ -155,7 +261,8 @@ class SolveStatistics:
         first = "-" if self.seconds_first_model is None else f"{self.seconds_first_model:.3f} s"
         last = "-" if self.seconds_last_model is None else f"{self.seconds_last_model:.3f} s"
         return [
-            f"result        {self.result}",
+            f"result        {self.result}"
+            + (f" (stopped: {self.stopped})" if self.stopped else ""),
             f"models        {self.models}",
             f"cost          {' '.join(str(c) for c in self.cost) or '-'}",
             f"time          {self.seconds_total:.3f} s (first model {first}, last {last})",
@@ -197,7 +304,8 @@ def solve(
     """Solve, keeping every model clingo reports (each better than the last when optimising).
 
     ``time_limit`` (wall-clock seconds, for experiments) stops the search; the best model so far
-    is kept and the result says ``unknown`` or ``satisfiable`` rather than ``optimum``.
+    is kept and the result says ``unknown`` or ``satisfiable`` rather than ``optimum``. Ctrl-C
+    (KeyboardInterrupt) stops it the same way; the statistics' ``stopped`` says which.
     ``on_model`` sees each model as it is found, on clingo's thread.
     """
     found: list[AspModel] = []
@@ -205,25 +313,35 @@ def solve(
     began = time.perf_counter()
 
     def model_found(m: clingo.Model) -> bool:
-        model = AspModel(
-            m.number,
-            tuple(m.symbols(shown=True)),
-            tuple(m.cost),
-            time.perf_counter() - began,
-            m.optimality_proven,
-        )
-        found.append(model)
-        if on_model is not None:
-            try:
+        # clingo calls this on its own thread and aborts on an exception: nothing may escape.
+        try:
+            model = AspModel(
+                m.number,
+                tuple(m.symbols(shown=True)),
+                tuple(m.cost),
+                time.perf_counter() - began,
+                m.optimality_proven,
+            )
+            found.append(model)
+            if on_model is not None:
                 on_model(model)
-            except Exception as err:  # clingo would hide it behind a bare RuntimeError
-                raised.append(err)
-                return False
+        except Exception as err:  # clingo would hide it behind a bare RuntimeError
+            raised.append(err)
+            return False
         return True
 
+    stopped: str | None = None
     with ctl.solve(on_model=model_found, async_=True) as handle:
-        finished = handle.wait(time_limit) if time_limit is not None else handle.wait()
-        if not finished:
+        # Wait in slices so that Ctrl-C reaches Python between them; then stop clingo and keep
+        # the best model so far.
+        try:
+            while not handle.wait(_WAIT_SLICE):
+                if time_limit is not None and time.perf_counter() - began >= time_limit:
+                    stopped = "time limit"
+                    break
+        except KeyboardInterrupt:
+            stopped = "interrupted"
+        if stopped is not None:
             handle.cancel()
         outcome = handle.get()
     if raised:
@@ -244,6 +362,7 @@ def solve(
         found[-1] = AspModel(last.number, last.symbols, last.cost, last.seconds, True)
     statistics = SolveStatistics(
         result=result,
+        stopped=stopped,
         models=len(found),
         cost=found[-1].cost if found else (),
         choices=int(_number(stats, "solving", "solvers", "choices")),

@@ -36,6 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from atlantis.deliberative.asp import (
+    Deadline,
     PlannerError,
     SolveStatistics,
     encoding_path,
@@ -197,7 +198,28 @@ def corridor_facts(instance: CorridorInstance) -> str:
         for q in names[i + 1 :]:
             if (p, q) in distances:
                 out.append(f"unknown({_term(p)},{_term(q)},{cm(distances[(p, q)])}).")
+    _check_costs_fit(instance, distances)
     return "\n".join(out) + "\n"
+
+
+_INT32 = 2**31 - 1
+
+
+def _check_costs_fit(instance: CorridorInstance, distances: dict[tuple[str, str], float]) -> None:
+    """Refuse an instance whose costs could overflow clingo's 32-bit integers: a leg over
+    unknown ground is D*P in the encoding before it is divided, and a route sums its legs."""
+    penalty = centimetres(instance.unknown_penalty)
+    unknown = [centimetres(d) * penalty for d in distances.values()]
+    known = [centimetres(c.length) for c in instance.map.corridors]
+    known += [centimetres(t.distance) for t in instance.map.transitions]
+    worst_route = sum(u // 100 for u in unknown) + sum(known)
+    if max(unknown, default=0) > _INT32 or worst_route > _INT32:
+        raise PlannerError(
+            f"the instance's distances are too large for the planner's 32-bit costs (a route "
+            f"could cost {worst_route} cm, the limit is {_INT32}); bring the start, goal and "
+            "corridors nearer together",
+            code="instance_too_large",
+        )
 
 
 @dataclass(frozen=True)
@@ -321,13 +343,20 @@ def plan_corridors(
     (wall-clock seconds) keeps the best route found by then. Raises :class:`PlannerError` when
     the encoding is broken or there is no route.
     """
+    deadline = Deadline(time_limit)
     path = encoding_path("corridor") if encoding is None else Path(encoding)
-    ctl = load_control([path], corridor_facts(instance), "<corridor instance>")
-    result = solve(ctl, time_limit=time_limit)
+    ctl = load_control([path], corridor_facts(instance), "<corridor instance>", (), deadline)
+    result = solve(ctl, time_limit=deadline.remaining())
     best = result.best
     if best is None:
+        stats = result.statistics
+        code = {"interrupted": "interrupted", "time limit": "time_limit"}.get(
+            stats.stopped or "", "unsatisfiable"
+        )
         raise PlannerError(
-            f"no route from {instance.start} to {instance.goal} ({result.statistics.result})"
+            f"no route from {instance.start} to {instance.goal} ({stats.result}"
+            + (f", stopped: {stats.stopped})" if stats.stopped else ")"),
+            code=code,
         )
     route, spins = decode_route(instance, best.symbols)
     return CorridorPlan(

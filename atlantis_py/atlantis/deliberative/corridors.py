@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from atlantis.deliberative.asp import PlannerError
+from atlantis.deliberative.asp import PlannerError, located_failure
+from atlantis.deliberative.sources import read_source, toml_table
 
 __all__ = [
     "Boulder",
@@ -194,36 +194,44 @@ class _Source:
         return first
 
     def error(
-        self, message: str, table: str | None, index: int = 0, key: str | None = None
+        self,
+        message: str,
+        table: str | None,
+        index: int = 0,
+        key: str | None = None,
+        code: str = "bad_value",
     ) -> CorridorInstanceError:
         """An error naming this file and the line of ``key`` in that table."""
         line = self.line(table, index, key)
-        return CorridorInstanceError(f"{self.path}:{line}: {message}", str(self.path), line)
+        return CorridorInstanceError(
+            f"{self.path}:{line}: {message}", str(self.path), line, 1, code=code
+        )
 
 
 def _read(path: str | Path) -> tuple[_Source, dict[str, Any]]:
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise CorridorInstanceError(f"cannot read {p}: {err.strerror}", str(p)) from err
-    source = _Source(p, text)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        found = re.search(r"at line (\d+), column (\d+)", str(err))
-        line = int(found[1]) if found else None
-        column = int(found[2]) if found else None
-        where = f"{p}:{line}" if line is not None else str(p)
-        raise CorridorInstanceError(
-            f"{where}: not valid TOML: {err}", str(p), line, column
-        ) from err
-    return source, data
+    fail = located_failure(str(p), CorridorInstanceError)
+    text = read_source(p, fail)
+    return _Source(p, text), toml_table(text, fail)
+
+
+MAX_METRES = 100_000.0
+"""The largest magnitude of a coordinate, radius or distance (m): in centimetres, and times the
+penalty, the planner's costs must fit clingo's 32-bit integers."""
+
+MAX_PENALTY = 10.0
+"""The largest ``unknown_penalty``."""
 
 
 def _number(src: _Source, value: Any, what: str, table: str | None, index: int, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise src.error(f"{what}: expected a number, got {value!r}", table, index, key)
+    real = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not real or not math.isfinite(value) or abs(value) > MAX_METRES:
+        raise src.error(
+            f"{what}: expected a finite number within ±{MAX_METRES:g} m, got {value!r}",
+            table,
+            index,
+            key,
+        )
     return float(value)
 
 
@@ -265,6 +273,7 @@ def _require(
                 table,
                 i,
                 key,
+                code="unknown_key",
             )
 
 
@@ -378,9 +387,25 @@ _INSTANCE_KEYS = ("start", "goal", "unknown_penalty", "clearance", *_MAP_KEYS)
 def _top_keys(src: _Source, data: Mapping[str, Any], allowed: Sequence[str]) -> None:
     for key in data:
         if key not in allowed:
-            raise src.error(
-                f"unknown key '{key}' (expected one of {', '.join(allowed)})", None, 0, key
+            is_table = isinstance(data[key], (dict, list))
+            line = _table_line(src, key) if is_table else src.line(None, 0, key)
+            raise CorridorInstanceError(
+                f"{src.path}:{line}: unknown {'table' if is_table else 'key'} '{key}' "
+                f"(expected one of {', '.join(allowed)})",
+                str(src.path),
+                line,
+                1,
+                code="unknown_key",
             )
+
+
+def _table_line(src: _Source, name: str) -> int:
+    """The line of a ``[name]`` or ``[[name]]`` header."""
+    pattern = re.compile(r"^\s*\[\[?\s*" + re.escape(name) + r"\s*\]\]?")
+    for number, line in enumerate(src.lines, start=1):
+        if pattern.match(line):
+            return number
+    return 1
 
 
 def load_corridor_map(path: str | Path) -> CorridorMap:
@@ -407,10 +432,10 @@ def load_corridor_instance(path: str | Path) -> CorridorInstance:
     penalty = _number(
         src, data.get("unknown_penalty", 1.5), "unknown_penalty", None, 0, "unknown_penalty"
     )
-    if penalty < 1.0:
+    if not 1.0 <= penalty <= MAX_PENALTY:
         raise src.error(
-            f"unknown_penalty: expected a number >= 1 (unknown ground is never cheaper than "
-            f"known), got {penalty}",
+            f"unknown_penalty: expected a number from 1 to {MAX_PENALTY:g} (unknown ground is "
+            f"never cheaper than known), got {penalty}",
             None,
             0,
             "unknown_penalty",

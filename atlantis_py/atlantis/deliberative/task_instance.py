@@ -10,18 +10,22 @@ seconds: fuel burns with time, one second of fuel a second, moving or not.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from atlantis.deliberative.asp import PlannerError
+from atlantis.deliberative.asp import PlannerError, located_failure
+from atlantis.deliberative.sources import read_source, reject_unknown, toml_table
 
 __all__ = [
     "HOME",
+    "MAX_COORDINATE",
+    "MAX_ROCKS",
+    "MAX_SECONDS",
     "Durations",
     "InstanceError",
     "Martian",
@@ -223,18 +227,69 @@ class _Locator:
         return start
 
 
+_TABLES: dict[str, frozenset[str]] = {
+    "robot": frozenset({"position", "fuel", "fuel_capacity", "storage", "speed", "detour"}),
+    "durations": frozenset({"collect", "deliver", "refuel", "photograph"}),
+    "quarry": frozenset({"name", "colour", "rocks", "position"}),
+    "site": frozenset({"name", "position"}),
+    "order": frozenset({"name", "colour", "count", "destination"}),
+    "martian": frozenset({"name", "position", "velocity", "value"}),
+    "aboard": frozenset({"order", "count"}),
+    "travel": frozenset({"from", "to", "seconds"}),
+}
+"""Every table of the format and its keys; anything else is a typo and refused."""
+
+Bounds = tuple[float, float]
+
+_ARRAYS = frozenset({"quarry", "site", "order", "martian", "aboard", "travel"})
+
+MAX_COORDINATE = 100_000.0
+"""The largest magnitude of a position or velocity component (m, m/s)."""
+
+MAX_SECONDS = 10_000_000
+"""The largest number of seconds (fuel, durations, travel, a martian's value): the planner's
+sums of them must fit clingo's 32-bit integers."""
+
+MAX_ROCKS = 10_000
+"""The most rocks an order, a quarry or the storage may hold."""
+
+
 class _Reader:
     def __init__(self, path: str, text: str) -> None:
         self.path = path
+        self.text = text
         self.where = _Locator(text)
 
-    def fail(self, line: int, message: str) -> InstanceError:
-        return InstanceError(f"{self.path}:{line}: {message}", self.path, line, 1)
+    def fail(self, line: int, message: str, code: str = "bad_value") -> InstanceError:
+        return InstanceError(f"{self.path}:{line}: {message}", self.path, line, 1, code=code)
+
+    def failure(self, code: str, line: int, column: int, message: str) -> InstanceError:
+        return InstanceError(
+            f"{self.path}:{line}:{column}: {message}", self.path, line, column, code=code
+        )
+
+    def table_of(self, data: Mapping[str, Any], header: str) -> list[dict[str, Any]]:
+        """The entries of a table (one for [header], each for [[header]]), checked for type
+        and for unknown keys."""
+        value = data.get(header, [] if header in _ARRAYS else {})
+        entries = value if header in _ARRAYS else [value]
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            shape = f"[[{header}]] tables" if header in _ARRAYS else f"a [{header}] table"
+            raise self.fail(self.where.key(None, 0, header), f"{header}: expected {shape}")
+        for i, entry in enumerate(entries):
+            reject_unknown(
+                entry,
+                _TABLES[header],
+                f"[{header}]" if header not in _ARRAYS else f"[[{header}]]",
+                functools.partial(self.where.key, header, i),
+                self.failure,
+            )
+        return entries
 
     def get(
         self, table: Mapping[str, Any], header: str | None, index: int, key: str, kind: str
     ) -> Any:
-        what = f"[{header}] " if header else ""
+        what = (f"[[{header}]] " if header in _ARRAYS else f"[{header}] ") if header else ""
         if key not in table:
             line = self.where.table(header, index) if header else 1
             raise self.fail(line, f"{what}{key} is missing; expected {kind}")
@@ -245,8 +300,9 @@ class _Reader:
                 raise self.fail(line, f"{what}{key} = {value!r}: expected {kind} (a-z, 0-9, _)")
             return value
         if kind.startswith("a whole number"):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise self.fail(line, f"{what}{key} = {value!r}: expected {kind}")
+            most = MAX_ROCKS if "rocks" in kind else MAX_SECONDS
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= most:
+                raise self.fail(line, f"{what}{key} = {value!r}: expected {kind} from 0 to {most}")
             return value
         if kind == "a positive number":
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
@@ -256,37 +312,58 @@ class _Reader:
             ok = (
                 isinstance(value, list)
                 and len(value) == 2
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+                and all(
+                    isinstance(v, (int, float))
+                    and not isinstance(v, bool)
+                    and abs(v) <= MAX_COORDINATE
+                    for v in value
+                )
             )
             if not ok:
-                raise self.fail(line, f"{what}{key} = {value!r}: expected {kind}")
+                raise self.fail(
+                    line, f"{what}{key} = {value!r}: expected {kind} within ±{MAX_COORDINATE:g}"
+                )
             return (float(value[0]), float(value[1]))
         raise AssertionError(kind)
 
+    def number(
+        self, table: Mapping[str, Any], header: str, key: str, default: float, bounds: Bounds
+    ) -> float:
+        """An optional real field within bounds (low, high)."""
+        low, high = bounds
+        value = table.get(key, default)
+        real = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not real or not low <= value <= high:
+            raise self.fail(
+                self.where.key(header, 0, key),
+                f"[{header}] {key} = {value!r}: expected a number from {low:g} to {high:g}",
+            )
+        return float(value)
+
 
 def load_task_instance(path: str | Path) -> TaskInstance:
-    """Read a task instance file; :class:`InstanceError` names the file and line of a mistake."""
+    """Read a task instance file; :class:`InstanceError` names the file and line of a mistake
+    (a missing or unreadable file, a byte that is not UTF-8, one larger than 16 MiB)."""
     p = Path(path)
-    try:
-        text = p.read_text("utf-8")
-    except OSError as err:
-        raise InstanceError(f"{p}: cannot read: {err.strerror}", str(p)) from err
+    text = read_source(p, located_failure(str(p), InstanceError))
     return parse_task_instance(text, str(p), p.stem)
 
 
 def parse_task_instance(text: str, filename: str = "<instance>", name: str = "") -> TaskInstance:
-    """Parse the TOML text of a task instance."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        found = re.search(r"line (\d+), column (\d+)", str(err))
-        line = int(found[1]) if found else 1
-        col = int(found[2]) if found else 1
-        raise InstanceError(f"{filename}:{line}:{col}: {err}", filename, line, col) from err
+    """Parse the TOML text of a task instance; every mistake is an :class:`InstanceError`
+    naming the file, the line and what was expected."""
     r = _Reader(filename, text)
-    robot = data.get("robot")
-    if not isinstance(robot, dict):
+    data = toml_table(text, r.failure)
+    reject_unknown(
+        data,
+        frozenset(_TABLES) | {"home"},
+        "the instance",
+        lambda k: r.where.table(k) if k != "home" else r.where.key(None, 0, k),
+        r.failure,
+    )
+    if not isinstance(data.get("robot"), dict):
         raise r.fail(1, "no [robot] table; expected position, fuel, fuel_capacity and storage")
+    (robot,) = r.table_of(data, "robot")
     position = r.get(robot, "robot", 0, "position", "a point [x, y]")
     capacity = r.get(robot, "robot", 0, "fuel_capacity", "a whole number of seconds")
     fuel = robot.get("fuel", capacity)
@@ -296,10 +373,13 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
             f"[robot] fuel = {fuel!r}: expected a whole number of seconds up to fuel_capacity",
         )
     storage = r.get(robot, "robot", 0, "storage", "a whole number of rocks")
-    speed = float(robot.get("speed", 0.1))
-    detour = float(robot.get("detour", 1.3))
-    if speed <= 0.0 or detour < 1.0:
-        raise r.fail(r.where.table("robot"), "[robot] speed must be > 0 and detour >= 1")
+    if storage < 1:
+        raise r.fail(
+            r.where.key("robot", 0, "storage"),
+            "[robot] storage = 0: expected at least 1 rock (a robot that holds none delivers none)",
+        )
+    speed = r.number(robot, "robot", "speed", 0.1, (0.01, 100.0))
+    detour = r.number(robot, "robot", "detour", 1.3, (1.0, 10.0))
     home = r.get(data, None, 0, "home", "a point [x, y]")
 
     names: set[str] = {HOME, "start"}
@@ -311,7 +391,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
         return n
 
     quarries = []
-    for i, q in enumerate(data.get("quarry", [])):
+    for i, q in enumerate(r.table_of(data, "quarry")):
         quarries.append(
             Quarry(
                 fresh(r.get(q, "quarry", i, "name", "a name"), "quarry", i),
@@ -321,7 +401,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
             )
         )
     sites = []
-    for i, s in enumerate(data.get("site", [])):
+    for i, s in enumerate(r.table_of(data, "site")):
         sites.append(
             Site(
                 fresh(r.get(s, "site", i, "name", "a name"), "site", i),
@@ -330,7 +410,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
         )
     destinations = {HOME} | {s.name for s in sites}
     orders = []
-    for i, o in enumerate(data.get("order", [])):
+    for i, o in enumerate(r.table_of(data, "order")):
         order = Order(
             fresh(r.get(o, "order", i, "name", "a name"), "order", i),
             r.get(o, "order", i, "colour", "a name"),
@@ -347,7 +427,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
             raise r.fail(r.where.key("order", i, "count"), "[[order]] count must be at least 1")
         orders.append(order)
     martians = []
-    for i, m in enumerate(data.get("martian", [])):
+    for i, m in enumerate(r.table_of(data, "martian")):
         martians.append(
             Martian(
                 fresh(r.get(m, "martian", i, "name", "a name"), "martian", i),
@@ -358,7 +438,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
         )
     order_names = {o.name: o for o in orders}
     aboard: dict[str, int] = {}
-    for i, a in enumerate(data.get("aboard", [])):
+    for i, a in enumerate(r.table_of(data, "aboard")):
         oname = r.get(a, "aboard", i, "order", "a name")
         count = r.get(a, "aboard", i, "count", "a whole number of rocks")
         if oname not in order_names:
@@ -369,13 +449,13 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
     if sum(aboard.values()) > storage:
         raise r.fail(r.where.table("aboard"), "[[aboard]] more rocks than the storage holds")
     travel: dict[tuple[str, str], int] = {}
-    for i, t in enumerate(data.get("travel", [])):
+    for i, t in enumerate(r.table_of(data, "travel")):
         a = r.get(t, "travel", i, "from", "a name")
         b = r.get(t, "travel", i, "to", "a name")
         if a not in names or b not in names:
             raise r.fail(r.where.table("travel", i), f"[[travel]] {a} -> {b}: unknown place")
         travel[(a, b)] = r.get(t, "travel", i, "seconds", "a whole number of seconds")
-    dur = data.get("durations", {})
+    (dur,) = r.table_of(data, "durations")
     durations = Durations(
         **{
             k: r.get(dur, "durations", 0, k, "a whole number of seconds")
@@ -383,7 +463,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
             if k in dur
         }
     )
-    return TaskInstance(
+    instance = TaskInstance(
         position=position,
         fuel=fuel,
         fuel_capacity=capacity,
@@ -400,6 +480,25 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
         travel=travel,
         name=name or "instance",
     )
+    _check_travel_fits(instance, r)
+    return instance
+
+
+def _check_travel_fits(instance: TaskInstance, r: _Reader) -> None:
+    """Refuse distances so long, at the speed given, that travel times would overflow the
+    planner's integers."""
+    places = instance.places
+    names = list(places)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            seconds = instance.travel_time(a, b)
+            if seconds > MAX_SECONDS:
+                raise r.fail(
+                    r.where.table("robot"),
+                    f"travel from {a} to {b} takes {seconds} s at [robot] speed "
+                    f"{instance.speed} m/s; expected at most {MAX_SECONDS} s (places nearer "
+                    "together, or a higher speed)",
+                )
 
 
 def _point(p: tuple[float, float]) -> str:

@@ -24,6 +24,7 @@ import clingo
 
 from atlantis.deliberative.asp import (
     AspModel,
+    Deadline,
     PlannerError,
     SolveResult,
     SolveStatistics,
@@ -163,9 +164,10 @@ class TaskProblem:
         return self.trips.trips[int(name[1:]) - 1]
 
 
-def task_facts(instance: TaskInstance) -> TaskProblem:
-    """The ASP facts of an instance (see the head of ``planners/asp/task.lp``)."""
-    trips = candidate_trips(instance)
+def task_facts(instance: TaskInstance, deadline: Deadline | None = None) -> TaskProblem:
+    """The ASP facts of an instance (see the head of ``planners/asp/task.lp``); ``deadline``
+    bounds the generation of the candidate trips."""
+    trips = candidate_trips(instance, deadline)
     aboard = sum(instance.aboard.values())
     kept = _kept_load(instance)
     size = {k.name: len(k.parts) for k in trips.classes}
@@ -378,14 +380,17 @@ def solve_task(
     time_limit: float | None = None,
     on_model: Callable[[AspModel], None] | None = None,
     arguments: Sequence[str] | None = None,
+    deadline: Deadline | None = None,
 ) -> SolveResult:
     """Run an encoding (``planners/asp/task.lp`` by default) on a problem's facts and keep
     clingo's answer as it is; encodings with a vocabulary of their own
-    (``planners/asp/task_steps.lp``) are run so."""
+    (``planners/asp/task_steps.lp``) are run so. ``deadline`` (else ``time_limit``, from now)
+    covers grounding and solving."""
+    deadline = deadline or Deadline(time_limit)
     path = encoding_path(str(encoding)) if encoding is not None else encoding_path("task")
     args = DEFAULT_ARGUMENTS if arguments is None else tuple(arguments)
-    ctl = load_control([path], problem.facts, f"<{problem.instance.name}>", args)
-    return solve(ctl, time_limit=time_limit, on_model=on_model)
+    ctl = load_control([path], problem.facts, f"<{problem.instance.name}>", args, deadline)
+    return solve(ctl, time_limit=deadline.remaining(), on_model=on_model)
 
 
 def plan_tasks(
@@ -395,26 +400,51 @@ def plan_tasks(
     on_plan: Callable[[TaskPlan], None] | None = None,
     arguments: Sequence[str] | None = None,
 ) -> TaskPlan:
-    """Plan with clingo; the best plan found (optimal unless ``time_limit`` cut the proof
-    short). ``on_plan`` sees every improving plan as soon as clingo finds it. The encoding must
-    answer with first/1 and times/2, as ``planners/asp/task.lp`` does."""
-    problem = task_facts(instance)
+    """Plan with clingo; the best plan found (optimal unless ``time_limit`` or Ctrl-C cut the
+    proof short: the plan's statistics say which in ``stopped``). ``time_limit`` covers
+    generating the candidate trips, grounding and solving. ``on_plan`` sees every improving plan
+    as soon as clingo finds it. The encoding must answer with first/1 and times/2, as
+    ``planners/asp/task.lp`` does."""
+    deadline = Deadline(time_limit)
+    problem = task_facts(instance, deadline)
 
     def improved(model: AspModel) -> None:
         if on_plan is not None:
             on_plan(_with_model(decode(problem, model.symbols), model))
 
-    result = solve_task(problem, encoding, time_limit, improved if on_plan else None, arguments)
+    result = solve_task(
+        problem, encoding, None, improved if on_plan else None, arguments, deadline=deadline
+    )
     best = result.best
     if best is None:
-        if result.statistics.result == "unsatisfiable":
-            raise PlannerError(
-                f"{instance.name}: no plan: the robot cannot reach the home base with the "
-                f"{instance.fuel} s of fuel it has"
-            )
-        raise PlannerError(f"{instance.name}: no plan found within {time_limit} s")
+        raise _no_plan(problem, result.statistics, time_limit)
     plan = _with_model(decode(problem, best.symbols), best, result.statistics)
     return replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+
+
+def _no_plan(
+    problem: TaskProblem, statistics: SolveStatistics, time_limit: float | None
+) -> PlannerError:
+    """Why there is no plan, in the words that fit: the fuel only where it is the reason."""
+    instance = problem.instance
+    if statistics.stopped == "interrupted":
+        return PlannerError(f"{instance.name}: interrupted before any plan", code="interrupted")
+    if statistics.result != "unsatisfiable":
+        return PlannerError(
+            f"{instance.name}: no plan found within the time limit of {time_limit} s",
+            code="time_limit",
+        )
+    if not any(t.kind == "first" for t in problem.trips.trips):
+        return PlannerError(
+            f"{instance.name}: no plan: the robot cannot reach the home base with the "
+            f"{instance.fuel} s of fuel it has",
+            code="no_fuel",
+        )
+    return PlannerError(
+        f"{instance.name}: no plan: the encoding has no answer set for this instance "
+        "(unsatisfiable)",
+        code="unsatisfiable",
+    )
 
 
 def rocks_term(rocks: Sequence[tuple[str, int]]) -> str:

@@ -22,10 +22,23 @@ import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from atlantis.deliberative.asp import Deadline, PlannerError
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 from atlantis.deliberative.trip_routes import FIRST, TripRoute, at_home_full, trip_routes
 
-__all__ = ["Part", "PartClass", "Trip", "TripSet", "candidate_trips", "order_parts"]
+__all__ = [
+    "MAX_LOADS",
+    "Part",
+    "PartClass",
+    "Trip",
+    "TripSet",
+    "candidate_trips",
+    "order_parts",
+]
+
+MAX_LOADS = 1_000_000
+"""The most ways of loading a trip that are tried; beyond it an instance is refused as too
+large (its candidates would not fit in memory or be grounded in reasonable time)."""
 
 
 @dataclass(frozen=True)
@@ -93,7 +106,14 @@ class TripSet:
 
 
 def order_parts(instance: TaskInstance) -> list[Part]:
-    """Every order's rocks still to collect, in parts that fit the storage."""
+    """Every order's rocks still to collect, in parts that fit the storage (at least one rock:
+    an instance with no storage is refused when it is read)."""
+    if instance.storage < 1:
+        raise PlannerError(
+            f"{instance.name}: the robot's storage is {instance.storage}; it must hold at "
+            "least one rock",
+            code="bad_value",
+        )
     parts = []
     for o in instance.orders:
         left = instance.still_needed(o)
@@ -145,13 +165,15 @@ def _loads(items: list[Item], room: int, start: int = 0) -> Iterator[tuple[tuple
                     yield ((items[i], n), *rest)
 
 
-def candidate_trips(instance: TaskInstance) -> TripSet:
+def candidate_trips(instance: TaskInstance, deadline: Deadline | None = None) -> TripSet:
     """Every trip a plan may use: first trips from the start (and by way of each martian it can
-    catch), home trips from the base, within fuel, storage and quarry stock."""
+    catch), home trips from the base, within fuel, storage and quarry stock. ``deadline`` stops
+    the enumeration when its time is up; more than :data:`MAX_LOADS` loads is refused."""
+    deadline = deadline or Deadline(None)
     parts = order_parts(instance)
     classes = part_classes(parts)
     binding = binding_colours(instance, parts)
-    routes = {(r.origin, r.quarries, r.sites): r for r in trip_routes(instance)}
+    routes = {(r.origin, r.quarries, r.sites): r for r in trip_routes(instance, deadline)}
     items = [
         (k, q.name)
         for k in classes
@@ -166,6 +188,7 @@ def candidate_trips(instance: TaskInstance) -> TripSet:
     )
     first_origins = sorted({origin for origin, _, _ in routes} - {HOME})
     trips: list[Trip] = []
+    tried = 0
     for kind, origins, room, fuel in (
         ("first", first_origins, instance.storage - aboard, instance.fuel),
         ("home", [HOME], instance.storage, instance.fuel_capacity),
@@ -175,6 +198,16 @@ def candidate_trips(instance: TaskInstance) -> TripSet:
             only_empty = kind == "first" and origin == FIRST and at_home_full(instance)
             best: dict[tuple[object, ...], Trip] = {}
             for loads in _loads(items, room):
+                tried += 1
+                if tried % 4096 == 0:
+                    deadline.check("generating the candidate trips")
+                if tried > MAX_LOADS:
+                    raise PlannerError(
+                        f"{instance.name}: more than {MAX_LOADS} ways to load a trip; the "
+                        "instance is too large for the candidate trips (fewer orders or "
+                        "colours, or a smaller storage)",
+                        code="instance_too_large",
+                    )
                 if (kind == "home" and not loads) or (only_empty and loads):
                     continue
                 quarries = frozenset(q for (_, q), _ in loads)

@@ -16,9 +16,25 @@ import itertools
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+from atlantis.deliberative.asp import Deadline, PlannerError
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 
-__all__ = ["FIRST", "TripRoute", "at_home_full", "leg_times", "relevant_places", "trip_routes"]
+__all__ = [
+    "FIRST",
+    "MAX_QUARRIES",
+    "MAX_SITES",
+    "TripRoute",
+    "at_home_full",
+    "leg_times",
+    "relevant_places",
+    "trip_routes",
+]
+
+MAX_QUARRIES = 14
+"""The most quarries a route search visits: the search is exponential in them (Held-Karp)."""
+
+MAX_SITES = 6
+"""The most delivery sites a route search orders: it tries every ordering of them."""
 
 FIRST = "start"
 """The origin of the first trip: the robot's position."""
@@ -67,10 +83,19 @@ def _origins(instance: TaskInstance) -> list[tuple[str, int, str, int]]:
     return out
 
 
-def trip_routes(instance: TaskInstance) -> list[TripRoute]:
+def trip_routes(instance: TaskInstance, deadline: Deadline | None = None) -> list[TripRoute]:
     """Every trip worth considering, with its quickest route: from the start, from each martian
-    intercept and from home, over every subset of the relevant quarries and sites."""
+    intercept and from home, over every subset of the relevant quarries and sites. More than
+    :data:`MAX_QUARRIES` quarries or :data:`MAX_SITES` sites is refused; ``deadline`` stops the
+    search when its time is up."""
     quarries, sites = relevant_places(instance)
+    if len(quarries) > MAX_QUARRIES or len(sites) > MAX_SITES:
+        raise PlannerError(
+            f"{instance.name}: {len(quarries)} quarries and {len(sites)} sites are in use; the "
+            f"route search handles at most {MAX_QUARRIES} quarries and {MAX_SITES} sites",
+            code="instance_too_large",
+        )
+    deadline = deadline or Deadline(None)
     d = instance.durations
     travel = leg_times(instance)
 
@@ -86,6 +111,8 @@ def trip_routes(instance: TaskInstance) -> list[TripRoute]:
         for i, q in enumerate(quarries):
             best[(1 << i, i)] = (spent + travel(place, q) + d.collect, (q,))
         for mask in range(1, 1 << len(quarries)):
+            if mask % 256 == 0:
+                deadline.check("searching the routes of the candidate trips")
             for i in _bits(mask):
                 here = best.get((mask, i))
                 if here is None:
@@ -101,6 +128,7 @@ def trip_routes(instance: TaskInstance) -> list[TripRoute]:
         for (mask, _), entry in best.items():
             by_mask.setdefault(mask, []).append(entry)
         for mask, entries in sorted(by_mask.items()):
+            deadline.check("searching the routes of the candidate trips")
             chosen = frozenset(quarries[i] for i in _bits(mask))
             for site_set, orderings in site_orders.items():
                 route = _best_route(entries, orderings, place, spent, travel, instance)
