@@ -20,6 +20,14 @@ LAST_LINE = {
 
 PROGRAMS = sorted(EXAMPLES.glob("*.alfa"))
 
+# The last line each Python example prints (they are deterministic: same seed, same line).
+SCRIPT_LAST_LINE = {
+    "scripted_mission": "Toto drove 1.63 m in 15.0 s: 2 tasks done, 0 failed, 0 collisions",
+    "planner_experiment": "shortest plan: storage 8, 1819 s",
+    "property_test": "the guard held on every trace",
+}
+SCRIPTS = sorted(EXAMPLES.glob("*.py"))
+
 
 def test_there_are_examples() -> None:
     assert PROGRAMS
@@ -74,6 +82,20 @@ def test_child_chaser_from_the_shell() -> None:
     speeds = [float(line.split(",")[1]) for line in lines[1:]]
     assert all(0.0 <= s <= 0.8 for s in speeds), "the robot never backs up"
     assert speeds[-1] == 0.0 < speeds[0]
+
+
+def test_every_script_has_its_last_line() -> None:
+    assert {p.stem for p in SCRIPTS} == set(SCRIPT_LAST_LINE)
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.stem)
+def test_script_example_runs(script: Path, tmp_path: Path) -> None:
+    """Run from an empty folder, as a user would after copying it."""
+    done = subprocess.run(
+        [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1] == SCRIPT_LAST_LINE[script.stem]
 
 
 def test_the_readme_main_job() -> None:

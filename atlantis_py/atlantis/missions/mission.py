@@ -118,13 +118,15 @@ class Mission:
 
     def with_seed(self, seed: int) -> Mission:
         """The same mission under another seed."""
-        return self._with(seed=seed)
+        return self.replace(seed=seed)
 
     def with_backend(self, backend: str) -> Mission:
         """The same mission on another back end (``scripted`` or ``simulator``)."""
-        return self._with(backend=backend)
+        return self.replace(backend=backend)
 
-    def _with(self, **changes: Any) -> Mission:
+    def replace(self, **changes: Any) -> Mission:
+        """The same mission with some ``[mission]`` keys changed (``facts=[...]``,
+        ``until=60.0``, ...), checked again."""
         table = self.spec.mission.model_dump(by_alias=True, exclude_unset=True) | changes
         data = self.spec.model_dump(by_alias=True, exclude_unset=True) | {"mission": table}
         spec = validate(MissionFile, Path(self.source), "", data)

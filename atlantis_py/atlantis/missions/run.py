@@ -138,6 +138,12 @@ class MissionRun:
             record["error"] = self.error
         return record
 
+    def query(self, text: str) -> list[dict[str, Any]]:
+        """The solutions of a fact-database query now (``(plan-cost ?rocks ?s ?photos)``)."""
+        facts = self.sequencer.facts
+        solutions: list[dict[str, Any]] = facts.compile(text).solutions(facts, self.sequencer.now)
+        return solutions
+
     def metrics(self) -> Metrics:
         """What the run did, measured (``metrics.json``)."""
         from atlantis.missions.metrics import measure
