@@ -14,6 +14,7 @@ import atlantis.resources
 import atlantis.sequencer
 import atlantis.sexp
 import atlantis.sim
+import atlantis.testing.schedules
 
 MODULES = [
     atlantis.alfa,
@@ -25,6 +26,7 @@ MODULES = [
     atlantis.sequencer,
     atlantis.sexp,
     atlantis.sim,
+    atlantis.testing.schedules,
 ]
 
 
