@@ -340,6 +340,12 @@ class BoulderMapper:
     _frames: int = field(default=0, repr=False)
     _named: dict[str, Boulder] = field(default_factory=dict, repr=False)
     _next: int = field(default=1, repr=False)
+    # Fits by the exact set of points a cluster holds: points are only ever added, so a boulder
+    # out of view keeps its cluster, and its fit (a pure function of those points) is reused
+    # instead of refitted at every frame. Only the clusters of the last call are kept.
+    _fits: dict[bytes, tuple[float, float, float] | None] = field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         if self.cell <= 0 or self.min_points < 1 or self.min_frames < 1:
@@ -393,14 +399,22 @@ class BoulderMapper:
         sigma = np.concatenate(self._sigma)
         frame = np.concatenate(self._frame)
         found: list[tuple[int, float, float, float]] = []
+        fits: dict[bytes, tuple[float, float, float] | None] = {}
         for members in _clusters(xy, self.cell):
             if len(members) < self.min_points:
                 continue
             if len(np.unique(frame[members])) < self.min_frames:
                 continue
-            fit = self._fit(xy[members], view[members], sigma[members])
+            key = members.tobytes()
+            fit = (
+                self._fits[key]
+                if key in self._fits
+                else self._fit(xy[members], view[members], sigma[members])
+            )
+            fits[key] = fit
             if fit is not None:
                 found.append((int(members.min()), *fit))
+        self._fits = fits
         # Earliest point first: the order of first sighting, which fixes the fresh names.
         found.sort()
         return self._name(found)

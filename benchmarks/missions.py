@@ -1,0 +1,114 @@
+#!/usr/bin/env python3
+"""How fast do the shipped missions run with every layer on, and where does the wall time go?
+
+For each shipped mission (``robots/*/missions/*.toml``): simulated seconds per wall second of
+the whole run (the sequencer's cycles, the ALFA back end's primitives, the deliberative
+processes, the simulator), the wall seconds by layer (timers around each layer's calls:
+``atlantis.missions.timing``), and, for a mission on the simulator, the same simulated time run
+again in the same run of this script by the simulator alone (the same world, robot, program,
+seed and start, advanced cycle by cycle with no sequencer), so the ratio shows what the layers
+above cost. The best of ``--repeat`` runs is kept. ``--json`` prints the figures as JSON.
+
+    python benchmarks/missions.py [--repeat 3] [--only look_and_plan] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+from atlantis.missions import Mission, start_run
+from atlantis.missions.names import shipped_missions
+
+#: The layers the figures name, in the order printed; "sequencer" is its own time, without
+#: the calls it makes into the control layer and the processes (timed apart).
+LAYERS = ("simulator", "sequencer", "control", "vision", "planners", "deliberative")
+
+
+def _own_seconds(times: dict[str, Any]) -> dict[str, float]:
+    seconds = {k: float(v["seconds"]) for k, v in times.items()}
+    nested = sum(seconds.get(k, 0.0) for k in ("control", "vision", "planners", "deliberative"))
+    seconds["sequencer"] = max(seconds.get("sequencer", 0.0) - nested, 0.0)
+    return seconds
+
+
+def measure_mission(name: str) -> dict[str, Any]:
+    """One run of a shipped mission, timed by layer; and the simulator alone over its time."""
+    mission = Mission.from_file(name)
+    began = time.perf_counter()
+    run = start_run(mission)
+    setup = time.perf_counter() - began
+    run.run()
+    wall = run.wall_seconds
+    simulated = float(run.sequencer.now)
+    figures: dict[str, Any] = {
+        "mission": name,
+        "stopped_by": run.stopped_by,
+        "simulated_seconds": simulated,
+        "cycles": run.cycles,
+        "setup_seconds": round(setup, 4),
+        "wall_seconds": round(wall, 4),
+        "speed": round(simulated / wall, 1) if wall > 0 else None,
+        "layer_seconds": {k: round(v, 4) for k, v in _own_seconds(run.times.as_json()).items()},
+    }
+    if run.assembly.simulation is not None:
+        alone = _simulator_alone(mission, run.cycles)
+        figures["simulator_alone_speed"] = round(simulated / alone, 1) if alone > 0 else None
+        figures["ratio_to_simulator_alone"] = round(alone / wall, 3) if wall > 0 else None
+    return figures
+
+
+def _simulator_alone(mission: Mission, cycles: int) -> float:
+    """Wall seconds for the simulator alone over ``cycles`` cycles of the mission's period."""
+    from atlantis.missions.build import assemble
+
+    bare = assemble(mission)  # the same simulator, built the same way; its sequencer unused
+    simulation = bare.simulation
+    period = mission.spec.mission.cycle
+    began = time.perf_counter()
+    t = bare.first_cycle
+    for _ in range(cycles):
+        simulation.advance(until=t)
+        t += period
+    spent = time.perf_counter() - began
+    bare.close()
+    return spent
+
+
+def main() -> None:
+    """Measure every shipped mission (or ``--only`` some) and print the figures."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="runs a mission; the fastest is kept")
+    ap.add_argument("--only", nargs="*", help="mission names (ROBOT/NAME or NAME)")
+    ap.add_argument("--json", action="store_true", help="print JSON")
+    args = ap.parse_args()
+    names = shipped_missions()
+    if args.only:
+        names = [n for n in names if n in args.only or n.split("/")[1] in args.only]
+    results = []
+    for name in names:
+        runs = [measure_mission(name) for _ in range(max(args.repeat, 1))]
+        results.append(min(runs, key=lambda r: r["wall_seconds"]))
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return
+    header = (
+        f"{'mission':24} {'sim s':>7} {'wall s':>7} {'x real':>8} {'sim alone':>10} {'ratio':>6}"
+    )
+    print(header + "".join(f" {k[:9]:>9}" for k in LAYERS))
+    for r in results:
+        alone = r.get("simulator_alone_speed")
+        ratio = r.get("ratio_to_simulator_alone")
+        line = (
+            f"{r['mission']:24} {r['simulated_seconds']:7.1f} {r['wall_seconds']:7.3f} "
+            f"{r['speed'] or 0:8.0f} {alone if alone is not None else '-':>10} "
+            f"{ratio if ratio is not None else '-':>6}"
+        )
+        print(line + "".join(f" {r['layer_seconds'].get(k, 0.0):9.4f}" for k in LAYERS))
+    print("(layer columns: wall seconds; 'sequencer' excludes the calls it makes into the others)")
+
+
+if __name__ == "__main__":
+    main()
