@@ -712,22 +712,6 @@ def _seed(text: str) -> int:
     return value
 
 
-def cmd_mission_run(args: argparse.Namespace) -> int:
-    """Runs a mission through the sequencer's own entry point (one implementation of the job)."""
-    from atlantis.sequencer.__main__ import main as run_mission_main
-
-    argv = [args.mission]
-    if args.backend:
-        argv += ["--backend", args.backend]
-    if args.until is not None:
-        argv += ["--until", str(args.until)]
-    if args.jsonl:
-        argv += ["--jsonl", args.jsonl]
-    if args.no_cycles:
-        argv.append("--no-cycles")
-    return run_mission_main(argv)
-
-
 PROGRAM_HELP = "the ALFA program (.alfa), or a shipped one's name (toto/wander, child_chaser)"
 
 
@@ -913,42 +897,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim_run.set_defaults(handler=cmd_sim_run)
 
-    mission = commands.add_parser(
-        "mission",
-        help="run missions: task schemas sequenced over a robot (docs/sequencer.md)",
-        description="Run missions: the sequencer's task bin over a simulated or scripted robot.",
-    )
-    mission_commands = mission.add_subparsers(
-        dest="mission_command", metavar="COMMAND", required=True
-    )
-    mission_run = mission_commands.add_parser(
-        "run",
-        help="run a mission file and print its transcript",
-        description=(
-            "Run MISSION (robots/<robot>/missions/*.toml): load its robot, world, program and "
-            "schemas, put its top-level tasks in the task bin and cycle until they are done or "
-            "--until, printing the transcript as the thesis prints it. Exit status 0 when every "
-            "top-level task succeeded, 1 otherwise."
-        ),
-    )
-    mission_run.add_argument("mission", metavar="MISSION", help="the mission file (.toml)")
-    mission_run.add_argument(
-        "--backend", choices=["scripted", "simulator"], help="override the mission's back end"
-    )
-    mission_run.add_argument(
-        "--until", type=_finite, metavar="T", help="stop at simulated time T (seconds)"
-    )
-    mission_run.add_argument(
-        "--jsonl", metavar="FILE", help="also write the transcript's events as JSON lines to FILE"
-    )
-    mission_run.add_argument(
-        "--no-cycles", action="store_true", help="leave the cycle banners out of the transcript"
-    )
-    mission_run.set_defaults(handler=cmd_mission_run)
-
     from atlantis.cli_data import add_data_commands
+    from atlantis.cli_mission import add_mission_commands, add_sweep_command
     from atlantis.cli_plan import add_plan_commands
 
+    add_mission_commands(commands)
+    add_sweep_command(commands)
     add_plan_commands(commands)
     add_data_commands(commands)
     return parser
