@@ -1,0 +1,219 @@
+#!/usr/bin/env python3
+"""Rebuild ``docs/results.md``: every experiment of the thesis, what the thesis reports beside
+what our missions do over 20 seeds, each table with the ``atlantis sweep`` command that made it.
+
+Each experiment's missions are swept with ``atlantis sweep`` (here run as
+``python -m atlantis.cli_mission sweep``, the same command); the tables hold only figures that
+are the same for the same seeds (no wall-clock time), so rebuilding gives the same file. An
+experiment whose mission is not built yet says so.
+
+    python benchmarks/results.py [--seeds 1-20] [--out runs/results] [--check]
+
+``--check`` rebuilds into memory and exits 1 when docs/results.md differs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+DOC = REPO / "docs" / "results.md"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A thesis experiment: where it is, what the thesis reports, the missions that exist for
+    it (``robot/name``), and what is still missing."""
+
+    title: str
+    section: str
+    thesis: str
+    missions: tuple[str, ...]
+    missing: str
+
+
+EXPERIMENTS = (
+    Experiment(
+        "Tooth: object collecting",
+        "5.1",
+        "collects every toy and drops it by the beacon in about 11 minutes, ALFA alone, with "
+        "one dead photocell",
+        (),
+        "no mission yet: Tooth has a robot and a world (tooth_course) but no collecting "
+        "mission; `atlantis sim run` drives it under ALFA alone",
+    ),
+    Experiment(
+        "Toto, Experiment 1: office to office",
+        "5.2.6",
+        "30 m through a cluttered office and the hall; 4 runs, 2 complete, never a collision, "
+        "every failure detected",
+        ("toto/go_forward", "toto/follow_wall"),
+        "the whole office-to-office run is not built: these are its steps (dead reckoning, "
+        "following the wall to a door) on the simulated office floor",
+    ),
+    Experiment(
+        "Toto, Experiment 2: door map matching",
+        "5.2.7",
+        "finds the target door whatever doors are open or closed, by matching its own map of "
+        "doors to an a priori map; recovers from the opposing door jamb",
+        ("toto/door_jamb",),
+        "map matching is not built; the door-jamb recovery runs on the scripted back end "
+        "(its outcomes are played, not simulated)",
+    ),
+    Experiment(
+        "Toto, Experiment 3: position fixing",
+        "5.2.8",
+        "compass off by up to 40 degrees; two wall alignments; the final position is "
+        "reproducible within a few centimetres",
+        (),
+        "no mission yet (Toto's programs have no wall-alignment module)",
+    ),
+    Experiment(
+        "Robbie, Experiment 1: the Arroyo, three goals",
+        "5.4.1",
+        "replans on the fly when a goal turns out to be blocked",
+        (),
+        "no mission yet: the arroyo world exists, the navigation layer does not",
+    ),
+    Experiment(
+        "Simulated Robbie, Experiment 2: complex navigation",
+        "5.4.2",
+        "three goals in a 50 x 40 m cluttered world; abandons a blocked goal for another; "
+        "backs up out of tight spots",
+        ("robbie/look_and_plan",),
+        "navigation to goals is not built; look_and_plan drives 8 m across the Mars world "
+        "while the vision process maps the boulders, then plans",
+    ),
+    Experiment(
+        "Simulated Robbie, Experiment 3: rocks and martians",
+        "5.4.3",
+        "20+ runs, 30+ hours, 30+ km: orders filled, fuel kept, martians photographed; one "
+        "fuel outage in over twenty hours",
+        ("robbie/plan_rocks",),
+        "the eight-hour mission is not built; plan_rocks runs the task planner as a real "
+        "process over the orders (the drive is scripted)",
+    ),
+    Experiment(
+        "Simulated Robbie, Experiment 4: corridors",
+        "5.4.4",
+        "remembering corridors makes return trips prefer known routes",
+        (),
+        "no mission yet: the corridor planner exists (`atlantis plan corridor`), no mission "
+        "drives it",
+    ),
+)
+
+COLUMNS = (
+    ("runs", "runs"),
+    ("succeeded", "succeeded"),
+    ("mean simulated s", "simulated_seconds"),
+    ("mean distance m", "distance_m"),
+    ("failures", "failures"),
+    ("collisions", "collisions"),
+    ("undetected collisions", "undetected_collisions"),
+    ("fuel outages", "fuel_outages"),
+)
+
+
+def sweep(mission: str, seeds: str, out: Path) -> list[dict[str, str]]:
+    """``atlantis sweep MISSION --seeds SEEDS`` into ``out``; the rows of its summary.csv."""
+    folder = out / mission.replace("/", "-")
+    command = [
+        sys.executable,
+        "-m",
+        "atlantis.cli_mission",
+        "sweep",
+        mission,
+        "--seeds",
+        seeds,
+        "--out",
+        str(folder),
+        "--no-plot",
+        "-q",
+    ]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
+    with (folder / "summary.csv").open() as stream:
+        return list(csv.DictReader(stream))
+
+
+def summarise(rows: list[dict[str, str]]) -> dict[str, str]:
+    """The figures of a table row from a sweep's rows."""
+    n = len(rows)
+    distances = [float(r["distance_m"]) for r in rows if r["distance_m"]]
+    out = {
+        "runs": str(n),
+        "succeeded": str(sum(r["succeeded"] == "True" for r in rows)),
+        "simulated_seconds": f"{sum(float(r['simulated_seconds']) for r in rows) / n:.1f}",
+        "distance_m": f"{sum(distances) / len(distances):.2f}" if distances else "-",
+    }
+    for key in ("failures", "collisions", "undetected_collisions", "fuel_outages"):
+        out[key] = str(sum(int(r[key]) for r in rows))
+    errors = sorted({r["error"] for r in rows if r["error"]})
+    if errors:
+        out["errors"] = "; ".join(errors)
+    return out
+
+
+def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
+    """The text of docs/results.md."""
+    lines = [
+        "# Results: the thesis's experiments, and ours",
+        "",
+        "For every experiment of Chapter 5, what the thesis reports beside what our missions do "
+        f"over seeds {seeds}, with the command that made each row. Rebuilt by "
+        "`python benchmarks/results.py` (which runs those commands); every figure here is the "
+        "same for the same seeds, so rebuilding gives the same file. Wall-clock speed is not "
+        "shown: `python benchmarks/missions.py` measures it.",
+        "",
+        "What must hold, and is checked on fewer seeds by `tests/test_mission_results.py`: no "
+        "undetected failure (every collision is followed by a failure some layer reports); Toto "
+        "never collides with an obstacle its sonars can see; rocks and martians has at most one "
+        "fuel outage in 20 runs. Where an experiment's mission is not built yet, its table says "
+        "so.",
+        "",
+    ]
+    for e in EXPERIMENTS:
+        lines += [f"## {e.title} (thesis {e.section})", "", f"**Thesis:** {e.thesis}.", ""]
+        if not e.missions:
+            lines += [f"**Ours:** {e.missing}.", ""]
+            continue
+        lines += [f"**Ours:** {e.missing}.", ""]
+        lines.append("| mission | " + " | ".join(h for h, _ in COLUMNS) + " | command |")
+        lines.append("|---" * (len(COLUMNS) + 2) + "|")
+        for m in e.missions:
+            r = results[m]
+            cells = " | ".join(r[k] for _, k in COLUMNS)
+            lines.append(f"| `{m}` | {cells} | `atlantis sweep {m} --seeds {seeds}` |")
+        errors = [f"`{m}`: {results[m]['errors']}" for m in e.missions if "errors" in results[m]]
+        lines += ["", *(f"Errors: {x}" for x in errors), ""] if errors else [""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main() -> int:
+    """Sweep every experiment's missions and write (or ``--check``) docs/results.md."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="1-20", help="the seeds of every sweep (default 1-20)")
+    ap.add_argument("--out", type=Path, default=REPO / "runs" / "results", help="sweep folders")
+    ap.add_argument("--check", action="store_true", help="exit 1 if docs/results.md differs")
+    args = ap.parse_args()
+    missions = sorted({m for e in EXPERIMENTS for m in e.missions})
+    results = {m: summarise(sweep(m, args.seeds, args.out)) for m in missions}
+    text = render(args.seeds, results)
+    if args.check:
+        same = DOC.exists() and DOC.read_text() == text
+        print("docs/results.md is up to date" if same else "docs/results.md differs")
+        return 0 if same else 1
+    DOC.write_text(text)
+    print(f"wrote {DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""What docs/results.md claims must hold, checked on fewer seeds than its 20: no undetected
+failure, Toto never collides with what its sonars can see, rocks and martians has at most one
+fuel outage; and the document lists every experiment with the command of each of its rows."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from atlantis.missions import run_mission
+
+ROOT = Path(__file__).resolve().parent.parent
+SEEDS = (1, 2, 3)
+
+
+def _results_script() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("results", ROOT / "benchmarks" / "results.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["results"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+RESULTS = _results_script()
+MISSIONS = sorted({m for e in RESULTS.EXPERIMENTS for m in e.missions})
+
+
+@pytest.mark.parametrize("mission", MISSIONS)
+def test_what_must_hold(mission: str) -> None:
+    outages = 0
+    for seed in SEEDS:
+        run = run_mission(mission, seed=seed)
+        metrics = run.metrics()
+        assert run.succeeded, (mission, seed, [f.chain() for f in run.report])
+        assert metrics.undetected_collisions == 0, (mission, seed, metrics.collisions)
+        if mission.startswith("toto/"):
+            assert metrics.collisions == [], (mission, seed)
+        outages += len(metrics.fuel_outages)
+    assert outages <= 1
+
+
+def test_the_document_lists_every_experiment_and_its_commands() -> None:
+    text = (ROOT / "docs" / "results.md").read_text()
+    for e in RESULTS.EXPERIMENTS:
+        assert f"## {e.title} (thesis {e.section})" in text
+        for m in e.missions:
+            assert f"`atlantis sweep {m} --seeds 1-20`" in text
+        if not e.missions:
+            assert e.missing in text
+
+
+def test_a_summary_of_rows() -> None:
+    rows = [
+        {
+            "succeeded": "True",
+            "simulated_seconds": "10",
+            "distance_m": "2.0",
+            "failures": "1",
+            "collisions": "0",
+            "undetected_collisions": "0",
+            "fuel_outages": "0",
+            "error": "",
+        },
+        {
+            "succeeded": "False",
+            "simulated_seconds": "20",
+            "distance_m": "",
+            "failures": "0",
+            "collisions": "2",
+            "undetected_collisions": "1",
+            "fuel_outages": "1",
+            "error": "boom",
+        },
+    ]
+    summary = RESULTS.summarise(rows)
+    assert summary == {
+        "runs": "2",
+        "succeeded": "1",
+        "simulated_seconds": "15.0",
+        "distance_m": "2.00",
+        "failures": "1",
+        "collisions": "2",
+        "undetected_collisions": "1",
+        "fuel_outages": "1",
+        "errors": "boom",
+    }
