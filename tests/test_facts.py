@@ -225,6 +225,61 @@ def test_queries_agree_with_brute_force(
     assert q.first(db, now) == (got[0] if got else None)
 
 
+many_facts_st = st.lists(
+    st.builds(
+        lambda pred, args, time, lifetime: StoredFact(
+            pred, tuple(args[: PREDICATES[pred]]), time, lifetime
+        ),
+        st.sampled_from(sorted(PREDICATES)),
+        st.lists(atoms, min_size=2, max_size=2),
+        st.sampled_from([0.0, 1.0, 2.0, 5.0]),
+        st.sampled_from([None, None, 0.5, 2.0]),
+    ),
+    min_size=40,
+    max_size=160,
+)
+"""Enough facts that a predicate exceeds the size from which joins are hashed."""
+
+
+@st.composite
+def join_queries(draw: st.DrawFn) -> RandomQuery:
+    """Two patterns sharing a variable in a later argument (the join a first-argument index
+    cannot serve), then a random query's patterns."""
+    first, second = draw(st.sampled_from([("p", "q"), ("q", "p"), ("p", "p"), ("q", "q")]))
+    shared = [(first, ("?x", "?y")), (second, ("?z", "?y"))]
+    rest: RandomQuery = draw(queries())
+    return RandomQuery([*shared, *rest.patterns][:4], rest.comparison, rest.negation)
+
+
+@settings(max_examples=200, deadline=None)
+@given(many_facts_st, st.one_of(join_queries(), queries()), st.sampled_from([0.0, 1.5, 10.0]))
+def test_hash_joins_agree_with_brute_force_in_order(
+    facts: list[StoredFact], query: RandomQuery, now: float
+) -> None:
+    db, model = load(facts)
+    expected = query.brute_force(model.live(now))
+    got = db.query(query.render(), now=now)
+    assert typed(got) == typed(expected), query.render()
+
+
+def test_a_join_of_two_large_predicates_reads_each_once() -> None:
+    # 100,000 facts each, joined on their second argument: the product would be 10^10 steps.
+    db = FactBase()
+    db.assert_fact(" ".join(f"(p a{i} k{i})" for i in range(100_000)))
+    db.assert_fact(" ".join(f"(q b{i} k{i})" for i in range(100_000)))
+    rows = db.query("(and (p ?x ?k) (q ?y ?k))")
+    assert len(rows) == 100_000
+    assert rows[:2] == [{"x": "a0", "k": "k0", "y": "b0"}, {"x": "a1", "k": "k1", "y": "b1"}]
+    assert not db.holds("(and (p ?x ?k) (not (q ?y ?k)))")
+
+
+def test_query_errors_quote_the_query_and_its_column() -> None:
+    with pytest.raises(QueryError) as info:
+        FactBase().query("(and (p ?x) (< ?z 1))")
+    assert info.value.column == 13
+    assert "(and (p ?x) (< ?z 1))" in str(info.value)
+
+
 @settings(max_examples=150, deadline=None)
 @given(facts_st, st.sampled_from(sorted(PREDICATES)), st.data())
 def test_retract_by_pattern_removes_exactly_the_matches(

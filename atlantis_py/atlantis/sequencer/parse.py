@@ -601,7 +601,8 @@ def cachable(node: Node) -> Cachable:
 
 
 def parse(text: str, filename: str = "<string>") -> Library:
-    """Every definition in one schema text."""
+    """Every definition in one schema text; a second definition of a name already defined in
+    the text is a ``duplicate_definition`` error (it would silently replace the first)."""
     try:
         forms = sexp.read(text, filename)
     except AlfaSyntaxError as err:
@@ -613,12 +614,15 @@ def parse(text: str, filename: str = "<string>") -> Library:
         head = form.head if form.kind == "list" else None
         if head == "define-task":
             t = task(form)
+            _refuse_duplicate(lib.tasks, t.name, "task", t.where, form)
             lib.tasks[t.name] = t
         elif head == "define-primitive":
             p = primitive(form)
+            _refuse_duplicate(lib.primitives, p.name, "primitive", p.where, form)
             lib.primitives[p.name] = p
         elif head == "define-cachable":
             c = cachable(form)
+            _refuse_duplicate(lib.cachables, c.name, "cachable", c.where, form)
             lib.cachables[c.name] = c
         else:
             raise fail(
@@ -629,14 +633,79 @@ def parse(text: str, filename: str = "<string>") -> Library:
     return lib
 
 
+def _refuse_duplicate(
+    known: Mapping[str, Any], name: str, kind: str, here: Where, node: Node | None = None
+) -> None:
+    first = known.get(name)
+    if first is None:
+        return
+    w: Where = first.where
+    message = (
+        f"the {kind} {name} is defined twice: first at {w.filename}:{w.line}:{w.column}; "
+        "give one of them another name"
+    )
+    if node is not None:
+        raise fail(node, "duplicate_definition", message)
+    raise SchemaError("duplicate_definition", message, here.filename, here.line, here.column)
+
+
+MAX_SCHEMA_BYTES = 16 * 1024 * 1024
+"""The largest schema file read, in bytes: ``/dev/zero`` given as a schema is refused after
+this many instead of filling memory."""
+
+
+def read_schema_file(path: Path) -> str:
+    """A schema file's text: at most :data:`MAX_SCHEMA_BYTES` bytes of strict UTF-8, else a
+    SchemaError (``missing_file``, ``file_too_large``, ``not_utf8`` at the byte's line and
+    column)."""
+    name = str(path)
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(MAX_SCHEMA_BYTES + 1)
+    except OSError as err:
+        raise SchemaError(
+            "missing_file", f"cannot read: {err.strerror or err}", name, 1, 1
+        ) from err
+    if len(data) > MAX_SCHEMA_BYTES:
+        raise SchemaError(
+            "file_too_large",
+            f"larger than {MAX_SCHEMA_BYTES} bytes; expected a schema file",
+            name,
+            1,
+            1,
+        )
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        before = data[: err.start]
+        line = before.count(b"\n") + 1
+        column = len(before) - (before.rfind(b"\n") + 1) + 1
+        raise SchemaError(
+            "not_utf8",
+            f"byte 0x{data[err.start]:02x} is not UTF-8; expected a UTF-8 text file",
+            name,
+            line,
+            column,
+        ) from None
+
+
 def load(paths: Iterable[str | Path]) -> Library:
-    """A library from schema files and folders (every ``*.schema`` in a folder, sorted)."""
+    """A library from schema files and folders (every ``*.schema`` in a folder, sorted). A name
+    defined in two files is a ``duplicate_definition`` error at the second."""
     lib = Library()
     for p in paths:
         path = Path(p)
         files = sorted(path.glob("*.schema")) if path.is_dir() else [path]
         for f in files:
-            lib.merge(parse(f.read_text(encoding="utf-8"), str(f)))
+            part = parse(read_schema_file(f), str(f))
+            for kind, mine, theirs in (
+                ("task", lib.tasks, part.tasks),
+                ("primitive", lib.primitives, part.primitives),
+                ("cachable", lib.cachables, part.cachables),
+            ):
+                for name, definition in theirs.items():
+                    _refuse_duplicate(mine, name, kind, definition.where)
+            lib.merge(part)
     return lib
 
 
@@ -684,4 +753,14 @@ def _pos(w: Where) -> tuple[str, int, int]:
     return (w.filename, w.line, w.column)
 
 
-__all__ = ["channel_expr", "check", "load", "parse", "step", "template", "term"]
+__all__ = [
+    "MAX_SCHEMA_BYTES",
+    "channel_expr",
+    "check",
+    "load",
+    "parse",
+    "read_schema_file",
+    "step",
+    "template",
+    "term",
+]

@@ -217,6 +217,12 @@ class Task:
         return False
 
 
+MAX_TASK_DEPTH = 100
+"""How deep subtasks may nest (a top-level task is depth 0): a subtask step that would start a
+task this deep fails instead, so a task that subtasks itself without end is stopped with a
+failure that says so (docs/sequencer.md)."""
+
+
 class _StepFailed(Exception):
     def __init__(self, failure: Failure) -> None:
         super().__init__(failure.reason)
@@ -617,6 +623,15 @@ class Sequencer:
             schema = self.library.tasks.get(s.name)
             if schema is None:
                 raise _StepFailed(Failure(t.label, f"no task named {s.name}", self.now))
+            if t.depth + 1 >= MAX_TASK_DEPTH:
+                raise _StepFailed(
+                    Failure(
+                        t.label,
+                        f"subtask {s.name} would nest tasks {MAX_TASK_DEPTH} deep, the "
+                        "sequencer's bound (a task that subtasks itself without end?)",
+                        self.now,
+                    )
+                )
             child = self._new_task(schema, tuple(self._value(a, b, s) for a in s.args), t, None)
             if not s.wait:
                 t.spawned[s.label] = child

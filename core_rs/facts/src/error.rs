@@ -15,6 +15,8 @@ pub struct Located {
     pub message: String,
     /// The byte range in the source, for a caret excerpt.
     pub span: alfa::source::Span,
+    /// The text of the line the error is on, so that a query given inline is named by its text.
+    pub excerpt: String,
 }
 
 impl fmt::Display for Located {
@@ -23,7 +25,12 @@ impl fmt::Display for Located {
             f,
             "{}:{}:{}: {}",
             self.filename, self.line, self.column, self.message
-        )
+        )?;
+        let excerpt: String = self.excerpt.trim().chars().take(100).collect();
+        if !excerpt.is_empty() {
+            write!(f, " (in `{excerpt}`, column {})", self.column)?;
+        }
+        Ok(())
     }
 }
 
@@ -117,11 +124,17 @@ pub(crate) fn at(
     message: impl Into<String>,
 ) -> Box<Located> {
     let loc = sources.locate(span);
+    let excerpt = if sources.is_empty() {
+        String::new()
+    } else {
+        sources.line_text(span)
+    };
     Box::new(Located {
         filename: loc.filename,
         line: loc.line,
         column: loc.column,
         message: message.into(),
         span,
+        excerpt,
     })
 }

@@ -25,15 +25,20 @@
 //! insertion order.
 //!
 //! A pattern whose first argument is a constant, or a variable bound by then, reads only the
-//! facts of that (predicate, first argument); otherwise every fact of the predicate.
+//! facts of that (predicate, first argument). Otherwise, when another argument is bound by then
+//! (a join on a shared variable), the pattern's second visit in one evaluation builds a hash
+//! index of the predicate's facts by that argument and every later visit reads only the facts
+//! with its value: a join of two large predicates costs their sizes, not their product. An index
+//! filters the scan without reordering it, so the solutions' order is the same either way.
 
 use crate::db::{is_variable, FactBase, PredIndex};
 use crate::error::{at, read_forms, FactError};
-use crate::value::{intern, Sym, Value};
+use crate::value::{intern, FastMap, Sym, Value};
 use alfa::sexp::{Sexp, SexpKind};
 use alfa::source::{SourceMap, Span};
 use std::collections::HashMap;
 use std::fmt::Write;
+use std::rc::Rc;
 use std::sync::Arc;
 
 /// Head symbols of the query language, which no fact may use as its predicate.
@@ -177,10 +182,21 @@ impl Solutions {
     }
 }
 
+/// The facts of a predicate by the value of one argument (positions in insertion order), built
+/// during one evaluation for a pattern reached again and again with that argument bound.
+type ArgIndex = Rc<FastMap<Value, Vec<u32>>>;
+
+/// A predicate with fewer facts than this is scanned, never indexed: the scan is as quick.
+const HASH_JOIN_MIN: usize = 16;
+
 struct Env {
     vals: Vec<Option<Value>>,
     trail: Vec<u32>,
     now: f64,
+    /// Visits of each (pattern, bound argument) that had to scan its whole predicate.
+    visits: FastMap<(usize, usize), u32>,
+    /// Argument indexes built for such patterns, for the rest of the evaluation.
+    joins: FastMap<(usize, usize), ArgIndex>,
 }
 
 impl Env {
@@ -189,7 +205,45 @@ impl Env {
             vals: vec![None; slots],
             trail: Vec::with_capacity(slots),
             now,
+            visits: FastMap::default(),
+            joins: FastMap::default(),
         }
+    }
+
+    /// The facts of `index` with `arity` arguments whose argument `pos` is `v`, when that is
+    /// worth indexing: a hash join on the bound argument, from the second visit of the pattern
+    /// on (the first scans, so a pattern visited once costs no more than before). Filtering by
+    /// an index keeps insertion order, so solutions come in the same order as a scan gives.
+    fn probe(
+        &mut self,
+        pattern: usize,
+        index: &PredIndex,
+        arity: usize,
+        pos: usize,
+    ) -> Option<ArgIndex> {
+        if index.entries.len() < HASH_JOIN_MIN {
+            return None;
+        }
+        let key = (pattern, pos);
+        if let Some(built) = self.joins.get(&key) {
+            return Some(Rc::clone(built));
+        }
+        let seen = self.visits.entry(key).or_insert(0);
+        *seen += 1;
+        if *seen < 2 {
+            return None;
+        }
+        let mut table: FastMap<Value, Vec<u32>> = FastMap::default();
+        for (i, e) in index.entries.iter().enumerate() {
+            if e.arity as usize == arity {
+                if let Some(v) = index.args_of(e).get(pos) {
+                    table.entry(*v).or_default().push(i as u32);
+                }
+            }
+        }
+        let built = Rc::new(table);
+        self.joins.insert(key, Rc::clone(&built));
+        Some(built)
     }
 
     #[inline]
@@ -313,16 +367,35 @@ fn solve(db: &FactBase, goals: &[Goal], env: &mut Env, k: &mut Cont<'_>) -> bool
                     Some(l) => scan(db, index, l.iter().copied(), &args[1..], 1, rest, env, k),
                     None => true,
                 },
-                None => scan(
-                    db,
-                    index,
-                    0..index.entries.len() as u32,
-                    args,
-                    0,
-                    rest,
-                    env,
-                    k,
-                ),
+                None => {
+                    // The first argument is free; a later one bound by an earlier goal is a
+                    // join key.
+                    let bound = args
+                        .iter()
+                        .enumerate()
+                        .skip(1)
+                        .find_map(|(i, t)| env.resolve(t).map(|v| (i, v)));
+                    let joined = bound.and_then(|(pos, v)| {
+                        let pattern = args.as_ptr() as usize;
+                        env.probe(pattern, index, args.len(), pos).map(|t| (t, v))
+                    });
+                    match joined {
+                        Some((table, v)) => match table.get(&v) {
+                            Some(l) => scan(db, index, l.iter().copied(), args, 0, rest, env, k),
+                            None => true,
+                        },
+                        None => scan(
+                            db,
+                            index,
+                            0..index.entries.len() as u32,
+                            args,
+                            0,
+                            rest,
+                            env,
+                            k,
+                        ),
+                    }
+                }
             }
         }
         Goal::Compare { op, a, b } => match (eval(a, env), eval(b, env)) {
@@ -1189,6 +1262,41 @@ mod tests {
             rows(&d, "(and (rock-count ?c ?n) (bind ?n 5))"),
             ["?c=blue ?n=5"]
         );
+    }
+
+    #[test]
+    fn hash_joins_give_the_nested_loops_answers_in_their_order() {
+        // p(i, i mod 7) and q(i mod 5, i mod 7): joined on the second argument, which no
+        // first-argument index can serve.
+        let mut text = String::new();
+        for i in 0..300 {
+            text.push_str(&format!(
+                "(p n{i} k{}) (q m{} k{}) ",
+                i % 7,
+                i % 5,
+                (i * 3) % 7
+            ));
+        }
+        let db = db(&text);
+        let got = rows(&db, "(and (p ?x ?y) (q ?z ?y))");
+        let p: Vec<(usize, usize)> = (0..300).map(|i| (i, i % 7)).collect();
+        // Asserting a fact twice keeps it once, where it was first asserted.
+        let mut q: Vec<(usize, usize)> = Vec::new();
+        for i in 0..300 {
+            if !q.contains(&(i % 5, (i * 3) % 7)) {
+                q.push((i % 5, (i * 3) % 7));
+            }
+        }
+        let mut naive = Vec::new();
+        for (x, y) in &p {
+            for (z, y2) in &q {
+                if y == y2 {
+                    naive.push(format!("?x=n{x} ?y=k{y} ?z=m{z}"));
+                }
+            }
+        }
+        assert_eq!(got.len(), naive.len());
+        assert_eq!(got, naive);
     }
 }
 
