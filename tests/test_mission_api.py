@@ -198,3 +198,40 @@ def test_no_import_runs_between_the_sequencer_and_the_deliberative_layer() -> No
     # Nothing below the missions layer builds missions (the old entry point is a program).
     below = _imports(PACKAGE / "sequencer") - {"atlantis.cli_mission"}
     assert not any(m.startswith("atlantis.missions") for m in below | deliberative)
+
+
+POSTER = """
+from atlantis.deliberative import Found, GeneratorComputation
+
+def poster(args, facts, now):
+    def run():
+        yield 1
+        yield Found(["(seen 1)"])
+        yield 1
+        yield Found(["(seen 2", "(never)"])  # the second post is malformed
+    return GeneratorComputation(run())
+"""
+
+
+def test_a_process_posts_its_own_facts_and_a_malformed_one_fails_only_it(tmp_path: Path) -> None:
+    (tmp_path / "poster.py").write_text(POSTER)
+    (tmp_path / "p.schema").write_text(
+        "(define-task t () (:method m (:steps (start-process poster :as p) (wait p))))\n"
+        '(define-task u () (:method m (:steps (say "still here"))))\n'
+    )
+    mission = Mission.build(
+        robot="toto",
+        tasks=["t", "u"],
+        schemas=["p.schema"],
+        cycle=0.5,
+        deliberative={"process": [{"name": "poster", "factory": "poster.py:poster"}]},
+        base=tmp_path,
+    )
+    run = run_mission(mission)
+    assert run.stopped_by == "done" and not run.succeeded
+    text = run.transcript(cycles=False)
+    assert "Process POSTER posted (seen 1)." in text and "still here" in text
+    assert "Process POSTER FAILED! (posted a malformed fact '(seen 2'" in text
+    assert run.query("(seen ?n)") == [{"n": 1}] and run.query("(never)") == []
+    [failure] = [f for f in run.metrics().failures if f.what == "process poster"]
+    assert failure.layer == "deliberative"

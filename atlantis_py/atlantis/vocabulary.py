@@ -34,6 +34,8 @@ class Outcome:
     leaves the activity running; ``succeeded`` and ``reason`` mean nothing then. ``time`` is when
     the result came to be in simulated time, if the back end knows it (a deliberative result's
     time follows from its work), for the transcript; facts are asserted at the poll's time.
+    ``posted``: the back end has put the facts into the database itself (a deliberative process
+    posts its own results); the sequencer only reports them.
     """
 
     succeeded: bool
@@ -42,3 +44,4 @@ class Outcome:
     retracts: tuple[str, ...] = ()
     final: bool = True
     time: float | None = None
+    posted: bool = False

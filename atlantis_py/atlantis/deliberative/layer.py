@@ -29,7 +29,7 @@ import math
 import threading
 from collections import deque
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from atlantis.deliberative.process import Computation, Post, Progress, describe
@@ -128,6 +128,7 @@ class DeliberativeLayer:
         *,
         mode: str = "deterministic",
         slice_units: int = 1000,
+        post: bool = False,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be deterministic or realtime, not {mode!r}")
@@ -137,6 +138,9 @@ class DeliberativeLayer:
         self.facts = facts
         self.mode = mode
         self.slice_units = slice_units
+        #: Post each result's facts into ``facts`` at the poll that delivers it (processes post
+        #: their own facts, ARCHITECTURE.md); otherwise the caller applies the outcome's facts.
+        self.post = post
         self._next_id = 1
         self._processes: list[_Process] = []  # those not yet delivered or stopped
 
@@ -187,7 +191,15 @@ class DeliberativeLayer:
                 entry = p.queue.popleft() if p.queue else None
         if entry is not None:
             at, post = entry
-            return Outcome(True, "", post.asserts, post.retracts, final=False, time=at)
+            if self.post:
+                refused = self._post_facts(post, now)
+                if refused is not None:
+                    # A malformed fact fails the process that posted it, not the mission.
+                    p.delivered = True
+                    self._release(p)
+                    return Outcome(False, refused, final=True, time=at)
+            result = Outcome(True, "", post.asserts, post.retracts, final=False, time=at)
+            return replace(result, posted=self.post)
         with p.lock:
             done = p.done
         if not done:
@@ -196,6 +208,20 @@ class DeliberativeLayer:
         self._release(p)
         ok = p.failure is None
         return Outcome(ok, "" if ok else str(p.failure), final=True, time=p.finished_at)
+
+    def _post_facts(self, post: Post, now: float) -> str | None:
+        """Put a result's facts into the database; why not, if one is malformed."""
+        for pattern in post.retracts:
+            try:
+                self.facts.retract(pattern)
+            except Exception as err:
+                return f"retracted a malformed pattern {pattern!r}: {err}"
+        for fact in post.asserts:
+            try:
+                self.facts.assert_fact(fact, time=now, lifetime=None)
+            except Exception as err:
+                return f"posted a malformed fact {fact!r}: {err}"
+        return None
 
     def stop(self, handle: object, now: float) -> None:
         """Cancel the computation (one that never ends too) and join its thread."""

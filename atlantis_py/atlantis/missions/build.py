@@ -340,7 +340,9 @@ def _deliberative(
             registry[entry.name] = ProcessSpec(factory, entry.seconds_per_unit, entry.startup)
         except MissionError as err:
             raise MissionError(f"{where}: {err}") from err
-    layer = DeliberativeLayer(registry, facts, mode=table.mode, slice_units=table.slice_units)
+    layer = DeliberativeLayer(
+        registry, facts, mode=table.mode, slice_units=table.slice_units, post=True
+    )
     return RoutedProcesses(dict.fromkeys(registry, layer), scripted), layer.mode == "realtime"
 
 

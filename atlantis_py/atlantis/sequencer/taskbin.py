@@ -868,6 +868,8 @@ class Sequencer:
         self._finish(act, outcome)
 
     def _post(self, outcome: Outcome) -> None:
+        if outcome.posted:  # the process put its facts into the database itself
+            return
         for text in outcome.retracts:
             self.facts.retract(text)
         for text in outcome.asserts:
