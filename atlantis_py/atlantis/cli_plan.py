@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from atlantis.cli import _positive
+from atlantis.resources import resolve
 
 __all__ = ["add_plan_commands"]
 
@@ -69,6 +70,14 @@ def cmd_plan_task(args: argparse.Namespace) -> int:
         return _interrupted_early()
 
 
+def _resolve_files(args: argparse.Namespace) -> None:
+    """The instance and encoding arguments as files: a path, else a shipped name
+    (``task_10_orders``, ``task_steps``)."""
+    args.instance = str(resolve("instance", args.instance))
+    if args.encoding:
+        args.encoding = str(resolve("encoding", args.encoding))
+
+
 def _plan_task(args: argparse.Namespace) -> int:
     from atlantis.deliberative.asp import PlannerError
     from atlantis.deliberative.baseline import plan_by_orderings
@@ -76,6 +85,7 @@ def _plan_task(args: argparse.Namespace) -> int:
     from atlantis.deliberative.task_instance import load_task_instance
     from atlantis.deliberative.task_planner import TaskPlan, plan_tasks, task_facts
 
+    _resolve_files(args)
     try:
         instance = load_task_instance(args.instance)
         if args.facts:
@@ -226,6 +236,7 @@ def _plan_corridor(args: argparse.Namespace) -> int:
     from atlantis.deliberative.corridor_planner import corridor_facts, plan_corridors, plan_facts
     from atlantis.deliberative.corridors import load_corridor_instance
 
+    _resolve_files(args)
     try:
         instance = load_corridor_instance(args.instance)
         if args.facts:
@@ -317,7 +328,11 @@ def add_plan_commands(commands: Any) -> None:
             "checked by the independent checker; a broken rule is reported, with status 1."
         ),
     )
-    task.add_argument("instance", metavar="INSTANCE", help="the task instance (.toml)")
+    task.add_argument(
+        "instance",
+        metavar="INSTANCE",
+        help="the task instance (.toml), or a shipped one's name (task_10_orders)",
+    )
     task.add_argument(
         "--encoding",
         metavar="FILE",
@@ -357,7 +372,11 @@ def add_plan_commands(commands: Any) -> None:
             "a corridor on the route must have."
         ),
     )
-    corridor.add_argument("instance", metavar="INSTANCE", help="the corridor instance (.toml)")
+    corridor.add_argument(
+        "instance",
+        metavar="INSTANCE",
+        help="the corridor instance (.toml), or a shipped one's name (corridor_detour)",
+    )
     corridor.add_argument(
         "--encoding",
         metavar="FILE",
