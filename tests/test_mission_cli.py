@@ -4,6 +4,7 @@ files a run writes, streamed; errors as one line; Ctrl-C; sweeps on both engines
 from __future__ import annotations
 
 import csv
+import io
 import json
 import signal
 import subprocess
@@ -227,3 +228,61 @@ def test_a_dask_sweep_gives_the_same_rows(tmp_path: Path) -> None:
     for seed in (1, 2):
         a = (tmp_path / "a" / f"seed{seed}" / "events.jsonl").read_text()
         assert (tmp_path / "b" / f"seed{seed}" / "events.jsonl").read_text() == a
+
+
+def test_ctrl_c_during_a_sweep_keeps_the_rows_and_exits_130(tmp_path: Path) -> None:
+    mission = _forever(tmp_path)
+    out = tmp_path / "s"
+    child = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "atlantis.cli_mission",
+            "sweep",
+            str(mission),
+            "--seeds",
+            "1-2",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+            "--no-plot",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    first = out / "seed1" / "events.jsonl"
+    for _ in range(1200):  # until the first run is well under way
+        if first.exists() and first.stat().st_size > 50_000:
+            break
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    _, stderr = child.communicate(timeout=120)
+    assert child.returncode == 130, stderr
+    assert "Traceback" not in stderr and "sweep interrupted" in stderr
+    with (out / "summary.csv").open() as stream:
+        rows = list(csv.DictReader(stream))
+    assert [(r["seed"], r["stopped_by"]) for r in rows] == [
+        ("1", "interrupted"),
+        ("2", "interrupted"),
+    ]
+    assert first.read_text().count('"event": "cycle"') > 100
+
+
+def test_the_progress_bar_shows_on_a_terminal_only(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["mission", "run", "toto/door_jamb", "--out", str(tmp_path / "a")]) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        f"atlantis: toto-door-jamb: done; wrote {tmp_path / 'a'}"
+    ]
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    screen = Terminal()
+    monkeypatch.setattr(sys, "stderr", screen)
+    assert main(["mission", "run", "toto/door_jamb", "--out", str(tmp_path / "b")]) == 0
+    assert "toto-door-jamb" in screen.getvalue() and "t = " in screen.getvalue()

@@ -121,7 +121,16 @@ def _progress(enabled: bool, total: float) -> Any:
 
 
 def cmd_mission_run(args: argparse.Namespace) -> int:
-    """Run a mission: the transcript on stdout, the run's files in ``--out``."""
+    """Run a mission: the transcript on stdout, the run's files in ``--out``; Ctrl-C at any
+    point (loading, building, running, drawing) exits 130 with what was done kept."""
+    try:
+        return _mission_run(args)
+    except KeyboardInterrupt:
+        print("atlantis: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _mission_run(args: argparse.Namespace) -> int:
     from atlantis.missions import Mission
     from atlantis.missions.build import assemble
     from atlantis.missions.record import JsonLines, Transcript, open_for_writing
@@ -154,7 +163,7 @@ def cmd_mission_run(args: argparse.Namespace) -> int:
     run = MissionRun(assembly, sinks, args.until)
     status = _drive(run, args)
     try:
-        _write_results(run, out, plot=not args.no_plot)
+        _write_results(run, out, plot=not args.no_plot and status != EXIT_INTERRUPTED)
     except AtlantisError as err:
         return _error(err)
     if status != EXIT_OK:

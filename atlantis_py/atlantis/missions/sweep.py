@@ -13,6 +13,7 @@ import csv
 import json
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -120,14 +121,25 @@ def sweep(
     source = str(mission_path(mission).resolve())
     if not seeds:
         raise MissionError("a sweep needs at least one seed")
+    if engine not in ("local", "dask"):
+        raise MissionError(f"unknown sweep engine {engine!r}; expected local or dask")
     jobs = [(source, s, str(out / f"seed{s}"), until, plot) for s in seeds]
     n = workers or min(len(jobs), os.cpu_count() or 1)
-    if engine == "local":
-        rows = _local(jobs, n, progress)
-    elif engine == "dask":
-        rows = _dask(jobs, n, scheduler, progress, processes)
-    else:
-        raise MissionError(f"unknown sweep engine {engine!r}; expected local or dask")
+    rows: list[SweepRow] = []
+    try:
+        if engine == "local":
+            _local(jobs, n, progress, rows)
+        else:
+            _dask(jobs, n, scheduler, progress, processes, rows)
+    except KeyboardInterrupt:
+        # Keep what was done: the rows so far, and a row for each run that did not end.
+        done = {r.seed for r in rows}
+        rows += [
+            SweepRow(j[1], False, "interrupted", folder=j[2]) for j in jobs if j[1] not in done
+        ]
+        rows.sort(key=lambda r: seeds.index(r.seed))
+        write_summary(out / SUMMARY, rows)
+        raise
     rows.sort(key=lambda r: seeds.index(r.seed))
     write_summary(out / SUMMARY, rows)
     return rows
@@ -136,12 +148,19 @@ def sweep(
 Job = tuple[str, int, str, float | None, bool]
 
 
+def _quiet_worker() -> None:
+    """Workers leave Ctrl-C to the sweep, which stops them and keeps the rows done."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _local(
-    jobs: list[Job], workers: int, progress: Callable[[SweepRow], object] | None
-) -> list[SweepRow]:
-    """A process pool; a worker that dies loses only its run: the others are run again, and a
-    run that takes its worker down twice is a row with that error."""
-    rows: list[SweepRow] = []
+    jobs: list[Job],
+    workers: int,
+    progress: Callable[[SweepRow], object] | None,
+    rows: list[SweepRow],
+) -> None:
+    """A process pool, its rows added to ``rows``; a worker that dies loses only its run: the
+    others are run again, and a run that takes its worker down twice is a row with that error."""
     pending = list(jobs)
     broken: set[int] = set()
     # Spawned workers start clean: no thread of this process (clingo's, a progress bar's)
@@ -149,29 +168,37 @@ def _local(
     context = multiprocessing.get_context("spawn")
     while pending:
         again: list[Job] = []
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+        pool = concurrent.futures.ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_quiet_worker
+        )
+        try:
             futures = {pool.submit(run_one, *job): job for job in pending}
             for future in concurrent.futures.as_completed(futures):
                 job = futures[future]
                 try:
                     row = future.result()
                 except concurrent.futures.process.BrokenProcessPool as err:
-                    if job[1] in broken:
-                        row = SweepRow(
-                            job[1], False, "crashed", folder=job[2], error=_one_line(err)
-                        )
-                    else:
+                    if job[1] not in broken:
                         broken.add(job[1])
                         again.append(job)
                         continue
+                    row = SweepRow(job[1], False, "crashed", folder=job[2], error=_one_line(err))
                 except Exception as err:
                     row = SweepRow(job[1], False, "crashed", folder=job[2], error=_one_line(err))
                 rows.append(row)
                 if progress is not None:
                     progress(row)
+        except KeyboardInterrupt:
+            # The workers ignore SIGINT: stop the runs still going, then let the sweep keep
+            # the rows done.
+            workers_now = getattr(pool, "_processes", None) or {}
+            for process in list(workers_now.values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
         # After a crash, run the others one at a time, so the culprit is the only one lost.
         pending, workers = again, 1
-    return rows
 
 
 def _dask(
@@ -180,8 +207,10 @@ def _dask(
     scheduler: str | None,
     progress: Callable[[SweepRow], object] | None,
     processes: bool,
-) -> list[SweepRow]:
-    """A Dask cluster: the scheduler's, or a LocalCluster of ``workers`` workers."""
+    rows: list[SweepRow],
+) -> None:
+    """A Dask cluster (the scheduler's, or a LocalCluster of ``workers`` workers), its rows
+    added to ``rows``."""
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -199,10 +228,9 @@ def _dask(
             )
             client = Client(cluster)  # type: ignore[no-untyped-call]
         else:
-            client = Client(scheduler)  # type: ignore[no-untyped-call]
+            client = Client(scheduler, timeout=10)  # type: ignore[no-untyped-call]
     except (OSError, TimeoutError, ValueError) as err:
         raise MissionError(f"cannot reach the Dask scheduler {scheduler}: {err}") from None
-    rows: list[SweepRow] = []
     try:
         futures = {client.submit(run_one, *job, pure=False): job for job in jobs}
         for future in as_completed(list(futures)):  # type: ignore[no-untyped-call]
@@ -218,7 +246,6 @@ def _dask(
         client.close()  # type: ignore[no-untyped-call]
         if cluster is not None:
             cluster.close()
-    return rows
 
 
 def write_summary(path: Path, rows: Sequence[SweepRow]) -> None:
