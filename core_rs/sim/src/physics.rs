@@ -246,13 +246,32 @@ impl Scene {
     /// The first thing a ray from `origin` along `angle` (world frame) hits within `max`,
     /// ignoring the robot itself.
     pub fn cast(&self, origin: [f64; 2], angle: f64, max: f64) -> Option<Hit> {
+        self.cast_filtered(origin, angle, max, |_, _| true)
+    }
+
+    /// Like [`Scene::cast`], but the ray passes over toys: a beacon's light stands above the
+    /// floor, so a two-inch toy lying by it does not shade a photocell.
+    pub fn cast_over_toys(&self, origin: [f64; 2], angle: f64, max: f64) -> Option<Hit> {
+        self.cast_filtered(origin, angle, max, |_, c| {
+            Tag::of(c.user_data) != Some(Tag::Toy)
+        })
+    }
+
+    fn cast_filtered(
+        &self,
+        origin: [f64; 2],
+        angle: f64,
+        max: f64,
+        keep: impl Fn(ColliderHandle, &Collider) -> bool,
+    ) -> Option<Hit> {
         let ray = Ray::new(
             v(origin),
             Vector::new(angle.cos() as f32, angle.sin() as f32),
         );
         let filter = QueryFilter::default()
             .exclude_rigid_body(self.robot)
-            .exclude_sensors();
+            .exclude_sensors()
+            .predicate(&keep);
         let (handle, hit) = self
             .physics
             .cast_ray_and_get_normal(&ray, max as f32, true, filter)?;

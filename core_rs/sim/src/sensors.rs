@@ -125,7 +125,8 @@ pub fn bump(contacts: &[(f64, [f64; 2])], angle: f64, width: f64) -> bool {
 }
 
 /// A photocell: the beacon's power, weighted by the cosine of its bearing off the cell's axis,
-/// over the squared distance; nothing outside the field of view or behind an obstacle.
+/// over the squared distance; nothing outside the field of view or behind an obstacle (toys lie
+/// below the light and never shade it).
 pub fn photocell(scene: &Scene, world: &World, pose: [f64; 3], angle: f64, width: f64) -> f64 {
     let Some(beacon) = &world.beacon else {
         return 0.0;
@@ -138,7 +139,7 @@ pub fn photocell(scene: &Scene, world: &World, pose: [f64; 3], angle: f64, width
         return 0.0;
     }
     if scene
-        .cast([pose[0], pose[1]], bearing, d - 0.05)
+        .cast_over_toys([pose[0], pose[1]], bearing, d - 0.05)
         .is_some_and(|h| h.distance < d - 0.05)
     {
         return 0.0;

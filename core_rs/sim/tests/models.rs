@@ -224,3 +224,29 @@ fn a_program_reading_a_sensor_the_robot_lacks_is_refused() {
         .unwrap();
     assert!(err.to_string().contains("analog"), "{err}");
 }
+
+/// The reading of a forward photocell of a robot standing at (10, 10) facing east, the beacon
+/// 2 m ahead, with `between` (world tables) in the way.
+fn photocell_reading(between: &str) -> f64 {
+    let w = world(&format!(
+        "[beacon]\nposition = [12.0, 10.0]\npower = 150.0\n{between}"
+    ));
+    let cell = "[[sensor]]\nkind = \"photocell\"\ninterface = \"_photo\"\nangle_deg = 0.0\n";
+    let opts = Options {
+        start: [10.0, 10.0, 0.0],
+        ..Options::default()
+    };
+    let mut s = Simulation::new(w, robot(cell, ""), None, opts).unwrap();
+    s.advance(0.1);
+    s.sensor("_photo").unwrap()
+}
+
+#[test]
+fn a_toy_does_not_shade_a_photocell_but_an_obstacle_does() {
+    let open = photocell_reading("");
+    assert!((open - 150.0 / 4.0).abs() < 1e-9, "{open}");
+    let toy = photocell_reading("[[toy]]\nposition = [11.0, 10.0]\nradius = 0.025\n");
+    assert_eq!(toy, open);
+    let pillar = photocell_reading("[[circle]]\ncenter = [11.0, 10.0]\nradius = 0.1\n");
+    assert_eq!(pillar, 0.0);
+}
