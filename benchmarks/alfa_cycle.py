@@ -5,8 +5,12 @@ One generated network (deterministic from ``--seed``) is computed three ways, in
 
 (a) the ALFA program it is written as, compiled and run by the Rust runtime through its batch
     call ``Runtime.run(sensors, times)``;
-(b) a plain Python interpreter of the same network description: a dict of channel values and a
-    loop over the expression trees, the way a Python user would write it;
+(b) the same network generated as straight-line Python source (one local variable per channel,
+    each drive written out as an expression, each merge as a comparison), compiled once and run:
+    the fastest plain Python a competent engineer would write for a fixed network, and the
+    Python baseline the runtime is measured against;
+(b') a plain Python interpreter of the same network description (a dict of channel values and a
+    loop over the expression trees), for the other case, a network read at run time;
 (c) a hand-written Rust loop over plain arrays, one tight loop per node kind
     (``core_rs/alfa/examples/handwritten_network.rs``), run through ``cargo run --release``.
 
@@ -332,6 +336,77 @@ def run_python(net: Network, cycles: int) -> tuple[float, list[list[float]]]:
     return time.perf_counter() - start, rows
 
 
+def to_python(net: Network) -> str:
+    """The network as one straight-line Python function ``run(cycles) -> rows``: channel values
+    in local variables, every drive and merge written out, no lookups and no interpretation."""
+    sensor = {s.name: f"s{j}" for j, s in enumerate(net.sensors)}
+    now = {c.name: f"c{k}" for k, c in enumerate(net.channels)}
+    new = {c.name: f"n{k}" for k, c in enumerate(net.channels)}
+    read = {**sensor, **now}
+    by_name = {c.name: c for c in net.channels}
+    body = ["def run(cycles):"]
+    body += [
+        f"    {now[c.name]} = {0.0 if c.kind == 'average' else float(c.param)!r}"
+        for c in net.channels
+    ]
+    body += ["    rows = []", "    append = rows.append", "    for i in range(cycles):"]
+    body += [
+        f"        {sensor[s.name]} = ((i * {s.p} + {s.q}) % 2001 - 1000) / 1000.0"
+        for s in net.sensors
+    ]
+    for c in net.channels:
+        n = new[c.name]
+        if c.kind == "average":
+            body += [f"        {n} = 0.0", f"        k{n} = 0"]
+        elif c.kind == "priority":
+            body += [f"        {n} = {float(c.param)!r}", f"        r{n} = -1"]
+        else:
+            body += [f"        {n} = {float(c.param)!r}"]
+    for module in net.modules:
+        for d in module.drives:
+            c = by_name[d.channel]
+            n = new[c.name]
+            x, y = read[d.x], read[d.y]
+            products = f"{float(d.a)!r} * {x}", f"{float(d.b)!r} * {y}"
+            value = (
+                f"{products[0]} + {products[1]}"
+                if d.form == "lin"
+                else f"{products[0]} if {x} > {y} else {products[1]}"
+            )
+            indent = "        "
+            if d.guard:
+                body.append(f"{indent}if {read[d.guard[0]]} > {float(d.guard[1])!r}:")
+                indent += "    "
+            body.append(f"{indent}v = {value}")
+            if c.kind == "maximum":
+                body.append(f"{indent}if v > {n}: {n} = v")
+            elif c.kind == "minimum":
+                body.append(f"{indent}if v < {n}: {n} = v")
+            elif c.kind == "average":
+                body += [f"{indent}{n} += v", f"{indent}k{n} += 1"]
+            else:
+                rank = c.drivers.index(module.name)
+                body.append(f"{indent}if {rank} >= r{n}: r{n} = {rank}; {n} = v")
+    for c in net.channels:
+        n = new[c.name]
+        if c.kind == "average":
+            body.append(f"        {now[c.name]} = {n} / k{n} if k{n} else 0.0")
+        else:
+            body.append(f"        {now[c.name]} = {n}")
+    body.append(f"        append(({', '.join(now[a] for a in net.actuators)},))")
+    body.append("    return rows")
+    return "\n".join(body) + "\n"
+
+
+def run_generated(net: Network, cycles: int) -> tuple[float, list[Sequence[float]]]:
+    """Seconds for ``cycles`` cycles of the generated straight-line function, and its rows."""
+    namespace: dict[str, Any] = {}
+    exec(compile(to_python(net), "<generated network>", "exec"), namespace)
+    start = time.perf_counter()
+    rows = namespace["run"](cycles)
+    return time.perf_counter() - start, rows
+
+
 def checksum_of_rows(rows: Sequence[Sequence[float]]) -> float:
     total = 0.0
     for row in rows:
@@ -424,7 +499,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         description=(
             "Measure cycles per second of one generated ALFA network of about 1,000 module "
             "expressions over 100 channels, computed (a) by the ALFA Rust runtime's batch call "
-            "Runtime.run, (b) by a plain Python interpreter and (c) by a hand-written Rust loop "
+            "Runtime.run, (b) by the network generated as straight-line Python, (b') by a plain "
+            "Python interpreter and (c) by a hand-written Rust loop "
             "(cargo run --release --example handwritten_network), and check that their "
             "checksums agree. Needs the extension built (scripts/dev-build) and cargo."
         ),
@@ -438,7 +514,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         "--python-cycles",
         type=int,
         default=2_000,
-        help="cycles for (b), compared with the first as many of (a) (default 2000)",
+        help="cycles for (b) and (b'), compared with the first as many of (a) (default 2000)",
     )
     parser.add_argument(
         "--repeat", type=int, default=3, help="runs of (a) and (c); the best counts (default 3)"
@@ -493,15 +569,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{report.get('state_bytes')} bytes of state"
         )
 
-        progress(f"(b) Python interpreter over {args.python_cycles} cycles")
-        seconds_b, rows = run_python(net, args.python_cycles)
+        progress(f"(b) generated straight-line Python over {args.python_cycles} cycles")
+        seconds_b, rows_b = min(
+            (run_generated(net, args.python_cycles) for _ in range(args.repeat)),
+            key=lambda run: run[0],
+        )
         rate_b = args.python_cycles / seconds_b
-        sum_b = checksum_of_rows(rows)
+        sum_b = checksum_of_rows(rows_b)
         progress(f"(b) {rate_b:,.0f} cycles/s")
+        progress(f"(b') Python interpreter over {args.python_cycles} cycles")
+        seconds_i, rows_i = run_python(net, args.python_cycles)
+        rate_i = args.python_cycles / seconds_i
+        sum_i = checksum_of_rows(rows_i)
+        progress(f"(b') {rate_i:,.0f} cycles/s")
         import numpy as np
 
         diff_ab = float(
-            np.max(np.abs(np.array(rows) - np.stack(columns, axis=1)[: args.python_cycles]))
+            np.max(np.abs(np.array(rows_b) - np.stack(columns, axis=1)[: args.python_cycles]))
         )
 
         progress(f"(c) hand-written Rust loop over {args.cycles} cycles")
@@ -516,22 +600,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{'':28} {'cycles':>8} {'cycles/s':>12} {'ns/node':>9}  checksum")
     for label, cycles, rate, total in (
         ("(a) ALFA runtime (Rust)", args.cycles, rate_a, sum_a),
-        ("(b) Python interpreter", args.python_cycles, rate_b, sum_b),
+        ("(b) generated Python", args.python_cycles, rate_b, sum_b),
+        ("(b') Python interpreter", args.python_cycles, rate_i, sum_i),
         ("(c) hand-written Rust loop", args.cycles, rate_c, sum_c),
     ):
         print(f"{label:28} {cycles:>8} {rate:>12,.0f} {ns(rate):>9.2f}  {total!r}")
     print()
-    print(f"a/b = {rate_a / rate_b:.1f}  (the runtime is {rate_a / rate_b:.1f}x the Python loop)")
+    print(f"a/b  = {rate_a / rate_b:.1f}  (the runtime against straight-line Python, the baseline)")
+    print(f"a/b' = {rate_a / rate_i:.1f}  (against a Python interpreter of the network)")
     goal = "met" if rate_c / rate_a <= 2 else "NOT met"
-    print(f"c/a = {rate_c / rate_a:.2f}  (goal c/a <= 2: {goal})")
+    print(
+        f"c/a  = {rate_c / rate_a:.2f}  (hand-written Rust against the runtime; goal <= 2: {goal})"
+    )
     ok_ab = agree(sum_a_prefix, sum_b)
+    ok_bi = agree(sum_b, sum_i)
     ok_ac = agree(sum_a, sum_c)
     ok_ac_prefix = agree(sum_a_prefix, sum_c_prefix)
     print(f"checksums agree, a and b over {args.python_cycles} cycles: {ok_ab}")
     print(f"  (largest difference of one actuator output: {diff_ab:.3g})")
+    print(f"checksums agree, b and b' over {args.python_cycles} cycles: {ok_bi}")
     print(f"checksums agree, a and c over {args.cycles} cycles: {ok_ac}")
     print(f"checksums agree, a and c over {args.python_cycles} cycles: {ok_ac_prefix}")
-    return 0 if all(s.startswith("yes") for s in (ok_ab, ok_ac, ok_ac_prefix)) else 1
+    checks = (ok_ab, ok_bi, ok_ac, ok_ac_prefix)
+    return 0 if all(s.startswith("yes") for s in checks) else 1
 
 
 if __name__ == "__main__":

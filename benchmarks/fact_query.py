@@ -8,12 +8,14 @@ They are evaluated, in this one run:
 
 (a) by ``atlantis.facts``: each query compiled once into a plan, then ``Query.solutions`` (every
     solution, as dicts) and ``Query.holds`` (stop at the first; what a condition needs);
-(b) by a plain Python baseline: the facts as a list of tuples and a nested-loop matcher over
-    it, with comparisons and negations checked on each complete binding;
-(c) the same matcher reading per-predicate lists (a dict of lists), a little less plain.
+(b) by the baseline: a plain Python matcher with the same index the Rust store keeps, a dict
+    from (predicate, first argument) to facts beside one from predicate to facts, used whenever
+    a pattern's first argument is a constant or already bound; comparisons and negations are
+    checked on each complete binding. This is the matcher a competent engineer would write;
+(c) the same matcher with the per-predicate dict only, for scale.
 
 The solution counts of (a), (b) and (c) must agree. Printed: the cost of one query (µs, the
-mean over the 100), the cost of all 100, and the baselines' cost against (a).
+mean over the 100), the cost of all 100, and each baseline's cost against (a), all measured.
 """
 
 from __future__ import annotations
@@ -156,12 +158,17 @@ def unify(pattern: Fact, fact: Fact, b: Binding) -> Binding | None:
     return out
 
 
-def solve_plain(c: Condition, candidates: Callable[[Fact], Sequence[Fact]]) -> list[Binding]:
+Candidates = Callable[[Fact, Binding], Sequence[Fact]]
+
+
+def solve_plain(c: Condition, candidates: Candidates) -> list[Binding]:
+    """Every binding of ``c``'s patterns, depth first, then its comparison and negation."""
+
     def go(i: int, b: Binding) -> Iterator[Binding]:
         if i == len(c.patterns):
             yield b
             return
-        for f in candidates(c.patterns[i]):
+        for f in candidates(c.patterns[i], b):
             m = unify(c.patterns[i], f, b)
             if m is not None:
                 yield from go(i + 1, m)
@@ -172,10 +179,40 @@ def solve_plain(c: Condition, candidates: Callable[[Fact], Sequence[Fact]]) -> l
             continue
         if c.negation is not None:
             neg = c.negation
-            if any(unify(neg, f, b) is not None for f in candidates(neg)):
+            if any(unify(neg, f, b) is not None for f in candidates(neg, b)):
                 continue
         out.append(b)
     return out
+
+
+def first_argument_index(facts: Sequence[Fact]) -> Candidates:
+    """Candidates by (predicate, first argument) when the first argument is known, else by
+    predicate: the index the Rust store keeps."""
+    by_pred: dict[Atom, list[Fact]] = {}
+    by_first: dict[tuple[Atom, Atom], list[Fact]] = {}
+    for f in facts:
+        by_pred.setdefault(f[0], []).append(f)
+        by_first.setdefault((f[0], f[1]), []).append(f)
+    none: list[Fact] = []
+
+    def candidates(pattern: Fact, b: Binding) -> Sequence[Fact]:
+        first = pattern[1]
+        if isinstance(first, str) and first.startswith("?"):
+            if first == "?_" or first not in b:
+                return by_pred.get(pattern[0], none)
+            first = b[first]
+        return by_first.get((pattern[0], first), none)
+
+    return candidates
+
+
+def predicate_index(facts: Sequence[Fact]) -> Candidates:
+    """Candidates by predicate alone."""
+    by_pred: dict[Atom, list[Fact]] = {}
+    for f in facts:
+        by_pred.setdefault(f[0], []).append(f)
+    none: list[Fact] = []
+    return lambda pattern, _b: by_pred.get(pattern[0], none)
 
 
 # --------------------------------------------------------------------------- timing
@@ -200,7 +237,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=200, help="timed rounds of (a)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the workload")
     parser.add_argument(
-        "--quick", action="store_true", help="fewer rounds, and the plain baseline on 20 queries"
+        "--quick", action="store_true", help="fewer timed rounds (the same work, measured)"
     )
     args = parser.parse_args(argv)
     rounds = 20 if args.quick else args.rounds
@@ -226,21 +263,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         for q in compiled
     ]
 
-    by_pred: dict[Atom, list[Fact]] = {}
-    for f in facts:
-        by_pred.setdefault(f[0], []).append(f)
-    indexed_s = best_of(
-        3 if args.quick else 5,
-        lambda: [solve_plain(c, lambda p: by_pred.get(p[0], [])) for c in conditions],
-    )
-    indexed_counts = [len(solve_plain(c, lambda p: by_pred.get(p[0], []))) for c in conditions]
-    sample = conditions[:20] if args.quick else conditions
-    t0 = time.perf_counter()
-    plain_counts = [len(solve_plain(c, lambda p: facts)) for c in sample]
-    plain_s = (time.perf_counter() - t0) * len(conditions) / len(sample)
-
-    if indexed_counts != counts or plain_counts != counts[: len(sample)]:
-        print("MISMATCH: the solution counts of the database and the baseline differ")
+    indexed = first_argument_index(facts)
+    by_predicate = predicate_index(facts)
+    baseline_rounds = 3 if args.quick else 5
+    indexed_s = best_of(baseline_rounds, lambda: [solve_plain(c, indexed) for c in conditions])
+    scan_s = best_of(baseline_rounds, lambda: [solve_plain(c, by_predicate) for c in conditions])
+    indexed_counts = [len(solve_plain(c, indexed)) for c in conditions]
+    scan_counts = [len(solve_plain(c, by_predicate)) for c in conditions]
+    if indexed_counts != counts or scan_counts != counts:
+        print("MISMATCH: the solution counts of the database and the baselines differ")
         return 1
 
     n = len(conditions)
@@ -256,13 +287,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"  one query, holds:             {holds_s / n * 1e6:8.2f} µs (mean of {n})")
     print(f"  all {n}, every solution:       {solutions_s * 1e3:8.3f} ms")
     print(f"  all {n}, holds (cycle load):   {holds_s * 1e3:8.3f} ms")
-    print("(b) plain Python: list of tuples, nested-loop matcher")
-    scaled = " (scaled from 20)" if len(sample) < n else ""
-    print(f"  all {n}:                       {plain_s * 1e3:8.1f} ms{scaled}")
-    print("(c) Python matcher over per-predicate lists")
+    print("(b) baseline: Python matcher, (predicate, first argument) index as the store's")
     print(f"  all {n}:                       {indexed_s * 1e3:8.1f} ms")
-    print(f"ratio (b)/(a), every solution:  {plain_s / solutions_s:10.0f}x")
-    print(f"ratio (c)/(a), every solution:  {indexed_s / solutions_s:10.0f}x")
+    print("(c) Python matcher over per-predicate lists")
+    print(f"  all {n}:                       {scan_s * 1e3:8.1f} ms")
+    print(f"ratio (b)/(a), every solution:  {indexed_s / solutions_s:10.1f}x  (the baseline)")
+    print(f"ratio (c)/(a), every solution:  {scan_s / solutions_s:10.1f}x")
     verdict = "met" if holds_s < 1e-3 and solutions_s < 1e-3 else "NOT met"
     print(f"goal (the {n} conditions under 1 ms): {verdict}")
     return 0
