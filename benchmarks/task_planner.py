@@ -3,22 +3,21 @@
 
 Generated instances of Experiment 3 (``atlantis plan generate task``: the Mars world, five
 quarries of four colours, two delivery sites, storage for four rocks, 40 minutes of fuel, orders
-of one to five rocks) with 5, 8, 10, 12 and 15 orders are planned two ways in one run:
+of one to five rocks) with 5, 8, 10, 12 and 15 orders are planned three ways in one run:
 
 - the answer-set planner (``planners/asp/task.lp`` with clingo): the time to its first plan and
   to the proven optimum, each counted from the call, so building the facts and grounding are in;
-- the baseline, the thesis's linear planner over total orderings implemented plainly: every
-  ordering of the orders simulated for fuel and storage, the best kept
-  (``atlantis.deliberative.baseline``). It runs only while it can finish within --baseline-limit
-  seconds (a minute by default); beyond, its time is estimated from the number of orderings and
-  the rate measured at the largest size it finished, and the ratio is marked ``~``.
+- the baseline, the thesis's linear planner over total orderings as a planner engineer would
+  write it: a depth-first walk over the orderings, simulating fuel and storage, with the best
+  plan so far as a bound (branch and bound; ``plan_by_orderings(..., bound=True)``). It runs
+  while it finishes within --baseline-limit seconds (three minutes by default);
+- the same walk without the bound, every ordering simulated, for scale. Where it would take
+  longer than --exhaustive-limit, its time is *estimated* from the number of orderings and the
+  rate measured at the largest size it finished, and printed in a column of its own.
 
-Reference points measured on these machines: the exhaustive ordering in Python takes about 15 s
-at 10 orders; straightforward ASP encodings with fuel do not prove optimality at 10 orders within
-a minute (ours with time steps did not prove it at 5 orders; see docs/planners.md). Goal: the
-proven optimum at 10 orders at least 10x faster than the baseline, and a first plan within
-100 ms at 15 orders. The baseline's and the planner's best costs are printed side by side: the
-planner's is never worse.
+Goal: the proven optimum at 10 orders at least 10x faster than the baseline, and a first plan
+within 100 ms at 15 orders. The baseline's and the planner's best costs are printed side by
+side: the planner's is never worse.
 """
 
 from __future__ import annotations
@@ -60,8 +59,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--baseline-limit",
         type=float,
+        default=180.0,
+        help="the branch-and-bound baseline's time limit, seconds (180)",
+    )
+    ap.add_argument(
+        "--exhaustive-limit",
+        type=float,
         default=60.0,
-        help="run the baseline only where it should finish within this, seconds (60)",
+        help="run the exhaustive walk only where it should finish within this, seconds (60)",
     )
     ap.add_argument("--quick", action="store_true", help="sizes 5 and 8, one seed, for CI")
     args = ap.parse_args(argv)
@@ -70,9 +75,9 @@ def main(argv: list[str] | None = None) -> int:
 
     print(
         f"{'orders':>6} {'seed':>4} {'ASP first':>10} {'ASP optimum':>12} {'baseline':>11} "
-        f"{'ratio':>8}  {'ASP cost':>14} {'baseline cost':>14}"
+        f"{'ratio':>8} {'exhaustive':>11} {'estimated':>11}  {'ASP cost':>12} {'baseline cost':>13}"
     )
-    rate: float | None = None  # baseline orderings a second at the largest size it finished
+    rate: float | None = None  # exhaustive orderings a second at the largest size it finished
     ratios: dict[int, list[float]] = {}
     firsts: dict[int, list[float]] = {}
     for n in sizes:
@@ -80,34 +85,38 @@ def main(argv: list[str] | None = None) -> int:
             instance = generate_task_instance(orders=n, seed=seed)
             first, optimum, plan = time_asp(instance, args.limit)
             firsts.setdefault(n, []).append(first)
-            starts = 1 + len(instance.martians)
-            orderings = math.factorial(n) * starts
-            expected = None if rate is None else orderings / rate
-            base_text, base_cost, ratio_text = "-", "-", "-"
-            if expected is None or expected <= args.baseline_limit:
-                result = plan_by_orderings(instance, time_limit=args.baseline_limit * 1.5)
-                if result.complete and result.plan is not None:
-                    rate = result.orderings / max(result.seconds, 1e-9)
-                    base_text = f"{result.seconds:9.3f} s"
-                    base_cost = " ".join(str(c) for c in result.plan.cost)
-                    if optimum is not None:
-                        ratios.setdefault(n, []).append(result.seconds / optimum)
-                        ratio_text = f"{result.seconds / optimum:7.1f}x"
-                    if tuple(plan.cost) > tuple(result.plan.cost):
-                        print(f"  the ASP plan is worse than the baseline's at {n}/{seed}!")
-                else:
-                    base_text = f"> {args.baseline_limit * 1.5:.0f} s"
-            elif expected is not None:
-                base_text = f"~{expected:8.0f} s"
+            bounded = plan_by_orderings(instance, time_limit=args.baseline_limit, bound=True)
+            base_text, base_cost, ratio_text = f"> {args.baseline_limit:.0f} s", "-", "-"
+            if bounded.complete and bounded.plan is not None:
+                base_text = f"{bounded.seconds:9.3f} s"
+                base_cost = " ".join(str(c) for c in bounded.plan.cost)
                 if optimum is not None:
-                    ratio_text = f"~{expected / optimum:6.0f}x"
+                    ratios.setdefault(n, []).append(bounded.seconds / optimum)
+                    ratio_text = f"{bounded.seconds / optimum:7.1f}x"
+                if tuple(plan.cost) > tuple(bounded.plan.cost):
+                    print(f"  the ASP plan is worse than the baseline's at {n}/{seed}!")
+            orderings = math.factorial(n) * (1 + len(instance.martians))
+            expected = None if rate is None else orderings / rate
+            exhaustive_text, estimate_text = "-", "-"
+            if expected is None or expected <= args.exhaustive_limit:
+                every = plan_by_orderings(instance, time_limit=args.exhaustive_limit * 1.5)
+                if every.complete:
+                    rate = every.orderings / max(every.seconds, 1e-9)
+                    exhaustive_text = f"{every.seconds:9.3f} s"
+                else:
+                    exhaustive_text = f"> {args.exhaustive_limit * 1.5:.0f} s"
+            else:
+                estimate_text = f"~{expected:9.0f} s"
             opt_text = f"{optimum:10.3f} s" if optimum is not None else f"> {args.limit:.0f} s"
             print(
                 f"{n:>6} {seed:>4} {first * 1000:7.1f} ms {opt_text:>12} {base_text:>11} "
-                f"{ratio_text:>8}  {' '.join(str(c) for c in plan.cost):>14} {base_cost:>14}",
+                f"{ratio_text:>8} {exhaustive_text:>11} {estimate_text:>11}  "
+                f"{' '.join(str(c) for c in plan.cost):>12} {base_cost:>13}",
                 flush=True,
             )
     print()
+    print("baseline: branch and bound over orderings (measured); ratio = baseline / ASP optimum")
+    print("estimated: orderings / the exhaustive walk's measured rate at the largest size it ran")
     for n in sizes:
         line = f"{n:>2} orders: first plan median {statistics.median(firsts[n]) * 1000:.1f} ms"
         if n in ratios:

@@ -9,8 +9,11 @@ starting by way of each martian the robot can catch. The best plan over all orde
 the most rocks delivered, then the least time. Routes and their costs are those of
 :mod:`atlantis.deliberative.trip_routes`, the same the answer-set planner chooses among.
 
-Orderings sharing a prefix share its simulation (a depth-first walk over the orderings); that
-is the only economy: no ordering is skipped, no bound prunes the walk.
+Orderings sharing a prefix share its simulation (a depth-first walk over the orderings). With
+``bound=True`` the walk is a branch and bound, as a planner engineer would write the thesis's
+method: a prefix is abandoned when even delivering every rock still to come could not beat the
+best plan so far (fewer rocks; or as many, at no less time than the trips so far must cost).
+It finds a plan of the same cost as the exhaustive walk, and the same plan.
 """
 
 from __future__ import annotations
@@ -45,9 +48,13 @@ def plan_by_orderings(
     instance: TaskInstance,
     time_limit: float | None = None,
     clock: Callable[[], float] = time.perf_counter,
+    *,
+    bound: bool = False,
 ) -> BaselineResult:
     """The best plan over every total ordering of the orders (and every way to start), or the
-    best over those walked before ``time_limit`` wall-clock seconds ran out."""
+    best over those walked before ``time_limit`` wall-clock seconds ran out. ``bound`` prunes
+    orderings that cannot beat the best so far (branch and bound); ``orderings`` then counts
+    those walked to the end."""
     began = clock()
     quarries, sites = relevant_places(instance)
     qbit = {q: 1 << i for i, q in enumerate(quarries)}
@@ -125,9 +132,43 @@ def plan_by_orderings(
             break
         return (cost, delivered, origin, qmask, smask, load, stock, trail)
 
+    rocks_of = {name: sum(p.count for p in by_order[name]) for name in orders}
+    # Closed trips only ever add to a plan's cost when no trip costs less than nothing (a
+    # photograph worth more than its trip's time would); only then does it bound the cost.
+    costs_grow = all(_trip_cost(r) >= 0 for r in table.values())
+    # Each trip from home that collects anything costs at least this much.
+    cheapest_trip = min(
+        (_trip_cost(r) for (o, q, _), r in table.items() if o == HOME and q), default=0
+    )
+
+    def hopeless(state: State, remaining: list[str]) -> bool:
+        if best[0] is None:
+            return False
+        (best_rocks, best_cost) = best[0][0]
+        cost, delivered, origin, qmask, smask, load, _, _ = state
+        to_come = sum(rocks_of[name] for name in remaining)
+        most = delivered + to_come
+        if -most != best_rocks:
+            return -most > best_rocks
+        if not costs_grow:
+            return False
+        room = rooms[HOME if origin == HOME else "first"] - load
+        if load or origin != HOME:
+            # The open trip ends at home; the quickest tour of a superset of its places is no
+            # quicker than the tour of its places now.
+            cost += _trip_cost(table[(origin, qmask, smask)])
+        else:
+            room = 0  # at home with nothing aboard: every rock to come needs a trip of its own
+        # Delivering every rock to come (the only way to match the best) takes at least this
+        # many more trips from home, each full.
+        more_trips = -(-max(to_come - room, 0) // instance.storage)
+        return cost + more_trips * cheapest_trip >= best_cost
+
     def walk(state: State, remaining: list[str]) -> None:
         if time_limit is not None and clock() - began > time_limit:
             raise _Timeout
+        if bound and hopeless(state, remaining):
+            return
         if not remaining:
             walked[0] += 1
             cost, delivered, origin, qmask, smask, load, _, trail = state
