@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from atlantis.errors import AtlantisError
-from atlantis.missions import names
+from atlantis.missions import names, program_check
 from atlantis.missions.errors import MissionError, MissionFileError
 from atlantis.missions.load import KeyLines, load_script_file, read_text
 from atlantis.missions.mission import Mission
@@ -171,7 +171,7 @@ def assemble(
 
         first = 0.0
     else:
-        simulation, world_path = _simulation(mission, lines)
+        simulation, world_path = _simulation(mission, lines, library)
         face = simulation.robot
         prims = AlfaBackend(face)
 
@@ -257,7 +257,7 @@ def _named(mission: Mission, lines: KeyLines, key: str, find: Callable[[], _T]) 
         ) from None
 
 
-def _simulation(mission: Mission, lines: KeyLines) -> tuple[Any, Path]:
+def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, Path]:
     """The simulator of a mission on the simulator back end, and its world file."""
     from atlantis import alfa, sim
 
@@ -275,6 +275,8 @@ def _simulation(mission: Mission, lines: KeyLines) -> tuple[Any, Path]:
     except (OSError, UnicodeDecodeError) as err:
         raise MissionError(f"{mission.source}: cannot read a file it names: {err}") from None
     program = alfa.compile_file(str(program_path))
+    # Every primitive the tasks can reach names only what the program has (program_check.py).
+    program_check.require_program(library, program.report(), [t.name for t in mission.spec.task])
     start = None if m.start is None else (m.start[0], m.start[1], m.start[2])
     try:
         simulation = sim.Simulation(world, robot, program, seed=m.seed, start=start)

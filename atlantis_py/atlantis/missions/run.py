@@ -11,10 +11,13 @@ layer; what was done is kept, then the error is raised), or ``stopped`` (a scrip
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import signal
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -69,6 +72,7 @@ class MissionRun:
         self.believed: list[tuple[float, float, float]] = []
         self._next_belief = 0.0
         self._sent = 0
+        self._interrupted = False
         self._pace: Callable[[float], None] | None = _pacer() if assembly.realtime else None
         self._flush()
 
@@ -212,11 +216,14 @@ class MissionRun:
         kept (``stopped_by`` says so) and are then raised again.
         """
         try:
-            while self.step():
-                if progress is not None:
-                    progress(self.sequencer.now)
-                if on_cycle is not None:
-                    on_cycle(self)
+            with self._interrupts_at_cycle_ends():
+                while self.step():
+                    if progress is not None:
+                        progress(self.sequencer.now)
+                    if on_cycle is not None:
+                        on_cycle(self)
+                    if self._interrupted:
+                        raise KeyboardInterrupt
         except KeyboardInterrupt:
             self._finish("interrupted")
             raise
@@ -227,6 +234,29 @@ class MissionRun:
         return self
 
     # ---------------------------------------------------------------- inside
+
+    @contextlib.contextmanager
+    def _interrupts_at_cycle_ends(self) -> Iterator[None]:
+        """Ctrl-C takes effect when the cycle under way ends, so every sink holds the same
+        whole cycles; a second Ctrl-C stops at once. Only where Python's own handler is in
+        place (the main thread, no handler of the caller's)."""
+        if (
+            threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+        ):
+            yield
+            return
+
+        def handler(signum: int, frame: object) -> None:
+            if self._interrupted:
+                raise KeyboardInterrupt
+            self._interrupted = True
+
+        signal.signal(signal.SIGINT, handler)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def _why_stop(self) -> str | None:
         if self.sequencer.idle:
