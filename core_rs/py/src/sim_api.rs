@@ -2,7 +2,7 @@
 //! the robot's (what it may know) and the world's (ground truth, for runners and figures).
 
 use crate::alfa_api::Program;
-use crate::errors::{read_text, runtime_error, sim_error};
+use crate::errors::{runtime_error, sim_error};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -108,7 +108,7 @@ fn parse_world(py: Python<'_>, text: String, filename: String) -> PyResult<World
 /// Loads a world file.
 #[pyfunction]
 fn load_world(py: Python<'_>, path: PathBuf) -> PyResult<World> {
-    let text = read_text(&path)?;
+    let text = sim::error::read_source("world", &path).map_err(|e| sim_error(py, &e))?;
     parse_world(py, text, path.display().to_string())
 }
 
@@ -182,7 +182,7 @@ fn parse_robot(py: Python<'_>, text: &str, filename: String) -> PyResult<RobotSp
 /// Loads a robot file.
 #[pyfunction]
 fn load_robot(py: Python<'_>, path: PathBuf) -> PyResult<RobotSpec> {
-    let text = read_text(&path)?;
+    let text = sim::error::read_source("robot", &path).map_err(|e| sim_error(py, &e))?;
     parse_robot(py, &text, path.display().to_string())
 }
 

@@ -350,6 +350,13 @@ fn default_reach() -> f64 {
     0.06
 }
 
+/// The smallest size of a robot's body, m.
+const MIN_BODY: f64 = 1e-3;
+/// The largest size of a robot's body, m.
+const MAX_BODY: f64 = 100.0;
+/// The heaviest robot, kg.
+const MAX_MASS: f64 = 1e6;
+
 /// A table with its keys' positions, read only to point an error at a field.
 type RawTable = BTreeMap<Spanned<String>, toml::Value>;
 
@@ -398,6 +405,10 @@ enum Rule {
     Positive,
     /// An angular width in degrees: above 0, at most 360.
     Width,
+    /// A mounting offset in the robot frame: at most 100 m either way.
+    Mount,
+    /// A speed, rate or acceleration: above 0, at most 1000 (f32 physics overflows beyond).
+    Rate,
 }
 
 impl Rule {
@@ -408,6 +419,8 @@ impl Rule {
                 Rule::NonNegative => v >= 0.0,
                 Rule::Positive => v > 0.0,
                 Rule::Width => v > 0.0 && v <= 360.0,
+                Rule::Mount => v.abs() <= 100.0,
+                Rule::Rate => v > 0.0 && v <= 1000.0,
             }
     }
 
@@ -417,6 +430,8 @@ impl Rule {
             Rule::NonNegative => "a finite number of at least 0",
             Rule::Positive => "a positive finite number",
             Rule::Width => "a width in degrees above 0 and at most 360",
+            Rule::Mount => "a finite offset of at most 100 m",
+            Rule::Rate => "a positive number of at most 1000",
         }
     }
 }
@@ -440,8 +455,8 @@ impl Sensor {
                 period,
                 ..
             } => vec![
-                ("x", x, Finite),
-                ("y", y, Finite),
+                ("x", x, Mount),
+                ("y", y, Mount),
                 ("angle_deg", angle_deg, Finite),
                 ("beam_width_deg", beam_width_deg, Width),
                 ("min_range", min_range, NonNegative),
@@ -471,8 +486,8 @@ impl Sensor {
                 range,
                 ..
             } => vec![
-                ("x", x, Finite),
-                ("y", y, Finite),
+                ("x", x, Mount),
+                ("y", y, Mount),
                 ("angle_deg", angle_deg, Finite),
                 ("range", range, Positive),
             ],
@@ -524,8 +539,8 @@ impl Sensor {
                 noise,
                 ..
             } => vec![
-                ("x", x, Finite),
-                ("y", y, Finite),
+                ("x", x, Mount),
+                ("y", y, Mount),
                 ("fov_deg", fov_deg, Width),
                 ("max_range", max_range, Positive),
                 ("noise", noise, NonNegative),
@@ -603,24 +618,27 @@ impl Robot {
         let r = &file.robot;
         let header = raw.robot.as_ref();
         let header_at = |key: &str| key_in(header, key).unwrap_or(0);
-        let size_ok = match r.shape {
-            Shape::Circle(radius) => radius > 0.0 && radius.is_finite(),
-            Shape::Box([l, w]) => l > 0.0 && w > 0.0 && l.is_finite() && w.is_finite(),
+        // Physics runs in f32: a body below a millimetre or beyond a hectometre, or a mass past
+        // a kilotonne, gives rapier a degenerate or overflowing shape.
+        let size_ok = |v: f64| (MIN_BODY..=MAX_BODY).contains(&v);
+        let shape_ok = match r.shape {
+            Shape::Circle(radius) => size_ok(radius),
+            Shape::Box([l, w]) => size_ok(l) && size_ok(w),
         };
-        if !size_ok {
+        if !shape_ok {
             return Err(err(
                 header_at("shape"),
                 format!(
-                    "the robot's shape must have positive finite sizes in m, found {:?}",
+                    "the robot's shape must have sizes from {MIN_BODY} to {MAX_BODY} m, found {:?}",
                     r.shape
                 ),
             ));
         }
-        if !Rule::Positive.holds(r.mass) {
+        if !(Rule::Positive.holds(r.mass) && r.mass <= MAX_MASS) {
             return Err(err(
                 header_at("mass"),
                 format!(
-                    "the robot's mass must be a positive finite number of kg, found {}",
+                    "the robot's mass must be a positive number of kg up to {MAX_MASS}, found {}",
                     r.mass
                 ),
             ));
@@ -663,11 +681,11 @@ impl Robot {
             )?,
         }
         let mut drive_numbers = vec![
-            ("max_speed", d.max_speed, Rule::Positive, "m/s"),
-            ("max_turn_rate", d.max_turn_rate, Rule::Positive, "rad/s"),
-            ("acceleration", d.acceleration, Rule::Positive, "m/s^2"),
-            ("track", d.track, Rule::Positive, "m"),
-            ("wheelbase", d.wheelbase, Rule::Positive, "m"),
+            ("max_speed", d.max_speed, Rule::Rate, "m/s"),
+            ("max_turn_rate", d.max_turn_rate, Rule::Rate, "rad/s"),
+            ("acceleration", d.acceleration, Rule::Rate, "m/s^2"),
+            ("track", d.track, Rule::Rate, "m"),
+            ("wheelbase", d.wheelbase, Rule::Rate, "m"),
             (
                 "misalignment_deg_per_m",
                 d.misalignment_deg_per_m,
