@@ -29,7 +29,8 @@ PACKAGE = ROOT / "atlantis_py" / "atlantis"
 SCHEMA = """
 (define-primitive tick () (:timeout 100.0))
 (define-task ticker (?n) (:method only (:steps (primitive tick) (say "tick ~a" ?n))))
-(define-task forever () (:method only (:steps (primitive tick) (subtask forever))))
+(define-primitive long () (:timeout 1e9))
+(define-task forever () (:method only (:steps (primitive long))))
 """
 
 
@@ -41,7 +42,12 @@ def _scripted(tmp_path: Path, *tasks: TaskOrder | str, after: float = 1.0) -> Mi
         schemas=["t.schema"],
         cycle=0.5,
         until=1000.0,
-        scripts={"primitive": [{"name": "tick", "outcomes": [{"after": after}]}]},
+        scripts={
+            "primitive": [
+                {"name": "tick", "outcomes": [{"after": after}]},
+                {"name": "long", "outcomes": [{"after": 1e9}]},
+            ]
+        },
         base=tmp_path,
     )
 

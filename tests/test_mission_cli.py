@@ -22,7 +22,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 SCHEMA = """
 (define-primitive tick () (:timeout 1e9))
-(define-task forever () (:method only (:steps (primitive tick) (subtask forever))))
 (define-task once () (:method only (:steps (primitive tick))))
 """
 
@@ -32,7 +31,7 @@ def _forever(tmp_path: Path, cycle: float = 0.01) -> Path:
     f = tmp_path / "forever.toml"
     f.write_text(
         f'[mission]\nname = "forever"\nrobot = "toto"\nschemas = ["t.schema"]\ncycle = {cycle}\n'
-        '[[primitive]]\nname = "tick"\noutcomes = [{ after = 0.05 }]\n[[task]]\nname = "forever"\n'
+        '[[primitive]]\nname = "tick"\noutcomes = [{ after = 1e9 }]\n[[task]]\nname = "once"\n'
     )
     return f
 
@@ -123,6 +122,7 @@ def test_a_mission_that_fails_exits_1(tmp_path: Path, capsys: pytest.CaptureFixt
 def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path) -> None:
     mission = _forever(tmp_path)
     out = tmp_path / "o"
+    screen = (tmp_path / "stdout.txt").open("w")  # a file, not a pipe nobody reads yet
     child = subprocess.Popen(
         [
             sys.executable,
@@ -136,7 +136,7 @@ def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path) -> None:
             "--jsonl",
             str(tmp_path / "e.jsonl"),
         ],
-        stdout=subprocess.PIPE,
+        stdout=screen,
         stderr=subprocess.PIPE,
         text=True,
     )
@@ -146,7 +146,9 @@ def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path) -> None:
             break
         time.sleep(0.05)
     child.send_signal(signal.SIGINT)
-    stdout, stderr = child.communicate(timeout=60)
+    _, stderr = child.communicate(timeout=60)
+    screen.close()
+    stdout = (tmp_path / "stdout.txt").read_text()
     assert child.returncode == 130, stderr
     assert "Traceback" not in stderr and "interrupted at t = " in stderr
     lines = [json.loads(line) for line in events.read_text().splitlines()]
