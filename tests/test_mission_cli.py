@@ -79,8 +79,8 @@ def test_the_default_folder_names_the_mission_and_seed(
 @pytest.mark.parametrize(
     ("argv", "words"),
     [
-        (["toto/nope"], "no mission file or shipped mission 'toto/nope'"),
-        (["missing.toml"], "missing.toml: cannot read"),
+        (["toto/nope"], "toto/nope: no such file, and no shipped mission of that name"),
+        (["missing.toml"], "missing.toml: no such file"),
         (["toto/door_jamb", "--out", "/proc/version/x"], "cannot write /proc/version/x"),
         (["toto/door_jamb", "--jsonl", "/proc/version/e.jsonl"], "cannot write /proc/version"),
         (["/dev/zero"], "/dev/zero: larger than"),

@@ -11,7 +11,7 @@ import difflib
 from pathlib import Path
 
 from atlantis.missions.errors import MissionError
-from atlantis.resources import data_root
+from atlantis.resources import NotFoundError, data_root, resolve
 
 __all__ = [
     "mission_path",
@@ -38,39 +38,35 @@ def _near(name: str, known: list[str], what: str) -> MissionError:
     return MissionError(f"no {what} {name!r}{hint} (known: {listed or 'none'})")
 
 
+def _resolve(kind: str, name: str) -> Path:
+    """``atlantis.resources.resolve``: the path, else the shipped file of that kind, else a
+    MissionError listing the nearest shipped names."""
+    try:
+        return resolve(kind, name)
+    except NotFoundError as err:
+        raise MissionError(str(err)) from None
+
+
 def mission_path(mission: str | Path) -> Path:
-    """A mission file: ``mission`` as a path if it is one, else a shipped ``robot/name``."""
+    """A mission file: ``mission`` as a path if anything is there (the loader says what is
+    wrong with a folder or a device), else a shipped ``robot/name``."""
     path = Path(mission)
-    if path.exists() or isinstance(mission, Path) or path.suffix == ".toml":
+    if path.exists() or path.is_symlink() or isinstance(mission, Path):
         return path
-    robot, _, name = str(mission).partition("/")
-    shipped = data_root() / "robots" / robot / "missions" / f"{name}.toml"
-    if name and shipped.is_file():
-        return shipped
-    raise _near(str(mission), shipped_missions(), "mission file or shipped mission")
+    return _resolve("mission", str(mission))
 
 
 def robot_file(robot: str) -> Path:
-    """``robots/<robot>/robot.toml`` of the data root."""
-    path = data_root() / "robots" / robot / "robot.toml"
-    if not path.is_file():
-        known = sorted(p.parent.name for p in (data_root() / "robots").glob("*/robot.toml"))
-        raise _near(robot, known, "robot")
-    return path
+    """``robots/<robot>/robot.toml`` of the data root (or a robot folder's path)."""
+    return _resolve("robot", robot)
 
 
 def world_file(world: str, base: Path) -> Path:
-    """A world: a ``.toml`` path (relative to the mission), else a shipped ``sim/worlds`` name."""
-    if world.endswith(".toml"):
-        path = base / world
-        if not path.is_file():
-            raise MissionError(f"no world file {path}")
-        return path
-    path = data_root() / "sim" / "worlds" / f"{world}.toml"
-    if not path.is_file():
-        known = sorted(p.stem for p in (data_root() / "sim" / "worlds").glob("*.toml"))
-        raise _near(world, known, "world")
-    return path
+    """A world: a ``.toml`` path relative to the mission, else a path or a shipped name."""
+    local = base / world
+    if world.endswith(".toml") and local.is_file():
+        return local
+    return _resolve("world", world)
 
 
 def program_path(program: str, robot: str, base: Path) -> Path:
@@ -89,11 +85,7 @@ def schema_paths(schemas: list[str] | None, robot: str, base: Path) -> list[Path
     """The schema files and folders: the mission's (relative to it), else the shared ones and
     the robot's."""
     if schemas is None:
-        folder = data_root() / "robots" / robot
-        if not folder.is_dir():
-            known = sorted(p.name for p in (data_root() / "robots").iterdir() if p.is_dir())
-            raise _near(robot, known, "robot")
-        own = folder / "schemas"
+        own = robot_file(robot).parent / "schemas"
         return [data_root() / "schemas", *([own] if own.is_dir() else [])]
     paths = [base / s for s in schemas]
     for p in paths:
