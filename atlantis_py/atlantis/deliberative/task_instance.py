@@ -358,7 +358,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
         data,
         frozenset(_TABLES) | {"home"},
         "the instance",
-        lambda k: r.where.table(k) if k != "home" else r.where.key(None, 0, k),
+        lambda k: r.where.table(k) if isinstance(data[k], dict | list) else r.where.key(None, 0, k),
         r.failure,
     )
     if not isinstance(data.get("robot"), dict):
