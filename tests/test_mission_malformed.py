@@ -57,10 +57,13 @@ def test_the_command_line_gives_one_error_line(
 
 
 def test_files_that_are_not_mission_text(tmp_path: Path) -> None:
+    deep = tmp_path / "deep.toml"
+    deep.write_text('[mission]\nrobot = "toto"\nfacts = ' + "[" * 50_000 + "]" * 50_000 + "\n")
     bad = tmp_path / "latin1.toml"
     bad.write_bytes(b'[mission]\nrobot = "toto"\nname = "caf\xe9"\n')
     cases = {
         bad: f"{bad}:3: not UTF-8 text (byte 0xe9)",
+        deep: f"{deep}: not valid TOML: nested too deeply",
         Path("/dev/zero"): "/dev/zero: larger than 1048576 bytes",
         tmp_path: f"{tmp_path}: cannot read: Is a directory",
         tmp_path / "none.toml": f"{tmp_path / 'none.toml'}: cannot read: No such file",
