@@ -297,7 +297,10 @@ def cmd_plan_generate(args: argparse.Namespace) -> int:
         )
         text = corridor_instance_toml(inst, header)
     if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
+        try:
+            Path(args.out).write_text(text, encoding="utf-8")
+        except OSError as err:
+            return _fail(OSError(f"{args.out}: cannot write: {err.strerror or err}"))
         print(f"wrote {args.out}", file=sys.stderr)
     else:
         sys.stdout.write(text)
