@@ -56,6 +56,8 @@ pub struct Scene {
     pub toys: Vec<(RigidBodyHandle, ColliderHandle)>,
     /// One body per martian, in world order.
     pub martians: Vec<RigidBodyHandle>,
+    /// One collider per door, in world order: enabled while the door is closed.
+    pub doors: Vec<ColliderHandle>,
 }
 
 fn v(p: Point) -> Vector {
@@ -141,8 +143,12 @@ impl Scene {
         for w in &world.walls {
             add(&mut physics, slab(w.from, w.to, w.thickness));
         }
-        for d in world.doors.iter().filter(|d| !d.open) {
-            add(&mut physics, slab(d.from, d.to, d.thickness));
+        // Every door has its slab; an open one's is disabled, so that a door event can close it.
+        let mut doors = Vec::new();
+        for d in &world.doors {
+            let mut c = slab(d.from, d.to, d.thickness);
+            c.set_enabled(!d.open);
+            doors.push(physics.insert_collider(c, Some(ground)));
         }
         for (i, p) in world.polygons.iter().enumerate() {
             let collider = polygon(&p.points)
@@ -204,6 +210,7 @@ impl Scene {
             robot_collider,
             toys,
             martians,
+            doors,
         };
         // One step with no time passing fills the broad phase, so the first ray casts see everything.
         scene.physics.integration_parameters.dt = 0.0;
@@ -325,6 +332,11 @@ impl Scene {
         body.set_translation(Vector::new(at[0] as f32, at[1] as f32), true);
         body.set_linvel(Vector::ZERO, true);
         self.physics.colliders[c].set_enabled(solid);
+    }
+
+    /// Opens or closes door `i` (its slab stops bodies and echoes only while closed).
+    pub fn set_door(&mut self, i: usize, open: bool) {
+        self.physics.colliders[self.doors[i]].set_enabled(!open);
     }
 
     /// A martian's position and velocity.

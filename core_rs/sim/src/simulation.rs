@@ -173,6 +173,8 @@ pub struct Simulation {
     quarry_rocks: Vec<u32>,
     quarry_next: Vec<f64>,
     martian_next: Vec<f64>,
+    /// The next of the world's door events to apply.
+    next_door_event: usize,
     gripper: Gripper,
     delivered: Vec<bool>,
     pan: f64,
@@ -399,6 +401,7 @@ impl Simulation {
                 .iter()
                 .map(|q| exp_sample(&mut rng, q.mean_interval))
                 .collect(),
+            next_door_event: 0,
             martian_next: world
                 .martians
                 .iter()
@@ -752,6 +755,24 @@ impl Simulation {
     }
 
     fn update_world(&mut self, t: f64) {
+        while let Some(e) = self.world.door_events.get(self.next_door_event) {
+            if t + 1e-9 < e.at {
+                break;
+            }
+            let (name, open) = (e.door.clone(), e.open);
+            self.next_door_event += 1;
+            if let Some(i) = self.world.doors.iter().position(|d| d.name == name) {
+                let door = &self.world.doors[i];
+                let mid = [
+                    (door.from[0] + door.to[0]) / 2.0,
+                    (door.from[1] + door.to[1]) / 2.0,
+                ];
+                self.scene.set_door(i, open);
+                self.world.doors[i].open = open;
+                let kind = if open { "door_opened" } else { "door_closed" };
+                self.event(t, kind, name, mid);
+            }
+        }
         let [x0, y0, x1, y1] = self.world.bounds;
         for i in 0..self.scene.martians.len() {
             let (p, mut v) = self.scene.martian(i);

@@ -53,6 +53,18 @@ pub struct Door {
     pub thickness: f64,
 }
 
+/// A door opened or closed during a run, at a simulated time (Experiment 2 of 5.2.7).
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DoorEvent {
+    /// The door's name (one of the world's doors).
+    pub door: String,
+    /// When, simulated seconds from the start.
+    pub at: f64,
+    /// Whether the door is open from then on.
+    pub open: bool,
+}
+
 /// A polygonal obstacle.
 #[derive(Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -200,6 +212,8 @@ struct WorldFile {
     #[serde(default)]
     door: Vec<Spanned<Door>>,
     #[serde(default)]
+    door_event: Vec<Spanned<DoorEvent>>,
+    #[serde(default)]
     polygon: Vec<Spanned<Polygon>>,
     #[serde(default)]
     circle: Vec<Spanned<Circle>>,
@@ -236,6 +250,8 @@ pub struct World {
     pub walls: Vec<Wall>,
     /// Doors.
     pub doors: Vec<Door>,
+    /// Doors opened and closed during the run, in time order.
+    pub door_events: Vec<DoorEvent>,
     /// Polygons.
     pub polygons: Vec<Polygon>,
     /// Discs.
@@ -361,6 +377,40 @@ impl World {
                 ));
             }
         }
+        for e in &file.door_event {
+            let er = e.get_ref();
+            if !file.door.iter().any(|d| d.get_ref().name == er.door) {
+                let names: Vec<&str> = file
+                    .door
+                    .iter()
+                    .map(|d| d.get_ref().name.as_str())
+                    .collect();
+                let known = if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                };
+                return Err(err(
+                    e.span(),
+                    format!(
+                        "a door event names no door \"{}\" (the world's doors: {known})",
+                        er.door
+                    ),
+                ));
+            }
+            if !(er.at.is_finite() && er.at >= 0.0) {
+                return Err(err(
+                    e.span(),
+                    format!(
+                        "a door event's at must be finite seconds, not negative, found {}",
+                        er.at
+                    ),
+                ));
+            }
+        }
+        let mut door_events = take(file.door_event);
+        // A stable sort: two events at one time apply in file order.
+        door_events.sort_by(|a, b| a.at.total_cmp(&b.at));
         for p in &file.polygon {
             let pts = &p.get_ref().points;
             for q in pts {
@@ -469,6 +519,7 @@ impl World {
             }),
             walls: take(file.wall),
             doors: take(file.door),
+            door_events,
             polygons: take(file.polygon),
             circles: take(file.circle),
             rocks: take(file.rock),
@@ -681,5 +732,55 @@ mod tests {
         )
         .unwrap();
         assert!(crate::physics::Scene::new(&world, &robot, [8.0, 4.0, 0.0]).is_ok());
+    }
+
+    #[test]
+    fn door_events_name_a_door_and_apply_in_time_order() {
+        let door = "[[door]]\nname = \"d\"\nfrom = [4.0, 0.0]\nto = [4.0, 1.0]\nopen = true\n";
+        let text = world_with(&format!(
+            "{door}[[door_event]]\ndoor = \"d\"\nat = 9.0\nopen = true\n[[door_event]]\ndoor = \"d\"\nat = 3.0\nopen = false\n"
+        ));
+        let world = World::parse(&text, "t.toml").unwrap();
+        let times: Vec<f64> = world.door_events.iter().map(|e| e.at).collect();
+        assert_eq!(times, vec![3.0, 9.0]);
+        let text = world_with(&format!(
+            "{door}[[door_event]]\ndoor = \"e\"\nat = 1.0\nopen = false\n"
+        ));
+        match World::parse(&text, "t.toml").unwrap_err() {
+            SimError::File { line, message, .. } => {
+                assert_eq!(line, 9, "{message}");
+                assert!(
+                    message.contains("no door \"e\"") && message.contains("doors: d"),
+                    "{message}"
+                );
+            }
+            e => panic!("{e:?}"),
+        }
+        let text = world_with(&format!(
+            "{door}[[door_event]]\ndoor = \"d\"\nat = -1.0\nopen = false\n"
+        ));
+        assert!(World::parse(&text, "t.toml").is_err());
+    }
+
+    #[test]
+    fn a_closed_door_stops_rays_and_an_open_one_does_not() {
+        let text =
+            world_with("[[door]]\nname = \"d\"\nfrom = [4.0, 0.0]\nto = [4.0, 5.0]\nopen = true\n");
+        let world = World::parse(&text, "t.toml").unwrap();
+        let robot = crate::robot::Robot::parse(
+            "[robot]\nname = \"r\"\nshape = { circle = 0.1 }\n[drive]\nkind = \"synchro\"\nspeed = \"s\"\nturn_rate = \"t\"\n",
+            "r.toml",
+        )
+        .unwrap();
+        let mut scene = crate::physics::Scene::new(&world, &robot, [1.0, 2.5, 0.0]).unwrap();
+        let far =
+            |scene: &crate::physics::Scene| scene.cast([1.0, 2.5], 0.0, 20.0).map(|h| h.distance);
+        assert!(far(&scene).is_some_and(|d| d > 8.0));
+        scene.set_door(0, false);
+        scene.step(0.01);
+        assert!(far(&scene).is_some_and(|d| (d - 2.95).abs() < 0.01));
+        scene.set_door(0, true);
+        scene.step(0.01);
+        assert!(far(&scene).is_some_and(|d| d > 8.0));
     }
 }
