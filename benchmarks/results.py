@@ -70,8 +70,10 @@ EXPERIMENTS = (
         "5.2.8",
         "compass off by up to 40 degrees; two wall alignments; the final position is "
         "reproducible within a few centimetres",
-        (),
-        "no mission yet (Toto's programs have no wall-alignment module)",
+        ("toto/position_fix",),
+        "the position fix runs on the simulated office floor: compass heading, then the west "
+        "wall, the south wall and the west wall again, then 1.45 m out (tests/test_toto.py "
+        "measures the final position's spread across seeds and starts)",
     ),
     Experiment(
         "Robbie, Experiment 1: the Arroyo, three goals",
