@@ -139,3 +139,56 @@ def test_the_shipped_task_instances_plan_and_check(capsys: pytest.CaptureFixture
         capsys, "plan", "task", str(INSTANCES / "task_15_orders.toml"), "-q", "--time-limit", "0.3"
     )
     assert status == 0 and "(best so far)" in out.splitlines()[0]
+
+
+def _interrupt_at_the_first_model(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make the first reported model press Ctrl-C, as a user watching the search would."""
+    import _thread
+
+    import atlantis.cli_plan as cli_plan
+
+    def progress(enabled: bool) -> object:
+        pressed: list[bool] = []
+
+        def report(cost: tuple[int, ...], seconds: float, note: str = "") -> None:
+            if not pressed:
+                pressed.append(True)
+                _thread.interrupt_main()  # a KeyboardInterrupt in the main thread, as SIGINT
+
+        return report
+
+    monkeypatch.setattr(cli_plan, "_progress", progress)
+
+
+def test_ctrl_c_during_plan_task_prints_the_best_plan_and_exits_130(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _interrupt_at_the_first_model(monkeypatch)
+    status, out, err = run(capsys, "plan", "task", str(INSTANCES / "task_15_orders.toml"))
+    assert status == 130, err
+    assert out.startswith("plan: ") and "(best so far)" in out.splitlines()[0]
+    assert "interrupted (Ctrl-C): this is the best plan found so far" in out
+    assert "Traceback" not in err
+
+
+def test_a_time_limit_that_runs_out_before_any_plan_says_what_it_stopped(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    # 30 orders and room for 12 rocks: tens of thousands of candidate trips, megabytes of facts.
+    status, _, err = run(
+        capsys,
+        "plan",
+        "generate",
+        "task",
+        "--orders",
+        "30",
+        "--storage",
+        "12",
+        "--out",
+        str(tmp_path / "big.toml"),
+    )
+    assert status == 0, err
+    status, _, err = run(capsys, "plan", "task", str(tmp_path / "big.toml"), "--time-limit", "0.5")
+    assert status == 1
+    assert "the time limit of 0.5 s" in err
+    assert "generating the candidate trips" in err or "grounding" in err

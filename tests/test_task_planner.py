@@ -609,3 +609,29 @@ def test_going_home_first_unloads_the_rocks_for_home() -> None:
     assert plan.trips[0].stops[0].rocks == (("o2", 1),)
     assert plan.kept == ("o1",)
     assert plan.delivered == base.delivered == 2
+
+
+def test_ctrl_c_stops_the_search_and_keeps_the_best_plan() -> None:
+    import _thread
+
+    instances = Path(__file__).resolve().parent.parent / "planners" / "asp" / "instances"
+    instance = load_task_instance(instances / "task_15_orders.toml")
+    seen: list[int] = []
+
+    def first(plan: object) -> None:
+        if not seen:
+            seen.append(1)
+            _thread.interrupt_main()
+
+    plan = plan_tasks(instance, on_plan=first)
+    assert plan.statistics is not None and plan.statistics.stopped == "interrupted"
+    assert not plan.optimal and plan.trips
+
+
+def test_an_instance_too_large_for_the_route_search_is_refused() -> None:
+    from atlantis.deliberative.trip_routes import MAX_QUARRIES
+
+    instance = generate_task_instance(orders=30, seed=2, quarries=MAX_QUARRIES + 6)
+    with pytest.raises(PlannerError) as info:
+        plan_tasks(instance)
+    assert info.value.code == "instance_too_large"

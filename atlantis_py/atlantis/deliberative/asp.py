@@ -8,9 +8,12 @@ and column it names (a :class:`PlannerError`), never a bare ``RuntimeError``.
 
 from __future__ import annotations
 
+import contextlib
 import re
+import signal
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -296,6 +299,24 @@ def _number(tree: Any, *path: str) -> float:
     return float(tree) if isinstance(tree, (int, float)) else 0.0
 
 
+@contextlib.contextmanager
+def _ctrl_c_as_a_flag() -> Iterator[threading.Event]:
+    """While clingo solves, Ctrl-C sets a flag instead of raising KeyboardInterrupt: raised at
+    an arbitrary point (entering the solve, cancelling it) it would leave clingo's thread
+    running and the process would abort at exit. Only the main thread receives signals, so
+    elsewhere the flag is never set and nothing changes."""
+    pressed = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield pressed
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, lambda signum, frame: pressed.set())
+    try:
+        yield pressed
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def solve(
     ctl: clingo.Control,
     time_limit: float | None = None,
@@ -331,19 +352,21 @@ def solve(
         return True
 
     stopped: str | None = None
-    with ctl.solve(on_model=model_found, async_=True) as handle:
-        # Wait in slices so that Ctrl-C reaches Python between them; then stop clingo and keep
-        # the best model so far.
-        try:
-            while not handle.wait(_WAIT_SLICE):
-                if time_limit is not None and time.perf_counter() - began >= time_limit:
-                    stopped = "time limit"
-                    break
-        except KeyboardInterrupt:
-            stopped = "interrupted"
+    with _ctrl_c_as_a_flag() as pressed, ctl.solve(on_model=model_found, async_=True) as handle:
+        # Wait in slices so that Ctrl-C and the time limit are noticed between them; then stop
+        # clingo and keep the best model so far.
+        while not handle.wait(_WAIT_SLICE):
+            if pressed.is_set():
+                stopped = "interrupted"
+                break
+            if time_limit is not None and time.perf_counter() - began >= time_limit:
+                stopped = "time limit"
+                break
         if stopped is not None:
             handle.cancel()
         outcome = handle.get()
+    if stopped is None and pressed.is_set():
+        stopped = "interrupted"  # pressed as the search ended: it ended all the same
     if raised:
         raise raised[0]
     elapsed = time.perf_counter() - began
