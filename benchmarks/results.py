@@ -28,7 +28,8 @@ DOC = REPO / "docs" / "results.md"
 @dataclass(frozen=True)
 class Experiment:
     """A thesis experiment: where it is, what the thesis reports, the missions that exist for
-    it (``robot/name``), and what is still missing."""
+    it (``robot/name``, with ``--backend simulator`` when it is run on the other back end than
+    its file's), and what is still missing."""
 
     title: str
     section: str
@@ -61,9 +62,9 @@ EXPERIMENTS = (
         "5.2.7",
         "finds the target door whatever doors are open or closed, by matching its own map of "
         "doors to an a priori map; recovers from the opposing door jamb",
-        ("toto/door_jamb",),
-        "map matching is not built; the door-jamb recovery runs on the scripted back end "
-        "(its outcomes are played, not simulated)",
+        ("toto/door_jamb", "toto/door_jamb --backend simulator"),
+        "map matching is not built; the door-jamb recovery runs scripted (its outcomes "
+        "played, as the thesis's transcript shows them) and on the simulated office floor",
     ),
     Experiment(
         "Toto, Experiment 3: position fixing",
@@ -122,22 +123,21 @@ COLUMNS = (
 )
 
 
-def sweep(mission: str, seeds: str, out: Path) -> list[dict[str, str]]:
-    """``atlantis sweep MISSION --seeds SEEDS`` into ``out``; the rows of its summary.csv."""
-    folder = out / mission.replace("/", "-")
-    command = [
-        sys.executable,
-        "-m",
-        "atlantis.cli_mission",
-        "sweep",
-        mission,
-        "--seeds",
-        seeds,
-        "--out",
-        str(folder),
-        "--no-plot",
-        "-q",
-    ]
+def split(entry: str) -> tuple[str, str | None]:
+    """``"toto/door_jamb --backend simulator"``: the mission and the back end it is run on."""
+    mission, _, rest = entry.partition(" --backend ")
+    return mission, rest or None
+
+
+def sweep(entry: str, seeds: str, out: Path) -> list[dict[str, str]]:
+    """``atlantis sweep MISSION --seeds SEEDS [--backend B]`` into ``out``; the rows of its
+    summary.csv."""
+    mission, backend = split(entry)
+    folder = out / (mission.replace("/", "-") + (f"-{backend}" if backend else ""))
+    command = [sys.executable, "-m", "atlantis.cli_mission", "sweep", mission]
+    command += ["--seeds", seeds, "--out", str(folder), "--no-plot", "-q"]
+    if backend:
+        command += ["--backend", backend]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
@@ -192,7 +192,11 @@ def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
         for m in e.missions:
             r = results[m]
             cells = " | ".join(r[k] for _, k in COLUMNS)
-            lines.append(f"| `{m}` | {cells} | `atlantis sweep {m} --seeds {seeds}` |")
+            mission, backend = split(m)
+            shown = f"`{mission}`" + (f" ({backend})" if backend else "")
+            option = f" --backend {backend}" if backend else ""
+            command = f"`atlantis sweep {mission} --seeds {seeds}{option}`"
+            lines.append(f"| {shown} | {cells} | {command} |")
         errors = [f"`{m}`: {results[m]['errors']}" for m in e.missions if "errors" in results[m]]
         lines += ["", *(f"Errors: {x}" for x in errors), ""] if errors else [""]
     return "\n".join(lines).rstrip() + "\n"

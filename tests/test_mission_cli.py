@@ -288,3 +288,13 @@ def test_the_progress_bar_shows_on_a_terminal_only(
     monkeypatch.setattr(sys, "stderr", screen)
     assert main(["mission", "run", "toto/door_jamb", "--out", str(tmp_path / "b")]) == 0
     assert "toto-door-jamb" in screen.getvalue() and "t = " in screen.getvalue()
+
+
+def test_a_sweep_on_the_other_back_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "s"
+    argv = ["sweep", "toto/door_jamb", "--seeds", "1", "--backend", "simulator", "--out", str(out)]
+    main([*argv, "--no-plot", "-q"])
+    capsys.readouterr()
+    with (out / "summary.csv").open() as stream:
+        [row] = list(csv.DictReader(stream))
+    assert row["distance_m"] != ""  # it drove: the simulator, not the script

@@ -34,14 +34,15 @@ MISSIONS = sorted({m for e in RESULTS.EXPERIMENTS for m in e.missions})
 def test_what_must_hold(mission: str) -> None:
     outages = 0
     for seed in SEEDS:
-        run = run_mission(mission, seed=seed)
+        name, backend = RESULTS.split(mission)
+        run = run_mission(name, seed=seed, backend=backend)
         metrics = run.metrics()
         # A run may fail (Toto's position fix does, on some seeds), but never silently: a
         # run that did not succeed has its failure reported at the top level.
         assert run.stopped_by == "done", (mission, seed, run.stopped_by)
         assert run.succeeded or run.report, (mission, seed)
         assert metrics.undetected_collisions == 0, (mission, seed, metrics.collisions)
-        if mission.startswith("toto/"):
+        if name.startswith("toto/"):
             assert metrics.collisions == [], (mission, seed)
         outages += len(metrics.fuel_outages)
     assert outages <= 1
@@ -52,7 +53,9 @@ def test_the_document_lists_every_experiment_and_its_commands() -> None:
     for e in RESULTS.EXPERIMENTS:
         assert f"## {e.title} (thesis {e.section})" in text
         for m in e.missions:
-            assert f"`atlantis sweep {m} --seeds 1-20`" in text
+            mission, backend = RESULTS.split(m)
+            option = f" --backend {backend}" if backend else ""
+            assert f"`atlantis sweep {mission} --seeds 1-20{option}`" in text
         if not e.missions:
             assert e.missing in text
 

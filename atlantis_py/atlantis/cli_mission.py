@@ -302,6 +302,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 until=args.until,
                 plot=not args.no_plot,
                 progress=progress,
+                backend=args.backend,
             )
         finally:
             if progress is not None:
@@ -367,6 +368,9 @@ def add_sweep_command(commands: Any) -> None:
     )
     sweep.add_argument("--out", metavar="DIR", help="the sweep's folder")
     sweep.add_argument("--until", type=_time, metavar="T", help="stop each run at time T (s)")
+    sweep.add_argument(
+        "--backend", choices=["scripted", "simulator"], help="override the mission's back end"
+    )
     sweep.add_argument("--no-plot", action="store_true", help=f"no {FIGURE} a run")
     sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(handler=cmd_sweep)

@@ -49,10 +49,16 @@ class SweepRow:
 
 
 def run_one(
-    mission: str, seed: int, folder: str, until: float | None = None, plot: bool = True
+    mission: str,
+    seed: int,
+    folder: str,
+    until: float | None = None,
+    plot: bool = True,
+    backend: str | None = None,
 ) -> SweepRow:
-    """Run ``mission`` under ``seed`` into ``folder`` (its transcript, events, metrics and
-    figure, as ``atlantis mission run`` writes them); its row. Never raises for a bad run."""
+    """Run ``mission`` under ``seed`` (on ``backend``, when given) into ``folder`` (its
+    transcript, events, metrics and figure, as ``atlantis mission run`` writes them); its row.
+    Never raises for a bad run."""
     from atlantis.errors import AtlantisError
     from atlantis.missions.build import assemble
     from atlantis.missions.mission import Mission
@@ -63,6 +69,8 @@ def run_one(
     run: MissionRun | None = None
     try:
         m = Mission.from_file(mission).with_seed(seed)
+        if backend is not None:
+            m = m.with_backend(backend)
         assembly = assemble(m)
         sinks: list[EventSink] = [
             Transcript(open_for_writing(out / "transcript.txt")),
@@ -113,6 +121,7 @@ def sweep(
     plot: bool = True,
     progress: Callable[[SweepRow], object] | None = None,
     processes: bool = True,
+    backend: str | None = None,
 ) -> list[SweepRow]:
     """Run ``mission`` once a seed into ``out/seed<N>``; the rows in seed order, also written
     to ``out/summary.csv``. ``processes=False`` runs a Dask LocalCluster's workers as threads."""
@@ -123,7 +132,7 @@ def sweep(
         raise MissionError("a sweep needs at least one seed")
     if engine not in ("local", "dask"):
         raise MissionError(f"unknown sweep engine {engine!r}; expected local or dask")
-    jobs = [(source, s, str(out / f"seed{s}"), until, plot) for s in seeds]
+    jobs = [(source, s, str(out / f"seed{s}"), until, plot, backend) for s in seeds]
     n = workers or min(len(jobs), os.cpu_count() or 1)
     rows: list[SweepRow] = []
     try:
@@ -145,7 +154,7 @@ def sweep(
     return rows
 
 
-Job = tuple[str, int, str, float | None, bool]
+Job = tuple[str, int, str, float | None, bool, str | None]
 
 
 def _quiet_worker() -> None:
