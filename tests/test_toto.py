@@ -192,3 +192,133 @@ def test_the_position_fix_is_reproducible_across_seeds_and_starts() -> None:
         values = [p[axis] for p in final]
         assert max(values) - min(values) < FINAL_SPREAD, final
     assert all(math.isfinite(v) for v in west + south)
+
+
+# ---------------------------------------------------------------------------------------------
+# Experiment 2: the door map
+
+WORLD = ROOT / "sim" / "worlds" / "office_floor.toml"
+
+
+def _world_variant(tmp: Path, doors: dict[str, bool], events: str = "") -> Path:
+    """The office floor with some doors opened or closed, and door events appended."""
+    text = WORLD.read_text()
+    for name, is_open in doors.items():
+        head = f'name = "{name}"\n'
+        at = text.index(head)
+        end = text.index("open = ", at)
+        stop = text.index("\n", end)
+        text = text[:end] + f"open = {'true' if is_open else 'false'}" + text[stop:]
+    path = tmp / "office_floor_variant.toml"
+    path.write_text(text + events)
+    return path
+
+
+def _door_map(world: Path | None = None, seed: int = 1) -> MissionRun:
+    mission = Mission.from_file(MISSIONS / "door_map.toml").replace(seed=seed)
+    if world is not None:
+        mission = mission.replace(world=str(world))
+    return _run(mission)
+
+
+def _found(run: MissionRun) -> str:
+    lines = [ln for ln in run.transcript(cycles=False).splitlines() if "The target door" in ln]
+    assert len(lines) == 1, run.transcript(cycles=False)
+    return lines[0]
+
+
+def test_the_door_map_finds_the_target_door_on_the_shipped_floor() -> None:
+    run = _shipped("door_map")
+    assert run.succeeded, run.report
+    assert _found(run) == "The target door office-204 is open."
+    x, y = run.assembly.simulation.world.poses()[-1][1:3]
+    assert 25.4 <= x <= 26.6 and 8.5 < y < 9.5  # by office-204's gap in the north wall
+    assert _contacts(run) == 0
+    _failures_in_transcript(run)
+
+
+@pytest.mark.parametrize(
+    ("doors", "found"),
+    [
+        # 201 and 202 open, 203 closed: the third door seen settles it (the shipped floor)
+        ({}, "The target door office-204 is open."),
+        # 202 closed, 203 open: a different pair of gaps, still unique at the third door
+        ({"office-202": False, "office-203": True}, "The target door office-204 is open."),
+        # the target closed: never seen, known closed once a door beyond it is matched
+        (
+            {"office-203": True, "office-204": False, "office-205": True},
+            "The target door office-204 is closed.",
+        ),
+    ],
+)
+def test_the_door_map_is_matched_whichever_doors_are_open(
+    tmp_path: Path, doors: dict[str, bool], found: str
+) -> None:
+    run = _door_map(_world_variant(tmp_path, doors))
+    assert run.succeeded, run.report
+    assert _found(run) == found
+    assert _contacts(run) == 0
+    _failures_in_transcript(run)
+
+
+def test_doors_opened_and_closed_during_the_run(tmp_path: Path) -> None:
+    events = (
+        '\n[[door_event]]\ndoor = "office-203"\nat = 20.0\nopen = true\n'
+        '\n[[door_event]]\ndoor = "office-201"\nat = 120.0\nopen = false\n'
+    )
+    run = _door_map(_world_variant(tmp_path, {}, events))
+    assert run.succeeded, run.report
+    assert _found(run) == "The target door office-204 is open."
+    kinds = [(e["kind"], e["detail"]) for e in run.assembly.simulation.world.events()]
+    assert ("door_opened", "office-203") in kinds and ("door_closed", "office-201") in kinds
+    # office-203 was open when the robot passed: four doors seen, not three
+    assert "Door 4 seen" in run.transcript(cycles=False)
+
+
+def test_a_door_event_naming_no_door_is_refused_at_load(tmp_path: Path) -> None:
+    from atlantis.errors import AtlantisError
+
+    events = '\n[[door_event]]\ndoor = "office-209"\nat = 5.0\nopen = true\n'
+    world = _world_variant(tmp_path, {}, events)
+    line = len(world.read_text().splitlines()) - 3
+    with pytest.raises(AtlantisError) as err:
+        _door_map(world)
+    assert f"{world}:{line}" in str(err.value)
+    assert 'no door "office-209"' in str(err.value) and "office-204" in str(err.value)
+
+
+def test_a_target_door_not_on_the_map_is_refused_at_load() -> None:
+    from atlantis.missions.errors import MissionError
+
+    text = (MISSIONS / "door_map.toml").read_text().replace('"office-204"', '"office-209"')
+    path = MISSIONS / "door_map.toml"
+    mission = Mission.from_file(path)
+    spec = mission.spec.model_copy(deep=True)
+    spec.deliberative.process[0].options["target"] = "office-209"  # type: ignore[union-attr]
+    with pytest.raises(MissionError) as err:
+        start_run(Mission(spec, mission.base, mission.source))
+    assert "target 'office-209' is not a door of the map door_map.toml" in str(err.value)
+    assert "expected one of conference, office-201" in str(err.value)
+    assert text  # the file itself is untouched
+
+
+def test_a_bad_door_map_names_its_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location("toto_door_map", MISSIONS / "door_map.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "toto_door_map", module)  # dataclasses look it up there
+    spec.loader.exec_module(module)
+    bad = tmp_path / "map.toml"
+    bad.write_text(
+        '[hall]\nname = "h"\n\n[[door]]\nname = "a"\nat = 3.0\n\n[[door]]\nname = "b"\nat = 1.0\n'
+    )
+    with pytest.raises(MissionFileError) as err:
+        module.load_door_map(bad)
+    assert err.value.line == 8 and "in order along the wall" in str(err.value)
+    doors = module.load_door_map(TOTO / "door_map.toml")
+    # two doors 3.6 m apart fit 201-202, 202-203 and 203-204; a third 10.4 m on only from 201
+    assert module.match_doors([0.0, 3.6], doors) == [[1, 2], [2, 3], [3, 4]]
+    assert module.match_doors([0.0, 3.6, 10.4], doors) == [[1, 2, 4]]
