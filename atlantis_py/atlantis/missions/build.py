@@ -25,6 +25,7 @@ from atlantis.missions.mission import Mission
 from atlantis.missions.spec import (
     DefaultResult,
     DeliberativeTable,
+    MissionFile,
     ScriptedResult,
     ScriptEntry,
     ScriptFile,
@@ -149,7 +150,7 @@ def assemble(
                 table="[mission]",
                 key=f"facts[{i}]",
             ) from None
-    script: ScriptFile | Any = spec
+    script: ScriptFile | MissionFile = spec
     if m.script is not None:
         script = load_script_file(mission.base / m.script)
     prims: PrimitiveBackend

@@ -45,9 +45,8 @@ Callback = Callable[["MissionRun"], object]
 class MissionRun:
     """A mission being run, or run: its sequencer, its sinks, how it stopped.
 
-    Make one with :meth:`Mission.start <atlantis.missions.Mission>`-like
-    :func:`start_run`, drive it with :meth:`run` (or :meth:`step`), read it back with
-    :meth:`transcript`, :attr:`events`, :meth:`metrics` and :meth:`figure`.
+    Make one with :func:`start_run`, drive it with :meth:`run` (or :meth:`step`), read it back
+    with :meth:`transcript`, :attr:`events`, :meth:`metrics` and :meth:`figure`.
     """
 
     def __init__(
