@@ -51,6 +51,19 @@ def _argument(value: Any) -> bool | int | float | str:
     raise ValueError(f"expected a boolean, an integer, a finite number or a string, got {value!r}")
 
 
+def _option(value: Any, depth: int = 0) -> Any:
+    """A builder option: a value, or an array or table of them; no NaN or infinity anywhere."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"expected a finite number, got {value!r}")
+    if isinstance(value, (list, dict)):
+        if depth >= 4:
+            raise ValueError("options nest at most 4 deep")
+        items = value if isinstance(value, list) else list(value.values())
+        for item in items:
+            _option(item, depth + 1)
+    return value
+
+
 #: A ground value as a TOML file gives one: a task's or a script's argument.
 Argument = Annotated[bool | int | float | str, PlainValidator(_argument)]
 
@@ -116,7 +129,7 @@ class ProcessEntry(_Table):
     name: Name
     factory: Name | None = None
     builder: Name | None = None
-    options: dict[str, Any] = {}
+    options: dict[str, Annotated[Any, AfterValidator(_option)]] = {}
     seconds_per_unit: Positive = 0.01
     startup: NonNegative = 0.0
 
