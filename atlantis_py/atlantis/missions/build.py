@@ -281,9 +281,14 @@ def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, P
     start = None if m.start is None else (m.start[0], m.start[1], m.start[2])
     try:
         simulation = sim.Simulation(world, robot, program, seed=m.seed, start=start)
-    except (ValueError, OverflowError) as err:
-        raise MissionError(
-            f"{mission.source}: [mission]: the simulator refuses it: {err}"
+    except (AtlantisError, ValueError, OverflowError) as err:
+        key = "start" if m.start is not None and "start" in str(err) else ""
+        raise MissionFileError(
+            mission.source,
+            f"the simulator refuses it: {getattr(err, 'message', None) or err}",
+            line=lines.line(("mission", key)) if key else lines.tables.get(("mission",), 0),
+            table="[mission]",
+            key=key,
         ) from None
     return simulation, world_path
 
