@@ -29,7 +29,13 @@ from atlantis.deliberative.task_instance import (
     parse_task_instance,
     task_instance_toml,
 )
-from atlantis.deliberative.task_planner import PlannedTrip, PlanStop, TaskPlan, plan_tasks
+from atlantis.deliberative.task_planner import (
+    PlannedTrip,
+    PlanStop,
+    TaskPlan,
+    plan_tasks,
+    task_facts,
+)
 from atlantis.facts import FactBase
 
 # ------------------------------------------------------------------------------ strategies
@@ -635,3 +641,29 @@ def test_an_instance_too_large_for_the_route_search_is_refused() -> None:
     with pytest.raises(PlannerError) as info:
         plan_tasks(instance)
     assert info.value.code == "instance_too_large"
+
+
+def test_plans_that_could_overflow_32_bits_are_refused(tmp_path: Path) -> None:
+    # 10,000 rocks one at a time from a quarry 10 km away at 1 cm/s: 10,001 trips of ~2.6e6 s.
+    text = """\
+home = [0.0, 0.0]
+[robot]
+position = [0.0, 0.0]
+fuel_capacity = 10000000
+storage = 1
+speed = 0.01
+[[quarry]]
+name = "q1"
+colour = "red"
+rocks = 10000
+position = [10000.0, 0.0]
+[[order]]
+name = "o1"
+colour = "red"
+count = 10000
+"""
+    (tmp_path / "far.toml").write_text(text, encoding="utf-8")
+    with pytest.raises(PlannerError) as info:
+        task_facts(load_task_instance(tmp_path / "far.toml"))
+    assert info.value.code == "instance_too_large"
+    assert "32-bit" in str(info.value)

@@ -168,6 +168,7 @@ def task_facts(instance: TaskInstance, deadline: Deadline | None = None) -> Task
     """The ASP facts of an instance (see the head of ``planners/asp/task.lp``); ``deadline``
     bounds the generation of the candidate trips."""
     trips = candidate_trips(instance, deadline)
+    _check_sums_fit(instance, trips)
     aboard = sum(instance.aboard.values())
     kept = _kept_load(instance)
     size = {k.name: len(k.parts) for k in trips.classes}
@@ -191,6 +192,23 @@ def task_facts(instance: TaskInstance, deadline: Deadline | None = None) -> Task
             else:
                 lines.append(f"delivers_aboard(t{i},{aboard}).")
     return TaskProblem(instance, trips, "\n".join(lines) + "\n")
+
+
+_INT32 = 2**31 - 1
+
+
+def _check_sums_fit(instance: TaskInstance, trips: TripSet) -> None:
+    """Refuse an instance whose plans could sum past clingo's 32-bit integers: a plan makes at
+    most one trip a part (and the first), each at most the longest candidate's duration."""
+    longest = max((t.route.duration for t in trips.trips), default=0)
+    parts = sum(len(k.parts) for k in trips.classes)
+    if longest * (parts + 1) > _INT32:
+        raise PlannerError(
+            f"{instance.name}: a plan of {parts + 1} trips of up to {longest} s could last "
+            f"longer than the planner's 32-bit integers hold ({_INT32}); fewer or smaller "
+            "orders, or places nearer together",
+            code="instance_too_large",
+        )
 
 
 def situation_facts(instance: TaskInstance) -> list[str]:
