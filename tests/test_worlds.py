@@ -408,3 +408,45 @@ def test_the_core_loads_a_generated_mars_world() -> None:
     assert world.name == "mars-3"
     assert world.bounds == mars_bounds()
     assert world.home_base() == (*mars_start()[:2], mars.HOME_RADIUS)
+
+
+# ------------------------------------------------------------------ polygons never panic
+
+_PROBE_ROBOT = (
+    '[robot]\nname = "p"\nshape = { circle = 0.1 }\n[drive]\nkind = "synchro"\n'
+    'speed = "s"\nturn_rate = "t"\n[[sensor]]\nkind = "sonar"\ninterface = "_s"\n'
+)
+
+_coordinate = st.one_of(
+    st.floats(0.5, 9.5, allow_nan=False),
+    st.sampled_from([1.0, 1.0 + 1e-12, 1.0005, 2.0, 5.0, 5.0 + 1e-7]),
+)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.lists(st.tuples(_coordinate, _coordinate), min_size=1, max_size=14))
+def test_any_polygon_is_refused_at_load_or_builds_a_simulation(
+    points: list[tuple[float, float]],
+) -> None:
+    """Random outlines, near-degenerate ones among them (repeated, collinear, picometre sides,
+    crossing): either the world refuses the polygon at its line, or rapier builds it and a run
+    with a sonar casting at it goes on. Never a panic."""
+    from atlantis import sim
+    from atlantis.errors import AtlantisError, WorldError
+
+    listed = ", ".join(f"[{x!r}, {y!r}]" for x, y in points)
+    text = (
+        f'[world]\nname = "p"\nbounds = [0.0, 0.0, 10.0, 10.0]\n[[polygon]]\npoints = [{listed}]\n'
+    )
+    try:
+        world = sim.world_from_toml(text, "p.toml")
+    except WorldError as err:
+        assert err.line == 4, str(err)
+        return
+    robot = sim.robot_from_toml(_PROBE_ROBOT, "r.toml")
+    for start in [(0.2, 0.2, 0.0), (9.8, 9.8, 3.0)]:
+        try:
+            run = sim.Simulation(world, robot, None, seed=0, start=start)
+        except AtlantisError:
+            continue  # the start lies in the polygon
+        run.advance(until=2.5)
