@@ -241,3 +241,14 @@ def test_a_process_posts_its_own_facts_and_a_malformed_one_fails_only_it(tmp_pat
     assert run.query("(seen ?n)") == [{"n": 1}] and run.query("(never)") == []
     [failure] = [f for f in run.metrics().failures if f.what == "process poster"]
     assert failure.layer == "deliberative"
+
+
+def test_wall_time_is_counted_by_layer_and_planner_calls_have_latencies() -> None:
+    run = run_mission("robbie/look_and_plan")
+    times = run.times.as_json()
+    assert {"simulator", "sequencer", "control", "vision", "planners"} <= set(times)
+    assert times["simulator"]["calls"] == run.cycles
+    calls = {c.process: c for c in run.metrics().planner_calls}
+    assert set(calls) == {"vision", "task-planner"}
+    assert calls["task-planner"].layer == "planners" and calls["task-planner"].latency > 0
+    assert calls["vision"].outcome == "terminated" and calls["vision"].wall_seconds is not None
