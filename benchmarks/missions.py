@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from typing import Any
 
+from atlantis.errors import AtlantisError
 from atlantis.missions import Mission, start_run
 from atlantis.missions.names import shipped_missions
 
@@ -89,7 +91,11 @@ def main() -> None:
         names = [n for n in names if n in args.only or n.split("/")[1] in args.only]
     results = []
     for name in names:
-        runs = [measure_mission(name) for _ in range(max(args.repeat, 1))]
+        try:
+            runs = [measure_mission(name) for _ in range(max(args.repeat, 1))]
+        except AtlantisError as err:
+            print(f"{name}: cannot be run: {err}", file=sys.stderr)
+            continue
         results.append(min(runs, key=lambda r: r["wall_seconds"]))
     if args.json:
         print(json.dumps(results, indent=2))
