@@ -16,10 +16,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+
+from atlantis.resources import data_root
 
 REPO = Path(__file__).resolve().parent.parent
 DOC = REPO / "docs" / "results.md"
@@ -27,15 +30,17 @@ DOC = REPO / "docs" / "results.md"
 
 @dataclass(frozen=True)
 class Experiment:
-    """A thesis experiment: where it is, what the thesis reports, the missions that exist for
-    it (``robot/name``, with ``--backend simulator`` when it is run on the other back end than
-    its file's), and what is still missing."""
+    """A thesis experiment: where it is, what the thesis reports, the missions that stand for
+    it (``robot/name``, with `` --backend simulator`` for a run on the other back end than its
+    file's), what is said when none of them is shipped yet (``absent``), and what is still
+    missing when they are (``gap``)."""
 
     title: str
     section: str
     thesis: str
     missions: tuple[str, ...]
-    missing: str
+    absent: str
+    gap: str = ""
 
 
 EXPERIMENTS = (
@@ -44,27 +49,25 @@ EXPERIMENTS = (
         "5.1",
         "collects every toy and drops it by the beacon in about 11 minutes, ALFA alone, with "
         "one dead photocell",
-        (),
-        "no mission yet: Tooth has a robot and a world (tooth_course) but no collecting "
-        "mission; `atlantis sim run` drives it under ALFA alone",
+        ("tooth/collect_toys",),
+        "no mission yet: Tooth has a robot and a world (tooth_course); `atlantis sim run` "
+        "drives it under ALFA alone",
     ),
     Experiment(
         "Toto, Experiment 1: office to office",
         "5.2.6",
         "30 m through a cluttered office and the hall; 4 runs, 2 complete, never a collision, "
         "every failure detected",
-        ("toto/go_forward", "toto/follow_wall"),
-        "the whole office-to-office run is not built: these are its steps (dead reckoning, "
-        "following the wall to a door) on the simulated office floor",
+        ("toto/office_to_office", "toto/go_forward", "toto/follow_wall"),
+        "no mission yet",
     ),
     Experiment(
         "Toto, Experiment 2: door map matching",
         "5.2.7",
         "finds the target door whatever doors are open or closed, by matching its own map of "
         "doors to an a priori map; recovers from the opposing door jamb",
-        ("toto/door_jamb", "toto/door_jamb --backend simulator"),
-        "map matching is not built; the door-jamb recovery runs scripted (its outcomes "
-        "played, as the thesis's transcript shows them) and on the simulated office floor",
+        ("toto/door_map", "toto/door_jamb", "toto/door_jamb --backend simulator"),
+        "no mission yet",
     ),
     Experiment(
         "Toto, Experiment 3: position fixing",
@@ -72,34 +75,32 @@ EXPERIMENTS = (
         "compass off by up to 40 degrees; two wall alignments; the final position is "
         "reproducible within a few centimetres",
         ("toto/position_fix",),
-        "the position fix runs on the simulated office floor: compass heading, then the west "
-        "wall, the south wall and the west wall again, then 1.45 m out (tests/test_toto.py "
-        "measures the final position's spread across seeds and starts)",
+        "no mission yet (Toto's programs have no wall-alignment module)",
     ),
     Experiment(
         "Robbie, Experiment 1: the Arroyo, three goals",
         "5.4.1",
         "replans on the fly when a goal turns out to be blocked",
         (),
-        "no mission yet: the arroyo world exists, the navigation layer does not",
+        "no mission yet: the arroyo world exists, no mission drives Robbie through it",
     ),
     Experiment(
         "Simulated Robbie, Experiment 2: complex navigation",
         "5.4.2",
         "three goals in a 50 x 40 m cluttered world; abandons a blocked goal for another; "
         "backs up out of tight spots",
-        ("robbie/look_and_plan",),
-        "navigation to goals is not built; look_and_plan drives 8 m across the Mars world "
-        "while the vision process maps the boulders, then plans",
+        ("robbie/navigate", "robbie/look_and_plan"),
+        "no mission yet",
+        "no mission gives three goals to choose among yet",
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",
         "5.4.3",
         "20+ runs, 30+ hours, 30+ km: orders filled, fuel kept, martians photographed; one "
         "fuel outage in over twenty hours",
-        ("robbie/plan_rocks",),
-        "the eight-hour mission is not built; plan_rocks runs the task planner as a real "
-        "process over the orders (the drive is scripted)",
+        ("robbie/rocks_and_martians", "robbie/plan_rocks"),
+        "no mission yet",
+        "the eight-hour mission (collecting, refuelling, photographing) is not built yet",
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
@@ -110,6 +111,32 @@ EXPERIMENTS = (
         "drives it",
     ),
 )
+
+
+def shipped(entry: str) -> bool:
+    """Whether the mission of an entry ships (``robots/<robot>/missions/<name>.toml``)."""
+    robot, _, name = split(entry)[0].partition("/")
+    return (data_root() / "robots" / robot / "missions" / f"{name}.toml").is_file()
+
+
+def existing(e: Experiment) -> list[str]:
+    """The entries of an experiment whose missions ship."""
+    return [m for m in e.missions if shipped(m)]
+
+
+def describe(entry: str) -> str:
+    """The first sentence of the mission file's opening comment: what the mission does."""
+    robot, _, name = split(entry)[0].partition("/")
+    text = (data_root() / "robots" / robot / "missions" / f"{name}.toml").read_text()
+    words: list[str] = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        words += line.lstrip("#").split()
+    prose = " ".join(words)
+    sentence = re.split(r"(?<=[.])\s", prose, maxsplit=1)[0] if prose else "(no description)"
+    return sentence.rstrip(".")
+
 
 COLUMNS = (
     ("runs", "runs"),
@@ -183,13 +210,20 @@ def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
     ]
     for e in EXPERIMENTS:
         lines += [f"## {e.title} (thesis {e.section})", "", f"**Thesis:** {e.thesis}.", ""]
-        if not e.missions:
-            lines += [f"**Ours:** {e.missing}.", ""]
+        entries = existing(e)
+        if not entries:
+            lines += [f"**Ours:** {e.absent}.", ""]
             continue
-        lines += [f"**Ours:** {e.missing}.", ""]
+        lines.append("**Ours:**")
+        lines.append("")
+        for m in dict.fromkeys(split(m)[0] for m in entries):
+            lines.append(f"- `{m}`: {describe(m)}.")
+        if e.gap:
+            lines.append(f"- Not built yet: {e.gap}.")
+        lines.append("")
         lines.append("| mission | " + " | ".join(h for h, _ in COLUMNS) + " | command |")
         lines.append("|---" * (len(COLUMNS) + 2) + "|")
-        for m in e.missions:
+        for m in entries:
             r = results[m]
             cells = " | ".join(r[k] for _, k in COLUMNS)
             mission, backend = split(m)
@@ -197,7 +231,7 @@ def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
             option = f" --backend {backend}" if backend else ""
             command = f"`atlantis sweep {mission} --seeds {seeds}{option}`"
             lines.append(f"| {shown} | {cells} | {command} |")
-        errors = [f"`{m}`: {results[m]['errors']}" for m in e.missions if "errors" in results[m]]
+        errors = [f"`{m}`: {results[m]['errors']}" for m in entries if "errors" in results[m]]
         lines += ["", *(f"Errors: {x}" for x in errors), ""] if errors else [""]
     return "\n".join(lines).rstrip() + "\n"
 
@@ -209,7 +243,7 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "results", help="sweep folders")
     ap.add_argument("--check", action="store_true", help="exit 1 if docs/results.md differs")
     args = ap.parse_args()
-    missions = sorted({m for e in EXPERIMENTS for m in e.missions})
+    missions = sorted({m for e in EXPERIMENTS for m in existing(e)})
     results = {m: summarise(sweep(m, args.seeds, args.out)) for m in missions}
     text = render(args.seeds, results)
     if args.check:

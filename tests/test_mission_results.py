@@ -27,7 +27,7 @@ def _results_script() -> ModuleType:
 
 
 RESULTS = _results_script()
-MISSIONS = sorted({m for e in RESULTS.EXPERIMENTS for m in e.missions})
+MISSIONS = sorted({m for e in RESULTS.EXPERIMENTS for m in RESULTS.existing(e)})
 
 
 @pytest.mark.parametrize("mission", MISSIONS)
@@ -52,12 +52,12 @@ def test_the_document_lists_every_experiment_and_its_commands() -> None:
     text = (ROOT / "docs" / "results.md").read_text()
     for e in RESULTS.EXPERIMENTS:
         assert f"## {e.title} (thesis {e.section})" in text
-        for m in e.missions:
+        for m in RESULTS.existing(e):
             mission, backend = RESULTS.split(m)
             option = f" --backend {backend}" if backend else ""
             assert f"`atlantis sweep {mission} --seeds 1-20{option}`" in text
-        if not e.missions:
-            assert e.missing in text
+        if not RESULTS.existing(e):
+            assert e.absent in text
 
 
 def test_a_summary_of_rows() -> None:
