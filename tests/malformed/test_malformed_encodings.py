@@ -81,6 +81,38 @@ def test_a_byte_that_is_not_utf8_is_refused_not_an_abort(
 
 
 @pytest.mark.parametrize(
+    ("text", "line", "column"),
+    [
+        ('a("café").\n', 1, 7),
+        ("a(1).\nb(X) :- a(X), é.\n", 2, 15),
+        ('a(1).\n%* ü\n *% b("' + "é" * 80 + '").\n', 3, 8),
+    ],
+)
+def test_characters_beyond_ascii_outside_comments_are_refused_not_an_abort(
+    tmp_path: Path, text: str, line: int, column: int
+) -> None:
+    # clingo quotes such characters byte by byte, or cuts them in half in a long term: its
+    # logger could not decode the message and the process would abort.
+    path = write(tmp_path, "enc.lp", text)
+    with pytest.raises(PlannerError) as info:
+        load_control([path])
+    assert (info.value.code, info.value.file) == ("encoding_error", str(path))
+    assert (info.value.line, info.value.column) == (line, column), str(info.value)
+
+
+def test_characters_beyond_ascii_in_comments_are_fine_and_errors_keep_the_file(
+    tmp_path: Path,
+) -> None:
+    path = write(tmp_path, "enc.lp", "% café\n%* ñ\n ü *%\na(1).\n")
+    load_control([path])
+    broken = write(tmp_path, "broken.lp", "% café\nb(X) :- c.\n")
+    with pytest.raises(PlannerError) as info:
+        load_control([broken])
+    assert (info.value.file, info.value.line) == (str(broken), 2)
+    assert "atlantis-lp-" not in str(info.value)
+
+
+@pytest.mark.parametrize(
     ("path", "code"), [("/dev/zero", "file_too_large"), ("/no/enc.lp", "missing_file")]
 )
 def test_unreadable_encodings_are_planner_errors(path: str, code: str) -> None:

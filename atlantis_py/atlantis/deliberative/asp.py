@@ -11,9 +11,10 @@ from __future__ import annotations
 import contextlib
 import re
 import signal
+import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -106,8 +107,12 @@ def encoding_path(name: str) -> Path:
     return data_root() / "planners" / "asp" / f"{name}.lp"
 
 
-def _planner_error(what: str, messages: list[str], block_name: str) -> PlannerError:
+def _planner_error(
+    what: str, messages: list[str], block_name: str, renamed: Mapping[str, str] | None = None
+) -> PlannerError:
     text = [m.replace("<block>", block_name) for m in messages]
+    for copy, original in (renamed or {}).items():
+        text = [m.replace(copy, original) for m in text]
     for m in text:
         found = _LOCATION.match(m)
         if found and found["kind"] == "error":
@@ -121,6 +126,57 @@ def _planner_error(what: str, messages: list[str], block_name: str) -> PlannerEr
             )
     detail = text[0].strip() if text else "clingo gave no message"
     return PlannerError(f"{what}: {detail}", messages=text, code="encoding_error")
+
+
+def _stray_character(text: str) -> tuple[int, int, str] | None:
+    """The first character beyond ASCII outside a comment, with its line and column.
+
+    clingo reports a token byte by byte and cuts long terms short in its messages: a message
+    about a character beyond ASCII can then end inside it, clingo's logger callback cannot
+    decode it and the process aborts (``exception in nothrow scope``). So such characters are
+    allowed in comments only, where clingo never quotes them, and are refused elsewhere.
+    """
+    i, line, start, n = 0, 1, 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "\n":
+            line, start = line + 1, i + 1
+        elif text.startswith("%*", i):
+            end = text.find("*%", i + 2)
+            end = n if end < 0 else end + 2
+            newlines = text.count("\n", i, end)
+            if newlines:
+                line, start = line + newlines, text.rfind("\n", i, end) + 1
+            i = end
+            continue
+        elif c == "%":
+            end = text.find("\n", i)
+            i = n if end < 0 else end
+            continue
+        elif not c.isascii():
+            return line, i - start + 1, c
+        i += 1
+    return None
+
+
+def _ascii_copy(text: str, path: Path, folder: Path) -> Path:
+    """A copy of an encoding whose characters beyond ASCII (all in comments, as
+    :func:`_stray_character` has checked) are replaced by ``?``, one for one, so that lines
+    and columns stay the same and clingo never sees a byte it cannot quote."""
+    stray = _stray_character(text)
+    if stray is not None:
+        line, column, char = stray
+        raise PlannerError(
+            f"{path}:{line}:{column}: the character {char!r} is outside a comment; clingo "
+            "encodings may use characters beyond ASCII in comments only",
+            str(path),
+            line,
+            column,
+            code="encoding_error",
+        )
+    copy = folder / path.name
+    copy.write_text("".join(c if c.isascii() else "?" for c in text), encoding="ascii")
+    return copy
 
 
 def load_control(
@@ -146,6 +202,7 @@ def load_control(
         except BaseException:  # nothing may escape into clingo
             pass
 
+    renamed: dict[str, str] = {}  # ASCII copies loaded in place of encodings, and the originals
     args = list(arguments)
     if not any(a.startswith(("-t", "--parallel-mode")) for a in args):
         args.insert(0, "-t1")
@@ -153,17 +210,22 @@ def load_control(
     for enc in encodings:
         path = Path(enc)
         # Read first: a byte clingo's logger cannot decode would abort the process.
-        read_source(path, located_failure(str(path)))
-        try:
-            ctl.load(str(path))
-        except RuntimeError as err:
-            raise _planner_error(f"cannot load {path}", messages, facts_name) from err
+        text = read_source(path, located_failure(str(path)))
+        loaded = path
+        with tempfile.TemporaryDirectory(prefix="atlantis-lp-") as folder:
+            if not text.isascii():
+                loaded = _ascii_copy(text, path, Path(folder))
+                renamed[str(loaded)] = str(path)
+            try:
+                ctl.load(str(loaded))
+            except RuntimeError as err:
+                raise _planner_error(f"cannot load {path}", messages, facts_name, renamed) from err
     _check_grounding_fits(facts, deadline)
     try:
         ctl.add("base", [], facts)
         ctl.ground([("base", [])])
     except RuntimeError as err:
-        raise _planner_error("cannot ground the program", messages, facts_name) from err
+        raise _planner_error("cannot ground the program", messages, facts_name, renamed) from err
     if deadline is not None:
         deadline.check("grounding")
     return ctl
