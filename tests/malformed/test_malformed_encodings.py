@@ -162,3 +162,9 @@ def test_mutated_encodings_load_or_are_refused(text: str, as_latin1: bool) -> No
         load_control([path])
     except PlannerError as err:
         assert err.code in PLANNER_ERROR_CODES
+
+
+def test_facts_beyond_ascii_are_refused_before_clingo_sees_them() -> None:
+    with pytest.raises(PlannerError) as info:
+        load_control([ENCODINGS / "task.lp"], 'order(o1,"rouge é",1,home).', "<task facts>")
+    assert (info.value.code, info.value.file) == ("encoding_error", "<task facts>")

@@ -220,6 +220,15 @@ def load_control(
                 ctl.load(str(loaded))
             except RuntimeError as err:
                 raise _planner_error(f"cannot load {path}", messages, facts_name, renamed) from err
+    if not facts.isascii():
+        # As in an encoding: clingo could quote such a character cut in half and abort.
+        stray = next(c for c in facts if not c.isascii())
+        raise PlannerError(
+            f"{facts_name}: the facts hold the character {stray!r}; names and strings given "
+            "to clingo must be ASCII",
+            facts_name,
+            code="encoding_error",
+        )
     _check_grounding_fits(facts, deadline)
     try:
         ctl.add("base", [], facts)
