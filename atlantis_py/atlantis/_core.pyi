@@ -16,6 +16,8 @@ __all__ = [
     "AlfaTypeError",
     "AtlantisError",
     "FactBase",
+    "NatField",
+    "NavigationError",
     "Node",
     "Program",
     "Query",
@@ -26,18 +28,23 @@ __all__ = [
     "Runtime",
     "Simulation",
     "SimulationError",
+    "TacticalPlanner",
     "World",
     "WorldError",
     "WorldFace",
     "__version__",
+    "assign_spins",
     "compile",
     "compile_file",
     "compile_query",
     "format",
+    "grid_path",
     "load_robot",
     "load_world",
+    "project_to_goal",
     "read_sexp",
     "robot_from_toml",
+    "suggest_spins",
     "world_from_toml",
 ]
 
@@ -289,3 +296,105 @@ class Query:
     def text(self) -> str: ...
 
 def compile_query(query: str, filename: str = "<query>") -> Query: ...
+
+# --- navigation (core_rs/nav): NaTs, spins, tactical and strategic planners, grid paths ------
+
+class NavigationError(AtlantisError):
+    """A navigation kernel refuses its input or finds no path; carries ``code``."""
+
+    code: str
+
+_Pose3: TypeAlias = tuple[float, float, float]
+
+@final
+class NatField:
+    """A substrate NaT and its modifier NaTs (boulders ``(x, y, radius, spin)``, spin +1
+    counter-clockwise, -1 clockwise): the field whose gradient the robot follows."""
+
+    def __new__(
+        cls,
+        boulders: list[tuple[float, float, float, int]],
+        *,
+        goal: tuple[float, float] | None = None,
+        direction: float | None = None,
+        trajectory: list[tuple[float, float]] | None = None,
+        clearance: float = 1.0,
+        influence: float = 3.0,
+        lookahead: float = 2.0,
+        trajectory_lookahead: float = 2.0,
+    ) -> NatField: ...
+    def gradient(self, x: float, y: float, heading: float) -> tuple[float, float, bool]: ...
+    def points_into(self, x: float, y: float, dx: float, dy: float) -> bool: ...
+    @property
+    def boulders(self) -> list[tuple[float, float, float, int]]: ...
+    @property
+    def goal(self) -> tuple[float, float] | None: ...
+    @property
+    def clearance(self) -> float: ...
+    def with_spins(self, spins: list[int]) -> NatField: ...
+
+@final
+class TacticalPlanner:
+    """The tactical planner of 5.4.3.2 for one robot."""
+
+    def __new__(
+        cls,
+        *,
+        length: float,
+        width: float,
+        min_turn_radius: float,
+        step: float = 0.25,
+        horizon: float = 6.0,
+        steer_gain: float = 0.5,
+        margin: float = 0.1,
+        max_backup: float = 4.0,
+        skid_leg: float = 1.0,
+    ) -> TacticalPlanner: ...
+    def project(self, field: NatField, pose: _Pose3, distance: float) -> list[_Pose3]: ...
+    def backing_arc(
+        self, field: NatField, pose: _Pose3, distance: float
+    ) -> tuple[float, list[_Pose3]]: ...
+    def shuffle(
+        self, field: NatField, pose: _Pose3, max_legs: int
+    ) -> tuple[float, int, list[_Pose3]]: ...
+    def first_hit(self, field: NatField, poses: list[_Pose3]) -> int | None: ...
+    def plan(self, field: NatField, pose: _Pose3) -> tuple[str, float, list[_Pose3]]: ...
+    def steer(self, error: float) -> float: ...
+
+def assign_spins(
+    pose: _Pose3,
+    goal: tuple[float, float],
+    boulders: list[tuple[float, float, float]],
+    *,
+    forced: bool,
+    length: float,
+    width: float,
+    min_turn_radius: float,
+    heading_range: float = 10.0,
+    margin: float = 0.2,
+) -> list[tuple[int, str]]: ...
+def project_to_goal(
+    field: NatField, start: _Pose3, *, step: float = 0.5, max_length: float = 200.0
+) -> tuple[list[tuple[float, float]], float, bool]: ...
+def suggest_spins(
+    field: NatField,
+    start: _Pose3,
+    *,
+    step: float = 0.5,
+    max_length: float = 200.0,
+    band: float = 2.0,
+    min_gain: float = 1.0,
+    max_changes: int = 3,
+) -> list[tuple[int, int, float]]: ...
+def grid_path(
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    obstacles: list[tuple[float, float, float]],
+    bounds: tuple[float, float, float, float],
+    *,
+    cell: float = 0.25,
+    clearance: float = 0.8,
+    margin: float = 0.6,
+    soft_cost: float = 4.0,
+    start_escape: float = 2.0,
+) -> list[tuple[float, float]]: ...

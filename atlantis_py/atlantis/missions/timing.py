@@ -80,6 +80,17 @@ class TimedPrimitives:
         finally:
             self.times.add("control", time.perf_counter() - began)
 
+    def set_parameter(self, handle: object, channel: str, value: float, now: float) -> None:
+        """A ``(set ...)`` step, timed: passed on when the inner back end can set parameters."""
+        began = time.perf_counter()
+        try:
+            setter = getattr(self.inner, "set_parameter", None)
+            if setter is None:
+                raise AttributeError("the primitive back end cannot set parameters")
+            setter(handle, channel, value, now)
+        finally:
+            self.times.add("control", time.perf_counter() - began)
+
     def terminate(self, handle: object, now: float) -> None:
         """Terminate it, timed."""
         began = time.perf_counter()

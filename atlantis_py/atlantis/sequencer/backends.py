@@ -114,6 +114,11 @@ class AlfaBackend:
             return Outcome(True)
         return None
 
+    def set_parameter(self, handle: object, channel: str, value: float, now: float) -> None:
+        """A ``(set label channel value)`` step: write the parameter channel while it runs."""
+        assert isinstance(handle, _AlfaActivity)
+        self.robot.set_parameter(channel, value)
+
     def terminate(self, handle: object, now: float) -> None:
         """Terminator: disable the modules."""
         assert isinstance(handle, _AlfaActivity)
@@ -145,6 +150,7 @@ class _Script:
 class _ScriptedActivity:
     ends_at: float
     outcome: Outcome
+    parameters: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -240,6 +246,11 @@ class ScriptedBackend:
 
     def terminate(self, handle: object, now: float) -> None:
         """Nothing to undo."""
+
+    def set_parameter(self, handle: object, channel: str, value: float, now: float) -> None:
+        """A ``(set ...)`` step: the script has no channels, so the value is only recorded."""
+        assert isinstance(handle, _ScriptedActivity)
+        handle.parameters[channel] = value
 
 
 class ScriptedProcesses:

@@ -129,6 +129,18 @@ class StopStep:
 
 
 @dataclass(frozen=True)
+class SetStep:
+    """``(set label channel value)``: write a parameter channel of a running primitive of this
+    task (one its ``:parameters`` name), so a step can change what the activity is doing, such
+    as a navigation goal, while it runs."""
+
+    label: str
+    channel: str
+    value: Term
+    where: Where
+
+
+@dataclass(frozen=True)
 class WaitStep:
     """``(wait label)``: wait for an activity started with ``:go`` to end; its failure fails."""
 
@@ -226,6 +238,7 @@ class FailStep:
 Step = (
     PrimitiveStep
     | StopStep
+    | SetStep
     | WaitStep
     | SubtaskStep
     | StartProcessStep

@@ -29,6 +29,7 @@ from atlantis.sequencer.model import (
     RecomputeTest,
     RetractStep,
     SayStep,
+    SetStep,
     StartProcessStep,
     Step,
     StopProcessStep,
@@ -209,6 +210,13 @@ def step(node: Node) -> Step:
         if head == "wait":
             return WaitStep(label, w)
         return StopProcessStep(label, w)
+    if head == "set":
+        need(3, "label channel value")
+        if len(rest) > 3:
+            raise fail(rest[3], "extra_argument", "(set label channel value) takes three")
+        label = _symbol(rest[0], "an activity label")
+        channel = _symbol(rest[1], "a parameter channel")
+        return SetStep(label, channel, term(rest[2]), w)
     if head == "subtask":
         need(1, "name args... [:wait|:go] [:as label]")
         name = _symbol(rest[0], "a task name")

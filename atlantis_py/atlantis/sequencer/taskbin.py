@@ -38,6 +38,7 @@ from atlantis.sequencer.model import (
     RecomputeTest,
     RetractStep,
     SayStep,
+    SetStep,
     StartProcessStep,
     Step,
     StopProcessStep,
@@ -602,6 +603,45 @@ class Sequencer:
             return b[term.name]
         return term
 
+    def _set_parameter(self, t: Task, s: SetStep) -> None:
+        """``(set label channel value)``: write one of the ``:parameters`` channels of a running
+        primitive of this task through its back end; anything else fails the step."""
+        act = t.activities.get(s.label)
+        if act is None or act.kind != "primitive" or not act.active:
+            raise _StepFailed(
+                Failure(t.label, f"(set {s.label} ...): no running primitive {s.label}", self.now)
+            )
+        prim = self.library.primitives.get(act.name)
+        if prim is None or s.channel not in {c for c, _ in prim.parameters}:
+            raise _StepFailed(
+                Failure(
+                    t.label,
+                    f"(set {s.label} {s.channel} ...): {act.name} has no parameter {s.channel}",
+                    self.now,
+                )
+            )
+        value = self._value(s.value, t.bindings, s)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _StepFailed(
+                Failure(
+                    t.label, f"(set {s.label} {s.channel} ...): {value!r} is not a number", self.now
+                )
+            )
+        setter = getattr(self.primitives, "set_parameter", None)
+        if setter is None:
+            raise _StepFailed(
+                Failure(t.label, "the primitive back end cannot set parameters", self.now)
+            )
+        setter(act.handle, s.channel, float(value), self.now)
+        self._emit(
+            "set-parameter",
+            t.depth + 1,
+            primitive=act.name,
+            channel=s.channel,
+            value=float(value),
+            id=act.id,
+        )
+
     def _do(self, t: Task, s: Step, frames: list[_Frame], cleanup: bool) -> bool:
         """Execute one step; True if the task may go on to the next step at once."""
         b = t.bindings
@@ -644,6 +684,10 @@ class Sequencer:
             act2 = t.activities.get(s.label)
             if act2 is not None and act2.active:
                 self._terminate(act2)
+            frames[-1].pc += 1
+            return True
+        if isinstance(s, SetStep):
+            self._set_parameter(t, s)
             frames[-1].pc += 1
             return True
         if isinstance(s, WaitStep):

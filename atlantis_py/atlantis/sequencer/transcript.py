@@ -44,6 +44,10 @@ def lines(events: Iterable[Event], cycles: bool = False) -> list[str]:
                 out.append(f"New state is: {d['state']}")
         elif k == "say":
             out.append(str(d["text"]))
+        elif k == "set-parameter":
+            out.append(
+                f"{dash}Setting {_upper(d['channel'])} of {_upper(d['primitive'])} to {d['value']}."
+            )
         elif k == "process-start":
             out.append(f"{dash}Starting process {_upper(d['process'])}.")
         elif k in ("process-result", "primitive-result"):

@@ -4,6 +4,7 @@
 mod alfa_api;
 mod errors;
 mod facts_api;
+mod nav_api;
 mod sexp_api;
 mod sim_api;
 
@@ -17,6 +18,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim_api::register(m)?;
     sexp_api::register(m)?;
     facts_api::register(m)?;
+    nav_api::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,85 @@
+"""What the navigator believes, read from the fact database: boulders that vision posts,
+areas the robot marked impassable after bumping into them, and spin constraints (the corridor
+planner's ``(spin b dir)``). Nothing here reads the world face."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any, Literal, Protocol
+
+__all__ = [
+    "BOULDER_QUERY",
+    "IMPASSABLE_QUERY",
+    "SPIN_QUERY",
+    "Boulder",
+    "FactsLike",
+    "Spin",
+    "believed_boulders",
+    "given_spins",
+    "spin_name",
+    "spin_sign",
+]
+
+Spin = Literal["clockwise", "counterclockwise"]
+"""Which way round a boulder: clockwise keeps it on the robot's right (5.3.1)."""
+
+BOULDER_QUERY = "(boulder ?name ?x ?y ?radius)"
+IMPASSABLE_QUERY = "(impassable ?name ?x ?y ?radius)"
+SPIN_QUERY = "(spin ?name ?direction)"
+
+
+class FactsLike(Protocol):
+    """The fact database as the navigator uses it (``atlantis.facts.FactBase``)."""
+
+    def query(self, query: str) -> Any:
+        """Every solution of a query, as mappings from variable names to values."""
+
+
+@dataclass(frozen=True)
+class Boulder:
+    """A circle the robot keeps out of: seen (``boulder``) or bumped into (``impassable``)."""
+
+    name: str
+    x: float
+    y: float
+    radius: float
+    sensed: bool = False
+
+
+def _solutions(facts: FactsLike, query: str) -> Iterable[dict[str, Any]]:
+    for row in facts.query(query):
+        yield {str(k).lstrip("?"): v for k, v in dict(row).items()}
+
+
+def believed_boulders(facts: FactsLike) -> list[Boulder]:
+    """Every boulder vision posted and every impassable mark, by name (so the order, and so
+    the field, is the same from run to run)."""
+    out: dict[str, Boulder] = {}
+    for query, sensed in ((BOULDER_QUERY, False), (IMPASSABLE_QUERY, True)):
+        for s in _solutions(facts, query):
+            r = float(s["radius"])
+            if r > 0.0:
+                name = str(s["name"])
+                out[name] = Boulder(name, float(s["x"]), float(s["y"]), r, sensed)
+    return [out[k] for k in sorted(out)]
+
+
+def given_spins(facts: FactsLike) -> dict[str, Spin]:
+    """The spins the corridor planner constrains, ``(spin b clockwise|counterclockwise)``."""
+    spins: dict[str, Spin] = {}
+    for s in _solutions(facts, SPIN_QUERY):
+        d = str(s["direction"])
+        if d in ("clockwise", "counterclockwise"):
+            spins[str(s["name"])] = "clockwise" if d == "clockwise" else "counterclockwise"
+    return spins
+
+
+def spin_sign(spin: Spin) -> int:
+    """+1 counter-clockwise, -1 clockwise (the kernels' convention)."""
+    return 1 if spin == "counterclockwise" else -1
+
+
+def spin_name(sign: int) -> Spin:
+    """The spin of a kernel's sign."""
+    return "counterclockwise" if sign >= 0 else "clockwise"

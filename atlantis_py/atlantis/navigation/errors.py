@@ -1,0 +1,6 @@
+"""The navigation layer's error: ``NavigationError`` (an ``AtlantisError``), raised by the Rust
+kernels with a stable ``code`` and by the Python side for inputs it refuses."""
+
+from atlantis._core import NavigationError
+
+__all__ = ["NavigationError"]

@@ -1,0 +1,419 @@
+"""The navigator (Gat 1991, 5.3.1, 5.3.3 and 5.4.3.2): the periodic process that turns the
+robot's goal, its pose estimate and the boulders it believes in into a heading for the control
+layer, with the tactical planner's manoeuvres, the strategic planner's spin changes, collisions
+sensed by the drive current, and grid recovery paths.
+
+It reads only the robot face (sensors, and the parameter channels the sequencer writes: the
+goal) and the fact database; it writes parameter channels and enables the control layer's
+manoeuvre modules (``back-up``, ``skid-turn`` in ``robots/robbie/alfa/drive.alfa``), and posts
+what it decided as facts.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
+from atlantis.navigation.beliefs import (
+    Boulder,
+    FactsLike,
+    Spin,
+    believed_boulders,
+    given_spins,
+    spin_name,
+    spin_sign,
+)
+from atlantis.navigation.fcl_map import BoulderMap, Pose
+
+__all__ = ["Navigator", "NavigatorConfig", "RobotControl", "Update"]
+
+logger = logging.getLogger(__name__)
+logger.addHandler(logging.NullHandler())
+
+
+class RobotControl(Protocol):
+    """What the navigator uses of the robot face: sensors, channels, modules, parameters."""
+
+    def sensor(self, interface: str) -> float:
+        """The held reading of a sensor interface."""
+
+    def read(self, name: str) -> Any:
+        """The value of a channel (the goal's parameter channels)."""
+
+    def set_parameter(self, name: str, value: float) -> None:
+        """Set a parameter channel of the control layer."""
+
+    def enable(self, module: str) -> None:
+        """Enable an ALFA module."""
+
+    def disable(self, module: str) -> None:
+        """Disable an ALFA module."""
+
+
+@dataclass(frozen=True)
+class NavigatorConfig:
+    """The robot, the channels it is driven through, and the planners' settings. The defaults
+    are Robbie's (robots/robbie/robot.toml and alfa/drive.alfa)."""
+
+    length: float = 3.0
+    width: float = 1.5
+    min_turn_radius: float = 3.0
+    cruise: float = 0.0333
+    steer_gain: float = 1.0
+    pose_sensors: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
+    current_sensor: str = "_drive_current"
+    tilt_sensors: tuple[str, ...] = ("_pitch", "_roll")
+    max_tilt: float = 0.1
+    goal_channels: tuple[str, str] = ("goal-x", "goal-y")
+    heading_parameter: str = "goal-heading"
+    status_parameter: str = "nav-status"
+    clearance: float = 1.75
+    influence: float = 4.0
+    lookahead: float = 2.0
+    step: float = 0.5
+    horizon: float = 5.0
+    margin: float = 0.1
+    max_backup: float = 4.0
+    skid_leg: float = 1.0
+    stall_current: float = 0.5
+    mark_radius: float = 0.8
+    strategic_period: float = 20.0
+    grid_cell: float = 0.25
+    grid_border: float = 12.0
+    forced_spins: bool = False
+
+
+@dataclass
+class Update:
+    """What one update decided: facts to post (retracts first) and the manoeuvre."""
+
+    asserts: list[str] = field(default_factory=list)
+    retracts: list[str] = field(default_factory=list)
+    manoeuvre: str = "forward"
+
+
+@dataclass
+class _Manoeuvre:
+    kind: str
+    until_distance: float = 0.0
+    until_time: float = 0.0
+    start: tuple[float, float] = (0.0, 0.0)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3f}"
+
+
+def side_of_path(path: list[tuple[float, float]], point: tuple[float, float]) -> Spin:
+    """The spin that passes ``point`` the way ``path`` does: counter-clockwise (keep it on the
+    left) when it lies left of the path's nearest segment."""
+    best = (math.inf, 1.0)
+    for (ax, ay), (bx, by) in itertools.pairwise(path):
+        dx, dy = bx - ax, by - ay
+        length2 = dx * dx + dy * dy
+        t = (
+            0.0
+            if length2 == 0.0
+            else max(0.0, min(1.0, ((point[0] - ax) * dx + (point[1] - ay) * dy) / length2))
+        )
+        cx, cy = ax + t * dx, ay + t * dy
+        d = math.hypot(point[0] - cx, point[1] - cy)
+        if d < best[0]:
+            cross = dx * (point[1] - ay) - dy * (point[0] - ax)
+            best = (d, cross)
+    return "counterclockwise" if best[1] >= 0.0 else "clockwise"
+
+
+class Navigator:
+    """The navigation activity's mind: one per robot, kept across the process's starts (the
+    spins it chose, the areas it bumped into and its recovery path persist)."""
+
+    STATUS_OK = 0.0
+    STATUS_BLOCKED = 1.0
+
+    def __init__(self, face: RobotControl, config: NavigatorConfig | None = None) -> None:
+        self.face = face
+        self.config = c = config or NavigatorConfig()
+        self.tactical = TacticalPlanner(
+            length=c.length,
+            width=c.width,
+            min_turn_radius=c.min_turn_radius,
+            step=c.step,
+            horizon=c.horizon,
+            steer_gain=c.steer_gain,
+            margin=c.margin,
+            max_backup=c.max_backup,
+            skid_leg=c.skid_leg,
+        )
+        self.map = BoulderMap(c.length, c.width, margin=c.margin)
+        self.spins: dict[str, Spin] = {}
+        self.marks: list[Boulder] = []
+        self.posted_marks = 0
+        self.recovery: list[tuple[float, float]] | None = None
+        self.recovery_goal: tuple[float, float] | None = None
+        self.manoeuvre: _Manoeuvre | None = None
+        self.last_strategic = -math.inf
+        self.last_map: list[tuple[float, float, float]] = []
+        self.replan = False
+        # After a manoeuvre the robot follows the path that was checked with it for this far
+        # before the tactical planner looks again (otherwise it dithers: back up a metre,
+        # forward a metre, and the same projection is refused again).
+        self.commit: tuple[float, float, float] | None = None
+
+    # ------------------------------------------------------------------ what the robot knows
+
+    def pose(self) -> Pose:
+        """The robot's own pose estimate."""
+        px, py, ph = self.config.pose_sensors
+        return (self.face.sensor(px), self.face.sensor(py), self.face.sensor(ph))
+
+    def goal(self) -> tuple[float, float]:
+        """The goal, from the parameter channels the sequencer writes."""
+        gx, gy = self.config.goal_channels
+        return (float(self.face.read(gx)), float(self.face.read(gy)))
+
+    def stalled(self) -> bool:
+        """Whether the robot has run into something: the drive current says the wheels are
+        held, or the inclinometers that it is riding up a rock."""
+        c = self.config
+        if float(self.face.sensor(c.current_sensor)) > c.stall_current:
+            return True
+        return any(abs(float(self.face.sensor(s))) > c.max_tilt for s in c.tilt_sensors)
+
+    # ------------------------------------------------------------------ the lifecycle
+
+    def start(self) -> None:
+        """A new start of the navigation process: replan a recovery path if the robot has
+        bumped into something (5.3.3: the recovery planner is invoked whenever navigation
+        failed)."""
+        self.manoeuvre = None
+        self.replan = bool(self.marks)
+
+    def stop(self) -> None:
+        """The process is stopped: end any manoeuvre, and if it was stopped because the wheels
+        are held, remember where."""
+        self._end_manoeuvre()
+        if self.stalled():
+            self._mark_collision(self.pose())
+
+    def _mark_collision(self, pose: Pose) -> None:
+        c = self.config
+        x, y, h = pose
+        backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
+        reach = (c.length / 2 + c.mark_radius * 0.5) * (-1.0 if backwards else 1.0)
+        mx, my = x + reach * math.cos(h), y + reach * math.sin(h)
+        if any(math.hypot(m.x - mx, m.y - my) < c.mark_radius for m in self.marks):
+            return
+        name = f"bump{len(self.marks) + 1}"
+        self.marks.append(Boulder(name, mx, my, c.mark_radius, sensed=True))
+        logger.info("collision sensed: %s at (%.2f, %.2f)", name, mx, my)
+
+    def _end_manoeuvre(self) -> None:
+        for module in ("back-up", "skid-turn"):
+            self.face.disable(module)
+        self.manoeuvre = None
+
+    # ------------------------------------------------------------------ one update
+
+    def obstacles(self, facts: FactsLike) -> list[Boulder]:
+        """What the robot keeps out of: believed boulders and its own impassable marks."""
+        seen = {b.name: b for b in believed_boulders(facts)}
+        for m in self.marks:
+            seen.setdefault(m.name, m)
+        return [seen[k] for k in sorted(seen)]
+
+    def field(
+        self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder], facts: FactsLike
+    ) -> NatField:
+        """The NaT field: the goal (or the recovery path) with every boulder and its spin."""
+        c = self.config
+        given = given_spins(facts)
+        fresh = [b for b in boulders if b.name not in self.spins and b.name not in given]
+        if fresh:
+            from atlantis._core import assign_spins
+
+            chosen = assign_spins(
+                pose,
+                goal,
+                [(b.x, b.y, b.radius) for b in fresh],
+                forced=c.forced_spins,
+                length=c.length,
+                width=c.width,
+                min_turn_radius=c.min_turn_radius,
+            )
+            for b, (sign, _reason) in zip(fresh, chosen, strict=True):
+                self.spins[b.name] = spin_name(sign)
+        spins = [given.get(b.name, self.spins.get(b.name, "clockwise")) for b in boulders]
+        modifiers = [
+            (b.x, b.y, b.radius, spin_sign(s)) for b, s in zip(boulders, spins, strict=True)
+        ]
+        if self.recovery is not None and self.recovery_goal == goal:
+            return NatField(
+                modifiers,
+                trajectory=self.recovery,
+                trajectory_lookahead=2.0,
+                clearance=c.clearance,
+                influence=c.influence,
+                lookahead=c.lookahead,
+            )
+        return NatField(
+            modifiers,
+            goal=goal,
+            clearance=c.clearance,
+            influence=c.influence,
+            lookahead=c.lookahead,
+        )
+
+    def plan_recovery(
+        self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder]
+    ) -> list[tuple[float, float]]:
+        """A grid path from the robot to the goal around everything it knows (5.3.3)."""
+        c = self.config
+        xs = (pose[0], goal[0])
+        ys = (pose[1], goal[1])
+        bounds = (
+            min(xs) - c.grid_border,
+            min(ys) - c.grid_border,
+            max(xs) + c.grid_border,
+            max(ys) + c.grid_border,
+        )
+        return grid_path(
+            (pose[0], pose[1]),
+            goal,
+            [(b.x, b.y, b.radius) for b in boulders],
+            bounds,
+            cell=c.grid_cell,
+            clearance=c.width / 2 + 0.25,
+            margin=0.8,
+            start_escape=c.length / 2 + c.mark_radius + 0.5,
+        )
+
+    def update(self, now: float, facts: FactsLike) -> Update:
+        """One period of the navigation activity: the gradient, the tactical check, the
+        strategic spin changes, and the parameters that carry them to the control layer."""
+        c = self.config
+        out = Update()
+        pose = self.pose()
+        goal = self.goal()
+        if self.stalled() and (self.manoeuvre is None or self.manoeuvre.kind != "skid-turn"):
+            self._mark_collision(pose)
+        for m in self.marks[self.posted_marks :]:
+            out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
+        self.posted_marks = len(self.marks)
+        boulders = self.obstacles(facts)
+        circles = [(b.x, b.y, b.radius) for b in boulders]
+        if circles != self.last_map:
+            self.map.replace(circles)
+            self.last_map = circles
+        if self.replan or (self.recovery is not None and self.recovery_goal != goal):
+            self.replan = False
+            self._replan(pose, goal, boulders, out)
+        nat = self.field(pose, goal, boulders, facts)
+        if now - self.last_strategic >= c.strategic_period and self.recovery is None:
+            self.last_strategic = now
+            self._strategic(nat, pose, boulders, facts, out)
+            nat = self.field(pose, goal, boulders, facts)
+        # A manoeuvre under way runs to its end before the next plan.
+        if self.manoeuvre is not None:
+            if self._manoeuvre_done(now, pose):
+                self._end_manoeuvre()
+                self.commit = (pose[0], pose[1], c.horizon / 2)
+            else:
+                out.manoeuvre = self.manoeuvre.kind
+                return out
+        dx, dy, _hemmed = nat.gradient(pose[0], pose[1], pose[2])
+        heading = math.atan2(dy, dx)
+        self.face.set_parameter(c.heading_parameter, heading)
+        if self.commit is not None:
+            cx, cy, distance = self.commit
+            if math.hypot(pose[0] - cx, pose[1] - cy) < distance and not self.stalled():
+                return out
+            self.commit = None
+        kind, value, _checked = self._tactical(nat, pose)
+        out.manoeuvre = kind
+        if kind == "forward":
+            self.face.set_parameter(c.status_parameter, self.STATUS_OK)
+        elif kind == "back-up":
+            k, _ = self.tactical.backing_arc(nat, pose, value)
+            self.face.set_parameter("back-curvature", k)
+            self.face.enable("back-up")
+            self.manoeuvre = _Manoeuvre("back-up", until_distance=value, start=(pose[0], pose[1]))
+            out.asserts.append(f"(nav-manoeuvre back-up {_fmt(value)} {_fmt(now)})")
+        elif kind == "skid-turn":
+            turn, legs, _ = self.tactical.shuffle(nat, pose, 16)
+            leg_time = c.skid_leg / c.cruise + 2.0 * c.cruise / 0.02
+            self.face.set_parameter("skid-start", now)
+            self.face.set_parameter("skid-direction", 1.0 if turn >= 0 else -1.0)
+            self.face.set_parameter("skid-leg-time", leg_time)
+            self.face.enable("skid-turn")
+            self.manoeuvre = _Manoeuvre("skid-turn", until_time=now + legs * leg_time)
+            out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
+        else:
+            # Nothing the tactical planner tried is clear: ask the grid planner for a way.
+            out.asserts.append(f"(nav-blocked {_fmt(now)})")
+            self.replan = True
+        return out
+
+    def _tactical(self, nat: NatField, pose: Pose) -> tuple[str, float, list[Pose]]:
+        """The tactical planner's choice, each candidate checked against the FCL map before it
+        is committed to: forward, the shortest clear back-up, a skid turn, or blocked."""
+        c = self.config
+        forward = self.tactical.project(nat, pose, c.horizon)
+        if self.map.first_hit(forward) is None:
+            return ("forward", 0.0, forward)
+        distance = 1.0
+        while distance <= c.max_backup + 1e-9:
+            _k, arc = self.tactical.backing_arc(nat, pose, distance)
+            after = self.tactical.project(nat, arc[-1] if arc else pose, c.horizon)
+            if self.map.first_hit([*arc, *after]) is None:
+                return ("back-up", distance, [*arc, *after])
+            distance += 1.0
+        _turn, legs, shuffle = self.tactical.shuffle(nat, pose, 16)
+        after = self.tactical.project(nat, shuffle[-1] if shuffle else pose, c.horizon)
+        if self.map.first_hit([*shuffle, *after]) is None:
+            return ("skid-turn", float(legs), [*shuffle, *after])
+        return ("blocked", 0.0, forward)
+
+    def _manoeuvre_done(self, now: float, pose: Pose) -> bool:
+        m = self.manoeuvre
+        assert m is not None
+        if m.kind == "back-up":
+            travelled = math.hypot(pose[0] - m.start[0], pose[1] - m.start[1])
+            return travelled >= m.until_distance or self.stalled()
+        return now >= m.until_time
+
+    def _replan(
+        self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder], out: Update
+    ) -> None:
+        try:
+            path = self.plan_recovery(pose, goal, boulders)
+        except NavigationError as err:
+            out.asserts.append(f'(nav-no-path "{err}")')
+            self.face.set_parameter(self.config.status_parameter, self.STATUS_BLOCKED)
+            self.recovery = None
+            return
+        self.recovery = path
+        self.recovery_goal = goal
+        # The path says which way round each boulder it passes: the spins follow it, so that
+        # the gradient does not lead round the other side (the corridor planner's are kept).
+        for b in boulders:
+            self.spins[b.name] = side_of_path(path, (b.x, b.y))
+        out.retracts.append("(recovery-path ?n)")
+        out.asserts.append(f"(recovery-path {len(path)})")
+
+    def _strategic(
+        self, nat: NatField, pose: Pose, boulders: list[Boulder], facts: FactsLike, out: Update
+    ) -> None:
+        """The strategic planner's spin changes, applied to the spins the navigator chose
+        (the corridor planner's constraints are kept)."""
+        given = given_spins(facts)
+        for index, sign, length in suggest_spins(nat, pose):
+            b = boulders[index]
+            if b.name in given:
+                continue
+            self.spins[b.name] = spin_name(sign)
+            out.asserts.append(f"(spin-proposal {b.name} {spin_name(sign)} {_fmt(length)})")

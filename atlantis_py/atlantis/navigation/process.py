@@ -1,0 +1,88 @@
+"""The navigator as a deliberative process (5.4.3: "the NaT gradient algorithm" and the tactical
+planner "run at regular intervals in the deliberative layer").
+
+The process is an engine in the deliberative layer's sense, written against its protocol by
+shape only (``unit``, ``advance(budget)``, ``cancel()``, results with ``work``, ``posts``,
+``done``, ``failure``), since navigation does not import the deliberative layer. Its unit is an
+*update*: each unit of work granted recomputes the gradient once, so with ``seconds_per_unit``
+equal to the sequencer's cycle the gradient follows the goal every cycle, as the thesis's
+periodic updates did. Work granted beyond one update in a call is idle time (the robot's
+computer waits for the next period), so the results depend on the total work only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from atlantis.navigation.beliefs import FactsLike
+from atlantis.navigation.navigator import Navigator
+
+__all__ = ["NavigatorComputation", "Post", "Progress", "navigator_factory"]
+
+
+@dataclass(frozen=True)
+class Post:
+    """Facts found after ``work`` units in total (the deliberative layer's ``Post``)."""
+
+    work: int
+    asserts: tuple[str, ...] = ()
+    retracts: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What one advance did (the deliberative layer's ``Progress``)."""
+
+    work: int
+    posts: tuple[Post, ...]
+    done: bool
+    failure: str | None = None
+
+
+class NavigatorComputation:
+    """One start of the navigation process: an update per granted unit, never done (the
+    sequencer stops it when the navigation primitive ends)."""
+
+    unit = "updates"
+
+    def __init__(self, navigator: Navigator, facts: FactsLike, clock: Callable[[], float]) -> None:
+        self.navigator = navigator
+        self.facts = facts
+        self.clock = clock
+        self.work = 0
+        self.cancelled = False
+        navigator.start()
+
+    def advance(self, budget: int | None) -> Progress:
+        """One update when at least one unit is granted; the rest of the budget is idle."""
+        if self.cancelled:
+            return Progress(0, (), True, "cancelled")
+        units = 1 if budget is None else budget
+        if units <= 0:
+            return Progress(0, (), False)
+        update = self.navigator.update(self.clock(), self.facts)
+        self.work += units
+        posts: tuple[Post, ...] = ()
+        if update.asserts or update.retracts:
+            posts = (Post(self.work, tuple(update.asserts), tuple(update.retracts)),)
+        return Progress(units, posts, False)
+
+    def cancel(self) -> None:
+        """Stop: the navigator ends its manoeuvre (and notes a collision if the wheels are
+        held)."""
+        if not self.cancelled:
+            self.cancelled = True
+            self.navigator.stop()
+
+
+def navigator_factory(
+    navigator: Navigator, clock: Callable[[], float]
+) -> Callable[[tuple[Any, ...], FactsLike, float], NavigatorComputation]:
+    """A process factory ``fn(args, facts, now)`` over one navigator (kept across starts)."""
+
+    def factory(args: tuple[Any, ...], facts: FactsLike, now: float) -> NavigatorComputation:
+        return NavigatorComputation(navigator, facts, clock)
+
+    return factory

@@ -1,0 +1,373 @@
+//! The grid planner for recovery paths (Gat 1991, 5.3.3: "a simple search algorithm searching a
+//! discretization of the robot's configuration space", after a collision): A* over an
+//! 8-connected grid where the boulders the robot believes in and the areas it has marked
+//! impassable are grown by its half width. Cells within a further margin cost more, so the path
+//! keeps its distance where it can; the path comes back pruned to the corners a straight line
+//! cannot cut.
+
+use crate::error::{finite, positive, NavError};
+use nalgebra::Point2;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// The most cells the planner searches.
+pub const MAX_CELLS: usize = 4_000_000;
+
+/// A circle to keep out of (a boulder, or an area marked impassable).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle {
+    /// Centre, m.
+    pub center: Point2<f64>,
+    /// Radius, m.
+    pub radius: f64,
+}
+
+/// The search's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridParams {
+    /// `[xmin, ymin, xmax, ymax]`, m.
+    pub bounds: [f64; 4],
+    /// Cell size, m.
+    pub cell: f64,
+    /// Grown by this (the robot's half width), an obstacle's cells are impassable.
+    pub clearance: f64,
+    /// Within this much more, cells cost `soft_cost` times as much.
+    pub margin: f64,
+    /// The cost factor of the margin's cells.
+    pub soft_cost: f64,
+    /// Impassable cells this near the start are passable (at the soft cost): the robot that
+    /// has just bumped into something must be able to leave.
+    pub start_escape: f64,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+struct Open {
+    f: f64,
+    g: f64,
+    cell: usize,
+}
+
+impl Eq for Open {}
+
+impl Ord for Open {
+    fn cmp(&self, other: &Self) -> Ordering {
+        // Smallest f first; ties by the larger g, then the cell, so the order is total and
+        // the search deterministic.
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(self.g.total_cmp(&other.g))
+            .then(other.cell.cmp(&self.cell))
+    }
+}
+
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+struct Grid {
+    nx: usize,
+    ny: usize,
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    cost: Vec<f64>,
+}
+
+impl Grid {
+    fn center(&self, i: usize) -> Point2<f64> {
+        let (ix, iy) = (i % self.nx, i / self.nx);
+        Point2::new(
+            self.x0 + (ix as f64 + 0.5) * self.cell,
+            self.y0 + (iy as f64 + 0.5) * self.cell,
+        )
+    }
+
+    fn index(&self, p: &Point2<f64>) -> Option<usize> {
+        let ix = ((p.x - self.x0) / self.cell).floor();
+        let iy = ((p.y - self.y0) / self.cell).floor();
+        if ix < 0.0 || iy < 0.0 || ix >= self.nx as f64 || iy >= self.ny as f64 {
+            return None;
+        }
+        Some(iy as usize * self.nx + ix as usize)
+    }
+
+    /// Whether the straight line between two points crosses only passable cells.
+    fn clear_line(&self, a: &Point2<f64>, b: &Point2<f64>) -> bool {
+        let n = ((b - a).norm() / (self.cell / 2.0)).ceil().max(1.0) as usize;
+        (0..=n).all(|k| {
+            let p = a + (b - a) * (k as f64 / n as f64);
+            match self.index(&p) {
+                Some(i) => self.cost[i] == 1.0,
+                None => false,
+            }
+        })
+    }
+}
+
+/// A recovery path from `start` to `goal` around `obstacles`: its points, the start first and
+/// the goal last.
+pub fn plan_path(
+    start: &Point2<f64>,
+    goal: &Point2<f64>,
+    obstacles: &[Obstacle],
+    params: &GridParams,
+) -> Result<Vec<Point2<f64>>, NavError> {
+    let [xmin, ymin, xmax, ymax] = params.bounds;
+    for (v, what) in [
+        (xmin, "xmin"),
+        (ymin, "ymin"),
+        (xmax, "xmax"),
+        (ymax, "ymax"),
+    ] {
+        finite(v, what)?;
+    }
+    positive(params.cell, "the grid cell")?;
+    positive(xmax - xmin, "the grid's width")?;
+    positive(ymax - ymin, "the grid's height")?;
+    for p in [start, goal] {
+        finite(p.x, "a path end's x")?;
+        finite(p.y, "a path end's y")?;
+    }
+    let nx = ((xmax - xmin) / params.cell).ceil() as usize;
+    let ny = ((ymax - ymin) / params.cell).ceil() as usize;
+    let cells = nx.saturating_mul(ny);
+    if cells > MAX_CELLS {
+        return Err(NavError::GridTooLarge {
+            cells,
+            limit: MAX_CELLS,
+        });
+    }
+    let mut grid = Grid {
+        nx,
+        ny,
+        x0: xmin,
+        y0: ymin,
+        cell: params.cell,
+        cost: vec![1.0; cells],
+    };
+    for o in obstacles {
+        finite(o.center.x, "an obstacle's x")?;
+        finite(o.center.y, "an obstacle's y")?;
+        positive(o.radius, "an obstacle's radius")?;
+        let hard = o.radius + params.clearance;
+        let soft = hard + params.margin;
+        let (lo, hi) = (
+            o.center - nalgebra::Vector2::repeat(soft),
+            o.center + nalgebra::Vector2::repeat(soft),
+        );
+        let ix0 = (((lo.x - xmin) / params.cell).floor().max(0.0)) as usize;
+        let iy0 = (((lo.y - ymin) / params.cell).floor().max(0.0)) as usize;
+        let ix1 = (((hi.x - xmin) / params.cell).ceil() as usize).min(nx);
+        let iy1 = (((hi.y - ymin) / params.cell).ceil() as usize).min(ny);
+        for iy in iy0..iy1 {
+            for ix in ix0..ix1 {
+                let i = iy * nx + ix;
+                let d = (grid.center(i) - o.center).norm();
+                if d <= hard {
+                    grid.cost[i] = f64::INFINITY;
+                } else if d <= soft && grid.cost[i] < params.soft_cost {
+                    grid.cost[i] = params.soft_cost;
+                }
+            }
+        }
+    }
+    let s = grid.index(start).ok_or_else(|| NavError::NoPath {
+        reason: "the start is outside the grid".into(),
+    })?;
+    let g = grid.index(goal).ok_or_else(|| NavError::NoPath {
+        reason: "the goal is outside the grid".into(),
+    })?;
+    if grid.cost[g].is_infinite() {
+        return Err(NavError::NoPath {
+            reason: "the goal lies inside an obstacle".into(),
+        });
+    }
+    // Let the robot out of the obstacle it has just met.
+    let escape = params.start_escape;
+    for i in 0..cells {
+        if grid.cost[i].is_infinite() && (grid.center(i) - start).norm() <= escape {
+            grid.cost[i] = params.soft_cost;
+        }
+    }
+    let goal_c = grid.center(g);
+    let h = |i: usize| (grid.center(i) - goal_c).norm();
+    let mut best = vec![f64::INFINITY; cells];
+    let mut came = vec![usize::MAX; cells];
+    let mut open = BinaryHeap::new();
+    best[s] = 0.0;
+    open.push(Open {
+        f: h(s),
+        g: 0.0,
+        cell: s,
+    });
+    const STEPS: [(i64, i64, f64); 8] = [
+        (1, 0, 1.0),
+        (-1, 0, 1.0),
+        (0, 1, 1.0),
+        (0, -1, 1.0),
+        (1, 1, std::f64::consts::SQRT_2),
+        (1, -1, std::f64::consts::SQRT_2),
+        (-1, 1, std::f64::consts::SQRT_2),
+        (-1, -1, std::f64::consts::SQRT_2),
+    ];
+    let mut reached = false;
+    while let Some(Open { g: gc, cell, .. }) = open.pop() {
+        if gc > best[cell] {
+            continue;
+        }
+        if cell == g {
+            reached = true;
+            break;
+        }
+        let (cx, cy) = ((cell % nx) as i64, (cell / nx) as i64);
+        for (dx, dy, len) in STEPS {
+            let (x, y) = (cx + dx, cy + dy);
+            if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
+                continue;
+            }
+            let j = y as usize * nx + x as usize;
+            let c = grid.cost[j];
+            if c.is_infinite() {
+                continue;
+            }
+            let ng = gc + len * params.cell * c;
+            if ng < best[j] {
+                best[j] = ng;
+                came[j] = cell;
+                open.push(Open {
+                    f: ng + h(j),
+                    g: ng,
+                    cell: j,
+                });
+            }
+        }
+    }
+    if !reached {
+        return Err(NavError::NoPath {
+            reason: "nothing connects the start to the goal".into(),
+        });
+    }
+    let mut cells_path = vec![g];
+    while let Some(&last) = cells_path.last() {
+        if last == s {
+            break;
+        }
+        cells_path.push(came[last]);
+    }
+    cells_path.reverse();
+    let mut raw: Vec<Point2<f64>> = cells_path.iter().map(|&i| grid.center(i)).collect();
+    raw[0] = *start;
+    if let Some(last) = raw.last_mut() {
+        *last = *goal;
+    }
+    // Keep only the corners: from each kept point, the farthest point in clear line of sight
+    // over cells of the base cost (so the soft margin is never cut across).
+    let mut out = vec![raw[0]];
+    let mut i = 0;
+    while i + 1 < raw.len() {
+        let mut j = i + 1;
+        while j + 1 < raw.len() && grid.clear_line(&raw[i], &raw[j + 1]) {
+            j += 1;
+        }
+        out.push(raw[j]);
+        i = j;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> GridParams {
+        GridParams {
+            bounds: [-10.0, -10.0, 10.0, 10.0],
+            cell: 0.25,
+            clearance: 0.8,
+            margin: 0.5,
+            soft_cost: 4.0,
+            start_escape: 1.5,
+        }
+    }
+
+    #[test]
+    fn the_path_goes_round_an_obstacle_and_keeps_clear_of_it() {
+        let obstacles = [Obstacle {
+            center: Point2::new(0.0, 0.0),
+            radius: 2.0,
+        }];
+        let path = plan_path(
+            &Point2::new(-6.0, 0.0),
+            &Point2::new(6.0, 0.0),
+            &obstacles,
+            &params(),
+        )
+        .unwrap();
+        assert_eq!(path[0], Point2::new(-6.0, 0.0));
+        assert_eq!(*path.last().unwrap(), Point2::new(6.0, 0.0));
+        assert!(path.len() >= 3);
+        for w in path.windows(2) {
+            for k in 0..=50 {
+                let p = w[0] + (w[1] - w[0]) * (k as f64 / 50.0);
+                assert!(p.coords.norm() > 2.0 + 0.8 - 0.25 * 1.5, "{p}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_robot_against_an_obstacle_can_leave_it() {
+        let obstacles = [Obstacle {
+            center: Point2::new(1.0, 0.0),
+            radius: 0.5,
+        }];
+        let path = plan_path(
+            &Point2::new(0.0, 0.0),
+            &Point2::new(6.0, 0.0),
+            &obstacles,
+            &params(),
+        )
+        .unwrap();
+        assert_eq!(*path.last().unwrap(), Point2::new(6.0, 0.0));
+    }
+
+    #[test]
+    fn no_path_and_bad_grids_are_errors() {
+        let ring: Vec<Obstacle> = (0..24)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 24.0;
+                Obstacle {
+                    center: Point2::new(6.0 * a.cos(), 6.0 * a.sin()),
+                    radius: 1.0,
+                }
+            })
+            .collect();
+        let e = plan_path(&Point2::origin(), &Point2::new(9.0, 0.0), &ring, &params()).unwrap_err();
+        assert_eq!(e.code(), "no_path");
+        let mut p = params();
+        p.cell = 0.001;
+        assert_eq!(
+            plan_path(&Point2::origin(), &Point2::new(1.0, 0.0), &[], &p)
+                .unwrap_err()
+                .code(),
+            "grid_too_large"
+        );
+        let inside = [Obstacle {
+            center: Point2::new(5.0, 0.0),
+            radius: 1.0,
+        }];
+        assert_eq!(
+            plan_path(
+                &Point2::origin(),
+                &Point2::new(5.0, 0.0),
+                &inside,
+                &params()
+            )
+            .unwrap_err()
+            .code(),
+            "no_path"
+        );
+    }
+}

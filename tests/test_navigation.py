@@ -1,0 +1,214 @@
+"""The navigation kernels and the robot's FCL map (atlantis.navigation, core_rs/nav): the laws
+the thesis's navigation relies on, checked on random scenes with exact geometry."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from atlantis.facts import FactBase
+from atlantis.navigation import (
+    BoulderMap,
+    NatField,
+    NavigationError,
+    TacticalPlanner,
+    assign_spins,
+    believed_boulders,
+    given_spins,
+    grid_path,
+    project_to_goal,
+    suggest_spins,
+)
+from atlantis.navigation.navigator import side_of_path
+
+LENGTH, WIDTH, RADIUS = 3.0, 1.5, 3.0  # Robbie's footprint and minimum turning radius
+LOOKAHEAD = 2.0
+
+
+def ray_hits(px: float, py: float, dx: float, dy: float, b: tuple[float, ...], reach: float) -> bool:
+    """Exact: the ray from (px, py) along the unit (dx, dy) meets circle b within reach."""
+    cx, cy, r = b[0] - px, b[1] - py, b[2]
+    if cx * cx + cy * cy <= r * r:
+        return True
+    along = cx * dx + cy * dy
+    if along <= 0.0:
+        return False
+    off2 = cx * cx + cy * cy - along * along
+    if off2 >= r * r:
+        return False
+    return along - math.sqrt(r * r - off2) <= reach
+
+
+def box_distance(pose: tuple[float, float, float], cx: float, cy: float) -> float:
+    """Exact: the distance from Robbie's box at pose to the point (cx, cy)."""
+    x, y, h = pose
+    lx = math.cos(h) * (cx - x) + math.sin(h) * (cy - y)
+    ly = -math.sin(h) * (cx - x) + math.cos(h) * (cy - y)
+    ex = max(abs(lx) - LENGTH / 2, 0.0)
+    ey = max(abs(ly) - WIDTH / 2, 0.0)
+    return math.hypot(ex, ey)
+
+
+coordinate = st.floats(-15.0, 15.0, allow_nan=False)
+boulder = st.tuples(coordinate, coordinate, st.floats(0.2, 1.5), st.sampled_from([-1, 1]))
+scene = st.lists(boulder, min_size=0, max_size=25)
+
+
+@settings(max_examples=300, deadline=None)
+@given(scene, coordinate, coordinate, st.floats(-math.pi, math.pi), coordinate, coordinate)
+def test_the_gradient_never_points_into_a_known_boulder(
+    boulders: list[tuple[float, float, float, int]],
+    x: float,
+    y: float,
+    heading: float,
+    gx: float,
+    gy: float,
+) -> None:
+    # The robot stands outside every boulder, and some direction is free: otherwise no
+    # direction could keep the law (a robot walled in all round).
+    assume(all(math.hypot(x - b[0], y - b[1]) > b[2] + 0.05 for b in boulders))
+    free = [
+        (math.cos(a), math.sin(a))
+        for a in (k * math.tau / 360 for k in range(360))
+        if not any(ray_hits(x, y, math.cos(a), math.sin(a), b, LOOKAHEAD) for b in boulders)
+    ]
+    assume(free)
+    field = NatField(boulders, goal=(gx, gy), clearance=1.5, influence=4.0, lookahead=LOOKAHEAD)
+    dx, dy, hemmed = field.gradient(x, y, heading)
+    assert not hemmed
+    assert math.isclose(math.hypot(dx, dy), 1.0, rel_tol=1e-9)
+    assert not any(ray_hits(x, y, dx, dy, b, LOOKAHEAD) for b in boulders)
+    assert not field.points_into(x, y, dx, dy)
+
+
+@settings(max_examples=150, deadline=None)
+@given(scene, st.floats(-math.pi, math.pi), coordinate, coordinate)
+def test_the_tactical_planner_never_commits_to_a_turn_its_radius_cannot_make(
+    boulders: list[tuple[float, float, float, int]], heading: float, gx: float, gy: float
+) -> None:
+    planner = TacticalPlanner(length=LENGTH, width=WIDTH, min_turn_radius=RADIUS, step=0.25)
+    field = NatField(boulders, goal=(gx, gy), clearance=1.75, influence=4.0)
+    start = (0.0, 0.0, heading)
+    kind, _value, poses = planner.plan(field, start)
+    assert kind in ("forward", "back-up", "skid-turn", "blocked")
+    if kind == "blocked":
+        # Only when the forward path itself meets a boulder.
+        assert planner.first_hit(field, poses) is not None
+        return
+    last = start
+    for pose in poses:
+        # Each step of 0.25 m turns the body by at most 0.25 / 3 rad: the radius is kept ...
+        turn = abs(math.remainder(pose[2] - last[2], math.tau))
+        assert turn <= 0.25 / RADIUS + 1e-9
+        assert math.hypot(pose[0] - last[0], pose[1] - last[1]) <= 0.25 + 1e-9
+        # ... and the footprint there is clear of every known boulder (exact geometry).
+        for b in boulders:
+            assert box_distance(pose, b[0], b[1]) >= b[2] + 0.1 - 1e-9
+        last = pose
+
+
+def test_a_boulder_across_the_turn_makes_the_planner_back_up() -> None:
+    # Heading east, the goal due north, a boulder in the left turn with a clockwise spin (pass
+    # it on its left): turning left at full lock would still sweep the box through it.
+    planner = TacticalPlanner(length=LENGTH, width=WIDTH, min_turn_radius=RADIUS)
+    field = NatField([(2.0, 3.0, 1.0, -1)], goal=(0.0, 12.0), clearance=1.75)
+    forward = planner.project(field, (0.0, 0.0, 0.0), 6.0)
+    assert planner.first_hit(field, forward) is not None
+    kind, value, poses = planner.plan(field, (0.0, 0.0, 0.0))
+    assert kind in ("back-up", "skid-turn")
+    assert value > 0
+    assert planner.first_hit(field, poses) is None
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(coordinate, coordinate, st.floats(0.1, 2.0)), max_size=40),
+    st.lists(st.tuples(coordinate, coordinate, st.floats(-math.pi, math.pi)), min_size=1, max_size=10),
+)
+def test_fcl_agrees_with_exact_geometry(
+    boulders: list[tuple[float, float, float]], poses: list[tuple[float, float, float]]
+) -> None:
+    margin = 0.1
+    gaps = [box_distance(p, b[0], b[1]) - (b[2] + margin) for p in poses for b in boulders]
+    # Touching within a micrometre is a tie either way: FCL's tolerances decide it.
+    assume(all(abs(g) > 1e-6 for g in gaps))
+    fmap = BoulderMap(LENGTH, WIDTH, margin=margin)
+    fmap.replace(boulders)
+    exact = next(
+        (
+            i
+            for i, p in enumerate(poses)
+            if any(box_distance(p, b[0], b[1]) < b[2] + margin for b in boulders)
+        ),
+        None,
+    )
+    assert fmap.first_hit(poses) == exact
+    assert fmap.collides(poses) == (exact is not None)
+    planner = TacticalPlanner(length=LENGTH, width=WIDTH, min_turn_radius=RADIUS, margin=margin)
+    field = NatField([(x, y, r, 1) for x, y, r in boulders], goal=(0.0, 0.0))
+    assert planner.first_hit(field, poses) == exact
+
+
+def test_spins_forced_by_the_turning_radius_and_nominal_otherwise() -> None:
+    # A boulder in the left turn's band can only be passed keeping it on the left.
+    kw = dict(length=LENGTH, width=WIDTH, min_turn_radius=RADIUS)
+    [(sign, why)] = assign_spins((0.0, 0.0, 0.0), (0.0, 20.0), [(3.0, 3.0, 0.5)], forced=True, **kw)
+    assert (sign, why) == (1, "forced")
+    [(_, why)] = assign_spins((0.0, 0.0, 0.0), (0.0, 20.0), [(3.0, 3.0, 0.5)], forced=False, **kw)
+    assert why == "nominal"
+    # Far boulders go by the goal's side: right of the line to the goal -> clockwise.
+    [(sign, why)] = assign_spins((0.0, 0.0, 0.0), (30.0, 0.0), [(20.0, -2.0, 0.5)], forced=True, **kw)
+    assert (sign, why) == (-1, "nominal")
+
+
+def test_the_strategic_planner_proposes_the_spin_that_shortens_the_path() -> None:
+    # A long wall north of the start line, its spins sending the robot round its far end.
+    wall = [(5.0, 0.3 + 1.8 * k, 1.0, -1) for k in range(8)]
+    field = NatField(wall, goal=(15.0, 0.0), clearance=1.0, influence=3.0)
+    _, before, _ = project_to_goal(field, (0.0, 0.0, 0.0), step=0.25, max_length=200.0)
+    changes = suggest_spins(field, (0.0, 0.0, 0.0), step=0.25, band=2.0, min_gain=0.5)
+    assert changes and changes[0][1] == 1
+    assert changes[-1][2] < before
+
+
+def test_grid_recovery_paths_go_round_and_errors_have_codes() -> None:
+    path = grid_path((-6.0, 0.0), (6.0, 0.0), [(0.0, 0.0, 2.0)], (-10.0, -10.0, 10.0, 10.0))
+    assert path[0] == (-6.0, 0.0) and path[-1] == (6.0, 0.0)
+    for (ax, ay), (bx, by) in zip(path, path[1:], strict=False):
+        for k in range(21):
+            t = k / 20
+            assert math.hypot(ax + t * (bx - ax), ay + t * (by - ay)) > 2.0 + 0.8 - 0.4
+    with pytest.raises(NavigationError) as err:
+        grid_path((0.0, 0.0), (5.0, 0.0), [(5.0, 0.0, 1.0)], (-10.0, -10.0, 10.0, 10.0))
+    assert err.value.code == "no_path"
+    with pytest.raises(NavigationError) as err:
+        NatField([(0.0, 0.0, -1.0, 1)], goal=(1.0, 1.0))
+    assert err.value.code == "not_positive"
+    with pytest.raises(NavigationError) as err:
+        NatField([], trajectory=[(0.0, 0.0)])
+    assert err.value.code == "short_trajectory"
+
+
+def test_beliefs_come_from_facts_and_corridor_spins_are_consumed() -> None:
+    db = FactBase()
+    for fact in (
+        "(boulder b2 4.0 1.0 0.5)",
+        "(boulder b1 1.0 2.0 0.7)",
+        "(impassable bump1 3.0 3.0 0.8)",
+        "(spin b1 clockwise)",
+        "(spin b2 counterclockwise)",
+    ):
+        db.assert_fact(fact, time=0.0, lifetime=None)
+    names = [b.name for b in believed_boulders(db)]
+    assert names == ["b1", "b2", "bump1"]
+    assert [b.sensed for b in believed_boulders(db)] == [False, False, True]
+    assert given_spins(db) == {"b1": "clockwise", "b2": "counterclockwise"}
+
+
+def test_the_side_of_a_recovery_path_gives_the_spin() -> None:
+    path = [(0.0, 0.0), (10.0, 0.0)]
+    assert side_of_path(path, (5.0, 1.0)) == "counterclockwise"
+    assert side_of_path(path, (5.0, -1.0)) == "clockwise"

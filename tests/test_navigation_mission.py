@@ -1,0 +1,156 @@
+"""Robbie navigates on the simulated Mars world (robots/robbie/missions/navigate.toml): the
+navigator, the navigation primitive, collisions sensed by the drive current, and a goal the
+sequencer changes while the primitive runs."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from atlantis.missions import Mission, run_mission
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBBIE = ROOT / "robots" / "robbie"
+MISSION = ROBBIE / "missions" / "navigate.toml"
+SCHEMA = ROBBIE / "schemas" / "navigate.schema"
+
+
+def believed_before(events: list[dict[str, object]], t: float) -> list[tuple[float, float, float]]:
+    """The boulders vision had posted by time t (the last post before it: it reposts all)."""
+    latest: list[tuple[float, float, float]] = []
+    for e in events:
+        if float(e["time"]) > t:  # type: ignore[arg-type]
+            break
+        if e["event"] == "process-result" and e.get("process") == "vision":
+            latest = []
+            for fact in e.get("asserts", []):  # type: ignore[union-attr]
+                _, _name, x, y, r = str(fact).strip("()").split()
+                latest.append((float(x), float(y), float(r)))
+    return latest
+
+
+def mission_file(tmp_path: Path, task: str, args: list[float], extra: str = "", until: float = 3600.0, vision: bool = True) -> Path:
+    """A copy of the navigate mission with another task (and schema text added)."""
+    schemas = [str(SCHEMA)]
+    if extra:
+        (tmp_path / "extra.schema").write_text(extra)
+        schemas.append(str(tmp_path / "extra.schema"))
+    vision_table = (
+        '[[deliberative.process]]\nname = "vision"\nbuilder = "vision"\nseconds_per_unit = 0.1\n'
+        if vision
+        else ""
+    )
+    text = f"""
+[mission]
+name = "robbie-navigate-test"
+robot = "robbie"
+world = "mars_example"
+program = "drive.alfa"
+backend = "simulator"
+seed = 1
+start = [-25.0, 20.0, 0.0]
+cycle = 0.5
+until = {until}
+schemas = {json.dumps(schemas)}
+
+[deliberative]
+mode = "deterministic"
+
+{vision_table}
+[[deliberative.process]]
+name = "navigator"
+builder = "atlantis.navigation.builders:navigator_builder"
+seconds_per_unit = 0.5
+
+[[task]]
+name = "{task}"
+args = {json.dumps(args)}
+"""
+    path = tmp_path / "m.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def crossing():  # type: ignore[no-untyped-def]
+    """The shipped mission, run once for the tests that read it."""
+    return run_mission(Mission.from_file(MISSION))
+
+
+def test_robbie_crosses_the_clutter_without_touching_a_boulder_it_had_seen(crossing) -> None:  # type: ignore[no-untyped-def]
+    run = crossing
+    assert run.succeeded, run.transcript(cycles=False)[-2000:]
+    face = run.assembly.simulation.robot
+    # It is where the goal is, by its own odometry (within the primitive's 1.5 m).
+    assert math.hypot(face.sensor("_odo_x") - 0.0, face.sensor("_odo_y") - 18.0) < 1.5
+    truth = run.assembly.simulation.world
+    true_x, true_y = truth.poses()[-1][1:3]
+    assert math.hypot(true_x - 0.0, true_y - 18.0) < 3.0
+    events = list(run.events)
+    assert any(e["event"] == "process-result" and e.get("process") == "vision" for e in events)
+    for t, x, y in truth.contacts():
+        for bx, by, r in believed_before(events, float(t)):
+            # A contact is never with a boulder the robot believed in (0.5 m for the fit).
+            assert math.hypot(x - bx, y - by) > r + 0.5, (t, x, y, bx, by, r)
+
+
+def test_the_same_seed_gives_the_same_transcript(crossing) -> None:  # type: ignore[no-untyped-def]
+    again = run_mission(Mission.from_file(MISSION))
+    assert again.transcript(cycles=False) == crossing.transcript(cycles=False)
+
+
+def test_a_collision_with_an_unseen_boulder_is_sensed_and_reported_as_a_failure(
+    tmp_path: Path,
+) -> None:
+    # No vision: the navigator knows only what it bumps into. The straight way to the red
+    # quarry runs into a boulder after five minutes.
+    path = mission_file(tmp_path, "robbie-grope", [-2.403, 7.532], until=420.0, vision=False)
+    run = run_mission(Mission.from_file(path))
+    events = list(run.events)
+    ends = [e for e in events if e["event"] == "primitive-end" and e["primitive"] == "robbie-navigate"]
+    assert ends and ends[0]["outcome"] == "failed" and ends[0]["reason"] == "collision"
+    contacts = run.assembly.simulation.world.contacts()
+    assert len(contacts) >= 1
+    # Sensed by the drive current, not looked up: the failure follows the contact.
+    assert float(ends[0]["time"]) >= float(contacts[0][0])
+    marks = [f for e in events if e["event"] == "process-result" for f in e.get("asserts", []) if str(f).startswith("(impassable")]
+    assert marks, "the navigator marks the place impassable"
+    _, _name, mx, my, _r = marks[0].strip("()").split()
+    assert math.hypot(float(mx) - contacts[0][1], float(my) - contacts[0][2]) < 2.0
+    metrics = run.metrics().as_json()
+    assert metrics["collisions"][0]["detected"] is True
+    assert any(f["reason"] == "collision" and f["layer"] == "control" for f in metrics["failures"])
+    # The recovery: back up, then a grid path round what it has met.
+    assert any(e["event"] == "primitive-end" and e["primitive"] == "robbie-back-up" for e in events)
+    assert any(str(f).startswith("(recovery-path") for e in events if e["event"] == "process-result" for f in e.get("asserts", []))
+
+
+CHANGE_GOAL = """
+(define-primitive robbie-pause (?seconds)
+  (:succeed (>= (- current-real-time (start current-real-time)) ?seconds)))
+
+(define-task robbie-change-of-mind (?x ?y ?x2 ?y2)
+  (:method go
+    (:steps (start-process navigator :as nav)
+            (primitive robbie-navigate ?x ?y :go :as drive)
+            (primitive robbie-pause 60.0)
+            (set drive goal-x ?x2)
+            (set drive goal-y ?y2)
+            (wait drive)
+            (stop-process nav))))
+"""
+
+
+def test_the_sequencer_changes_the_goal_of_the_running_primitive(tmp_path: Path) -> None:
+    path = mission_file(
+        tmp_path, "robbie-change-of-mind", [-2.403, 7.532, -10.0, 19.0], CHANGE_GOAL, until=1800.0, vision=False
+    )
+    run = run_mission(Mission.from_file(path))
+    assert run.succeeded, run.transcript(cycles=False)[-1500:]
+    face = run.assembly.simulation.robot
+    assert math.hypot(face.sensor("_odo_x") + 10.0, face.sensor("_odo_y") - 19.0) < 1.5
+    text = run.transcript(cycles=False)
+    assert "Setting GOAL-X of ROBBIE-NAVIGATE to -10.0." in text
