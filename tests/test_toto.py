@@ -322,3 +322,41 @@ def test_a_bad_door_map_names_its_line(tmp_path: Path, monkeypatch: pytest.Monke
     # two doors 3.6 m apart fit 201-202, 202-203 and 203-204; a third 10.4 m on only from 201
     assert module.match_doors([0.0, 3.6], doors) == [[1, 2], [2, 3], [3, 4]]
     assert module.match_doors([0.0, 3.6, 10.4], doors) == [[1, 2, 4]]
+
+
+# ---------------------------------------------------------------------------------------------
+# Experiment 1: office to office
+
+
+def _in_office_202(run: MissionRun) -> bool:
+    x, y = run.assembly.simulation.world.poses()[-1][1:3]
+    return bool(17.5 < x < 21.0 and 9.6 < y < 13.0)
+
+
+def test_office_to_office_reaches_the_target_office_on_its_default_seed() -> None:
+    run = _shipped("office_to_office")
+    assert run.succeeded, run.report
+    assert _in_office_202(run)
+    assert _contacts(run) == 0
+    assert run.metrics().as_json()["distance_m"] > 25.0  # the thesis's "about 30 meters"
+    text = run.transcript(cycles=False)
+    assert "That was no wall: going round it." in text  # the experimenter, told from a wall
+    assert text.rstrip().endswith("Procedure TOTO-OFFICE-TO-OFFICE completed.")
+    _failures_in_transcript(run)
+
+
+# The thesis's claims for Experiment 1, checked over seeds: a failure never goes undetected, the
+# robot never thinks it has arrived when it has not, and every failure is in the transcript.
+EXPERIMENT_1_SEEDS = range(1, 7)
+
+
+def test_office_to_office_fails_only_cognizantly_across_seeds() -> None:
+    completed = 0
+    for seed in EXPERIMENT_1_SEEDS:
+        run = _shipped("office_to_office", seed)
+        metrics = run.metrics().as_json()
+        assert metrics["undetected_collisions"] == 0, (seed, metrics["collisions"])
+        assert run.succeeded == _in_office_202(run), seed
+        _failures_in_transcript(run)
+        completed += run.succeeded
+    assert completed >= 1
