@@ -667,3 +667,13 @@ count = 10000
         task_facts(load_task_instance(tmp_path / "far.toml"))
     assert info.value.code == "instance_too_large"
     assert "32-bit" in str(info.value)
+
+
+def test_an_instance_built_in_code_with_a_trillion_rocks_is_refused_not_split_forever() -> None:
+    instance = generate_task_instance(orders=1, seed=1)
+    huge = dataclasses.replace(
+        instance, orders=(dataclasses.replace(instance.orders[0], count=10**12),)
+    )
+    with pytest.raises(PlannerError) as info:
+        plan_tasks(huge)
+    assert info.value.code == "instance_too_large"

@@ -28,6 +28,7 @@ from atlantis.deliberative.trip_routes import FIRST, TripRoute, at_home_full, tr
 
 __all__ = [
     "MAX_LOADS",
+    "MAX_PARTS",
     "Part",
     "PartClass",
     "Trip",
@@ -35,6 +36,9 @@ __all__ = [
     "candidate_trips",
     "order_parts",
 ]
+
+MAX_PARTS = 20_000
+"""The most parts (full loads and remainders) the orders may be split into."""
 
 MAX_LOADS = 1_000_000
 """The most ways of loading a trip that are tried; beyond it an instance is refused as too
@@ -113,6 +117,16 @@ def order_parts(instance: TaskInstance) -> list[Part]:
             f"{instance.name}: the robot's storage is {instance.storage}; it must hold at "
             "least one rock",
             code="bad_value",
+        )
+    room = instance.storage
+    loads = sum((instance.still_needed(o) + room - 1) // room for o in instance.orders)
+    if loads > MAX_PARTS:
+        # An instance built in code (or from facts) skips the file's limits: a trillion rocks
+        # would otherwise be split into parts until memory ran out.
+        raise PlannerError(
+            f"{instance.name}: the orders need {loads} loads of at most {instance.storage} "
+            f"rocks; the planner handles at most {MAX_PARTS}",
+            code="instance_too_large",
         )
     parts = []
     for o in instance.orders:
