@@ -181,3 +181,25 @@ def test_mutated_worlds_load_and_run_or_are_refused(text: str) -> None:
     except AtlantisError:
         return  # the default start lies in an obstacle: refused, not a panic
     run.advance(until=0.5)
+
+
+@pytest.mark.parametrize(
+    ("start", "needle"),
+    [
+        ((float("nan"), 1.0, 0.0), "finite"),
+        ((1.0, 1.0, float("inf")), "finite"),
+        ((-5.0, 1.0, 0.0), "outside"),
+        ((15.0, 5.0, 0.0), "circle 1"),
+        ((9.0, 3.0, 0.0), "polygon 1"),
+    ],
+)
+def test_a_start_given_to_the_simulation_is_checked_as_the_worlds_is(
+    start: tuple[float, float, float], needle: str
+) -> None:
+    from atlantis.errors import SimulationError
+
+    world = sim.world_from_toml(BASE, "m.toml")
+    robot = sim.robot_from_toml(ROBOT, "probe.toml")
+    with pytest.raises(SimulationError) as info:
+        sim.Simulation(world, robot, None, start=start)
+    assert needle in str(info.value)
