@@ -8,8 +8,11 @@ from __future__ import annotations
 import math
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from atlantis.missions import Mission, MissionRun, TaskOrder, start_run
 from atlantis.missions.errors import MissionFileError
@@ -360,3 +363,41 @@ def test_office_to_office_fails_only_cognizantly_across_seeds() -> None:
         _failures_in_transcript(run)
         completed += run.succeeded
     assert completed >= 1
+
+
+def _door_map_module(monkeypatch: pytest.MonkeyPatch) -> object:
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location("toto_door_map", MISSIONS / "door_map.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "toto_door_map", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+@given(
+    gaps=st.lists(st.floats(0.95, 6.0), min_size=2, max_size=8),
+    picks=st.lists(st.booleans(), min_size=9, max_size=9),
+    start=st.floats(-50.0, 50.0),
+    noise=st.lists(st.floats(-0.35, 0.35), min_size=9, max_size=9),
+)
+def test_the_true_place_is_always_among_the_matches(
+    gaps: list[float], picks: list[bool], start: float, noise: list[float]
+) -> None:
+    """Whichever doors are open and wherever the robot starts, the doors it sees always fit the
+    map the way they truly lie, when each is measured from the first within 0.35 m (under the
+    0.4 m tolerance) and doors stand more than twice that apart: ambiguous maybe, never wrong."""
+    with pytest.MonkeyPatch.context() as mp:
+        module: Any = _door_map_module(mp)
+        at = [10.0]
+        for gap in gaps:
+            at.append(at[-1] + gap)
+        doors = [module.MapDoor(f"d{i}", a) for i, a in enumerate(at)]
+        seen_idx = [i for i in range(len(doors)) if picks[i]]
+        if not seen_idx:
+            return
+        # distances along the wall from where the robot started, the first door's exact
+        seen = [doors[i].at - start + (noise[k] if k else 0.0) for k, i in enumerate(seen_idx)]
+        assert seen_idx in module.match_doors(seen, doors)
