@@ -509,6 +509,15 @@ impl World {
             check_point(&l.get_ref().position, l.span(), "a landmark")?;
         }
         let start_span = file.world.start.as_ref().map(|s| s.span());
+        // A beacon inside an obstacle would shine on no photocell, and a toy inside one could
+        // never be reached: both are refused at their entry, as a start inside one is.
+        let mut placed: Vec<(Point, std::ops::Range<usize>, &'static str)> = Vec::new();
+        if let Some(bc) = &file.beacon {
+            placed.push((bc.get_ref().position, bc.span(), "the beacon"));
+        }
+        for t in &file.toy {
+            placed.push((t.get_ref().position, t.span(), "a toy"));
+        }
         let world = World {
             name: file.world.name,
             bounds: b,
@@ -531,6 +540,14 @@ impl World {
             compass_anomalies: take(file.compass_anomaly),
             landmarks: take(file.landmark),
         };
+        for (p, span, what) in placed {
+            if let Some(obstacle) = world.obstacle_at(p) {
+                return Err(err(
+                    span,
+                    format!("{what} {p:?} lies inside {obstacle}; expected a place in the open"),
+                ));
+            }
+        }
         if let Some(st) = &start_span {
             if let Err(message) = world.check_start(world.default_start()) {
                 return Err(err(st.clone(), message));
@@ -626,6 +643,32 @@ mod tests {
         assert_eq!(w.walls.len(), 1);
         assert_eq!(w.walls[0].thickness, 0.1);
         assert_eq!(w.circles[0].radius, 0.5);
+    }
+
+    #[test]
+    fn a_beacon_or_toy_inside_an_obstacle_is_refused_at_its_line() {
+        let head = "[world]\nname = \"t\"\nbounds = [0.0, 0.0, 4.0, 3.0]\n[[circle]]\ncenter = [2.0, 2.0]\nradius = 0.3\n";
+        for (extra, what) in [
+            ("[beacon]\nposition = [2.1, 2.0]\n", "the beacon"),
+            (
+                "[[toy]]\nposition = [1.0, 1.0]\n[[toy]]\nposition = [2.0, 1.9]\n",
+                "a toy",
+            ),
+        ] {
+            let text = format!("{head}{extra}");
+            match World::parse(&text, "t.toml").unwrap_err() {
+                SimError::File { line, message, .. } => {
+                    let expected = if what == "a toy" { 9 } else { 7 };
+                    assert_eq!(line, expected, "{message}");
+                    assert!(message.starts_with(what), "{message}");
+                    assert!(message.contains("inside circle 1"), "{message}");
+                }
+                e => panic!("{e:?}"),
+            }
+        }
+        let open =
+            format!("{head}[beacon]\nposition = [3.0, 1.0]\n[[toy]]\nposition = [1.0, 1.0]\n");
+        assert!(World::parse(&open, "t.toml").is_ok());
     }
 
     #[test]
