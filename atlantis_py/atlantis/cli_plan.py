@@ -134,7 +134,10 @@ def _plan_task(args: argparse.Namespace) -> int:
     if args.plot:
         from atlantis.deliberative.plan_plot import plot_task_plan
 
-        plot_task_plan(instance, plan, Path(args.plot))
+        try:
+            plot_task_plan(instance, plan, Path(args.plot))
+        except OSError as err:
+            return _fail(OSError(f"{args.plot}: cannot write the figure: {err.strerror or err}"))
     if problems:
         print("the plan breaks the problem's rules:", file=sys.stderr)
         for p in problems:

@@ -257,3 +257,19 @@ def test_random_command_lines_never_raise(arguments: list[str]) -> None:
         arguments = [a for a in arguments if a not in ("office_floor", "toto", "wander")]
     status = main(arguments)
     assert status in (0, 1, 2)
+
+
+def test_an_instance_of_the_other_planner_and_a_bad_figure_path_are_clear_errors(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    corridor = INSTANCES / "corridor_detour.toml"
+    assert main(["plan", "task", str(corridor), "-q"]) == 1
+    err = capsys.readouterr().err
+    assert f"{corridor}:18:1: the instance: unknown key 'start'" in err
+    assert main(["plan", "corridor", str(TASK)]) == 1
+    assert f"{TASK}:2: unknown key 'home'" in capsys.readouterr().err
+    status = main(["plan", "task", str(TASK), "-q", "--plot", "/proc/no/such/dir/x.png"])
+    err = capsys.readouterr().err
+    assert status == 1 and "cannot write the figure" in err and "internal error" not in err
+    assert main(["plan", "task", str(TASK), "-q", "--encoding", str(TASK)]) == 1
+    assert f"{TASK}:1:1" in capsys.readouterr().err  # a TOML file given as an encoding

@@ -99,10 +99,10 @@ def located_failure(
 
 
 def encoding_path(name: str) -> Path:
-    """An encoding by name (``task`` finds ``planners/asp/task.lp``) or by path: anything
-    ending in ``.lp`` is a path, so that a missing ``enc.lp`` is reported as ``enc.lp``."""
+    """An encoding by name (``task`` finds ``planners/asp/task.lp``) or by path: anything with
+    a suffix or a folder is a path, so that a missing ``enc.lp`` is reported as ``enc.lp``."""
     p = Path(name)
-    if p.suffix == ".lp":
+    if p.suffix or len(p.parts) > 1:
         return p
     return data_root() / "planners" / "asp" / f"{name}.lp"
 

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from atlantis.deliberative.asp import PlannerError, located_failure
-from atlantis.deliberative.sources import read_source, toml_table
+from atlantis.deliberative.sources import is_table, read_source, toml_table
 
 __all__ = [
     "Boulder",
@@ -387,10 +387,10 @@ _INSTANCE_KEYS = ("start", "goal", "unknown_penalty", "clearance", *_MAP_KEYS)
 def _top_keys(src: _Source, data: Mapping[str, Any], allowed: Sequence[str]) -> None:
     for key in data:
         if key not in allowed:
-            is_table = isinstance(data[key], (dict, list))
-            line = _table_line(src, key) if is_table else src.line(None, 0, key)
+            table = is_table(data[key])
+            line = _table_line(src, key) if table else src.line(None, 0, key)
             raise CorridorInstanceError(
-                f"{src.path}:{line}: unknown {'table' if is_table else 'key'} '{key}' "
+                f"{src.path}:{line}: unknown {'table' if table else 'key'} '{key}' "
                 f"(expected one of {', '.join(allowed)})",
                 str(src.path),
                 line,

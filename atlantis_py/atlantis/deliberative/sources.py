@@ -15,7 +15,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["MAX_FILE_BYTES", "key_line", "read_source", "reject_unknown", "toml_table"]
+__all__ = [
+    "MAX_FILE_BYTES",
+    "is_table",
+    "key_line",
+    "read_source",
+    "reject_unknown",
+    "toml_table",
+]
 
 MAX_FILE_BYTES = 16 * 1024 * 1024
 """The largest instance or encoding file read, in bytes; no real one comes near it."""
@@ -127,10 +134,17 @@ def reject_unknown(
     silently), at the key's line, naming what was expected."""
     for key, value in table.items():
         if key not in known:
-            kind = "table" if isinstance(value, (dict, list)) and value else "key"
+            kind = "table" if is_table(value) else "key"
             raise fail(
                 "unknown_key",
                 line_of(key),
                 1,
                 f"{where}: unknown {kind} {key!r}; expected one of {', '.join(sorted(known))}",
             )
+
+
+def is_table(value: Any) -> bool:
+    """A ``[table]`` or ``[[table]]`` (a dict, or a list of dicts), as opposed to a key."""
+    if isinstance(value, dict):
+        return True
+    return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)

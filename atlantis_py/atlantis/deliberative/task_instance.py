@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from atlantis.deliberative.asp import PlannerError, located_failure
-from atlantis.deliberative.sources import read_source, reject_unknown, toml_table
+from atlantis.deliberative.sources import is_table, read_source, reject_unknown, toml_table
 
 __all__ = [
     "HOME",
@@ -358,7 +358,7 @@ def parse_task_instance(text: str, filename: str = "<instance>", name: str = "")
         data,
         frozenset(_TABLES) | {"home"},
         "the instance",
-        lambda k: r.where.table(k) if isinstance(data[k], dict | list) else r.where.key(None, 0, k),
+        lambda k: r.where.table(k) if is_table(data[k]) else r.where.key(None, 0, k),
         r.failure,
     )
     if not isinstance(data.get("robot"), dict):
