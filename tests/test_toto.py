@@ -348,9 +348,35 @@ def test_office_to_office_reaches_the_target_office_on_its_default_seed() -> Non
     _failures_in_transcript(run)
 
 
+def _convex_corners() -> list[tuple[float, float]]:
+    """The office floor's convex corners: polygon vertices and the corners of wall and door
+    slabs. A sonar cannot see a convex corner (5.2.2: "the information to distinguish corners
+    from open space is simply not available"); every flat face and every pillar it can."""
+    import tomllib
+
+    world = tomllib.loads(WORLD.read_text())
+    corners = [(float(x), float(y)) for poly in world["polygon"] for x, y in poly["points"]]
+    for slab in world["wall"] + world["door"]:
+        (x0, y0), (x1, y1) = slab["from"], slab["to"]
+        half = slab.get("thickness", 0.1) / 2.0
+        length = math.hypot(x1 - x0, y1 - y0)
+        nx, ny = -(y1 - y0) / length * half, (x1 - x0) / length * half
+        corners += [(x + sx * nx, y + sx * ny) for x, y in ((x0, y0), (x1, y1)) for sx in (-1, 1)]
+    return corners
+
+
+def _touched_only_corners(run: MissionRun) -> bool:
+    corners = _convex_corners()
+    return all(
+        min(math.hypot(cx - float(x), cy - float(y)) for cx, cy in corners) < 0.15
+        for _, x, y in run.assembly.simulation.world.contacts()
+    )
+
+
 # The thesis's claims for Experiment 1, checked over seeds: a failure never goes undetected, the
-# robot never thinks it has arrived when it has not, and every failure is in the transcript.
-EXPERIMENT_1_SEEDS = range(1, 7)
+# robot never thinks it has arrived when it has not, every failure is in the transcript, and it
+# touches nothing its sonars can see (the clutter's convex corners it cannot).
+EXPERIMENT_1_SEEDS = range(1, 11)
 
 
 def test_office_to_office_fails_only_cognizantly_across_seeds() -> None:
@@ -359,10 +385,11 @@ def test_office_to_office_fails_only_cognizantly_across_seeds() -> None:
         run = _shipped("office_to_office", seed)
         metrics = run.metrics().as_json()
         assert metrics["undetected_collisions"] == 0, (seed, metrics["collisions"])
+        assert _touched_only_corners(run), (seed, metrics["collisions"])
         assert run.succeeded == _in_office_202(run), seed
         _failures_in_transcript(run)
         completed += run.succeeded
-    assert completed >= 1
+    assert completed >= 2
 
 
 def _door_map_module(monkeypatch: pytest.MonkeyPatch) -> object:
