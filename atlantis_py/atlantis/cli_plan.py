@@ -291,9 +291,12 @@ def cmd_plan_generate(args: argparse.Namespace) -> int:
         from atlantis.deliberative.corridor_planner import generate_corridor_instance
         from atlantis.deliberative.corridors import corridor_instance_toml
 
-        inst = generate_corridor_instance(
-            args.seed, boulders=args.boulders, corridors=args.corridors
-        )
+        try:
+            inst = generate_corridor_instance(
+                args.seed, boulders=args.boulders, corridors=args.corridors
+            )
+        except ValueError as err:
+            return _fail(err)
         header = (
             f"A corridor-planning instance of Experiment 4: atlantis plan generate corridor "
             f"--seed {args.seed} --boulders {args.boulders} --corridors {args.corridors}"

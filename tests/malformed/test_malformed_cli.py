@@ -175,6 +175,18 @@ VARIANTS: list[tuple[str, list[str], int, str]] = [
     ("plan: missing corridor instance", ["plan", "corridor", "/no/c.toml"], 1, "/no/c.toml"),
     ("plan: negative orders", ["plan", "generate", "task", "--orders", "-1"], 2, "-1"),
     (
+        "plan: a million quarries",
+        ["plan", "generate", "task", "--quarries", "1000000"],
+        1,
+        "quarries",
+    ),
+    (
+        "plan: a million boulders",
+        ["plan", "generate", "corridor", "--boulders", "1000000"],
+        1,
+        "boulders",
+    ),
+    (
         "plan: unwritable output",
         ["plan", "generate", "task", "--out", "/proc/no/such/dir/x.toml"],
         1,

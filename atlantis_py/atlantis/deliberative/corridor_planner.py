@@ -408,8 +408,17 @@ def generate_corridor_instance(
     its boulders, so a route through both can demand opposite spins of it. ``transitions`` more
     join random pairs of corridors; then boulders are scattered until there are ``boulders``.
     A transition's distance is the shortest way round the boulders times 1.0-1.2, as a robot
-    drives. Coordinates are whole centimetres.
+    drives. Coordinates are whole centimetres. More than 200 boulders (a 20 m field holds
+    about 130; 100 take 20 s to route around), 100 corridors or transitions, or a field beyond
+    10 km is refused (:class:`ValueError`) rather than left to run for minutes.
     """
+    limits = {"boulders": (boulders, 200), "corridors": (corridors, 100)}
+    limits["transitions"] = (transitions, 100)
+    for name, (value, most) in limits.items():
+        if not 0 <= value <= most:
+            raise ValueError(f"{name} must be from 0 to {most}, got {value}")
+    if not (1.0 <= size <= 10_000.0 and 1.0 <= unknown_penalty <= 10.0 and 0 <= shared <= 1):
+        raise ValueError("size must be 1 to 10000 m, unknown_penalty 1 to 10, shared 0 to 1")
     rng = random.Random(seed)
     placed: list[Boulder] = []
     passages: list[tuple[Point, Point]] = []

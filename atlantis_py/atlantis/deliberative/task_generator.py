@@ -13,6 +13,8 @@ import random
 
 from atlantis.deliberative.task_instance import (
     HOME,
+    MAX_ROCKS,
+    MAX_SECONDS,
     Durations,
     Martian,
     Order,
@@ -48,8 +50,24 @@ def generate_task_instance(
 ) -> TaskInstance:
     """An instance with ``orders`` orders of 1 to ``max_count`` rocks, to the home base or to a
     site; every colour ordered has a quarry, and the quarries hold enough rocks in all."""
-    if orders < 0 or quarries < 1 or sites < 0 or martians < 0 or storage < 1:
-        raise ValueError("orders, sites and martians must be >= 0; quarries and storage >= 1")
+    if orders < 0 or quarries < 1 or sites < 0 or martians < 0 or storage < 1 or max_count < 1:
+        raise ValueError(
+            "orders, sites and martians must be >= 0; quarries, storage and max_count >= 1"
+        )
+    # Far beyond any plannable instance, and where the generator itself (quadratic in the
+    # quarries) would take minutes: refused rather than run for ever.
+    limits = {
+        "orders": (orders, 10_000),
+        "quarries": (quarries, 1_000),
+        "sites": (sites, 100),
+        "martians": (martians, 1_000),
+        "storage": (storage, MAX_ROCKS),
+        "max_count": (max_count, MAX_ROCKS),
+        "fuel_capacity": (fuel_capacity, MAX_SECONDS),
+    }
+    for name, (value, most) in limits.items():
+        if value > most:
+            raise ValueError(f"{name} must be at most {most}, got {value}")
     rng = random.Random(seed)
     home = (-_WIDTH / 2, _HEIGHT / 2)
     colours = [COLOURS[i % len(COLOURS)] for i in range(quarries)]
