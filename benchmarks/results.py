@@ -41,6 +41,9 @@ class Experiment:
     missions: tuple[str, ...]
     absent: str
     gap: str = ""
+    #: The robot finds its way by touch (bump sensors, under ALFA alone): its contacts are
+    #: sensing, not failures, so "undetected collisions" does not apply to it.
+    touch: bool = False
 
 
 EXPERIMENTS = (
@@ -52,6 +55,7 @@ EXPERIMENTS = (
         ("tooth/collect_toys",),
         "no mission yet: Tooth has a robot and a world (tooth_course); `atlantis sim run` "
         "drives it under ALFA alone",
+        touch=True,
     ),
     Experiment(
         "Toto, Experiment 1: office to office",
@@ -156,7 +160,7 @@ def split(entry: str) -> tuple[str, str | None]:
     return mission, rest or None
 
 
-def sweep(entry: str, seeds: str, out: Path) -> list[dict[str, str]]:
+def sweep(entry: str, seeds: str, out: Path, reuse: bool = False) -> list[dict[str, str]]:
     """``atlantis sweep MISSION --seeds SEEDS [--backend B]`` into ``out``; the rows of its
     summary.csv."""
     mission, backend = split(entry)
@@ -165,6 +169,9 @@ def sweep(entry: str, seeds: str, out: Path) -> list[dict[str, str]]:
     command += ["--seeds", seeds, "--out", str(folder), "--no-plot", "-q"]
     if backend:
         command += ["--backend", backend]
+    if reuse and (folder / "summary.csv").is_file():
+        with (folder / "summary.csv").open() as stream:
+            return list(csv.DictReader(stream))
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
@@ -190,6 +197,27 @@ def summarise(rows: list[dict[str, str]]) -> dict[str, str]:
     return out
 
 
+def claims(seeds: str, results: dict[str, dict[str, str]]) -> list[str]:
+    """How the claims fare over every seed of the tables (the test checks only a few)."""
+    touch = {m for e in EXPERIMENTS if e.touch for m in e.missions}
+
+    def where(key: str, missions: list[str]) -> str:
+        found = [f"`{m}` {results[m][key]}" for m in missions if int(results[m][key]) > 0]
+        return ", ".join(found) if found else "none"
+
+    deciding = [m for m in results if m not in touch]
+    toto = [m for m in results if m.startswith("toto/")]
+    return [
+        f"Over seeds {seeds} (the claims above, where they do not hold yet):",
+        "",
+        "- collisions no layer reported a failure for: "
+        f"{where('undetected_collisions', deciding)};",
+        f"- Toto's collisions: {where('collisions', toto)};",
+        f"- fuel outages: {where('fuel_outages', list(results))}.",
+        "",
+    ]
+
+
 def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
     """The text of docs/results.md."""
     lines = [
@@ -207,6 +235,7 @@ def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
         "fuel outage in 20 runs. Where an experiment's mission is not built yet, its table says "
         "so.",
         "",
+        *claims(seeds, results),
     ]
     for e in EXPERIMENTS:
         lines += [f"## {e.title} (thesis {e.section})", "", f"**Thesis:** {e.thesis}.", ""]
@@ -220,6 +249,13 @@ def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
             lines.append(f"- `{m}`: {describe(m)}.")
         if e.gap:
             lines.append(f"- Not built yet: {e.gap}.")
+        if e.touch:
+            lines.append(
+                "- Tooth finds walls, toys and obstacles by touch (its five bump sensors) "
+                "under ALFA alone: its contacts are sensing, not failures, and no layer above "
+                'ALFA reports them, so the collision columns count touches and "undetected" '
+                "does not apply."
+            )
         lines.append("")
         lines.append("| mission | " + " | ".join(h for h, _ in COLUMNS) + " | command |")
         lines.append("|---" * (len(COLUMNS) + 2) + "|")
@@ -242,9 +278,12 @@ def main() -> int:
     ap.add_argument("--seeds", default="1-20", help="the seeds of every sweep (default 1-20)")
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "results", help="sweep folders")
     ap.add_argument("--check", action="store_true", help="exit 1 if docs/results.md differs")
+    ap.add_argument(
+        "--reuse", action="store_true", help="use the summaries already in --out (text changes)"
+    )
     args = ap.parse_args()
     missions = sorted({m for e in EXPERIMENTS for m in existing(e)})
-    results = {m: summarise(sweep(m, args.seeds, args.out)) for m in missions}
+    results = {m: summarise(sweep(m, args.seeds, args.out, args.reuse)) for m in missions}
     text = render(args.seeds, results)
     if args.check:
         same = DOC.exists() and DOC.read_text() == text

@@ -28,6 +28,8 @@ def _results_script() -> ModuleType:
 
 RESULTS = _results_script()
 MISSIONS = sorted({m for e in RESULTS.EXPERIMENTS for m in RESULTS.existing(e)})
+#: Missions whose robot finds its way by touch: contacts are its sensing, not failures.
+BY_TOUCH = {m for e in RESULTS.EXPERIMENTS if e.touch for m in e.missions}
 
 
 @pytest.mark.parametrize("mission", MISSIONS)
@@ -41,7 +43,8 @@ def test_what_must_hold(mission: str) -> None:
         # run that did not succeed has its failure reported at the top level.
         assert run.stopped_by == "done", (mission, seed, run.stopped_by)
         assert run.succeeded or run.report, (mission, seed)
-        assert metrics.undetected_collisions == 0, (mission, seed, metrics.collisions)
+        if mission not in BY_TOUCH:
+            assert metrics.undetected_collisions == 0, (mission, seed, metrics.collisions)
         if name.startswith("toto/"):
             assert metrics.collisions == [], (mission, seed)
         outages += len(metrics.fuel_outages)
