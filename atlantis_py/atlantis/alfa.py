@@ -17,7 +17,7 @@ thesis (chapter 3): modules read the previous cycle's channel outputs, every cha
 the end of the cycle, and the result never depends on the order of the modules.
 """
 
-from atlantis._core import PRELUDE, Program, Runtime, compile, compile_file, format
+from atlantis._core import PRELUDE, CProgram, Program, Runtime, compile, compile_file, format
 from atlantis.errors import (
     AlfaError,
     AlfaNameError,
@@ -33,6 +33,7 @@ __all__ = [
     "AlfaSemanticError",
     "AlfaSyntaxError",
     "AlfaTypeError",
+    "CProgram",
     "Program",
     "Runtime",
     "compile",

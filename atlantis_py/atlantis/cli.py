@@ -24,6 +24,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+from atlantis import cli_alfa_c
 from atlantis.errors import AlfaError, AtlantisError
 from atlantis.resources import resolve
 
@@ -195,6 +196,8 @@ def format_report(report: dict[str, Any], name: str) -> str:
 def cmd_check(args: argparse.Namespace) -> int:
     path = resolve("program", args.file)
     program = _compile(path)
+    if args.target:
+        return cli_alfa_c.check_target(program, path, args.target)
     if args.dump:
         text = str(program.dump(args.dump))
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
@@ -764,6 +767,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=DUMP_STAGES,
         help="print the program after a pass instead: read, expand (macros) or lower",
     )
+    cli_alfa_c.add_target_option(check)
     check.set_defaults(handler=cmd_check)
 
     run = alfa_commands.add_parser(
@@ -805,6 +809,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     fmt.add_argument("file", metavar="FILE", help=PROGRAM_HELP)
     fmt.set_defaults(handler=cmd_format)
+
+    cli_alfa_c.add_compile_command(alfa_commands)
 
     simulator = commands.add_parser(
         "sim",

@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod ast;
+pub mod c_backend;
 pub mod check;
 pub mod error;
 pub mod expand;
@@ -58,6 +59,8 @@ pub struct Compiled {
     pub lowered: Arc<ir::Lowered>,
     /// Name tables for runtimes.
     pub symbols: Arc<runtime::Symbols>,
+    /// Every file the compilation read, to place the errors of later passes (the C back end).
+    pub sources: SourceMap,
 }
 
 /// The passes a user can look at the program after.
@@ -93,6 +96,21 @@ impl Compiled {
                 buf.extend_from_slice(&r.outputs[*i]);
             }
         }
+    }
+
+    /// The program as one freestanding C99 file and its header ([`c_backend`]); the prefix of
+    /// the C names defaults to the file's stem. A refusal carries where in the source it points.
+    pub fn to_c(
+        &self,
+        prefix: Option<&str>,
+    ) -> Result<c_backend::CProgram, (c_backend::CError, Option<source::Location>)> {
+        let prefix =
+            prefix.map_or_else(|| c_backend::default_prefix(&self.filename), str::to_string);
+        let options = c_backend::COptions { prefix };
+        c_backend::to_c(&self.program, &self.lowered, &options).map_err(|e| {
+            let at = e.span().map(|s| self.sources.locate(s));
+            (e, at)
+        })
     }
 
     /// The program after a pass, as text; `None` for an unknown stage.
@@ -189,6 +207,7 @@ pub fn compile(
         program,
         lowered: Arc::new(lowered),
         symbols,
+        sources,
     })
 }
 

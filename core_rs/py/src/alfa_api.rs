@@ -7,13 +7,14 @@ use alfa::{CompileOptions, Compiled};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{PyDict, PyList, PyString};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Program>()?;
     m.add_class::<AlfaRuntime>()?;
+    m.add_class::<CProgram>()?;
     m.add_function(wrap_pyfunction!(compile, m)?)?;
     m.add_function(wrap_pyfunction!(compile_file, m)?)?;
     m.add_function(wrap_pyfunction!(format_source, m)?)?;
@@ -174,6 +175,17 @@ impl Program {
             batch.execute(|feeds, times, outputs| compiled.reference_run(feeds, times, outputs))
         });
         batch.results(py, outputs)
+    }
+
+    /// The program as one freestanding C99 source file and its header, with the layout of
+    /// their structs; `prefix` (a C identifier) names everything, the file's stem by default.
+    #[pyo3(signature = (prefix = None))]
+    fn to_c(&self, py: Python<'_>, prefix: Option<&str>) -> PyResult<CProgram> {
+        let compiled = &self.inner;
+        match py.detach(|| compiled.to_c(prefix)) {
+            Ok(c) => Ok(CProgram::from(c)),
+            Err((e, at)) => Err(c_error(py, &self.inner.filename, &e, at)),
+        }
     }
 
     fn __repr__(&self) -> String {
@@ -427,5 +439,115 @@ impl Batch {
             result.set_item(name, typed_array(py, values, &shape, &elem)?)?;
         }
         Ok(result)
+    }
+}
+
+/// A refusal of the C back end as an `AlfaSemanticError` with its code and position (the
+/// program's file, line 1, when the error has no place in the source, as a bad prefix).
+fn c_error(
+    py: Python<'_>,
+    filename: &str,
+    e: &alfa::c_backend::CError,
+    at: Option<alfa::source::Location>,
+) -> PyErr {
+    let (file, line, column) = match &at {
+        Some(l) => (l.filename.clone(), l.line, l.column),
+        None => (filename.to_string(), 1, 1),
+    };
+    let message = e.to_string();
+    let err = crate::errors::AlfaSemanticError::new_err(format!(
+        "{file}:{line}:{column}: error[{}]: {message}",
+        e.code()
+    ));
+    let value = err.value(py);
+    let attach = || -> PyResult<()> {
+        value.setattr("code", e.code())?;
+        value.setattr("filename", &file)?;
+        value.setattr("line", line)?;
+        value.setattr("column", column)?;
+        value.setattr("message", &message)?;
+        value.setattr("diagnostics", PyList::empty(py))?;
+        Ok(())
+    };
+    match attach() {
+        Ok(()) => err,
+        Err(failure) => failure,
+    }
+}
+
+/// A field of a generated C struct: (ALFA name, C field, offset in doubles, width in doubles).
+type CField = (String, String, usize, usize);
+
+fn c_fields(fields: &[alfa::c_backend::Field]) -> Vec<CField> {
+    fields
+        .iter()
+        .map(|f| (f.name.clone(), f.c_name.clone(), f.offset, f.width))
+        .collect()
+}
+
+/// A program translated to C: `header` (`PREFIX.h`) and `source` (`PREFIX.c`), and where every
+/// channel, state variable, module flag, sensor and actuator lives in the structs, as
+/// (ALFA name, C field, offset in doubles, width in doubles).
+#[pyclass(module = "atlantis.alfa", frozen)]
+pub struct CProgram {
+    /// The prefix of every C name.
+    #[pyo3(get)]
+    prefix: String,
+    /// The header text.
+    #[pyo3(get)]
+    header: String,
+    /// The source text.
+    #[pyo3(get)]
+    source: String,
+    /// Every channel's output in `PREFIX_state`.
+    #[pyo3(get)]
+    channels: Vec<CField>,
+    /// Every state variable in `PREFIX_state`.
+    #[pyo3(get)]
+    state_variables: Vec<CField>,
+    /// Every module's enable flag in `PREFIX_state`.
+    #[pyo3(get)]
+    modules: Vec<CField>,
+    /// The fields of `PREFIX_sensors`.
+    #[pyo3(get)]
+    sensors: Vec<CField>,
+    /// The fields of `PREFIX_actuators`.
+    #[pyo3(get)]
+    actuators: Vec<CField>,
+    /// Size of `PREFIX_state` in doubles.
+    #[pyo3(get)]
+    state_doubles: usize,
+    /// The `<math.h>` functions the code calls.
+    #[pyo3(get)]
+    math_functions: Vec<String>,
+}
+
+impl From<alfa::c_backend::CProgram> for CProgram {
+    fn from(c: alfa::c_backend::CProgram) -> Self {
+        CProgram {
+            channels: c_fields(&c.channels),
+            state_variables: c_fields(&c.state_vars),
+            modules: c_fields(&c.modules),
+            sensors: c_fields(&c.sensors),
+            actuators: c_fields(&c.actuators),
+            state_doubles: c.state_doubles,
+            math_functions: c.math_functions.iter().map(|f| f.to_string()).collect(),
+            prefix: c.prefix,
+            header: c.header,
+            source: c.source,
+        }
+    }
+}
+
+#[pymethods]
+impl CProgram {
+    fn __repr__(&self) -> String {
+        format!(
+            "<alfa.CProgram {}: {} doubles of state, {} sensors, {} actuators>",
+            self.prefix,
+            self.state_doubles,
+            self.sensors.len(),
+            self.actuators.len()
+        )
     }
 }
