@@ -245,3 +245,20 @@ def test_mutated_corridor_instances_give_facts_or_are_refused(text: str) -> None
         corridor_facts(instance)  # type: ignore[arg-type]
     except PlannerError as err:
         assert err.code in PLANNER_ERROR_CODES
+
+
+def test_a_map_with_more_boulders_than_the_planner_handles_is_refused_at_the_first_extra(
+    tmp_path: Path,
+) -> None:
+    from atlantis.deliberative.corridors import MAX_ENTRIES
+
+    most = MAX_ENTRIES["boulder"]
+    boulders = "".join(
+        f'\n[[boulder]]\nname = "x{i}"\nat = [{i % 50}.0, {i // 50}.0]\nradius = 0.1\n'
+        for i in range(most + 1)
+    )
+    text = "start = [0.0, 0.0]\ngoal = [10.0, 0.0]\n" + boulders
+    with pytest.raises(CorridorInstanceError) as info:
+        load_text(text, "corridor", tmp_path)
+    assert info.value.code == "instance_too_large"
+    names_line(info.value, text.splitlines().index(f'name = "x{most}"'))

@@ -105,13 +105,17 @@ def _segment_distances(
     return out
 
 
-def unknown_ground_distances(instance: CorridorInstance) -> dict[tuple[str, str], float]:
+def unknown_ground_distances(
+    instance: CorridorInstance, deadline: Deadline | None = None
+) -> dict[tuple[str, str], float]:
     """The shortest way between every two route points round the known boulders (metres).
 
     The way keeps ``instance.clearance`` from each boulder, except from one whose clearance a
     point itself lies in (it still never crosses the boulder). Keys are pairs of names from
-    :func:`route_points`, both orders; a pair with no way round is missing.
+    :func:`route_points`, both orders; a pair with no way round is missing. The search is cubic
+    in the boulders; ``deadline`` stops it when its time is up.
     """
+    deadline = deadline or Deadline(None)
     points = route_points(instance)
     boulders = instance.map.boulders
     n = len(points)
@@ -135,6 +139,8 @@ def unknown_ground_distances(instance: CorridorInstance) -> dict[tuple[str, str]
     inside = np.linalg.norm(vertices[:, None, :] - centres[None, :, :], axis=2) < needed[None, :]
     weights = np.full((count, count), np.inf)
     for u in range(count):
+        if u % 64 == 0:
+            deadline.check("finding the ways over unknown ground")
         dist = _segment_distances(vertices[u], vertices, centres)
         relaxed = inside[u][None, :] | inside
         required = np.where(relaxed, radii[None, :], needed[None, :])
@@ -144,6 +150,8 @@ def unknown_ground_distances(instance: CorridorInstance) -> dict[tuple[str, str]
     np.fill_diagonal(weights, 0.0)
     weights = np.minimum(weights, weights.T)
     for k in range(count):
+        if k % 64 == 0:
+            deadline.check("finding the ways over unknown ground")
         weights = np.minimum(weights, weights[:, k, None] + weights[None, k, :])
     out: dict[tuple[str, str], float] = {}
     for i in range(n):
@@ -174,8 +182,9 @@ def _check_sides_in_centimetres(corridor_map: CorridorMap, c: Corridor) -> None:
             )
 
 
-def corridor_facts(instance: CorridorInstance) -> str:
-    """The ASP facts ``corridor.lp`` reads for this instance (its header comment lists them)."""
+def corridor_facts(instance: CorridorInstance, deadline: Deadline | None = None) -> str:
+    """The ASP facts ``corridor.lp`` reads for this instance (its header comment lists them);
+    ``deadline`` bounds the search of the ways over unknown ground."""
     cm = centimetres
     out = [f"penalty({centimetres(instance.unknown_penalty)})."]
     out += [f"start({cm(instance.start[0])},{cm(instance.start[1])})."]
@@ -193,7 +202,7 @@ def corridor_facts(instance: CorridorInstance) -> str:
             f"transition({t.origin},{t.origin_end},{t.target},{t.target_end},{cm(t.distance)})."
         )
     names = [name for name, _ in route_points(instance)]
-    distances = unknown_ground_distances(instance)
+    distances = unknown_ground_distances(instance, deadline)
     for i, p in enumerate(names):
         for q in names[i + 1 :]:
             if (p, q) in distances:
@@ -345,7 +354,8 @@ def plan_corridors(
     """
     deadline = Deadline(time_limit)
     path = encoding_path("corridor") if encoding is None else Path(encoding)
-    ctl = load_control([path], corridor_facts(instance), "<corridor instance>", (), deadline)
+    facts = corridor_facts(instance, deadline)
+    ctl = load_control([path], facts, "<corridor instance>", (), deadline)
     result = solve(ctl, time_limit=deadline.remaining())
     best = result.best
     if best is None:

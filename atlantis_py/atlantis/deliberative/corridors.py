@@ -256,10 +256,23 @@ def _name(src: _Source, value: Any, what: str, table: str, index: int, key: str)
     return value
 
 
+MAX_ENTRIES = {"boulder": 200, "corridor": 500, "transition": 5_000}
+"""The most entries of each table: the ways over unknown ground are found in time cubic in the
+boulders (200 take about a minute), so a larger map is refused rather than left to run."""
+
+
 def _entries(src: _Source, data: Mapping[str, Any], table: str) -> list[dict[str, Any]]:
     items = data.get(table, [])
     if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
         raise src.error(f"'{table}' must be an array of tables, [[{table}]]", None, 0, table)
+    most = MAX_ENTRIES[table]
+    if len(items) > most:
+        raise src.error(
+            f"{len(items)} [[{table}]] tables; the planner handles at most {most}",
+            table,
+            most,
+            code="instance_too_large",
+        )
     return items
 
 
