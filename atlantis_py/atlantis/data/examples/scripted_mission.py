@@ -13,9 +13,8 @@ from atlantis.sequencer import Task
 mission = Mission.build(
     robot="toto",
     world="office_floor",
-    program="wall_follow.alfa",
-    start=(12.0, 8.9, 0.0),  # in the hallway, heading east along its north wall
-    seed=1,
+    program="toto.alfa",  # Toto's full program: safety, wall following, turning, doors
+    seed=1,  # no start given: the world's own
     until=120.0,
     tasks=[TaskOrder("toto-go-forward-at-least", (0.5,))],
 )
