@@ -25,7 +25,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from atlantis import alfa, sim
-from atlantis.missions import Mission, MissionRun, run_mission
+from atlantis.missions import Mission, MissionRun, run_mission, start_run
+from atlantis.missions.errors import MissionError, MissionFileError
 from atlantis.sequencer.parse import parse
 from atlantis.testing import sensor_traces
 from atlantis.testing.schedules import Command, Schedule, run_schedule
@@ -371,3 +372,60 @@ def test_the_program_is_small_like_the_thesis() -> None:
     report = PROGRAM.report()
     assert report["state_bytes"] < 512
     assert math.isfinite(report["operations_per_cycle"]) and report["operations_per_cycle"] < 1000
+
+
+# --------------------------------------------------------------------------------------------
+# Bad input
+# --------------------------------------------------------------------------------------------
+
+
+def variant(tmp_path: Path, old: str, new: str) -> Path:
+    """The collecting mission with one line changed, beside its schemas."""
+    text = (TOOTH / "missions" / "collect_toys.toml").read_text(encoding="utf-8")
+    assert old in text
+    schemas = (TOOTH / "schemas").as_posix()
+    text = text.replace(old, new).replace('schemas = ["../schemas"]', f'schemas = ["{schemas}"]')
+    path = tmp_path / "collect.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def line_of(path: Path, start: str) -> int:
+    lines = path.read_text(encoding="utf-8").splitlines()
+    return next(i for i, line in enumerate(lines, 1) if line.startswith(start))
+
+
+def test_a_mission_whose_program_lacks_layer_3_is_refused_at_the_primitive(
+    tmp_path: Path,
+) -> None:
+    path = variant(tmp_path, 'program = "collect.alfa"', 'program = "avoid.alfa"')
+    with pytest.raises(MissionError) as caught:
+        start_run(Mission.from_file(path))
+    message = str(caught.value)
+    schema = TOOTH / "schemas" / "primitives.schema"
+    assert message.startswith(f"{schema.as_posix()}:{line_of(schema, '(define-primitive')}:")
+    assert "'wander' is not a module of the program" in message
+
+
+def test_a_mission_in_a_world_with_no_beacon_is_refused_at_its_world_line(
+    tmp_path: Path,
+) -> None:
+    path = variant(tmp_path, 'world = "tooth_course"', 'world = "office_floor"')
+    with pytest.raises(MissionFileError) as caught:
+        start_run(Mission.from_file(path))
+    err = caught.value
+    assert (err.filename, err.line, err.key) == (str(path), line_of(path, "world ="), "world")
+    assert "has no [beacon]" in err.message and "expected a world with a beacon" in err.message
+
+
+def test_a_world_with_its_beacon_inside_an_obstacle_is_refused_at_the_beacon() -> None:
+    text = COURSE.read_text(encoding="utf-8").replace(
+        "position = [3.3, 2.5]",
+        "position = [3.8, 1.5]",  # inside the cabinet
+    )
+    with pytest.raises(sim.WorldError) as caught:
+        sim.world_from_toml(text, "course.toml")
+    err = caught.value
+    assert err.filename == "course.toml"
+    assert err.line == text.splitlines().index("[beacon]") + 1
+    assert "the beacon [3.8, 1.5] lies inside polygon 3" in str(err)

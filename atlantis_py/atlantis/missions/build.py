@@ -278,6 +278,7 @@ def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, P
     program = alfa.compile_file(str(program_path))
     # Every primitive the tasks can reach names only what the program has (program_check.py).
     program_check.require_program(library, program.report(), [t.name for t in mission.spec.task])
+    _require_beacon(mission, lines, world.text, robot_path, program.report())
     start = None if m.start is None else (m.start[0], m.start[1], m.start[2])
     try:
         simulation = sim.Simulation(world, robot, program, seed=m.seed, start=start)
@@ -291,6 +292,29 @@ def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, P
             key=key,
         ) from None
     return simulation, world_path
+
+
+def _require_beacon(
+    mission: Mission, lines: KeyLines, world_text: str, robot_path: Path, report: Any
+) -> None:
+    """A program that reads photocells looks for a beacon: a world without one is refused at
+    the mission's ``world`` line (its cells would read nothing, and Tooth search for ever)."""
+    import tomllib
+
+    if "beacon" in tomllib.loads(world_text):
+        return
+    sensors = tomllib.loads(read_text(robot_path)).get("sensor", [])
+    cells = {s.get("interface") for s in sensors if s.get("kind") == "photocell"}
+    read = sorted(str(c["interface"]) for c in report["channels"] if c.get("interface") in cells)
+    if read:
+        raise MissionFileError(
+            mission.source,
+            f"world {mission.spec.mission.world!r} has no [beacon], but the program reads the "
+            f"photocells {', '.join(read)}; expected a world with a beacon",
+            line=lines.line(("mission", "world")),
+            table="[mission]",
+            key="world",
+        )
 
 
 def _state_reporter(face: Any, robot: str) -> Callable[[float], str | None]:
