@@ -124,11 +124,9 @@ def test_no_failure_of_the_run_is_swallowed(collected: MissionRun) -> None:
 def test_a_failure_with_no_recovery_left_reaches_the_top() -> None:
     # With no setback left to spend, the first ten minutes without a delivery fail the task
     # to the top, where it is reported with its cause.
-    mission = Mission.from_file(MISSION).replace(
-        facts=["(toys-delivered 0)", "(setbacks 50)"], until=1500.0
-    )
+    mission = Mission.from_file(MISSION).replace(facts=["(toys-delivered 0)", "(setbacks 50)"])
     run = run_mission(mission)
-    assert not run.succeeded
+    assert not run.succeeded and run.end_record()["stopped_by"] == "done"
     assert len(run.report) == 1
     chain = run.report[0].chain()
     assert chain[-1] == "primitive tooth-deliver-toy: timeout"
