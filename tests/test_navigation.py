@@ -3,6 +3,7 @@ the thesis's navigation relies on, checked on random scenes with exact geometry.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -28,7 +29,9 @@ LENGTH, WIDTH, RADIUS = 3.0, 1.5, 3.0  # Robbie's footprint and minimum turning 
 LOOKAHEAD = 2.0
 
 
-def ray_hits(px: float, py: float, dx: float, dy: float, b: tuple[float, ...], reach: float) -> bool:
+def ray_hits(
+    px: float, py: float, dx: float, dy: float, b: tuple[float, ...], reach: float
+) -> bool:
     """Exact: the ray from (px, py) along the unit (dx, dy) meets circle b within reach."""
     cx, cy, r = b[0] - px, b[1] - py, b[2]
     if cx * cx + cy * cy <= r * r:
@@ -126,7 +129,9 @@ def test_a_boulder_across_the_turn_makes_the_planner_back_up() -> None:
 @settings(max_examples=200, deadline=None)
 @given(
     st.lists(st.tuples(coordinate, coordinate, st.floats(0.1, 2.0)), max_size=40),
-    st.lists(st.tuples(coordinate, coordinate, st.floats(-math.pi, math.pi)), min_size=1, max_size=10),
+    st.lists(
+        st.tuples(coordinate, coordinate, st.floats(-math.pi, math.pi)), min_size=1, max_size=10
+    ),
 )
 def test_fcl_agrees_with_exact_geometry(
     boulders: list[tuple[float, float, float]], poses: list[tuple[float, float, float]]
@@ -160,7 +165,9 @@ def test_spins_forced_by_the_turning_radius_and_nominal_otherwise() -> None:
     [(_, why)] = assign_spins((0.0, 0.0, 0.0), (0.0, 20.0), [(3.0, 3.0, 0.5)], forced=False, **kw)
     assert why == "nominal"
     # Far boulders go by the goal's side: right of the line to the goal -> clockwise.
-    [(sign, why)] = assign_spins((0.0, 0.0, 0.0), (30.0, 0.0), [(20.0, -2.0, 0.5)], forced=True, **kw)
+    [(sign, why)] = assign_spins(
+        (0.0, 0.0, 0.0), (30.0, 0.0), [(20.0, -2.0, 0.5)], forced=True, **kw
+    )
     assert (sign, why) == (-1, "nominal")
 
 
@@ -177,7 +184,7 @@ def test_the_strategic_planner_proposes_the_spin_that_shortens_the_path() -> Non
 def test_grid_recovery_paths_go_round_and_errors_have_codes() -> None:
     path = grid_path((-6.0, 0.0), (6.0, 0.0), [(0.0, 0.0, 2.0)], (-10.0, -10.0, 10.0, 10.0))
     assert path[0] == (-6.0, 0.0) and path[-1] == (6.0, 0.0)
-    for (ax, ay), (bx, by) in zip(path, path[1:], strict=False):
+    for (ax, ay), (bx, by) in itertools.pairwise(path):
         for k in range(21):
             t = k / 20
             assert math.hypot(ax + t * (bx - ax), ay + t * (by - ay)) > 2.0 + 0.8 - 0.4

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -18,21 +19,28 @@ MISSION = ROBBIE / "missions" / "navigate.toml"
 SCHEMA = ROBBIE / "schemas" / "navigate.schema"
 
 
-def believed_before(events: list[dict[str, object]], t: float) -> list[tuple[float, float, float]]:
+def believed_before(events: list[dict[str, Any]], t: float) -> list[tuple[float, float, float]]:
     """The boulders vision had posted by time t (the last post before it: it reposts all)."""
     latest: list[tuple[float, float, float]] = []
     for e in events:
-        if float(e["time"]) > t:  # type: ignore[arg-type]
+        if float(e["time"]) > t:
             break
         if e["event"] == "process-result" and e.get("process") == "vision":
             latest = []
-            for fact in e.get("asserts", []):  # type: ignore[union-attr]
+            for fact in e.get("asserts", []):
                 _, _name, x, y, r = str(fact).strip("()").split()
                 latest.append((float(x), float(y), float(r)))
     return latest
 
 
-def mission_file(tmp_path: Path, task: str, args: list[float], extra: str = "", until: float = 3600.0, vision: bool = True) -> Path:
+def mission_file(
+    tmp_path: Path,
+    task: str,
+    args: list[float],
+    extra: str = "",
+    until: float = 3600.0,
+    vision: bool = True,
+) -> Path:
     """A copy of the navigate mission with another task (and schema text added)."""
     schemas = [str(SCHEMA)]
     if extra:
@@ -110,22 +118,36 @@ def test_a_collision_with_an_unseen_boulder_is_sensed_and_reported_as_a_failure(
     path = mission_file(tmp_path, "robbie-grope", [-2.403, 7.532], until=420.0, vision=False)
     run = run_mission(Mission.from_file(path))
     events = list(run.events)
-    ends = [e for e in events if e["event"] == "primitive-end" and e["primitive"] == "robbie-navigate"]
+    ends = [
+        e for e in events if e["event"] == "primitive-end" and e["primitive"] == "robbie-navigate"
+    ]
     assert ends and ends[0]["outcome"] == "failed" and ends[0]["reason"] == "collision"
     contacts = run.assembly.simulation.world.contacts()
     assert len(contacts) >= 1
     # Sensed by the drive current, not looked up: the failure follows the contact.
     assert float(ends[0]["time"]) >= float(contacts[0][0])
-    marks = [f for e in events if e["event"] == "process-result" for f in e.get("asserts", []) if str(f).startswith("(impassable")]
+    marks = [
+        f
+        for e in events
+        if e["event"] == "process-result"
+        for f in e.get("asserts", [])
+        if str(f).startswith("(impassable")
+    ]
     assert marks, "the navigator marks the place impassable"
     _, _name, mx, my, _r = marks[0].strip("()").split()
     assert math.hypot(float(mx) - contacts[0][1], float(my) - contacts[0][2]) < 2.0
     metrics = run.metrics().as_json()
     assert metrics["collisions"][0]["detected"] is True
     assert any(f["reason"] == "collision" and f["layer"] == "control" for f in metrics["failures"])
-    # The recovery: back up, then a grid path round what it has met.
-    assert any(e["event"] == "primitive-end" and e["primitive"] == "robbie-back-up" for e in events)
-    assert any(str(f).startswith("(recovery-path") for e in events if e["event"] == "process-result" for f in e.get("asserts", []))
+    # The recovery: a grid path round what it has met, and a checked back-up away from it.
+    posted = [
+        str(f)
+        for e in events
+        if e["event"] == "process-result" and float(e["time"]) > float(ends[0]["time"])
+        for f in e.get("asserts", [])
+    ]
+    assert any(f.startswith("(recovery-path") for f in posted)
+    assert any(f.startswith(("(nav-manoeuvre back-up", "(nav-manoeuvre retrace")) for f in posted)
 
 
 CHANGE_GOAL = """
@@ -146,7 +168,12 @@ CHANGE_GOAL = """
 
 def test_the_sequencer_changes_the_goal_of_the_running_primitive(tmp_path: Path) -> None:
     path = mission_file(
-        tmp_path, "robbie-change-of-mind", [-2.403, 7.532, -10.0, 19.0], CHANGE_GOAL, until=1800.0, vision=False
+        tmp_path,
+        "robbie-change-of-mind",
+        [-2.403, 7.532, -10.0, 19.0],
+        CHANGE_GOAL,
+        until=1800.0,
+        vision=False,
     )
     run = run_mission(Mission.from_file(path))
     assert run.succeeded, run.transcript(cycles=False)[-1500:]

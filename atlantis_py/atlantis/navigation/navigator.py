@@ -79,7 +79,7 @@ class NavigatorConfig:
     margin: float = 0.1
     max_backup: float = 4.0
     skid_leg: float = 1.0
-    stall_current: float = 0.5
+    stall_current: float = 0.1
     mark_radius: float = 0.8
     strategic_period: float = 20.0
     grid_cell: float = 0.25
@@ -134,6 +134,7 @@ class Navigator:
 
     STATUS_OK = 0.0
     STATUS_BLOCKED = 1.0
+    STATUS_MANOEUVRING = 2.0
 
     def __init__(self, face: RobotControl, config: NavigatorConfig | None = None) -> None:
         self.face = face
@@ -159,6 +160,7 @@ class Navigator:
         self.last_strategic = -math.inf
         self.last_map: list[tuple[float, float, float]] = []
         self.replan = False
+        self.started_at = 0.0
         # After a manoeuvre the robot follows the path that was checked with it for this far
         # before the tactical planner looks again (otherwise it dithers: back up a metre,
         # forward a metre, and the same projection is refused again).
@@ -186,11 +188,16 @@ class Navigator:
 
     # ------------------------------------------------------------------ the lifecycle
 
-    def start(self) -> None:
+    #: Seconds after a start in which a held or tilted robot is the last collision's: the
+    #: navigator backs away from it instead of leaving the failure to the primitive.
+    RESTART_GRACE = 5.0
+
+    def start(self, now: float = 0.0) -> None:
         """A new start of the navigation process: replan a recovery path if the robot has
         bumped into something (5.3.3: the recovery planner is invoked whenever navigation
         failed)."""
         self.manoeuvre = None
+        self.started_at = now
         self.replan = bool(self.marks)
 
     def stop(self) -> None:
@@ -204,7 +211,8 @@ class Navigator:
         c = self.config
         x, y, h = pose
         backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
-        reach = (c.length / 2 + c.mark_radius * 0.5) * (-1.0 if backwards else 1.0)
+        # Just beyond the footprint, so that backing away from it is a clear motion.
+        reach = (c.length / 2 + c.mark_radius + 0.05) * (-1.0 if backwards else 1.0)
         mx, my = x + reach * math.cos(h), y + reach * math.sin(h)
         if any(math.hypot(m.x - mx, m.y - my) < c.mark_radius for m in self.marks):
             return
@@ -215,6 +223,8 @@ class Navigator:
     def _end_manoeuvre(self) -> None:
         for module in ("back-up", "skid-turn"):
             self.face.disable(module)
+        if self.manoeuvre is not None:
+            self.face.set_parameter(self.config.status_parameter, self.STATUS_OK)
         self.manoeuvre = None
 
     # ------------------------------------------------------------------ one update
@@ -301,6 +311,17 @@ class Navigator:
         goal = self.goal()
         if self.stalled() and (self.manoeuvre is None or self.manoeuvre.kind != "skid-turn"):
             self._mark_collision(pose)
+            if self.manoeuvre is None and now - self.started_at > self.RESTART_GRACE:
+                # A new collision: the navigation primitive reports it as its failure (the
+                # control layer's monitor reads the same drive current); the recovery
+                # starts the navigator again.
+                for m in self.marks[self.posted_marks :]:
+                    out.asserts.append(
+                        f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})"
+                    )
+                self.posted_marks = len(self.marks)
+                out.manoeuvre = "held"
+                return out
         for m in self.marks[self.posted_marks :]:
             out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
         self.posted_marks = len(self.marks)
@@ -341,6 +362,7 @@ class Navigator:
             k, _ = self.tactical.backing_arc(nat, pose, value)
             self.face.set_parameter("back-curvature", k)
             self.face.enable("back-up")
+            self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
             self.manoeuvre = _Manoeuvre("back-up", until_distance=value, start=(pose[0], pose[1]))
             out.asserts.append(f"(nav-manoeuvre back-up {_fmt(value)} {_fmt(now)})")
         elif kind == "skid-turn":
@@ -350,8 +372,19 @@ class Navigator:
             self.face.set_parameter("skid-direction", 1.0 if turn >= 0 else -1.0)
             self.face.set_parameter("skid-leg-time", leg_time)
             self.face.enable("skid-turn")
+            self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
             self.manoeuvre = _Manoeuvre("skid-turn", until_time=now + legs * leg_time)
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
+        elif self.stalled():
+            # Held or tilted with no checked way out: back up along the way it came, the one
+            # thing the robot can always do (5.3), and look again from there.
+            self.face.set_parameter("back-curvature", 0.0)
+            self.face.enable("back-up")
+            self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
+            self.manoeuvre = _Manoeuvre("back-up", until_distance=1.5, start=(pose[0], pose[1]))
+            out.manoeuvre = "retrace"
+            out.asserts.append(f"(nav-manoeuvre retrace 1.500 {_fmt(now)})")
+            self.replan = True
         else:
             # Nothing the tactical planner tried is clear: ask the grid planner for a way.
             out.asserts.append(f"(nav-blocked {_fmt(now)})")
@@ -363,27 +396,50 @@ class Navigator:
         is committed to: forward, the shortest clear back-up, a skid turn, or blocked."""
         c = self.config
         forward = self.tactical.project(nat, pose, c.horizon)
-        if self.map.first_hit(forward) is None:
+        hit = self.map.first_hit(forward)
+        if hit is None:
             return ("forward", 0.0, forward)
+        check = self.map
+        overlapping = self._overlapping(pose)
+        if overlapping:
+            # The robot cannot be inside a boulder: a belief it overlaps (a mark, a fitted
+            # circle) is approximate, so moving away from it is judged without it.
+            check = BoulderMap(c.length, c.width, margin=c.margin)
+            check.replace([b for b in self.last_map if b not in overlapping])
         distance = 1.0
         while distance <= c.max_backup + 1e-9:
             _k, arc = self.tactical.backing_arc(nat, pose, distance)
             after = self.tactical.project(nat, arc[-1] if arc else pose, c.horizon)
-            if self.map.first_hit([*arc, *after]) is None:
+            if check.first_hit([*arc, *after]) is None:
                 return ("back-up", distance, [*arc, *after])
             distance += 1.0
         _turn, legs, shuffle = self.tactical.shuffle(nat, pose, 16)
         after = self.tactical.project(nat, shuffle[-1] if shuffle else pose, c.horizon)
-        if self.map.first_hit([*shuffle, *after]) is None:
+        if check.first_hit([*shuffle, *after]) is None:
             return ("skid-turn", float(legs), [*shuffle, *after])
         return ("blocked", 0.0, forward)
+
+    def _overlapping(self, pose: Pose) -> list[tuple[float, float, float]]:
+        """The believed circles the footprint at ``pose`` already meets (exact geometry)."""
+        c = self.config
+        x, y, h = pose
+        cos_h, sin_h = math.cos(h), math.sin(h)
+        out = []
+        for bx, by, r in self.last_map:
+            lx = cos_h * (bx - x) + sin_h * (by - y)
+            ly = -sin_h * (bx - x) + cos_h * (by - y)
+            ex = max(abs(lx) - c.length / 2, 0.0)
+            ey = max(abs(ly) - c.width / 2, 0.0)
+            if math.hypot(ex, ey) < r + c.margin:
+                out.append((bx, by, r))
+        return out
 
     def _manoeuvre_done(self, now: float, pose: Pose) -> bool:
         m = self.manoeuvre
         assert m is not None
         if m.kind == "back-up":
             travelled = math.hypot(pose[0] - m.start[0], pose[1] - m.start[1])
-            return travelled >= m.until_distance or self.stalled()
+            return travelled >= m.until_distance or (travelled > 0.3 and self.stalled())
         return now >= m.until_time
 
     def _replan(

@@ -53,7 +53,7 @@ class NavigatorComputation:
         self.clock = clock
         self.work = 0
         self.cancelled = False
-        navigator.start()
+        navigator.start(clock())
 
     def advance(self, budget: int | None) -> Progress:
         """One update when at least one unit is granted; the rest of the budget is idle."""
