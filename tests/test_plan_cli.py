@@ -50,16 +50,28 @@ def test_plan_task_json_and_baseline_agree_on_small_instances(
     assert base["delivered"] == asp["delivered"]
 
 
-def test_plan_task_runs_a_foreign_encoding_and_prints_its_atoms(
+def test_plan_task_runs_a_shipped_encoding_by_name_and_checks_its_plan(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     path = str(INSTANCES / "task_5_orders.toml")
-    steps = str(ROOT / "planners" / "asp" / "task_steps.lp")
-    status, out, _ = run(
-        capsys, "plan", "task", path, "--encoding", steps, "--time-limit", "0.5", "--stats", "-q"
+    status, out, err = run(
+        capsys, "plan", "task", path, "--encoding", "task_steps", "--time-limit", "0.5", "-q"
     )
+    # The stop-by-stop answer is decoded into a plan and passes the independent checker.
+    assert status == 0, err
+    assert out.startswith("plan: ") and "trip 1 from" in out and "unload" in out
+    assert "breaks the problem's rules" not in err
+
+
+def test_plan_task_prints_the_atoms_of_an_encoding_of_its_own_vocabulary(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    enc = tmp_path / "own.lp"
+    enc.write_text("pick(T) :- trip(T,first,_,_).\n#show pick/1.\n", encoding="utf-8")
+    path = str(INSTANCES / "task_5_orders.toml")
+    status, out, _ = run(capsys, "plan", "task", path, "--encoding", str(enc), "--stats", "-q")
     assert status == 0
-    assert "visit(" in out and "statistics:" in out
+    assert "pick(t1)" in out and "statistics:" in out
 
 
 def test_plan_task_facts_and_plot(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

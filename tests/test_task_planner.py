@@ -108,6 +108,29 @@ def test_asp_and_baseline_plans_are_valid_and_asp_is_no_worse(inst: TaskInstance
         assert plan.delivered >= base.plan.delivered
 
 
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(generated())
+def test_the_stop_by_stop_encoding_decodes_to_a_plan_the_checker_accepts(
+    inst: TaskInstance,
+) -> None:
+    # task_steps.lp reads only the situation facts (no rocks aboard, no martians), so it is
+    # given instances from home; whatever answer it has when stopped is a valid plan.
+    try:
+        plan = plan_tasks(inst, encoding="task_steps", time_limit=0.5)
+    except PlannerError as err:
+        assert err.code == "time_limit"
+        return
+    assert_valid_plan(inst, plan)
+    assert plan.cost[0] == -plan.delivered
+
+
+def test_an_encoding_of_another_vocabulary_is_refused_as_a_plan(tmp_path: Path) -> None:
+    enc = tmp_path / "own.lp"
+    enc.write_text("pick(T) :- trip(T,first,_,_).\n#show pick/1.\n", encoding="utf-8")
+    with pytest.raises(PlannerError, match="neither first/1"):
+        plan_tasks(generate_task_instance(orders=2, seed=1), encoding=enc)
+
+
 @settings(max_examples=25, deadline=None)
 @given(any_instance())
 def test_planning_is_deterministic(inst: TaskInstance) -> None:

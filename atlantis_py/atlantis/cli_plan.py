@@ -83,7 +83,12 @@ def _plan_task(args: argparse.Namespace) -> int:
     from atlantis.deliberative.baseline import plan_by_orderings
     from atlantis.deliberative.plan_checker import check_plan
     from atlantis.deliberative.task_instance import load_task_instance
-    from atlantis.deliberative.task_planner import TaskPlan, plan_tasks, task_facts
+    from atlantis.deliberative.task_planner import (
+        TaskPlan,
+        encoding_vocabulary,
+        plan_tasks,
+        task_facts,
+    )
 
     _resolve_files(args)
     try:
@@ -102,7 +107,7 @@ def _plan_task(args: argparse.Namespace) -> int:
                 f"baseline: {result.orderings} orderings simulated in {result.seconds:.3f} s "
                 f"({state})"
             ]
-        elif args.encoding and not _speaks_task_vocabulary(Path(args.encoding)):
+        elif args.encoding and encoding_vocabulary(args.encoding) is None:
             return _foreign_answer(instance, args, report)
         else:
 
@@ -146,15 +151,6 @@ def _plan_task(args: argparse.Namespace) -> int:
     if plan.statistics is not None and plan.statistics.stopped == "interrupted":
         return EXIT_INTERRUPTED
     return EXIT_OK
-
-
-def _speaks_task_vocabulary(encoding: Path) -> bool:
-    """Whether an encoding answers as task.lp does (first/1, times/2), so its answer is a plan."""
-    try:
-        text = encoding.read_text("utf-8")
-    except (OSError, UnicodeDecodeError):
-        return True  # let the planner report the missing or malformed file
-    return "#show first/1" in text
 
 
 def _foreign_answer(instance: Any, args: argparse.Namespace, report: Any) -> int:

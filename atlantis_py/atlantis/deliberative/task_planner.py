@@ -16,7 +16,8 @@ checker (:mod:`atlantis.deliberative.plan_checker`) recomputes them from the ins
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import re
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -42,7 +43,10 @@ __all__ = [
     "PlannedTrip",
     "TaskPlan",
     "TaskProblem",
+    "decode_steps",
+    "encoding_vocabulary",
     "parse_rocks",
+    "plan_from_stops",
     "plan_tasks",
     "rocks_term",
     "situation_facts",
@@ -392,6 +396,130 @@ def plan_from_trips(
     )
 
 
+def encoding_vocabulary(encoding: str | Path | None) -> str | None:
+    """How an encoding answers, from its ``#show`` lines: ``"trips"`` (first/1 and times/2,
+    as ``task.lp``), ``"steps"`` (visit/3, take/4, drop/3, as ``task_steps.lp``) or None (a
+    vocabulary of its own, whose atoms are not a plan). Shipped encodings resolve by name."""
+    path = encoding_path(str(encoding)) if encoding is not None else encoding_path("task")
+    try:
+        text = path.read_text("utf-8")
+    except (OSError, UnicodeDecodeError):
+        return "trips"  # let the solve report the missing or malformed file
+    shown = set(re.findall(r"#show\s+([a-z_][A-Za-z0-9_]*)\s*/\s*(\d+)", text))
+    if not shown or ("first", "1") in shown:
+        return "trips"  # without #show every atom is shown, first/1 and times/2 among them
+    if ("visit", "3") in shown and ("take", "4") in shown:
+        return "steps"
+    return None
+
+
+def decode_steps(instance: TaskInstance, symbols: Sequence[clingo.Symbol]) -> TaskPlan:
+    """A plan from a stop-by-stop answer (``task_steps.lp``'s visit/3, take/4, drop/3): tour K
+    is trip K, its stops in slot order, each a collect where rocks are taken and a deliver
+    where they are dropped, and every trip ends by unloading at home."""
+    visits: dict[int, dict[int, str]] = {}
+    takes: dict[tuple[int, int], dict[str, int]] = {}
+    for s in symbols:
+        args = s.arguments
+        if s.name == "visit" and len(args) == 3:
+            visits.setdefault(args[0].number, {})[args[1].number] = str(args[2])
+        elif s.name == "take" and len(args) == 4:
+            slot = takes.setdefault((args[0].number, args[1].number), {})
+            slot[str(args[2])] = slot.get(str(args[2]), 0) + args[3].number
+    quarries = {q.name for q in instance.quarries}
+    tours = sorted(k for k in visits if k > 1)
+    trips: list[list[tuple[str, str, dict[str, int]]]] = []
+    for k in [1, *tours]:
+        stops = []
+        for i, place in sorted(visits.get(k, {}).items()):
+            action = "collect" if place in quarries else "deliver"
+            stops.append((place, action, takes.get((k, i), {})))
+        trips.append(stops)
+    return plan_from_stops(instance, trips)
+
+
+def plan_from_stops(
+    instance: TaskInstance, trips: Sequence[Sequence[tuple[str, str, Mapping[str, int]]]]
+) -> TaskPlan:
+    """A plan from its trips as (place, action, rocks) stops, simulated with the instance's
+    travel times and durations: a collect takes the rocks named, a deliver hands over every
+    rock aboard bound for that site, and each trip then unloads at home what is bound there
+    (rocks for sites stay aboard). The first trip leaves the robot's position with its fuel,
+    or meets a martian first when its first stop photographs one."""
+    d = instance.durations
+    carried = {o: n for o, n in instance.aboard.items() if n > 0}
+    bound = {o.name: o.destination for o in instance.orders}
+    planned: list[PlannedTrip] = []
+    t = 0
+    photo_value = 0
+    for index, stops in enumerate(trips):
+        fuel = instance.fuel if index == 0 else instance.fuel_capacity
+        here = "start" if index == 0 else HOME
+        point: tuple[float, float] | None = None  # off the map, at a martian's meeting point
+        departs = t
+        origin = here
+        out: list[PlanStop] = []
+        for place, action, rocks in stops:
+            if action == "photograph":
+                meet = instance.meeting(place)
+                if meet is None:
+                    raise PlannerError(f"{instance.name}: the robot cannot catch {place}")
+                arrive, point = t + meet[0], meet[1]
+                t = arrive + d.photograph
+                origin = place
+                photo_value = next(m.value for m in instance.martians if m.name == place)
+                load = sum(carried.values())
+                out.append(PlanStop(place, action, (), arrive, t, fuel - (t - departs), load))
+                continue
+            leg = (
+                instance.seconds_between(point, instance.places[place])
+                if point is not None
+                else instance.travel_time(here, place)
+            )
+            arrive = t + leg
+            if action == "collect":
+                moved = tuple(sorted((o, n) for o, n in rocks.items() if n > 0))
+                for o, n in moved:
+                    carried[o] = carried.get(o, 0) + n
+                t = arrive + d.collect
+            else:
+                moved = tuple(sorted((o, n) for o, n in carried.items() if bound[o] == place))
+                for o, _ in moved:
+                    del carried[o]
+                t = arrive + d.deliver
+            load = sum(carried.values())
+            out.append(PlanStop(place, action, moved, arrive, t, fuel - (t - departs), load))
+            here, point = place, None
+        leg = (
+            instance.seconds_between(point, instance.home)
+            if point is not None
+            else instance.travel_time(here, HOME)
+        )
+        arrive = t + leg
+        unloaded = tuple(sorted((o, n) for o, n in carried.items() if bound[o] == HOME))
+        for o, _ in unloaded:
+            del carried[o]
+        full = arrive == departs and fuel >= instance.fuel_capacity and not unloaded
+        t = arrive + (0 if full else d.refuel)
+        fuel_left = fuel - (arrive - departs)
+        out.append(PlanStop(HOME, "unload", unloaded, arrive, t, fuel_left, sum(carried.values())))
+        planned.append(PlannedTrip(origin, departs, tuple(out)))
+    delivered = sum(
+        n for trip in planned for s in trip.stops if s.action != "collect" for _, n in s.rocks
+    )
+    return TaskPlan(
+        trips=tuple(planned),
+        delivered=delivered,
+        wanted=sum(o.count for o in instance.orders),
+        duration=t,
+        photo_value=photo_value,
+        cost=(),
+        optimal=False,
+        seconds=0.0,
+        kept=tuple(sorted(carried)),
+    )
+
+
 def solve_task(
     problem: TaskProblem,
     encoding: str | Path | None = None,
@@ -421,14 +549,28 @@ def plan_tasks(
     """Plan with clingo; the best plan found (optimal unless ``time_limit`` or Ctrl-C cut the
     proof short: the plan's statistics say which in ``stopped``). ``time_limit`` covers
     generating the candidate trips, grounding and solving. ``on_plan`` sees every improving plan
-    as soon as clingo finds it. The encoding must answer with first/1 and times/2, as
-    ``planners/asp/task.lp`` does."""
+    as soon as clingo finds it. The encoding (a path or a shipped name) must answer with
+    first/1 and times/2, as ``planners/asp/task.lp`` does, or stop by stop, as
+    ``task_steps.lp`` does (:func:`decode_steps`); either answer becomes a :class:`TaskPlan`."""
     deadline = Deadline(time_limit)
     problem = task_facts(instance, deadline)
+    vocabulary = encoding_vocabulary(encoding)
+    if vocabulary is None:
+        raise PlannerError(
+            f"{encoding}: the encoding shows neither first/1 and times/2 (as task.lp) nor "
+            "visit/3 and take/4 (as task_steps.lp), so its answer is no plan; run it with "
+            "solve_task to see its atoms",
+            code="planner_error",
+        )
+
+    def decoded(symbols: Sequence[clingo.Symbol]) -> TaskPlan:
+        if vocabulary == "steps":
+            return decode_steps(instance, symbols)
+        return decode(problem, symbols)
 
     def improved(model: AspModel) -> None:
         if on_plan is not None:
-            on_plan(_with_model(decode(problem, model.symbols), model))
+            on_plan(_with_model(decoded(model.symbols), model))
 
     result = solve_task(
         problem, encoding, None, improved if on_plan else None, arguments, deadline=deadline
@@ -436,7 +578,7 @@ def plan_tasks(
     best = result.best
     if best is None:
         raise _no_plan(problem, result.statistics, time_limit)
-    plan = _with_model(decode(problem, best.symbols), best, result.statistics)
+    plan = _with_model(decoded(best.symbols), best, result.statistics)
     return replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
 
 
