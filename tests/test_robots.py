@@ -100,15 +100,19 @@ SENSOR_FIELDS: dict[str, set[str]] = {
         "myopia",
         "phantoms",
         "frame_cost",
+        "columns",
+        "rows",
+        "photo_range",
         "pan",
         "tilt",
     },
     "scanner": {"x", "y", "fov_deg", "beams", "max_range", "noise"},
+    "orbiter": {"period", "delay", "noise"},
 }
 # Actuator interfaces a sensor table names (the pan-tilt head, the storage bin).
 SENSOR_ACTUATORS = {"stereo": ("pan", "tilt"), "storage": ("collect", "unload")}
 # Sensors that bind no single channel: frames, scans, and odometry's three channels.
-NO_INTERFACE = {"stereo", "scanner", "odometry"}
+NO_INTERFACE = {"stereo", "scanner", "odometry", "orbiter"}
 
 
 def load(path: Path) -> Config:

@@ -161,7 +161,8 @@ ROBOT_FACE = {
     "sensors",
     "frame",
     "scan",
-    "martians",  # the orbiter's feed the thesis grants the robot (5.4)
+    "martians",  # the orbiter's feed the robot file declares (5.4.3): delayed, noisy
+    "photograph",  # the stereo head's camera: the martians in the picture
 }
 
 TRUTH_WORDS = ("pose", "position", "world", "truth", "contact", "event", "toy", "true", "sim")
@@ -209,6 +210,7 @@ def test_no_attribute_of_the_robot_face_leads_to_the_world() -> None:
         "frame": face.frame(),
         "scan": face.scan(),
         "martians": face.martians(),
+        "photograph": face.photograph(),
     }
     assert set(results) == ROBOT_FACE
     for name, value in results.items():

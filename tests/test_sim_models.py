@@ -235,7 +235,7 @@ def test_quarries_produce_rocks_of_their_colours_and_martians_stay_in_bounds() -
     positions = []
     for k in range(1, 121):
         run.advance(k * 10.0)
-        positions.append(run.robot.martians()[0].copy())
+        positions.append(run.world.martians()[0].copy())
     produced = [e for e in run.world.events() if e["kind"] == "rock_produced"]
     assert 20 <= len(produced) <= 70  # about 1200 / 30 = 40
     assert {e["detail"] for e in produced} == {"blue", "red"}

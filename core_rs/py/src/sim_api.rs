@@ -317,7 +317,8 @@ fn no_program() -> PyErr {
 }
 
 /// What the robot can know: its sensors, its control program's channels, camera frames, scans,
-/// and the feeds the thesis grants it (the orbiter's martian positions).
+/// the photographs it takes, and the feeds its robot file declares (the orbiter's martian
+/// reports).
 #[pyclass(module = "atlantis.sim", frozen)]
 pub struct RobotFace {
     shared: Shared,
@@ -419,13 +420,22 @@ impl RobotFace {
         Ok(scan.map(|(r, a)| (PyArray1::from_vec(py, r), PyArray1::from_vec(py, a))))
     }
 
-    /// The orbiter's feed: every martian's position, an (n, 2) array.
-    fn martians<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let m = lock(&self.shared)?.martian_positions();
-        let n = m.len();
-        Ok(PyArray1::from_vec(py, m.into_iter().flatten().collect())
-            .reshape([n, 2])?
-            .into_any())
+    /// The orbiter's feed, as the robot file declares it (period, delay, noise): the latest
+    /// report that has arrived, a list of (name, x, y, time seen); empty before the first
+    /// report and for a robot without an orbiter.
+    fn martians(&self) -> PyResult<Vec<(String, f64, f64, f64)>> {
+        Ok(lock(&self.shared)?
+            .martian_reports()
+            .into_iter()
+            .map(|m| (m.name, m.position[0], m.position[1], m.seen))
+            .collect())
+    }
+
+    /// Takes a photograph with the stereo head as it is aimed: the names of the martians in
+    /// the picture (within the head's photo_range and field of view), or None for a robot
+    /// without cameras.
+    fn photograph(&self) -> PyResult<Option<Vec<String>>> {
+        Ok(lock(&self.shared)?.photograph())
     }
 }
 
@@ -485,5 +495,10 @@ impl WorldFace {
     /// Rocks waiting at each quarry, in world order.
     fn quarry_rocks(&self) -> PyResult<Vec<u32>> {
         Ok(lock(&self.shared)?.quarry_rocks().to_vec())
+    }
+
+    /// Where every martian truly is now: an (n, 2) array in world order.
+    fn martians<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        rows(py, &lock(&self.shared)?.martian_positions())
     }
 }

@@ -137,7 +137,8 @@ defaults! {
     d_compass_noise = 1.0; d_current_gain = 10.0; d_gyro_drift = 5.0; d_gyro_noise = 0.1;
     d_burn = 0.1; d_refuel = 0.5; d_stereo_min = 2.0; d_stereo_max = 20.0; d_stereo_noise = 0.05;
     d_myopia = 0.04; d_frame_cost = 20.0; d_scan_fov = 270.0; d_scan_range = 30.0; d_scan_noise = 0.01;
-    d_phantoms = 2.0;
+    d_phantoms = 2.0; d_photo_range = 10.0; d_orbit_period = 60.0; d_orbit_delay = 30.0;
+    d_orbit_noise = 1.0;
 }
 
 fn d_stereo_fov() -> [f64; 2] {
@@ -151,6 +152,12 @@ fn d_capacity() -> u32 {
 }
 fn d_beams() -> u32 {
     541
+}
+fn d_columns() -> u32 {
+    crate::vision::STEREO_COLUMNS as u32
+}
+fn d_rows() -> u32 {
+    crate::vision::STEREO_ROWS as u32
 }
 
 /// One sensor and its model's parameters.
@@ -288,6 +295,27 @@ pub enum Sensor {
         phantoms: f64,
         #[serde(default = "d_frame_cost")]
         frame_cost: f64,
+        /// Rays across the field of view (a frame has at most columns x rows points).
+        #[serde(default = "d_columns")]
+        columns: u32,
+        /// Points up each column that hits something.
+        #[serde(default = "d_rows")]
+        rows: u32,
+        /// How far a martian may be for a photograph (`face.photograph()`) to show it, m.
+        #[serde(default = "d_photo_range")]
+        photo_range: f64,
+    },
+    /// The orbiter's report of the martians' positions (5.4.3): a feed, not a channel
+    /// (`face.martians()`). Every `period` seconds the orbiter sees every martian, with
+    /// `noise` (m, one standard deviation per coordinate); the report reaches the robot
+    /// `delay` seconds later.
+    Orbiter {
+        #[serde(default = "d_orbit_period")]
+        period: f64,
+        #[serde(default = "d_orbit_delay")]
+        delay: f64,
+        #[serde(default = "d_orbit_noise")]
+        noise: f64,
     },
     /// A 2-D range scanner.
     Scanner {
@@ -328,7 +356,7 @@ impl Sensor {
                 .iter()
                 .map(|(k, v)| (k.clone(), v.clone()))
                 .collect(),
-            Stereo { .. } | Scanner { .. } => vec![],
+            Stereo { .. } | Scanner { .. } | Orbiter { .. } => vec![],
         }
     }
 }
@@ -518,6 +546,7 @@ impl Sensor {
                 myopia,
                 phantoms,
                 frame_cost,
+                photo_range,
                 ..
             } => vec![
                 ("fov_deg", fov_deg[0], Width),
@@ -530,6 +559,16 @@ impl Sensor {
                 ("myopia", myopia, NonNegative),
                 ("phantoms", phantoms, NonNegative),
                 ("frame_cost", frame_cost, Positive),
+                ("photo_range", photo_range, Positive),
+            ],
+            Orbiter {
+                period,
+                delay,
+                noise,
+            } => vec![
+                ("period", period, Positive),
+                ("delay", delay, NonNegative),
+                ("noise", noise, NonNegative),
             ],
             Scanner {
                 x,
@@ -808,6 +847,14 @@ impl Robot {
                     return Err(err(
                         s.span().start,
                         "odometry's interfaces are x, y and heading".into(),
+                    ));
+                }
+                Sensor::Stereo { columns, rows, .. }
+                    if !(1..=10_000).contains(columns) || !(1..=100).contains(rows) =>
+                {
+                    return Err(err(
+                        s.span().start,
+                        "a stereo head has 1 to 10000 columns and 1 to 100 rows".into(),
                     ));
                 }
                 Sensor::Scanner { beams, .. } if *beams < 2 || *beams > 100_000 => {

@@ -13,6 +13,7 @@ use alfa::runtime::Runtime;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp};
+use std::collections::VecDeque;
 
 /// How a run is set up.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,7 +45,7 @@ pub struct Event {
     /// Simulated time.
     pub time: f64,
     /// What: `contact`, `toy_grasped`, `toy_released`, `toy_delivered`, `rock_produced`,
-    /// `rock_taken`, `rocks_delivered`, `fuel_out`.
+    /// `rock_taken`, `rocks_delivered`, `fuel_out`, `photograph` (a martian's name).
     pub kind: &'static str,
     /// Which thing, if any (a quarry's name, a toy's index, a colour).
     pub detail: String,
@@ -186,7 +187,36 @@ pub struct Simulation {
     in_contact: bool,
     fuel_out: bool,
     stereo: Option<(Stereo, [f64; 2], f64)>,
+    /// How far a photograph reaches, m (the stereo head's `photo_range`).
+    photo_range: f64,
     scanner: Option<Scanner>,
+    orbiter: Option<Orbiter>,
+}
+
+/// The orbiter's feed (5.4.3): what it saw, when, and what has reached the robot. It draws its
+/// noise from its own generator, so declaring it leaves every other sensor's noise as it was.
+struct Orbiter {
+    period: f64,
+    delay: f64,
+    noise: f64,
+    next: f64,
+    rng: ChaCha8Rng,
+    /// Reports seen and still on their way: the time seen, every martian's position.
+    pending: VecDeque<(f64, Vec<[f64; 2]>)>,
+    /// The latest report that has arrived.
+    delivered: Option<(f64, Vec<[f64; 2]>)>,
+}
+
+/// One martian as the orbiter's latest report gives it: its name (`martian-N` when the world
+/// names none), where it was seen, and when.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MartianReport {
+    /// The martian's name.
+    pub name: String,
+    /// Where the orbiter saw it (with the feed's noise).
+    pub position: [f64; 2],
+    /// When the orbiter saw it, s.
+    pub seen: f64,
 }
 
 fn exp_sample(rng: &mut ChaCha8Rng, mean: f64) -> f64 {
@@ -219,7 +249,9 @@ impl Simulation {
         let mut models = Vec::new();
         let mut parts = Vec::new();
         let mut stereo = None;
+        let mut photo_range = 0.0;
         let mut scanner = None;
+        let mut orbiter = None;
         for s in &robot.sensors {
             let model = match s {
                 Sensor::Sonar {
@@ -319,8 +351,12 @@ impl Simulation {
                     myopia,
                     phantoms,
                     frame_cost,
+                    photo_range: reach,
+                    columns,
+                    rows,
                     ..
                 } => {
+                    photo_range = *reach;
                     stereo = Some((
                         Stereo {
                             fov: [fov_deg[0].to_radians(), fov_deg[1].to_radians()],
@@ -329,10 +365,28 @@ impl Simulation {
                             noise: *noise,
                             myopia: *myopia,
                             phantoms: *phantoms,
+                            columns: *columns as usize,
+                            rows: *rows as usize,
                         },
                         [pan_deg[0].to_radians(), pan_deg[1].to_radians()],
                         *frame_cost,
                     ));
+                    continue;
+                }
+                Sensor::Orbiter {
+                    period,
+                    delay,
+                    noise,
+                } => {
+                    orbiter = Some(Orbiter {
+                        period: *period,
+                        delay: *delay,
+                        noise: *noise,
+                        next: 0.0,
+                        rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x6f72_6269_7465_7221),
+                        pending: VecDeque::new(),
+                        delivered: None,
+                    });
                     continue;
                 }
                 Sensor::Scanner {
@@ -439,7 +493,9 @@ impl Simulation {
             in_contact: false,
             fuel_out: false,
             stereo,
+            photo_range,
             scanner,
+            orbiter,
             options,
         };
         if let Some(rt) = runtime {
@@ -773,6 +829,7 @@ impl Simulation {
                 self.event(t, kind, name, mid);
             }
         }
+        self.update_orbiter(t);
         let [x0, y0, x1, y1] = self.world.bounds;
         for i in 0..self.scene.martians.len() {
             let (p, mut v) = self.scene.martian(i);
@@ -804,6 +861,33 @@ impl Simulation {
                 }
                 self.quarry_next[q] = t + exp_sample(&mut self.rng, mean);
             }
+        }
+    }
+
+    /// The orbiter sees every martian each period and its report arrives `delay` later.
+    fn update_orbiter(&mut self, t: f64) {
+        let Some(o) = self.orbiter.as_mut() else {
+            return;
+        };
+        if t + 1e-9 >= o.next {
+            let seen = (0..self.scene.martians.len())
+                .map(|i| {
+                    let p = self.scene.martian(i).0;
+                    [
+                        p[0] + noise(&mut o.rng, o.noise),
+                        p[1] + noise(&mut o.rng, o.noise),
+                    ]
+                })
+                .collect();
+            o.pending.push_back((o.next, seen));
+            o.next += o.period;
+        }
+        while o
+            .pending
+            .front()
+            .is_some_and(|(seen, _)| t + 1e-9 >= seen + o.delay)
+        {
+            o.delivered = o.pending.pop_front();
         }
     }
 
@@ -929,11 +1013,55 @@ impl Simulation {
         Some((ranges, angles))
     }
 
-    /// The orbiter's feed: every martian's position (a declared feed the thesis grants the robot).
-    pub fn martian_positions(&self) -> Vec<[f64; 2]> {
-        (0..self.scene.martians.len())
-            .map(|i| self.scene.martian(i).0)
+    /// The orbiter's feed (declared in the robot file, 5.4.3): the latest report that has
+    /// reached the robot, seen `delay` seconds or more ago with the feed's noise. Empty before
+    /// the first report arrives, and always for a robot that declares no orbiter.
+    pub fn martian_reports(&self) -> Vec<MartianReport> {
+        let Some((seen, positions)) = self.orbiter.as_ref().and_then(|o| o.delivered.as_ref())
+        else {
+            return Vec::new();
+        };
+        positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| MartianReport {
+                name: self.martian_name(i),
+                position: *p,
+                seen: *seen,
+            })
             .collect()
+    }
+
+    fn martian_name(&self, i: usize) -> String {
+        self.world.martians[i]
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("martian-{}", i + 1))
+    }
+
+    /// Takes a photograph with the stereo head as it is aimed now: every martian within the
+    /// head's `photo_range` and inside its horizontal field of view is in the picture (a
+    /// `photograph` event each, for the metrics). Returns the names pictured, or None for a
+    /// robot without cameras. Boulders do not hide a martian (they are 1 m tall, martians
+    /// are seen from above the cameras' line).
+    pub fn photograph(&mut self) -> Option<Vec<String>> {
+        let (model, limits, _) = self.stereo.as_ref()?;
+        let half = model.fov[0] / 2.0;
+        let pan = self.pan.clamp(limits[0], limits[1]);
+        let pose = self.scene.robot_pose();
+        let t = self.time();
+        let mut pictured = Vec::new();
+        for i in 0..self.scene.martians.len() {
+            let p = self.scene.martian(i).0;
+            let (dx, dy) = (p[0] - pose[0], p[1] - pose[1]);
+            let bearing = wrap(dy.atan2(dx) - pose[2] - pan);
+            if dx.hypot(dy) <= self.photo_range && bearing.abs() <= half {
+                let name = self.martian_name(i);
+                self.event(t, "photograph", name.clone(), p);
+                pictured.push(name);
+            }
+        }
+        Some(pictured)
     }
 
     // ---- the world's face: ground truth, for runners, metrics and figures ----
@@ -956,6 +1084,13 @@ impl Simulation {
     /// The robot's true pose now.
     pub fn true_pose(&self) -> [f64; 3] {
         self.scene.robot_pose()
+    }
+
+    /// Every martian's true position, for the world face.
+    pub fn martian_positions(&self) -> Vec<[f64; 2]> {
+        (0..self.scene.martians.len())
+            .map(|i| self.scene.martian(i).0)
+            .collect()
     }
 
     /// Where every toy is.

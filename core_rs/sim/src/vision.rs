@@ -5,9 +5,9 @@ use crate::sensors::{noise, poisson, to_world};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-/// Rays across a stereo frame's horizontal field of view.
+/// Rays across a stereo frame's horizontal field of view, unless the robot file says.
 pub const STEREO_COLUMNS: usize = 48;
-/// Points sampled up each column that hits something.
+/// Points sampled up each column that hits something, unless the robot file says.
 pub const STEREO_ROWS: usize = 4;
 /// Height of the obstacles the cameras see, m.
 pub const OBSTACLE_HEIGHT: f64 = 1.0;
@@ -28,6 +28,11 @@ pub struct Stereo {
     pub myopia: f64,
     /// Mean phantom points per frame.
     pub phantoms: f64,
+    /// Rays across the horizontal field of view.
+    pub columns: usize,
+    /// Points sampled up each column that hits something (a frame has at most columns x rows
+    /// points and its phantoms).
+    pub rows: usize,
 }
 
 /// One stereo frame from a head panned by `pan` and tilted by `tilt` (rad, up positive): 3-D
@@ -44,8 +49,8 @@ pub fn stereo_frame(
 ) -> Vec<[f64; 3]> {
     let mut points = Vec::new();
     let origin = [pose[0], pose[1]];
-    for col in 0..STEREO_COLUMNS {
-        let offset = -s.fov[0] / 2.0 + s.fov[0] * (col as f64 + 0.5) / STEREO_COLUMNS as f64;
+    for col in 0..s.columns {
+        let offset = -s.fov[0] / 2.0 + s.fov[0] * (col as f64 + 0.5) / s.columns as f64;
         let local = pan + offset;
         let Some(hit) = scene.cast(origin, pose[2] + local, s.max_range) else {
             continue;
@@ -59,12 +64,12 @@ pub fn stereo_frame(
         if high <= low {
             continue;
         }
-        for row in 0..STEREO_ROWS {
+        for row in 0..s.rows {
             let r = hit.distance + noise(rng, s.noise * hit.distance);
             if rng.random::<f64>() < (s.myopia * hit.distance).min(1.0) {
                 continue;
             }
-            let z = low + (high - low) * (row as f64 + rng.random::<f64>()) / STEREO_ROWS as f64;
+            let z = low + (high - low) * (row as f64 + rng.random::<f64>()) / s.rows as f64;
             points.push([r * local.cos(), r * local.sin(), z]);
         }
     }

@@ -250,3 +250,31 @@ fn a_toy_does_not_shade_a_photocell_but_an_obstacle_does() {
     let pillar = photocell_reading("[[circle]]\ncenter = [11.0, 10.0]\nradius = 0.1\n");
     assert_eq!(pillar, 0.0);
 }
+
+#[test]
+fn the_orbiter_reports_late_and_noisy_and_only_when_declared() {
+    let w = world("[[martian]]\nname = \"fred\"\nposition = [10.0, 10.0]\nvelocity = [0.1, 0.0]\nturn_interval = 1e9\n");
+    let orbiter = "[[sensor]]\nkind = \"orbiter\"\nperiod = 10.0\ndelay = 5.0\nnoise = 0.5\n";
+    let mut s = Simulation::new(w.clone(), robot(orbiter, ""), None, Options::default()).unwrap();
+    s.advance(4.0);
+    assert!(
+        s.martian_reports().is_empty(),
+        "nothing before the first report arrives"
+    );
+    s.advance(12.0);
+    let reports = s.martian_reports();
+    assert_eq!(reports.len(), 1);
+    assert_eq!(reports[0].name, "fred");
+    // Seen at t = 0 (arrived at 5); the one seen at 10 arrives only at 15.
+    assert_eq!(reports[0].seen, 0.0);
+    let truth = s.martian_positions()[0];
+    let off = (reports[0].position[0] - 10.0).hypot(reports[0].position[1] - 10.0);
+    assert!(off > 0.0 && off < 3.0, "noisy about where fred was: {off}");
+    assert!(truth[0] > 11.0, "fred has moved on since: {truth:?}");
+    let mut plain = Simulation::new(w, robot("", ""), None, Options::default()).unwrap();
+    plain.advance(30.0);
+    assert!(
+        plain.martian_reports().is_empty(),
+        "no orbiter declared, no feed"
+    );
+}
