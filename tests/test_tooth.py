@@ -29,7 +29,7 @@ from atlantis.missions import Mission, MissionRun, run_mission, start_run
 from atlantis.missions.errors import MissionError, MissionFileError
 from atlantis.sequencer.parse import parse
 from atlantis.testing import sensor_traces
-from atlantis.testing.schedules import Command, Schedule, run_schedule
+from atlantis.testing.schedules import Command, Schedule, run_schedule, sequencer_schedules
 
 ROOT = Path(__file__).resolve().parent.parent
 TOOTH = ROOT / "robots" / "tooth"
@@ -363,6 +363,38 @@ def test_drop_toy_counts_only_toys_it_held(trace: Any) -> None:
     assert np.all(np.diff(out["toys-delivered"]) >= 0)
     # A count shows the cycle after the release began, with a toy held then.
     assert np.all(given_sensors["grasp-left"][counted - 1])
+
+
+@settings(FAST, max_examples=min(EXAMPLES, 25))
+@given(st.data())
+def test_whatever_the_sequencer_switches_layer_3_alone_moves_tooth(data: st.DataObject) -> None:
+    # The sequencer may enable and disable Layer 3's modules between any two cycles: on a cycle
+    # with all four off, nothing asks Tooth to move and the gripper's motors are off; with
+    # WANDER alone on, it asks for CRUISE.
+    times, given_sensors = data.draw(
+        sensor_traces(
+            {"grasp-left": "bit", "break-beam": "bit", "ir-right": "bit", "photo-0": "analog"},
+            min_length=5,
+            max_length=40,
+            min_step=CYCLE,
+            max_step=CYCLE,
+            analog_min=0.0,
+            analog_max=3000.0,
+        )
+    )
+    schedule = data.draw(
+        sequencer_schedules(PROGRAM, length=len(times), modules=LAYER_3, parameters=[])
+    )
+    read = ["nominal-speed", "gripper-close", "gripper-raise"]
+    out = run_schedule(PROGRAM, times, inputs(len(times), **given_sensors), schedule, read=read)
+    on = {m: schedule.enabled_before(PROGRAM, m) for m in LAYER_3}
+    for cycle in range(len(times)):
+        enabled = {m for m in LAYER_3 if on[m][cycle]}
+        if not enabled:
+            assert out["nominal-speed"][cycle] == 0.0, cycle
+            assert not out["gripper-close"][cycle] and not out["gripper-raise"][cycle], cycle
+        elif enabled == {"wander"}:
+            assert out["nominal-speed"][cycle] == CONSTANTS["cruise"], cycle
 
 
 def test_the_program_is_small_like_the_thesis() -> None:
