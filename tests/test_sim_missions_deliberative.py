@@ -72,7 +72,11 @@ def test_boulders_are_reported_once_each_and_are_real(look: tuple[MissionRun, fl
         for e in _events(run)
         if e["event"] == "process-result" and e["process"] == "vision" and e["asserts"]
     ]
-    assert posted and all(a.startswith("(boulder b") for e in posted for a in e["asserts"])
+    # Besides boulders it posts where the cameras looked, for the camera aiming.
+    assert posted and all(
+        a.startswith(("(boulder b", "(scanned ")) for e in posted for a in e["asserts"]
+    )
+    assert any(a.startswith("(boulder b") for e in posted for a in e["asserts"])
     assert run.sequencer.facts.query("(boulder ?b ?x ?y ?r)")
 
 

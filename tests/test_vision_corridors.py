@@ -38,13 +38,8 @@ from atlantis.deliberative.vision import (
 ROOT = Path(__file__).resolve().parents[1]
 WORLD = ROOT / "tests" / "vision" / "two_boulders.toml"
 
-# drive.alfa drives at a heading but leaves the camera head alone: a module aims it where the
-# test says (LOOK, rad), as a sequencer aiming the cameras would.
-HEAD = """
-(define-channel look :parameter 0.0)                   ; rad, set by the test
-(define-channel pan :priority 0.0 aim :actuator "_pan")
-(define-module aim (drive pan look))
-"""
+# drive.alfa's AIM-CAMERA turns the head to its CAMERA-PAN parameter (rad): the test sets it,
+# as the camera aiming would.
 PANS_DEG = (15.0, -15.0, 35.0, -35.0)  # scan left and right, near and wide, frame by frame
 STEP = 0.5  # s: Robbie's control period
 FRAME_PERIOD = 20.0  # s: Robbie's frame_cost
@@ -80,9 +75,7 @@ def true_boulders() -> list[tuple[float, float, float]]:
 def drive() -> DriveThrough:
     began = time.perf_counter()
     robot = sim.load_robot(ROOT / "robots" / "robbie" / "robot.toml")  # odometry: its pose
-    program = alfa.compile(
-        (ROOT / "robots" / "robbie" / "alfa" / "drive.alfa").read_text() + HEAD, "drive+head"
-    )
+    program = alfa.compile_file(ROOT / "robots" / "robbie" / "alfa" / "drive.alfa")
     run = sim.Simulation(sim.load_world(WORLD), robot, program, seed=7)
     face = run.robot  # everything below the judging reads only this face
     face.set_parameter("goal-heading", 0.0)  # east, through the gap
@@ -96,7 +89,7 @@ def drive() -> DriveThrough:
     estimate = (0.0, 0.0, 0.0)
     for k in range(1, steps + 1):
         if (k + 2) % per_frame == 0:  # aim a second ahead: the pan takes two cycles to arrive
-            face.set_parameter("look", math.radians(PANS_DEG[len(frames) % len(PANS_DEG)]))
+            face.set_parameter("camera-pan", math.radians(PANS_DEG[len(frames) % len(PANS_DEG)]))
         run.advance(k * STEP)
         estimate = (face.sensor("_odo_x"), face.sensor("_odo_y"), face.sensor("_odo_heading"))
         if k % per_frame == 0:

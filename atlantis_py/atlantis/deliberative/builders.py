@@ -85,6 +85,12 @@ _MAPPER_OPTIONS = (
     "max_radius",
     "match",
     "prefix",
+    "fov",
+    "clear_range",
+    "patience",
+    "cluster_points",
+    "wall_length",
+    "piece",
 )
 
 
@@ -93,7 +99,9 @@ def vision_builder(context: ProcessContext) -> Factory:
     estimate: the sensors named by option ``pose`` (default the odometry's ``_odo_x``,
     ``_odo_y``, ``_odo_heading``).
 
-    Options: ``pose``, ``frame_units``, ``wait_units`` (see :func:`vision_process`) and the
+    Options: ``pose``, ``pan`` (the channel the head's pan is read from, ``pan`` by default;
+    without it frames rescan nothing), ``frame_units``, ``wait_units`` (see
+    :func:`vision_process`) and the
     :class:`BoulderMapper` parameters (``cell``, ``min_points``, ...). One mapper is shared by
     every start of the process, since the robot keeps what it has seen. The frames are grabbed
     from the process's thread, so the layer must be deterministic.
@@ -105,7 +113,7 @@ def vision_builder(context: ProcessContext) -> Factory:
         # RobotFrameSource calls the face from the worker thread in real time.
         raise ValueError("the vision builder needs mode = deterministic")
     opts = dict(context.options)
-    unknown = sorted(set(opts) - {"pose", "frame_units", "wait_units", *_MAPPER_OPTIONS})
+    unknown = sorted(set(opts) - {"pose", "pan", "frame_units", "wait_units", *_MAPPER_OPTIONS})
     if unknown:
         raise ValueError(f"unknown vision options: {', '.join(unknown)}")
     pose_names = opts.pop("pose", _POSE)
@@ -121,6 +129,23 @@ def vision_builder(context: ProcessContext) -> Factory:
                 f"the vision process reads the pose from sensor {name!r}, which the robot "
                 f"does not have (fit an odometry sensor): {err}"
             ) from err
+    # The head's pan as the program commands it (Robbie's PAN channel), so that each frame
+    # rescans what it takes in and phantoms fade; a program without one rescans nothing.
+    pan_name = str(opts.pop("pan", "pan"))
+    pan: Callable[[], float] | None = None
+    read = getattr(face, "read", None)
+    if read is not None:
+        try:
+            float(read(pan_name))
+        except Exception:
+            read = None
+    if read is not None:
+        reader = read
+
+        def pan_now() -> float:
+            return float(reader(pan_name))
+
+        pan = pan_now
     frame_units = int(opts.pop("frame_units", 1))
     wait_units = int(opts.pop("wait_units", 1))
     mapper = BoulderMapper(**opts)
@@ -129,7 +154,7 @@ def vision_builder(context: ProcessContext) -> Factory:
         return (face.sensor(px), face.sensor(py), face.sensor(ph))
 
     return vision_process(
-        RobotFrameSource(face, pose),
+        RobotFrameSource(face, pose, pan),
         mapper=mapper,
         frame_units=frame_units,
         wait_units=wait_units,

@@ -13,7 +13,7 @@ of the others. Names are kept from call to call, so the same boulder keeps its n
 >>> arc = np.column_stack([5.0 - 0.5 * np.cos(a), 0.5 * np.sin(a), np.full(9, 0.5)])
 >>> mapper.add_frame(arc, (0.0, 0.0, 0.0)), mapper.add_frame(arc, (0.0, 0.0, 0.0))
 (9, 9)
->>> [(b.name, round(b.x, 2), round(b.y, 2), round(b.radius, 2)) for b in mapper.boulders()]
+>>> [(b.name, round(b.x, 2), round(b.y, 2) + 0.0, round(b.radius, 2)) for b in mapper.boulders()]
 [('b1', 5.0, 0.0, 0.5)]
 
 :func:`vision_process` runs a mapper as a deliberative process (a generator in a
@@ -40,6 +40,7 @@ from atlantis.vocabulary import Value
 
 __all__ = [
     "BOULDER_PATTERN",
+    "SCANNED_PATTERN",
     "BoulderMapper",
     "Frame",
     "FrameQueue",
@@ -56,15 +57,22 @@ FloatArray = npt.NDArray[np.float64]
 #: The retract pattern of the facts the vision process posts: it owns every boulder fact.
 BOULDER_PATTERN = "(boulder ?_ ?_ ?_ ?_)"
 
+#: The last view the cameras took in, ``(scanned x y direction time)``: where the robot
+#: believed it was, the direction the head looked (world frame, rad) and when. Only the latest
+#: is kept; the navigator's camera aiming (``atlantis.navigation.aiming``) records each one.
+SCANNED_PATTERN = "(scanned ?_ ?_ ?_ ?_)"
+
 
 @dataclass(frozen=True)
 class Frame:
     """One stereo frame: points (n, 3) in the robot frame (x forward, y left, z up), the robot's
-    estimated pose ``(x, y, heading)`` when it was grabbed, and that (simulated) time."""
+    estimated pose ``(x, y, heading)`` when it was grabbed, that (simulated) time, and the
+    head's pan (rad, None when unknown: the frame then rescans nothing)."""
 
     points: FloatArray
     pose: Pose
     time: float = 0.0
+    pan: float | None = None
 
 
 FrameSource = Callable[[], Frame | None]
@@ -296,30 +304,46 @@ def _geometric(
 
 @dataclass
 class BoulderMapper:
-    """Accumulates stereo frames in the world frame and reports the boulders they show.
+    """Keeps a bounded summary of the stereo frames in the world frame and reports the boulders
+    they show, believing in a boulder as it is seen again and forgetting it when its place is
+    seen empty (5.3.4; the thesis's robot kept about thirty frames).
 
     Parameters (metres unless said):
 
     - ``cell``: the grid cell points are grouped by; points in cells that touch (8-connected)
       belong to one boulder, so boulders closer than about a cell merge.
     - ``min_points``: a boulder needs at least this many points (after ``max_range``).
-    - ``min_frames``: and points from at least this many distinct frames. A phantom is a single
-      point of a single frame, so 2 already refuses phantoms; more refuses noise clumps too.
+    - ``min_frames``: and points from at least this many distinct frames: its *belief*, which
+      rises with each frame that sees it. A phantom is a single point of a single frame, so 2
+      already refuses phantoms; more refuses noise clumps too.
     - ``min_range``, ``max_range``: points nearer or farther from the robot are not kept. Range
       noise grows with distance (5 cm per metre on Robbie) and myopia thins far points, so far
       points blur boulders more than they help.
     - ``noise``: the range noise per metre of range; points are weighted by 1/(noise*range)^2
       and points farther than ``outlier`` such sigmas from a first fit are dropped before the
       second.
-    - ``min_radius``, ``max_radius``: the radii a fit may give; a cluster wider than
-      ``max_radius`` (a wall, several boulders in one clump) is still reported, with the radius
-      clamped and its centre from the silhouette.
+    - ``min_radius``, ``max_radius``: the radii a fit may give.
     - ``match``: a cluster whose centre is within ``match`` plus the old radius of a boulder
       named at the previous call keeps that name; otherwise it gets the next fresh name
       (``prefix`` and a number, in the order first reported).
-
-    Every point is kept (the thesis's robot could keep about thirty frames; here memory grows
-    with the frames and :meth:`boulders` costs time in proportion to the points kept).
+    - ``fov``: the frames' horizontal field of view (rad), and ``clear_range``: how far a
+      column that shows nothing counts as seen empty (myopia loses far boulders, so not to
+      ``max_range``). A frame whose pan is known *rescans* what it takes in: every kept point
+      that lies, by more than its own error and the new frame's, in front of what the frame
+      sees along the same bearing (or within ``clear_range`` where it sees nothing) is
+      forgotten. So a phantom, or a boulder that was never there, fades once its place is
+      looked at again, and its ``(boulder ...)`` fact is retracted.
+    - ``patience``: a cluster seen by fewer than ``min_frames`` frames is forgotten when no
+      frame has added to it for this many frames (a phantom off to the side, never rescanned).
+    - ``cluster_points``: the most points a cluster keeps: half of them the ones with the
+      smallest error (seen from nearest), the rest spread evenly over the cluster's history
+      (:meth:`_thin`). This bounds the state: at most
+      ``cluster_points`` per boulder believed in, plus the unconfirmed points of the last
+      ``patience`` frames, however long the run.
+    - ``wall_length``: a cluster longer than this along its main axis (a wall, a ridge, a row
+      of boulders) is not one boulder: it is cut into pieces at ``piece`` grid lines fixed in
+      the world, and each piece becomes a boulder of its own, so a wall is a chain of boulders
+      along it and the navigator keeps out of all of it.
     """
 
     cell: float = 0.4
@@ -333,16 +357,32 @@ class BoulderMapper:
     max_radius: float = 3.0
     match: float = 1.0
     prefix: str = "b"
-    _xy: list[FloatArray] = field(default_factory=list, repr=False)
-    _view: list[FloatArray] = field(default_factory=list, repr=False)
-    _sigma: list[FloatArray] = field(default_factory=list, repr=False)
-    _frame: list[npt.NDArray[np.int64]] = field(default_factory=list, repr=False)
+    fov: float = math.radians(30.0)
+    clear_range: float = 10.0
+    patience: int = 10
+    cluster_points: int = 1024
+    wall_length: float = 3.0
+    piece: float = 1.5
+    _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
+    _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
+    _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
+    _frame: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False
+    )
+    # Every point's arrival number: what a fit's cache key and the naming order are made of,
+    # the same wherever in the world the frames were taken.
+    _seq: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False
+    )
+    _arrived: int = field(default=0, repr=False)
     _frames: int = field(default=0, repr=False)
+    _forgotten: int = field(default=0, repr=False)
     _named: dict[str, Boulder] = field(default_factory=dict, repr=False)
+    _belief: dict[str, int] = field(default_factory=dict, repr=False)
     _next: int = field(default=1, repr=False)
-    # Fits by the exact set of points a cluster holds: points are only ever added, so a boulder
-    # out of view keeps its cluster, and its fit (a pure function of those points) is reused
-    # instead of refitted at every frame. Only the clusters of the last call are kept.
+    # Fits by the exact set of points a cluster holds: a boulder out of view keeps its points,
+    # and its fit (a pure function of those points) is reused instead of refitted at every
+    # frame. Only the clusters of the last call are kept.
     _fits: dict[bytes, tuple[float, float, float] | None] = field(
         default_factory=dict, repr=False, compare=False
     )
@@ -352,6 +392,10 @@ class BoulderMapper:
             raise ValueError("cell must be positive, min_points and min_frames at least 1")
         if not 0 < self.min_radius <= self.max_radius:
             raise ValueError("need 0 < min_radius <= max_radius")
+        if not 0 < self.fov < 2 * math.pi or self.clear_range < 0 or self.patience < 1:
+            raise ValueError("need 0 < fov < 2 pi, clear_range >= 0 and patience >= 1")
+        if self.cluster_points < self.min_points or self.wall_length <= 0 or self.piece <= 0:
+            raise ValueError("need cluster_points >= min_points, wall_length and piece > 0")
 
     @property
     def frames(self) -> int:
@@ -360,13 +404,26 @@ class BoulderMapper:
 
     @property
     def points(self) -> int:
-        """Points kept so far."""
-        return sum(len(a) for a in self._xy)
+        """Points kept now (bounded: see ``cluster_points`` and ``patience``)."""
+        return len(self._xy)
 
-    def add_frame(self, points: npt.ArrayLike, pose: Sequence[float]) -> int:
+    @property
+    def forgotten(self) -> int:
+        """Points forgotten so far because a later frame saw their place empty."""
+        return self._forgotten
+
+    def belief(self) -> dict[str, int]:
+        """Each boulder of the last :meth:`boulders` call with its belief: the distinct frames
+        among its points."""
+        return dict(self._belief)
+
+    def add_frame(
+        self, points: npt.ArrayLike, pose: Sequence[float], pan: float | None = None
+    ) -> int:
         """Add one frame: ``points`` (n, 3) in the robot frame, seen from the estimated
-        ``pose`` (x, y, heading in rad). Returns the work done, the points processed (all of
-        them, kept or not), the vision process's cost unit."""
+        ``pose`` (x, y, heading in rad) with the head at ``pan`` (rad, None when unknown: the
+        frame then adds points but rescans nothing). Returns the work done, the points
+        processed (all of them, kept or not), the vision process's cost unit."""
         pts = np.asarray(points, dtype=np.float64)
         if pts.size == 0:
             pts = pts.reshape(0, 3)
@@ -376,48 +433,159 @@ class BoulderMapper:
         frame_id = self._frames
         self._frames += 1
         rng = np.hypot(pts[:, 0], pts[:, 1])
-        keep = np.isfinite(rng) & (rng >= self.min_range) & (rng <= self.max_range)
+        finite = np.isfinite(rng)
+        if pan is not None and len(self._xy):
+            self._rescan(pts[finite, :2], rng[finite], (x, y, heading), float(pan))
+        keep = finite & (rng >= self.min_range) & (rng <= self.max_range)
         local = pts[keep, :2]
         c, s = math.cos(heading), math.sin(heading)
         world = np.column_stack(
             [x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1]]
         )
-        if len(world):
-            self._xy.append(world)
-            self._view.append(np.tile([x, y], (len(world), 1)))
+        n = len(world)
+        if n:
+            self._xy = np.concatenate([self._xy, world])
+            self._view = np.concatenate([self._view, np.tile([x, y], (n, 1))])
             # A floor on sigma keeps a point right at the cameras from taking all the weight.
-            self._sigma.append(np.maximum(self.noise * rng[keep], 0.01))
-            self._frame.append(np.full(len(world), frame_id, dtype=np.int64))
+            sigma = np.maximum(self.noise * rng[keep], 0.01)
+            self._sigma = np.concatenate([self._sigma, sigma])
+            self._frame = np.concatenate([self._frame, np.full(n, frame_id, dtype=np.int64)])
+            seq = np.arange(self._arrived, self._arrived + n, dtype=np.int64)
+            self._seq = np.concatenate([self._seq, seq])
+            self._arrived += n
+        self._bound()
         return len(pts)
+
+    def _rescan(self, local: FloatArray, rng: FloatArray, pose: Pose, pan: float) -> None:
+        """Forget the kept points that this frame (its points ``local`` in the robot frame,
+        ranges ``rng``) shows to be empty space."""
+        x, y, heading = pose
+        direction = heading + pan
+        bins = max(math.ceil(math.degrees(self.fov)), 1)
+        width = self.fov / bins
+        # The nearest range the frame saw in each bearing bin, inf where it saw nothing.
+        nearest = np.full(bins + 2, np.inf)
+        if len(local):
+            bearing = np.arctan2(local[:, 1], local[:, 0]) - pan
+            bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+            k = np.floor((bearing + self.fov / 2) / width).astype(np.int64) + 1
+            inside = (k >= 1) & (k <= bins)
+            np.minimum.at(nearest, k[inside], rng[inside])
+        # A bin is judged by itself and its neighbours: a column lost to myopia at a boulder's
+        # edge must not make the boulder's edge look empty.
+        guard = np.minimum(np.minimum(nearest[:-2], nearest[1:-1]), nearest[2:])
+        dx, dy = self._xy[:, 0] - x, self._xy[:, 1] - y
+        rho = np.hypot(dx, dy)
+        rel = (np.arctan2(dy, dx) - direction + math.pi) % (2 * math.pi) - math.pi
+        half = self.fov / 2 - width / 2
+        in_view = (np.abs(rel) <= half) & (rho >= self.min_range)
+        kb = np.clip(np.floor((rel + self.fov / 2) / width).astype(np.int64), 0, bins - 1)
+        hit = guard[kb]
+        # Three sigmas of the two errors together (the point's own and the new hit's).
+        seen = np.where(np.isfinite(hit), hit, 0.0)
+        both = 3.0 * np.hypot(self._sigma, self.noise * seen)
+        empty_column = ~np.isfinite(hit) & (rho + 3.0 * self._sigma <= self.clear_range)
+        in_front = np.isfinite(hit) & (rho + both < hit)
+        gone = in_view & (empty_column | in_front)
+        if gone.any():
+            self._forgotten += int(gone.sum())
+            self._keep(~gone)
+
+    def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
+        self._xy, self._view = self._xy[mask], self._view[mask]
+        self._sigma, self._frame, self._seq = self._sigma[mask], self._frame[mask], self._seq[mask]
+
+    def _bound(self) -> None:
+        """Hold the state to its bound: the best ``cluster_points`` points of each cluster, and
+        no unconfirmed cluster older than ``patience`` frames."""
+        if not len(self._xy):
+            return
+        mask = np.ones(len(self._xy), dtype=bool)
+        for members in _clusters(self._xy, self.cell):
+            frames = self._frame[members]
+            if (
+                len(np.unique(frames)) < self.min_frames
+                and self._frames - 1 - int(frames.max()) >= self.patience
+            ):
+                mask[members] = False
+            elif len(members) > self.cluster_points:
+                mask[self._thin(members)] = False
+        if not mask.all():
+            self._keep(mask)
+
+    def _thin(self, members: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        """The points of an overfull cluster to drop: it keeps the half of ``cluster_points``
+        with the smallest error (seen from nearest; ties to the latest), and of the rest an
+        even spread in order of arrival, so that the views from every side stay represented
+        (the silhouette fit needs the spread of a view, not only its nearest frame)."""
+        best = self.cluster_points // 2
+        # Smallest error first, then the latest: lexsort's last key is the primary.
+        order = np.lexsort((-self._seq[members], self._sigma[members]))
+        rest = np.sort(order[best:])  # members are ascending, and so in order of arrival
+        spread = rest[np.linspace(0, len(rest) - 1, self.cluster_points - best).astype(np.int64)]
+        keep = np.zeros(len(members), dtype=bool)
+        keep[order[:best]] = True
+        keep[spread] = True
+        return members[~keep]
 
     def boulders(self) -> list[Boulder]:
         """The boulders the frames so far show, in the order of their names' numbers."""
-        if not self._xy:
+        if not len(self._xy):
+            self._named, self._belief = {}, {}
             return []
-        xy = np.concatenate(self._xy)
-        view = np.concatenate(self._view)
-        sigma = np.concatenate(self._sigma)
-        frame = np.concatenate(self._frame)
-        found: list[tuple[int, float, float, float]] = []
+        xy, view, sigma, frame, seq = self._xy, self._view, self._sigma, self._frame, self._seq
+        found: list[tuple[int, float, float, float, int]] = []
         fits: dict[bytes, tuple[float, float, float] | None] = {}
         for members in _clusters(xy, self.cell):
             if len(members) < self.min_points:
                 continue
-            if len(np.unique(frame[members])) < self.min_frames:
+            belief = len(np.unique(frame[members]))
+            if belief < self.min_frames:
                 continue
-            key = members.tobytes()
-            fit = (
-                self._fits[key]
-                if key in self._fits
-                else self._fit(xy[members], view[members], sigma[members])
-            )
-            fits[key] = fit
-            if fit is not None:
-                found.append((int(members.min()), *fit))
+            for part in self._pieces(xy, view, sigma, members):
+                key = seq[part].tobytes()
+                fit = (
+                    self._fits[key]
+                    if key in self._fits
+                    else self._fit(xy[part], view[part], sigma[part])
+                )
+                fits[key] = fit
+                if fit is not None:
+                    found.append((int(seq[part].min()), *fit, belief))
         self._fits = fits
         # Earliest point first: the order of first sighting, which fixes the fresh names.
         found.sort()
         return self._name(found)
+
+    def _pieces(
+        self, xy: FloatArray, view: FloatArray, sigma: FloatArray, members: npt.NDArray[np.int64]
+    ) -> list[npt.NDArray[np.int64]]:
+        """A cluster as the boulders it stands for: itself, or, when it is a wall (wider than
+        ``wall_length`` across the mean line of sight, or longer than that along its main axis
+        by more than the range noise can smear a boulder), its pieces on a world grid of
+        ``piece`` metres (fixed in the world, so the pieces keep their places, and names, as
+        the wall is seen further)."""
+        pts = xy[members]
+        if len(pts) < 3:
+            return [members]
+        centred = pts - pts.mean(axis=0)
+        sight = pts.mean(axis=0) - view[members].mean(axis=0)
+        norm = math.hypot(float(sight[0]), float(sight[1]))
+        across = 0.0
+        if norm > 1e-9:
+            side = centred @ np.array([-sight[1], sight[0]]) / norm
+            across = _span(side)
+        _, _, axes = np.linalg.svd(centred, full_matrices=False)
+        along = centred @ axes[0]
+        length = _span(along)
+        smear = 4.0 * float(np.median(sigma[members]))
+        if across <= self.wall_length and length <= self.wall_length + smear:
+            return [members]
+        cells = np.floor(pts / self.piece).astype(np.int64)
+        _, inverse = np.unique(cells, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        parts = [members[inverse == k] for k in range(int(inverse.max()) + 1)]
+        return [p for p in parts if len(p) >= 3]
 
     def _fit(
         self, xy: FloatArray, view: FloatArray, sigma: FloatArray
@@ -437,14 +605,15 @@ class BoulderMapper:
         cx, cy, r = fit(everything)
         residual = np.abs(np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) - r)
         inliers = residual <= self.outlier * sigma
-        if int(inliers.sum()) < self.min_points:
+        if int(inliers.sum()) < min(self.min_points, len(xy)) or inliers.all():
             return cx, cy, r
         return fit(inliers)
 
-    def _name(self, found: list[tuple[int, float, float, float]]) -> list[Boulder]:
+    def _name(self, found: list[tuple[int, float, float, float, int]]) -> list[Boulder]:
         taken: set[str] = set()
         named: dict[str, Boulder] = {}
-        for _, x, y, r in found:
+        belief: dict[str, int] = {}
+        for _, x, y, r, frames in found:
             best: tuple[float, str] | None = None
             for old in self._named.values():
                 if old.name in taken:
@@ -459,9 +628,18 @@ class BoulderMapper:
                 name = best[1]
             taken.add(name)
             named[name] = Boulder(name, x, y, r)
+            belief[name] = frames
         # Boulders not seen this time are forgotten for naming only after a call without them.
         self._named = named
+        self._belief = belief
         return sorted(named.values(), key=lambda b: int(b.name[len(self.prefix) :]))
+
+
+def _span(values: FloatArray) -> float:
+    """How far the middle 90 % of ``values`` spread: a few stray points (a far frame's noise)
+    do not make a boulder look like a wall."""
+    low, high = np.percentile(values, [5.0, 95.0])
+    return float(high - low)
 
 
 def _clusters(xy: FloatArray, cell: float) -> list[npt.NDArray[np.int64]]:
@@ -494,14 +672,17 @@ def _clusters(xy: FloatArray, cell: float) -> list[npt.NDArray[np.int64]]:
     return [np.sort(order[bounds[g] : bounds[g + 1]]) for g in range(groups)]
 
 
+def _num(v: float, digits: int = 3) -> str:
+    text = f"{round(v, digits):.{digits}f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
 def boulder_facts(boulders: Sequence[Boulder], digits: int = 3) -> list[str]:
     """``(boulder ?name ?x ?y ?radius)`` facts, metres rounded to ``digits`` decimals."""
-
-    def num(v: float) -> str:
-        text = f"{round(v, digits):.{digits}f}".rstrip("0").rstrip(".")
-        return "0" if text in ("-0", "") else text
-
-    return [f"(boulder {b.name} {num(b.x)} {num(b.y)} {num(b.radius)})" for b in boulders]
+    return [
+        f"(boulder {b.name} {_num(b.x, digits)} {_num(b.y, digits)} {_num(b.radius, digits)})"
+        for b in boulders
+    ]
 
 
 class FrameQueue:
@@ -541,13 +722,22 @@ class RobotFrameSource:
     ``frame_cost`` the simulator reports, 20 s on Robbie) has passed on the robot's clock, with
     the pose estimate ``pose()`` gives at that moment (from the robot's own sensors).
 
+    ``pan``, when given, reads the head's pan as the control program commands it (the robot
+    knows where it aimed its cameras), so that each frame rescans what it takes in.
+
     It calls the face from whatever thread runs the process, so use it in deterministic mode;
     in real-time mode fill a :class:`FrameQueue` from the runner's thread instead.
     """
 
-    def __init__(self, face: _Face, pose: Callable[[], Sequence[float]]) -> None:
+    def __init__(
+        self,
+        face: _Face,
+        pose: Callable[[], Sequence[float]],
+        pan: Callable[[], float] | None = None,
+    ) -> None:
         self._face = face
         self._pose = pose
+        self._pan = pan
         self._next: float | None = None
 
     def __call__(self) -> Frame | None:
@@ -560,7 +750,8 @@ class RobotFrameSource:
         points, cost = grabbed
         self._next = now + float(cost)
         x, y, h = (float(v) for v in self._pose())
-        return Frame(np.asarray(points, dtype=np.float64).reshape(-1, 3), (x, y, h), now)
+        pan = None if self._pan is None else float(self._pan())
+        return Frame(np.asarray(points, dtype=np.float64).reshape(-1, 3), (x, y, h), now, pan)
 
 
 def vision_process(
@@ -578,10 +769,12 @@ def vision_process(
     each to its mapper: the work is the frame's points plus ``frame_units`` (a frame with no
     points still takes time); when the boulders then differ from the ones last posted, it posts
     them all, ``(boulder ?name ?x ?y ?radius)``, retracting every earlier boulder fact
-    (:data:`BOULDER_PATTERN`). When the source has no frame it waits ``wait_units`` units and
-    asks again, so waiting costs simulated time but never blocks. ``mapper`` is one
-    :class:`BoulderMapper`, shared by every start of the process (the robot keeps what it has
-    seen), or a callable making a fresh one for each start.
+    (:data:`BOULDER_PATTERN`): a boulder whose place was rescanned empty is so retracted. A
+    frame with a known pan also posts where it looked, ``(scanned x y direction time)``,
+    replacing the last (:data:`SCANNED_PATTERN`). When the source has no frame it waits
+    ``wait_units`` units and asks again, so waiting costs simulated time but never blocks.
+    ``mapper`` is one :class:`BoulderMapper`, shared by every start of the process (the robot
+    keeps what it has seen), or a callable making a fresh one for each start.
     """
     if frame_units < 0 or wait_units < 1:
         raise ValueError("frame_units must be >= 0 and wait_units >= 1")
@@ -593,9 +786,13 @@ def vision_process(
             if frame is None:
                 yield wait_units
                 continue
-            work = m.add_frame(frame.points, frame.pose) + frame_units
+            work = m.add_frame(frame.points, frame.pose, frame.pan) + frame_units
             if work:
                 yield work
+            if frame.pan is not None:
+                x, y, h = frame.pose
+                view = f"(scanned {_num(x)} {_num(y)} {_num(h + frame.pan)} {_num(frame.time)})"
+                yield Found([view], [SCANNED_PATTERN])
             facts = tuple(boulder_facts(m.boulders()))
             if facts != posted:
                 yield Found(facts, [BOULDER_PATTERN])
