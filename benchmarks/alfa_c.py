@@ -82,10 +82,9 @@ def c_driver(prefix: str, net: alfa_cycle.Network) -> str:
     return "\n".join(lines)
 
 
-def run_c(
-    net: alfa_cycle.Network, source: str, cycles: int, prefix_cycles: int, repeat: int, work: Path
-) -> tuple[float, float, float, int]:
-    """Best cycles/s of ``repeat`` runs of the generated C, its checksums and its state bytes."""
+def build_c(net: alfa_cycle.Network, source: str, work: Path) -> tuple[Path, int]:
+    """The generated C of the network and its driver, compiled once; the executable and the
+    bytes of the state struct."""
     from atlantis import alfa, alfa_c
 
     generated = alfa.compile(source, "network.alfa").to_c("network")
@@ -107,18 +106,17 @@ def run_c(
     ]
     alfa_cycle.progress("(d) compiling the generated C with " + " ".join(command[:5]))
     subprocess.run(command, check=True)
-    best = 0.0
-    results: dict[str, str] = {}
-    for r in range(repeat):
-        done = subprocess.run(
-            [str(exe), str(cycles), str(prefix_cycles)], capture_output=True, text=True, check=True
-        )
-        results = dict(line.split(" ", 1) for line in done.stdout.splitlines())
-        rate = cycles / float(results["seconds"])
-        best = max(best, rate)
-        alfa_cycle.progress(f"(d) run {r + 1}/{repeat}: {rate:,.0f} cycles/s")
-    state = 8 * generated.state_doubles
-    return best, float(results["checksum"]), float(results["checksum_prefix"]), state
+    return exe, 8 * generated.state_doubles
+
+
+def run_c(exe: Path, cycles: int, prefix_cycles: int) -> tuple[float, float, float]:
+    """Cycles/s of one run of the compiled C, and its checksums."""
+    done = subprocess.run(
+        [str(exe), str(cycles), str(prefix_cycles)], capture_output=True, text=True, check=True
+    )
+    results = dict(line.split(" ", 1) for line in done.stdout.splitlines())
+    rate = cycles / float(results["seconds"])
+    return rate, float(results["checksum"]), float(results["checksum_prefix"])
 
 
 def shipped_programs() -> list[Path]:
@@ -186,21 +184,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     with tempfile.TemporaryDirectory(prefix="alfa_c_") as tmp:
         work = Path(tmp)
-        alfa_cycle.progress(f"(a) ALFA runtime, Runtime.run over {args.cycles} cycles")
-        seconds_a, columns, report = alfa_cycle.run_runtime(
-            net, args.seed, args.cycles, args.repeat, None
-        )
-        rate_a = args.cycles / seconds_a
-        sum_a = alfa_cycle.checksum_of_columns(columns, args.cycles)
-        alfa_cycle.progress(f"(c) hand-written Rust loop over {args.cycles} cycles")
-        rate_c, sum_c, _ = alfa_cycle.run_handwritten(
-            net, args.cycles, prefix_cycles, args.repeat, work
-        )
-        alfa_cycle.progress(f"(d) generated C over {args.cycles} cycles")
-        source = alfa_cycle.to_alfa(net, args.seed)
-        rate_d, sum_d, _, state_d = run_c(
-            net, source, args.cycles, prefix_cycles, args.repeat, work
-        )
+        exe, state_d = build_c(net, alfa_cycle.to_alfa(net, args.seed), work)
+        # The three are interleaved, run by run, so a change in the load of a shared machine
+        # falls on all of them; the best run of each counts.
+        rate_a = rate_c = rate_d = 0.0
+        sum_a = sum_c = sum_d = math.nan
+        report: dict[str, object] = {}
+        for r in range(args.repeat):
+            alfa_cycle.progress(f"round {r + 1}/{args.repeat}: (a) runtime, (c) Rust loop, (d) C")
+            seconds_a, columns, report = alfa_cycle.run_runtime(
+                net, args.seed, args.cycles, 1, None
+            )
+            rate_a = max(rate_a, args.cycles / seconds_a)
+            sum_a = alfa_cycle.checksum_of_columns(columns, args.cycles)
+            one_c, sum_c, _ = alfa_cycle.run_handwritten(net, args.cycles, prefix_cycles, 1, work)
+            rate_c = max(rate_c, one_c)
+            one_d, sum_d, _ = run_c(exe, args.cycles, prefix_cycles)
+            alfa_cycle.progress(f"(d) {one_d:,.0f} cycles/s")
+            rate_d = max(rate_d, one_d)
 
     def ns(rate: float) -> float:
         return 1e9 / rate / nodes

@@ -51,7 +51,9 @@ SEMANTIC_FLAGS: tuple[str, ...] = ("-std=c99", "-ffp-contract=off", "-fno-fast-m
 WARNING_FLAGS: tuple[str, ...] = ("-Wall", "-Wextra", "-pedantic", "-Werror")
 #: Undefined behaviour and memory errors stop the program at once.
 SANITIZER_FLAGS: tuple[str, ...] = (
-    "-fsanitize=undefined,address",
+    # float-cast-overflow is not part of gcc's "undefined": a double out of range of the
+    # integer it is converted to is undefined behaviour all the same.
+    "-fsanitize=undefined,address,float-cast-overflow",
     "-fno-sanitize-recover=all",
     "-fno-omit-frame-pointer",
 )

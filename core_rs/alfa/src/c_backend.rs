@@ -590,7 +590,7 @@ impl Emitter<'_> {
                 for (v, f) in vs.iter().zip(&fs) {
                     let _ = writeln!(out, "        few = {f} != 0.0 ? few + {v} : few;");
                 }
-                let _ = writeln!(out, "        double mean = few / (double)n;");
+                let _ = writeln!(out, "        double mean = n == 0 ? 0.0 : few / (double)n;");
                 if count >= 3 {
                     // Three or more: summed from 0.0 in ascending total order, after a sorting
                     // network over every site (inactive sites sort too, and are skipped).
@@ -617,16 +617,11 @@ impl Emitter<'_> {
                     }
                     let _ = writeln!(out, "        if (n >= 3) mean = many / (double)n;");
                 }
-                let _ = writeln!(out, "        {o} = n == 0 ? 0.0 : mean;");
+                let _ = writeln!(out, "        {o} = mean;");
                 let _ = writeln!(out, "    }}");
             }
         }
     }
-}
-
-/// The scalar type of a channel, for the header's comments.
-fn describe(ty: &Type) -> String {
-    ty.to_string()
 }
 
 /// Translates a lowered program to C. `program` is the checked tree the lowering came from, for
@@ -913,7 +908,7 @@ pub fn to_c(program: &Program, l: &Lowered, options: &COptions) -> Result<CProgr
         state_doubles,
         &math,
     );
-    let source = source_text(prefix, l, &e, &layout, &locals, &body, &math);
+    let source = source_text(prefix, l, &layout, &locals, &body, &math);
     Ok(CProgram {
         prefix: prefix.to_string(),
         header,
@@ -1003,12 +998,7 @@ fn header_text(
     let kinds: HashMap<Slot, String> = l
         .channels
         .iter()
-        .map(|c| {
-            (
-                c.out,
-                format!("{} channel {} ({})", c.kind, c.name, describe(&c.ty)),
-            )
-        })
+        .map(|c| (c.out, format!("{} channel {} ({})", c.kind, c.name, c.ty)))
         .chain(
             l.state_vars
                 .iter()
@@ -1085,7 +1075,6 @@ fn header_text(
 fn source_text(
     prefix: &str,
     l: &Lowered,
-    e: &Emitter<'_>,
     layout: &[(Slot, String, usize)],
     locals: &[Slot],
     body: &str,
@@ -1103,7 +1092,9 @@ fn source_text(
     }
     let _ = writeln!(
         c,
-        "\n/* The runtime's arithmetic is IEEE double, each operation rounded on its own. */\n\
+        "\n/* The runtime's arithmetic is IEEE double, each operation rounded on its own: no\n\
+         * contraction of a multiply and an add (gcc: -ffp-contract=off; clang obeys the pragma). */\n\
+         #if defined(__clang__)\n#pragma STDC FP_CONTRACT OFF\n#endif\n\
          #if defined(__FAST_MATH__)\n#error \"compile without -ffast-math: it changes results\"\n#endif\n\
          #if defined(__FLT_EVAL_METHOD__) && __FLT_EVAL_METHOD__ != 0\n\
          #error \"doubles must be evaluated in double precision (FLT_EVAL_METHOD 0)\"\n#endif\n\
@@ -1197,7 +1188,6 @@ fn source_text(
     let _ = writeln!(c, "    (void)in;\n    (void)out;");
     c.push_str(body);
     let _ = writeln!(c, "}}");
-    let _ = e;
     c
 }
 
@@ -1380,6 +1370,37 @@ mod tests {
         let at = at.expect("placed");
         assert_eq!((at.filename.as_str(), at.line), ("robot.alfa", 3));
         assert!(err.to_string().contains("`mean` has 65 drive sites"));
+    }
+
+    #[test]
+    fn a_value_nobody_reads_is_left_out_and_declares_no_local() {
+        let c = translate(
+            "(define-channel a :sensor :bit \"_a\")\n\
+             (define-channel b :maximum 0.0 :actuator \"_b\")\n\
+             (define-module m (if a (let ((unused (not a))) (drive b 1.0))))",
+        )
+        .expect("translates");
+        assert!(!c.source.contains("== 0.0 ? 1.0 : 0.0"), "{}", c.source);
+        // Every declared local is assigned somewhere below its declaration.
+        let decl = c
+            .source
+            .lines()
+            .filter(|l| l.trim_start().starts_with("double t"))
+            .flat_map(|l| {
+                l.trim()
+                    .trim_start_matches("double ")
+                    .trim_end_matches(';')
+                    .split(", ")
+            })
+            .map(str::to_string)
+            .collect::<Vec<_>>();
+        assert!(!decl.is_empty());
+        for t in decl {
+            assert!(
+                c.source.contains(&format!("    {t} = ")),
+                "{t} never assigned"
+            );
+        }
     }
 
     #[test]

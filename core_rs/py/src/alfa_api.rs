@@ -455,10 +455,12 @@ fn c_error(
         None => (filename.to_string(), 1, 1),
     };
     let message = e.to_string();
-    let err = crate::errors::AlfaSemanticError::new_err(format!(
-        "{file}:{line}:{column}: error[{}]: {message}",
-        e.code()
-    ));
+    // An error with no place in the source (a bad prefix) names the file but no line.
+    let text = match &at {
+        Some(_) => format!("{file}:{line}:{column}: error[{}]: {message}", e.code()),
+        None => format!("{file}: error[{}]: {message}", e.code()),
+    };
+    let err = crate::errors::AlfaSemanticError::new_err(text);
     let value = err.value(py);
     let attach = || -> PyResult<()> {
         value.setattr("code", e.code())?;
