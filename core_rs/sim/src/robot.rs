@@ -372,6 +372,10 @@ pub struct Gripper {
     /// How far in front of the body's edge the jaws reach, m.
     #[serde(default = "default_reach")]
     pub reach: f64,
+    /// The chance (0 to 1) that closing on a toy between the jaws does not hold it: the toy
+    /// slips out, as when the tip of the gripper catches it (5.1.4).
+    #[serde(default)]
+    pub miss: f64,
 }
 
 fn default_reach() -> f64 {
@@ -763,6 +767,13 @@ impl Robot {
                         "the gripper's reach must be a positive finite number of m, found {}",
                         g.get_ref().reach
                     ),
+                ));
+            }
+            let miss = g.get_ref().miss;
+            if !(0.0..=1.0).contains(&miss) {
+                return Err(err(
+                    key_in(raw.gripper.as_ref(), "miss").unwrap_or(g.span().start),
+                    format!("the gripper's miss must be a chance from 0 to 1, found {miss}"),
                 ));
             }
         }

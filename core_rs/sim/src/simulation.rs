@@ -44,8 +44,9 @@ impl Default for Options {
 pub struct Event {
     /// Simulated time.
     pub time: f64,
-    /// What: `contact`, `toy_grasped`, `toy_released`, `toy_delivered`, `rock_produced`,
-    /// `rock_taken`, `rocks_delivered`, `fuel_out`, `photograph` (a martian's name).
+    /// What: `contact`, `toy_grasped`, `toy_missed`, `toy_released`, `toy_delivered`,
+    /// `rock_produced`, `rock_taken`, `rocks_delivered`, `fuel_out`, `photograph` (a martian's
+    /// name).
     pub kind: &'static str,
     /// Which thing, if any (a quarry's name, a toy's index, a colour).
     pub detail: String,
@@ -744,10 +745,17 @@ impl Simulation {
         let pose = self.scene.robot_pose();
         if close && !self.gripper.closed && !self.gripper.raised {
             if let Some(toy) = self.toy_in_jaws(pose) {
-                self.gripper.held = Some(toy);
                 let at = self.jaw_point(pose);
-                self.scene.place_toy(toy, at, false);
-                self.event(t, "toy_grasped", toy.to_string(), at);
+                // The chance is drawn only for a gripper that can miss, so that the other
+                // robots' runs keep their random sequences.
+                let miss = self.robot.gripper.as_ref().map_or(0.0, |g| g.miss);
+                if miss > 0.0 && self.rng.random::<f64>() < miss {
+                    self.event(t, "toy_missed", toy.to_string(), at);
+                } else {
+                    self.gripper.held = Some(toy);
+                    self.scene.place_toy(toy, at, false);
+                    self.event(t, "toy_grasped", toy.to_string(), at);
+                }
             }
         }
         if !close && self.gripper.closed {

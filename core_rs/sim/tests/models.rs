@@ -278,3 +278,28 @@ fn the_orbiter_reports_late_and_noisy_and_only_when_declared() {
         "no orbiter declared, no feed"
     );
 }
+
+/// Whether a robot closing its gripper (with `miss`) on a toy between its jaws holds it.
+fn grasps(miss: f64, seed: u64) -> bool {
+    let w = world("[[toy]]\nposition = [10.18, 10.0]\nradius = 0.025\n");
+    let sensors = format!(
+        "[gripper]\nclose = \"_close\"\nraise = \"_raise\"\nmiss = {miss:?}\n[[sensor]]\nkind = \"grasp\"\ninterface = \"_grasp\"\n"
+    );
+    let rt = program("(define-channel close :priority :false grip :actuator \"_close\") (define-channel held :sensor :bit \"_grasp\") (define-module grip (drive close :true))");
+    let opts = Options {
+        start: [10.0, 10.0, 0.0],
+        seed,
+        ..Options::default()
+    };
+    let mut s = Simulation::new(w, robot(&sensors, ""), Some(rt), opts).unwrap();
+    s.advance(0.5);
+    s.sensor("_grasp").unwrap() == 1.0
+}
+
+#[test]
+fn a_gripper_that_misses_sometimes_holds_a_toy_and_sometimes_not() {
+    assert!(grasps(0.0, 1));
+    assert!(!grasps(1.0, 1));
+    let held = (0..40).filter(|&seed| grasps(0.5, seed)).count();
+    assert!((8..=32).contains(&held), "held {held} of 40");
+}
