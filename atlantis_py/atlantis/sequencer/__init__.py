@@ -25,12 +25,13 @@ from atlantis.sequencer.backends import (
     ScriptedProcesses,
     ScriptTable,
 )
-from atlantis.sequencer.errors import MissionError, SchemaError, SequencerError
+from atlantis.sequencer.errors import ErrorCode, MissionError, SchemaError, SequencerError
 from atlantis.sequencer.model import Library, PrimitiveStatus, TaskStatus
 from atlantis.sequencer.taskbin import Event, Failure, Sequencer, Task
 
 __all__ = [
     "AlfaBackend",
+    "ErrorCode",
     "Event",
     "Failure",
     "Library",

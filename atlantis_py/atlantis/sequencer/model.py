@@ -333,7 +333,8 @@ class Cachable:
 @dataclass(frozen=True)
 class RecomputeTest:
     """A node of a cachable's recompute test: ``op`` is one of and, or, not, changed,
-    elapsed (a comparison on elapsed-time), external, holds, const."""
+    elapsed (a comparison on elapsed-time), external, holds, const. A ``changed`` node watches
+    ``term`` (a value or parameter) or, when ``query`` is given, that query's solutions."""
 
     op: str
     children: tuple[RecomputeTest, ...] = ()

@@ -14,7 +14,7 @@ from typing import Any
 
 from atlantis import sexp
 from atlantis.errors import AlfaSyntaxError
-from atlantis.sequencer.errors import SchemaError
+from atlantis.sequencer.errors import ErrorCode, SchemaError
 from atlantis.sequencer.model import (
     AssertStep,
     Cachable,
@@ -53,33 +53,41 @@ def where(node: Node) -> Where:
     return Where(node.filename, node.line, node.column)
 
 
-def fail(node: Node, code: str, message: str) -> SchemaError:
+def fail(node: Node, code: ErrorCode, message: str) -> SchemaError:
     """A SchemaError at a node."""
     return SchemaError(code, message, node.filename, node.line, node.column)
 
 
 def _items(node: Node) -> list[Node]:
     if node.kind != "list":
-        raise fail(node, "expected_list", f"expected a parenthesised form, found {node.text!r}")
+        raise fail(
+            node, ErrorCode.EXPECTED_LIST, f"expected a parenthesised form, found {node.text!r}"
+        )
     items: list[Node] = node.value
     return items
 
 
 def _symbol(node: Node, what: str) -> str:
     if node.kind != "symbol" or str(node.value).startswith("?"):
-        raise fail(node, "expected_symbol", f"expected {what} (a name), found {node.text!r}")
+        raise fail(
+            node, ErrorCode.EXPECTED_SYMBOL, f"expected {what} (a name), found {node.text!r}"
+        )
     return str(node.value)
 
 
 def _variable(node: Node, what: str) -> str:
     if node.kind != "symbol" or not str(node.value).startswith("?") or len(node.value) < 2:
-        raise fail(node, "expected_variable", f"expected {what} (?name), found {node.text!r}")
+        raise fail(
+            node, ErrorCode.EXPECTED_VARIABLE, f"expected {what} (?name), found {node.text!r}"
+        )
     return str(node.value)[1:]
 
 
 def _number(node: Node, what: str) -> float:
     if node.kind not in ("int", "float"):
-        raise fail(node, "expected_number", f"expected {what} (a number), found {node.text!r}")
+        raise fail(
+            node, ErrorCode.EXPECTED_NUMBER, f"expected {what} (a number), found {node.text!r}"
+        )
     return float(node.value)
 
 
@@ -94,9 +102,11 @@ def term(node: Node) -> Term:
         return float(node.value)
     if node.kind == "string":
         return str(node.value)
-    if node.kind == "keyword" and node.value in ("true", "false"):
-        return bool(node.value == "true")
-    raise fail(node, "expected_term", f"expected a value or a ?variable, found {node.text!r}")
+    if node.kind == "bool":  # the reader reads :true and :false as booleans
+        return bool(node.value)
+    raise fail(
+        node, ErrorCode.EXPECTED_TERM, f"expected a value or a ?variable, found {node.text!r}"
+    )
 
 
 def template(node: Node) -> Template:
@@ -122,7 +132,9 @@ def template(node: Node) -> Template:
 
     if node.kind != "list":
         raise fail(
-            node, "expected_query", f"expected a query or fact (a list), found {node.text!r}"
+            node,
+            ErrorCode.EXPECTED_QUERY,
+            f"expected a query or fact (a list), found {node.text!r}",
         )
     walk(node)
     merged: list[str | Var] = []
@@ -141,13 +153,15 @@ def _clauses(items: Iterable[Node], allowed: Mapping[str, bool]) -> dict[str, No
     for item in items:
         sub = _items(item)
         if not sub or sub[0].kind != "keyword":
-            raise fail(item, "expected_clause", "expected a clause (:keyword ...)")
+            raise fail(item, ErrorCode.EXPECTED_CLAUSE, "expected a clause (:keyword ...)")
         key = str(sub[0].value)
         if key not in allowed:
             names = ", ".join(":" + k for k in allowed)
-            raise fail(sub[0], "unknown_clause", f"unknown clause :{key}; expected one of {names}")
+            raise fail(
+                sub[0], ErrorCode.UNKNOWN_CLAUSE, f"unknown clause :{key}; expected one of {names}"
+            )
         if key in found and not allowed[key]:
-            raise fail(sub[0], "duplicate_clause", f"clause :{key} given twice")
+            raise fail(sub[0], ErrorCode.DUPLICATE_CLAUSE, f"clause :{key} given twice")
         found[key] = item
     return found
 
@@ -171,11 +185,13 @@ def _label_and_flags(rest: list[Node]) -> tuple[list[Node], bool, str | None]:
             wait = n.value == "wait"
         elif n.kind == "keyword" and n.value == "as":
             if i + 1 >= len(rest):
-                raise fail(n, "expected_symbol", "expected a label after :as")
+                raise fail(n, ErrorCode.EXPECTED_SYMBOL, "expected a label after :as")
             label = _symbol(rest[i + 1], "a label")
             i += 1
         elif n.kind == "keyword" and n.value not in ("true", "false"):
-            raise fail(n, "unknown_flag", f"unknown flag :{n.value}; expected :wait, :go or :as")
+            raise fail(
+                n, ErrorCode.UNKNOWN_FLAG, f"unknown flag :{n.value}; expected :wait, :go or :as"
+            )
         else:
             args.append(n)
         i += 1
@@ -186,14 +202,16 @@ def step(node: Node) -> Step:
     """One step of a method or clean-up."""
     items = _items(node)
     if not items or items[0].kind != "symbol":
-        raise fail(node, "expected_step", "expected a step: (primitive ...), (subtask ...), ...")
+        raise fail(
+            node, ErrorCode.EXPECTED_STEP, "expected a step: (primitive ...), (subtask ...), ..."
+        )
     head = str(items[0].value)
     rest = items[1:]
     w = where(node)
 
     def need(n: int, shape: str) -> None:
         if len(rest) < n:
-            raise fail(node, "missing_argument", f"expected ({head} {shape})")
+            raise fail(node, ErrorCode.MISSING_ARGUMENT, f"expected ({head} {shape})")
 
     if head == "primitive":
         need(1, "name args... [:wait|:go] [:as label]")
@@ -204,7 +222,7 @@ def step(node: Node) -> Step:
         need(1, "label")
         label = _symbol(rest[0], "an activity label")
         if len(rest) > 1:
-            raise fail(rest[1], "extra_argument", f"({head} label) takes one label")
+            raise fail(rest[1], ErrorCode.EXTRA_ARGUMENT, f"({head} label) takes one label")
         if head == "stop":
             return StopStep(label, w)
         if head == "wait":
@@ -213,7 +231,7 @@ def step(node: Node) -> Step:
     if head == "set":
         need(3, "label channel value")
         if len(rest) > 3:
-            raise fail(rest[3], "extra_argument", "(set label channel value) takes three")
+            raise fail(rest[3], ErrorCode.EXTRA_ARGUMENT, "(set label channel value) takes three")
         label = _symbol(rest[0], "an activity label")
         channel = _symbol(rest[1], "a parameter channel")
         return SetStep(label, channel, term(rest[2]), w)
@@ -232,13 +250,31 @@ def step(node: Node) -> Step:
         lifetime: float | None = None
         if len(rest) == 3 and rest[1].kind == "keyword" and rest[1].value == "lifetime":
             lifetime = _number(rest[2], "a lifetime in seconds")
+            if lifetime < 0.0:
+                raise fail(
+                    rest[2],
+                    ErrorCode.NEGATIVE_LIFETIME,
+                    f"a lifetime of {rest[2].text} seconds; expected zero or more",
+                )
         elif len(rest) != 1:
-            raise fail(node, "bad_assert", "expected (assert fact) or (assert fact :lifetime s)")
-        return AssertStep(template(rest[0]), lifetime, w)
+            raise fail(
+                node, ErrorCode.BAD_ASSERT, "expected (assert fact) or (assert fact :lifetime s)"
+            )
+        fact = template(rest[0])
+        if not _items(rest[0]):
+            raise fail(rest[0], ErrorCode.BAD_ASSERT, "an empty fact; expected (name value...)")
+        for part in _items(rest[0]):
+            if part.kind == "list":  # the fact base holds flat facts only
+                raise fail(
+                    part,
+                    ErrorCode.BAD_ASSERT,
+                    f"a fact holds names, numbers and strings, not the form {part.text}",
+                )
+        return AssertStep(fact, lifetime, w)
     if head == "retract":
         need(1, "pattern")
         if len(rest) != 1:
-            raise fail(rest[1], "extra_argument", "(retract pattern) takes one pattern")
+            raise fail(rest[1], ErrorCode.EXTRA_ARGUMENT, "(retract pattern) takes one pattern")
         return RetractStep(template(rest[0]), w)
     if head == "when":
         need(1, "query step... [:else step...]")
@@ -261,12 +297,14 @@ def step(node: Node) -> Step:
         )
     if head == "say":
         if not rest or rest[0].kind != "string":
-            raise fail(node, "expected_string", 'expected (say "text with ~a" term...)')
+            raise fail(node, ErrorCode.EXPECTED_STRING, 'expected (say "text with ~a" term...)')
         text = str(rest[0].value)
         say_args = tuple(term(a) for a in rest[1:])
         if text.count("~a") != len(say_args):
             raise fail(
-                node, "say_arity", f"{text.count('~a')} ~a in the text, {len(say_args)} terms"
+                node,
+                ErrorCode.SAY_ARITY,
+                f"{text.count('~a')} ~a in the text, {len(say_args)} terms",
             )
         return SayStep(text, say_args, w)
     if head == "fail":
@@ -274,7 +312,7 @@ def step(node: Node) -> Step:
         return FailStep(" ".join(n.text for n in rest), w)
     raise fail(
         items[0],
-        "unknown_step",
+        ErrorCode.UNKNOWN_STEP,
         f"unknown step {head!r}; expected primitive, stop, wait, subtask, start-process, "
         "stop-process, assert, retract, when, cached, say or fail",
     )
@@ -296,7 +334,9 @@ _TASK_CLAUSES = {"succeed": False, "constraints": False, "priority": False, "met
 def _one_arg(clause: Node) -> Node:
     items = _items(clause)
     if len(items) != 2:
-        raise fail(clause, "expected_one_argument", f"expected (:{items[0].value} one-form)")
+        raise fail(
+            clause, ErrorCode.EXPECTED_ONE_ARGUMENT, f"expected (:{items[0].value} one-form)"
+        )
     return items[1]
 
 
@@ -304,7 +344,7 @@ def method(node: Node) -> Method:
     """``(:method name clause...)``."""
     items = _items(node)
     if len(items) < 2:
-        raise fail(node, "expected_method_name", "expected (:method name clause...)")
+        raise fail(node, ErrorCode.EXPECTED_METHOD_NAME, "expected (:method name clause...)")
     name = _symbol(items[1], "a method name")
     clauses = _clauses(items[2:], _METHOD_CLAUSES)
     when = template(_one_arg(clauses["when"])) if "when" in clauses else None
@@ -315,7 +355,7 @@ def method(node: Node) -> Method:
     if "resources" in clauses:
         resources = tuple(_symbol(n, "a resource") for n in _items(clauses["resources"])[1:])
     if "steps" not in clauses:
-        raise fail(node, "missing_steps", f"method {name} has no (:steps step...)")
+        raise fail(node, ErrorCode.MISSING_STEPS, f"method {name} has no (:steps step...)")
     steps = tuple(step(n) for n in _items(clauses["steps"])[1:])
     cleanup = tuple(step(n) for n in _items(clauses["cleanup"])[1:]) if "cleanup" in clauses else ()
     return Method(name, when, priority, resources, steps, cleanup, where(node))
@@ -325,7 +365,9 @@ def task(node: Node) -> TaskSchema:
     """``(define-task name (?param...) clause...)``."""
     items = _items(node)
     if len(items) < 3:
-        raise fail(node, "bad_define_task", "expected (define-task name (?param...) clause...)")
+        raise fail(
+            node, ErrorCode.BAD_DEFINE_TASK, "expected (define-task name (?param...) clause...)"
+        )
     name = _symbol(items[1], "a task name")
     params = _params(items[2])
     methods: list[Method] = []
@@ -333,28 +375,34 @@ def task(node: Node) -> TaskSchema:
     for item in items[3:]:
         sub = _items(item)
         if not sub or sub[0].kind != "keyword":
-            raise fail(item, "expected_clause", "expected a clause (:succeed ...), (:method ...)")
+            raise fail(
+                item, ErrorCode.EXPECTED_CLAUSE, "expected a clause (:succeed ...), (:method ...)"
+            )
         key = str(sub[0].value)
         if key not in _TASK_CLAUSES:
             raise fail(
                 sub[0],
-                "unknown_clause",
+                ErrorCode.UNKNOWN_CLAUSE,
                 f"unknown clause :{key}; expected :succeed, :constraints, :priority, :method",
             )
         if key == "method":
             m = method(item)
             if any(x.name == m.name for x in methods):
-                raise fail(item, "duplicate_method", f"method {m.name} defined twice in {name}")
+                raise fail(
+                    item, ErrorCode.DUPLICATE_METHOD, f"method {m.name} defined twice in {name}"
+                )
             methods.append(m)
         elif key in seen:
-            raise fail(sub[0], "duplicate_clause", f"clause :{key} given twice")
+            raise fail(sub[0], ErrorCode.DUPLICATE_CLAUSE, f"clause :{key} given twice")
         else:
             seen[key] = item
     succeed = template(_one_arg(seen["succeed"])) if "succeed" in seen else None
     constraints = template(_one_arg(seen["constraints"])) if "constraints" in seen else None
     priority = _number(_one_arg(seen["priority"]), "a priority") if "priority" in seen else None
     if not methods and succeed is None:
-        raise fail(node, "no_methods", f"task {name} has neither a method nor a succeed test")
+        raise fail(
+            node, ErrorCode.NO_METHODS, f"task {name} has neither a method nor a succeed test"
+        )
     return TaskSchema(name, params, succeed, constraints, priority, tuple(methods), where(node))
 
 
@@ -390,37 +438,41 @@ def channel_expr(node: Node, params: Iterable[str]) -> ChannelExpr:
         if n.kind in ("int", "float"):
             v = float(n.value)
             return lambda read, args, start: v
-        if n.kind == "keyword" and n.value in ("true", "false"):
-            b = n.value == "true"
-            return lambda read, args, start: b
+        if n.kind == "bool":
+            flag = bool(n.value)
+            return lambda read, args, start: flag
         if n.kind == "symbol":
             s = str(n.value)
             if s.startswith("?"):
                 if s[1:] not in known:
-                    raise fail(n, "unbound_variable", f"{s} is not a parameter of the primitive")
+                    raise fail(
+                        n, ErrorCode.UNBOUND_VARIABLE, f"{s} is not a parameter of the primitive"
+                    )
                 key = s[1:]
                 return lambda read, args, start: args[key]
             channels.add(s)
             return lambda read, args, start: read(s)
         if n.kind != "list" or not n.value or n.value[0].kind != "symbol":
-            raise fail(n, "expected_condition", f"expected a channel condition, found {n.text!r}")
+            raise fail(
+                n, ErrorCode.EXPECTED_CONDITION, f"expected a channel condition, found {n.text!r}"
+            )
         head = str(n.value[0].value)
         subs = n.value[1:]
         if head == "start":
             if len(subs) != 1:
-                raise fail(n, "expected_one_argument", "expected (start channel)")
+                raise fail(n, ErrorCode.EXPECTED_ONE_ARGUMENT, "expected (start channel)")
             ch = _symbol(subs[0], "a channel")
             channels.add(ch)
             return lambda read, args, start: start[ch]
         fs = [comp(s) for s in subs]
         if head in _COMPARE:
             if len(fs) != 2:
-                raise fail(n, "expected_two_arguments", f"expected ({head} a b)")
+                raise fail(n, ErrorCode.EXPECTED_TWO_ARGUMENTS, f"expected ({head} a b)")
             op, a, b = _COMPARE[head], fs[0], fs[1]
             return lambda read, args, start: op(a(read, args, start), b(read, args, start))
         if head in _ARITH:
             if len(fs) < 2:
-                raise fail(n, "expected_two_arguments", f"expected ({head} a b ...)")
+                raise fail(n, ErrorCode.EXPECTED_TWO_ARGUMENTS, f"expected ({head} a b ...)")
             op2 = _ARITH[head]
 
             def arith(
@@ -435,7 +487,7 @@ def channel_expr(node: Node, params: Iterable[str]) -> ChannelExpr:
             return arith
         if head == "abs":
             if len(fs) != 1:
-                raise fail(n, "expected_one_argument", "expected (abs x)")
+                raise fail(n, ErrorCode.EXPECTED_ONE_ARGUMENT, "expected (abs x)")
             f0 = fs[0]
             return lambda read, args, start: abs(float(f0(read, args, start)))
         if head == "and":
@@ -444,12 +496,12 @@ def channel_expr(node: Node, params: Iterable[str]) -> ChannelExpr:
             return lambda read, args, start: any(f(read, args, start) for f in fs)
         if head == "not":
             if len(fs) != 1:
-                raise fail(n, "expected_one_argument", "expected (not condition)")
+                raise fail(n, ErrorCode.EXPECTED_ONE_ARGUMENT, "expected (not condition)")
             f1 = fs[0]
             return lambda read, args, start: not f1(read, args, start)
         raise fail(
             n.value[0],
-            "unknown_operator",
+            ErrorCode.UNKNOWN_OPERATOR,
             f"unknown operator {head!r}; expected a comparison, + - * / min max abs, "
             "and, or, not or start",
         )
@@ -474,7 +526,9 @@ def primitive(node: Node) -> PrimitiveDef:
     items = _items(node)
     if len(items) < 3:
         raise fail(
-            node, "bad_define_primitive", "expected (define-primitive name (?arg...) clause...)"
+            node,
+            ErrorCode.BAD_DEFINE_PRIMITIVE,
+            "expected (define-primitive name (?arg...) clause...)",
         )
     name = _symbol(items[1], "a primitive name")
     params = _params(items[2])
@@ -491,7 +545,7 @@ def primitive(node: Node) -> PrimitiveDef:
         for p in _items(clauses["parameters"])[1:]:
             pair = _items(p)
             if len(pair) != 2:
-                raise fail(p, "expected_parameter", "expected (channel expression)")
+                raise fail(p, ErrorCode.EXPECTED_PARAMETER, "expected (channel expression)")
             parameters.append(
                 (_symbol(pair[0], "a parameter channel"), channel_expr(pair[1], params))
             )
@@ -501,18 +555,25 @@ def primitive(node: Node) -> PrimitiveDef:
         for f in _items(clauses["fail"])[1:]:
             pair = _items(f)
             if len(pair) != 2:
-                raise fail(f, "expected_failure", "expected (failure-name condition)")
+                raise fail(f, ErrorCode.EXPECTED_FAILURE, "expected (failure-name condition)")
             failures.append((_symbol(pair[0], "a failure name"), channel_expr(pair[1], params)))
-    timeout = (
-        _number(_one_arg(clauses["timeout"]), "a timeout in seconds")
-        if "timeout" in clauses
-        else None
-    )
+    timeout: float | None = None
+    if "timeout" in clauses:
+        timeout_node = _one_arg(clauses["timeout"])
+        timeout = _number(timeout_node, "a timeout in seconds")
+        if timeout < 0.0:
+            raise fail(
+                timeout_node,
+                ErrorCode.NEGATIVE_TIMEOUT,
+                f"a timeout of {timeout_node.text} seconds; expected zero or more",
+            )
     disable = names("disable", "a module") if "disable" in clauses else enable
     resources = names("resources", "a resource")
     if succeed is None and timeout is None and not failures:
         raise fail(
-            node, "no_monitor", f"primitive {name} has no monitor: give :succeed, :fail or :timeout"
+            node,
+            ErrorCode.NO_MONITOR,
+            f"primitive {name} has no monitor: give :succeed, :fail or :timeout",
         )
     return PrimitiveDef(
         name,
@@ -536,23 +597,25 @@ def recompute_test(node: Node, params: set[str]) -> RecomputeTest:
     """The recompute test of a cachable (2.2.7)."""
     if node.kind == "symbol" and not str(node.value).startswith("?"):
         return RecomputeTest("external", name=str(node.value))
-    if node.kind == "keyword" and node.value in ("true", "false"):
-        return RecomputeTest("const", const=node.value == "true")
+    if node.kind == "bool":
+        return RecomputeTest("const", const=bool(node.value))
     items = _items(node)
     if not items or items[0].kind != "symbol":
-        raise fail(node, "expected_recompute_test", "expected a recompute test")
+        raise fail(node, ErrorCode.EXPECTED_RECOMPUTE_TEST, "expected a recompute test")
     head = str(items[0].value)
     if head in ("and", "or", "not"):
         kids = tuple(recompute_test(n, params) for n in items[1:])
         if head == "not" and len(kids) != 1:
-            raise fail(node, "expected_one_argument", "expected (not test)")
+            raise fail(node, ErrorCode.EXPECTED_ONE_ARGUMENT, "expected (not test)")
         return RecomputeTest(head, kids)
     if head == "changed?":
         if len(items) != 2:
-            raise fail(node, "expected_one_argument", "expected (changed? term)")
+            raise fail(node, ErrorCode.EXPECTED_ONE_ARGUMENT, "expected (changed? expression)")
+        if items[1].kind == "list":  # a fact query: its solutions are what is compared
+            return RecomputeTest("changed", query=template(items[1]))
         t = term(items[1])
         if isinstance(t, Var) and t.name not in params:
-            raise fail(items[1], "unbound_variable", f"?{t.name} is not a parameter")
+            raise fail(items[1], ErrorCode.UNBOUND_VARIABLE, f"?{t.name} is not a parameter")
         return RecomputeTest("changed", term=t)
     if head in _COMPARE and len(items) == 3:
         a, b = items[1], items[2]
@@ -563,11 +626,11 @@ def recompute_test(node: Node, params: set[str]) -> RecomputeTest:
             return RecomputeTest("elapsed", compare=flipped, number=_number(a, "seconds"))
     if head == "holds":
         if len(items) != 2:
-            raise fail(node, "expected_one_argument", "expected (holds query)")
+            raise fail(node, ErrorCode.EXPECTED_ONE_ARGUMENT, "expected (holds query)")
         return RecomputeTest("holds", query=template(items[1]))
     raise fail(
         items[0],
-        "expected_recompute_test",
+        ErrorCode.EXPECTED_RECOMPUTE_TEST,
         "expected and, or, not, (changed? x), (> (elapsed-time) s), (holds query) or an "
         "external predicate name",
     )
@@ -579,27 +642,27 @@ def cachable(node: Node) -> Cachable:
     if len(items) < 4:
         raise fail(
             node,
-            "bad_define_cachable",
+            ErrorCode.BAD_DEFINE_CACHABLE,
             "expected (define-cachable (name ?arg...) recompute-test (:value ?var query))",
         )
     head = _items(items[1])
     if not head:
-        raise fail(items[1], "expected_symbol", "expected (name ?arg...)")
+        raise fail(items[1], ErrorCode.EXPECTED_SYMBOL, "expected (name ?arg...)")
     name = _symbol(head[0], "a cachable name")
     params = tuple(_variable(n, "a parameter") for n in head[1:])
     test = recompute_test(items[2], set(params))
     value = _items(items[3])
     if len(value) != 3 or value[0].kind != "keyword" or value[0].value != "value":
-        raise fail(items[3], "expected_value", "expected (:value ?var query)")
+        raise fail(items[3], ErrorCode.EXPECTED_VALUE, "expected (:value ?var query)")
     result = _variable(value[1], "the result variable")
     default: Value | None = None
     for extra in items[4:]:
         sub = _items(extra)
         if len(sub) != 2 or sub[0].kind != "keyword" or sub[0].value != "default":
-            raise fail(extra, "expected_default", "expected (:default value)")
+            raise fail(extra, ErrorCode.EXPECTED_DEFAULT, "expected (:default value)")
         d = term(sub[1])
         if isinstance(d, Var):
-            raise fail(sub[1], "expected_term", "a default is a value, not a variable")
+            raise fail(sub[1], ErrorCode.EXPECTED_TERM, "a default is a value, not a variable")
         default = d
     return Cachable(name, params, test, result, template(value[2]), default, where(node))
 
@@ -615,7 +678,7 @@ def parse(text: str, filename: str = "<string>") -> Library:
         forms = sexp.read(text, filename)
     except AlfaSyntaxError as err:
         raise SchemaError(
-            "syntax", str(getattr(err, "message", err)), err.filename, err.line, err.column
+            ErrorCode.SYNTAX, str(getattr(err, "message", err)), err.filename, err.line, err.column
         ) from err
     lib = Library()
     for form in forms:
@@ -635,7 +698,7 @@ def parse(text: str, filename: str = "<string>") -> Library:
         else:
             raise fail(
                 form,
-                "unknown_definition",
+                ErrorCode.UNKNOWN_DEFINITION,
                 "expected define-task, define-primitive or define-cachable",
             )
     return lib
@@ -653,8 +716,10 @@ def _refuse_duplicate(
         "give one of them another name"
     )
     if node is not None:
-        raise fail(node, "duplicate_definition", message)
-    raise SchemaError("duplicate_definition", message, here.filename, here.line, here.column)
+        raise fail(node, ErrorCode.DUPLICATE_DEFINITION, message)
+    raise SchemaError(
+        ErrorCode.DUPLICATE_DEFINITION, message, here.filename, here.line, here.column
+    )
 
 
 MAX_SCHEMA_BYTES = 16 * 1024 * 1024
@@ -672,11 +737,11 @@ def read_schema_file(path: Path) -> str:
             data = handle.read(MAX_SCHEMA_BYTES + 1)
     except OSError as err:
         raise SchemaError(
-            "missing_file", f"cannot read: {err.strerror or err}", name, 1, 1
+            ErrorCode.MISSING_FILE, f"cannot read: {err.strerror or err}", name, 1, 1
         ) from err
     if len(data) > MAX_SCHEMA_BYTES:
         raise SchemaError(
-            "file_too_large",
+            ErrorCode.FILE_TOO_LARGE,
             f"larger than {MAX_SCHEMA_BYTES} bytes; expected a schema file",
             name,
             1,
@@ -689,7 +754,7 @@ def read_schema_file(path: Path) -> str:
         line = before.count(b"\n") + 1
         column = len(before) - (before.rfind(b"\n") + 1) + 1
         raise SchemaError(
-            "not_utf8",
+            ErrorCode.NOT_UTF8,
             f"byte 0x{data[err.start]:02x} is not UTF-8; expected a UTF-8 text file",
             name,
             line,
@@ -718,43 +783,105 @@ def load(paths: Iterable[str | Path]) -> Library:
 
 
 def check(lib: Library) -> None:
-    """Cross-references: every subtask names a task and every primitive step a primitive, with
-    the right number of arguments. Raises SchemaError at the first step that does not."""
-
-    def walk(steps: Iterable[Step]) -> None:
-        for s in steps:
-            if isinstance(s, SubtaskStep):
-                t = lib.tasks.get(s.name)
-                if t is None:
-                    raise SchemaError("unknown_task", f"no task named {s.name}", *_pos(s.where))
-                if len(t.params) != len(s.args):
-                    raise SchemaError(
-                        "arity",
-                        f"{s.name} takes {len(t.params)} arguments, given {len(s.args)}",
-                        *_pos(s.where),
-                    )
-            elif isinstance(s, PrimitiveStep):
-                p = lib.primitives.get(s.name)
-                if p is None:
-                    raise SchemaError(
-                        "unknown_primitive", f"no primitive named {s.name}", *_pos(s.where)
-                    )
-                if len(p.params) != len(s.args):
-                    raise SchemaError(
-                        "arity",
-                        f"{s.name} takes {len(p.params)} arguments, given {len(s.args)}",
-                        *_pos(s.where),
-                    )
-            elif isinstance(s, WhenStep):
-                walk(s.then)
-                walk(s.otherwise)
-            elif isinstance(s, CachedStep) and s.name not in lib.cachables:
-                raise SchemaError("unknown_cachable", f"no cachable named {s.name}", *_pos(s.where))
-
+    """Cross-references and scopes, so that a run never finds what the files already say: every
+    subtask, primitive and cached step names a definition and gives it its number of arguments;
+    every ``?variable`` a step uses (an assert's fact, a step's argument) is bound by something
+    in its method (the task's parameters, the method's ``:when``, a ``when`` step's query, a
+    ``cached`` step); every ``wait`` names a label a step of its method defines. Raises
+    SchemaError at the first step that does not. A ``retract`` pattern may hold unbound
+    variables: they match anything."""
     for t in lib.tasks.values():
         for m in t.methods:
-            walk(m.steps)
-            walk(m.cleanup)
+            both = m.steps + m.cleanup
+            scope = set(t.params) | (m.when.variables() if m.when is not None else set())
+            scope |= _binders(both)
+            labels = _labels(both)
+            _check_steps(lib, both, scope, labels)
+
+
+def _binders(steps: Iterable[Step]) -> set[str]:
+    """The variables the steps may bind (a when step's query, a cached step's variable)."""
+    out: set[str] = set()
+    for s in steps:
+        if isinstance(s, WhenStep):
+            out |= s.query.variables() | _binders(s.then) | _binders(s.otherwise)
+        elif isinstance(s, CachedStep):
+            out.add(s.var)
+    return out
+
+
+def _labels(steps: Iterable[Step]) -> set[str]:
+    """The labels of the activities and ``:go`` subtasks the steps start."""
+    out: set[str] = set()
+    for s in steps:
+        if isinstance(s, (PrimitiveStep, StartProcessStep, SubtaskStep)):
+            out.add(s.label)
+        elif isinstance(s, WhenStep):
+            out |= _labels(s.then) | _labels(s.otherwise)
+    return out
+
+
+def _check_steps(lib: Library, steps: Iterable[Step], scope: set[str], labels: set[str]) -> None:
+    for s in steps:
+        for arg in _step_terms(s):
+            if isinstance(arg, Var) and arg.name not in scope:
+                raise SchemaError(
+                    ErrorCode.UNBOUND_VARIABLE,
+                    f"?{arg.name} is not bound here: not a parameter of the task, nor bound by "
+                    "its method's :when, a when step or a cached step",
+                    *_pos(s.where),
+                )
+        if isinstance(s, AssertStep):
+            unbound = sorted(s.fact.variables() - scope)
+            if unbound:
+                raise SchemaError(
+                    ErrorCode.UNBOUND_VARIABLE,
+                    f"cannot assert a fact with the unbound variable ?{unbound[0]}: nothing in "
+                    "the method binds it (a fact is ground)",
+                    *_pos(s.where),
+                )
+        if isinstance(s, SubtaskStep):
+            _arity(s, lib.tasks, "task", ErrorCode.UNKNOWN_TASK)
+        elif isinstance(s, PrimitiveStep):
+            _arity(s, lib.primitives, "primitive", ErrorCode.UNKNOWN_PRIMITIVE)
+        elif isinstance(s, CachedStep):
+            _arity(s, lib.cachables, "cachable", ErrorCode.UNKNOWN_CACHABLE)
+        elif isinstance(s, WaitStep) and s.label not in labels:
+            known = ", ".join(sorted(labels)) or "none"
+            raise SchemaError(
+                ErrorCode.UNKNOWN_LABEL,
+                f"(wait {s.label}): no step of this method starts an activity or subtask "
+                f"labelled {s.label} (its labels: {known})",
+                *_pos(s.where),
+            )
+        elif isinstance(s, WhenStep):
+            _check_steps(lib, s.then, scope, labels)
+            _check_steps(lib, s.otherwise, scope, labels)
+
+
+def _step_terms(s: Step) -> tuple[Term, ...]:
+    if isinstance(s, (PrimitiveStep, SubtaskStep, StartProcessStep, CachedStep, SayStep)):
+        return s.args
+    if isinstance(s, SetStep):
+        return (s.value,)
+    return ()
+
+
+def _arity(
+    s: SubtaskStep | PrimitiveStep | CachedStep,
+    known: Mapping[str, TaskSchema | PrimitiveDef | Cachable],
+    kind: str,
+    unknown: ErrorCode,
+) -> None:
+    d = known.get(s.name)
+    if d is None:
+        raise SchemaError(unknown, f"no {kind} named {s.name}", *_pos(s.where))
+    if len(d.params) != len(s.args):
+        raise SchemaError(
+            ErrorCode.ARITY,
+            f"the {kind} {s.name} takes {len(d.params)} arguments, given {len(s.args)}",
+            *_pos(s.where),
+        )
 
 
 def _pos(w: Where) -> tuple[str, int, int]:

@@ -19,15 +19,15 @@ keeping its bindings and progress, and resumes when its resources are free again
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 from atlantis.sequencer.backends import PrimitiveBackend, ProcessBackend
-from atlantis.sequencer.errors import SchemaError, SequencerError
+from atlantis.sequencer.cachables import CachableStore
+from atlantis.sequencer.errors import ErrorCode, SchemaError, SequencerError
 from atlantis.sequencer.model import (
     AssertStep,
-    Cachable,
     CachedStep,
     FailStep,
     Library,
@@ -35,7 +35,6 @@ from atlantis.sequencer.model import (
     PrimitiveDef,
     PrimitiveStatus,
     PrimitiveStep,
-    RecomputeTest,
     RetractStep,
     SayStep,
     SetStep,
@@ -53,30 +52,12 @@ from atlantis.sequencer.model import (
     WaitStep,
     WhenStep,
 )
+from atlantis.sequencer.queries import FactsLike as FactsLike  # re-exported: the missions layer
+from atlantis.sequencer.queries import Queries, refusal
 from atlantis.vocabulary import Outcome
 
 log = logging.getLogger(__name__)
 log.addHandler(logging.NullHandler())
-
-
-class QueryLike(Protocol):
-    """A compiled fact-database query (``atlantis.facts.Query``)."""
-
-    def first(self, db: Any, now: float) -> Mapping[str, object] | None:
-        """The first solution, or None."""
-
-
-class FactsLike(Protocol):
-    """The fact database the sequencer needs (``atlantis.facts.FactBase``)."""
-
-    def assert_fact(self, fact: Any, time: float = 0.0, lifetime: float | None = None) -> Any:
-        """Add a ground fact."""
-
-    def retract(self, pattern: str) -> int:
-        """Remove the facts matching a pattern; their number."""
-
-    def compile(self, text: str, filename: str = "<query>") -> Any:
-        """A compiled query."""
 
 
 @dataclass(frozen=True)
@@ -268,11 +249,8 @@ class Sequencer:
         self.cycle = 0
         self.now = 0.0
         self._next_id = 1
-        self._queries: dict[tuple[int, tuple[tuple[Value | None, type], ...]], Any] = {}
-        self._keep: dict[int, Template] = {}
-        self._cache: dict[
-            tuple[str, tuple[Value, ...]], tuple[Value, float, list[Value | None]]
-        ] = {}
+        self.queries = Queries(facts)
+        self.cachables = CachableStore(library.cachables, self.queries, self.externals, self._emit)
 
     # ----------------------------------------------------------------------------- public
 
@@ -320,15 +298,14 @@ class Sequencer:
         c = self.library.cachables.get(name)
         if c is None:
             raise SequencerError(f"no cachable named {name}")
-        value = self._cached(c, tuple(args))
+        value = self.cachables.value(c, tuple(args), self.now)
         if value is None:
             raise SequencerError(f"cachable {name} has no value (its query has no solution)")
         return value
 
     def reset_cachable(self, name: str) -> None:
         """Forget a cachable's values, so the next call recomputes."""
-        for key in [k for k in self._cache if k[0] == name]:
-            del self._cache[key]
+        self.cachables.reset(name)
 
     # ----------------------------------------------------------------------------- tasks
 
@@ -594,7 +571,7 @@ class Sequencer:
             if term.name not in b:
                 w = s.where
                 raise SchemaError(
-                    "unbound_variable",
+                    ErrorCode.UNBOUND_VARIABLE,
                     f"?{term.name} is not bound here",
                     w.filename,
                     w.line,
@@ -747,7 +724,17 @@ class Sequencer:
                 raise _StepFailed(
                     Failure(t.label, f"cannot assert a fact with variables: {text}", self.now)
                 )
-            self.facts.assert_fact(text, time=self.now, lifetime=s.lifetime)
+            try:
+                self.facts.assert_fact(text, time=self.now, lifetime=s.lifetime)
+            except Exception as err:  # the fact base is a protocol: whatever it raises, say where
+                w = s.where
+                raise SchemaError(
+                    ErrorCode.BAD_FACT,
+                    f"the fact base refuses the fact {text}: {refusal(err)}",
+                    w.filename,
+                    w.line,
+                    w.column,
+                ) from None
             self._emit("assert", t.depth, fact=text)
             frames[-1].pc += 1
             return True
@@ -768,7 +755,7 @@ class Sequencer:
             c = self.library.cachables.get(s.name)
             if c is None:
                 raise _StepFailed(Failure(t.label, f"no cachable named {s.name}", self.now))
-            v = self._cached(c, tuple(self._value(a, b, s) for a in s.args))
+            v = self.cachables.value(c, tuple(self._value(a, b, s) for a in s.args), self.now)
             if v is None:
                 raise _StepFailed(Failure(t.label, f"cachable {s.name} has no value", self.now))
             b[s.var] = v
@@ -1156,119 +1143,13 @@ class Sequencer:
 
     # ----------------------------------------------------------------------------- queries
 
-    def _query(self, template: Template, bindings: Mapping[str, Value]) -> Any:
-        key = (id(template), tuple((v, type(v)) for v in map(bindings.get, template.names)))
-        q = self._queries.get(key)
-        if q is not None:
-            return q
-        text = template.render(bindings)
-        try:
-            q = self.facts.compile(text, template.where.filename)
-        except SchemaError:
-            raise
-        except Exception as err:
-            w = template.where
-            raise SchemaError(
-                "bad_query", f"the fact base refuses {text}: {err}", w.filename, w.line, w.column
-            ) from err
-        if len(self._queries) > 4096:
-            self._queries.clear()
-        self._queries[key] = q
-        self._keep[id(template)] = template  # ids stay unique while the template lives
-        return q
-
     def _first(self, template: Template, bindings: Mapping[str, Value]) -> dict[str, Value] | None:
-        sol = self._query(template, bindings).first(self.facts, self.now)
-        if sol is None:
-            return None
-        return {k: _as_value(v) for k, v in sol.items()}
+        return self.queries.first(template, bindings, self.now)
 
     def _holds(self, template: Template, bindings: Mapping[str, Value]) -> bool:
-        return bool(self._query(template, bindings).holds(self.facts, self.now))
-
-    # ----------------------------------------------------------------------------- cachables
-
-    def _cached(self, c: Cachable, args: tuple[Value, ...]) -> Value | None:
-        key = (c.name, args)
-        bindings = dict(zip(c.params, args, strict=True))
-        entry = self._cache.get(key)
-        changed_terms = list(_changed_terms(c.recompute))
-        current: list[Value | None] = [
-            bindings.get(t.name) if isinstance(t, Var) else t for t in changed_terms
-        ]
-        if entry is not None and not self._recompute(
-            c.recompute, bindings, entry, current, changed_terms
-        ):
-            return entry[0]
-        sol = self._first(c.query, bindings)
-        value: Value | None
-        if sol is not None and c.result in sol:
-            value = sol[c.result]
-        else:
-            value = c.default
-        if value is None:
-            return None
-        self._cache[key] = (value, self.now, current)
-        self._emit("cachable", 0, cachable=c.name, args=list(args), value=value)
-        return value
-
-    def _recompute(
-        self,
-        test: RecomputeTest,
-        b: Mapping[str, Value],
-        entry: tuple[Value, float, list[Value | None]],
-        current: list[Value | None],
-        terms: list[Term],
-    ) -> bool:
-        op = test.op
-        if op == "and":
-            return all(self._recompute(k, b, entry, current, terms) for k in test.children)
-        if op == "or":
-            return any(self._recompute(k, b, entry, current, terms) for k in test.children)
-        if op == "not":
-            return not self._recompute(test.children[0], b, entry, current, terms)
-        if op == "const":
-            return test.const
-        if op == "changed":
-            i = next(i for i, x in enumerate(terms) if x == test.term)
-            return entry[2][i] != current[i]
-        if op == "elapsed":
-            elapsed = self.now - entry[1]
-            cmp = {
-                "<": elapsed < test.number,
-                "<=": elapsed <= test.number,
-                ">": elapsed > test.number,
-                ">=": elapsed >= test.number,
-                "=": elapsed == test.number,
-                "/=": elapsed != test.number,
-            }
-            return cmp[test.compare]
-        if op == "holds":
-            assert test.query is not None
-            return self._holds(test.query, b)
-        if op == "external":
-            f = self.externals.get(test.name)
-            if f is None:
-                raise SequencerError(
-                    f"the recompute test calls {test.name}, which is not registered in externals"
-                )
-            return bool(f())
-        raise AssertionError(op)
+        return self.queries.holds(template, bindings, self.now)
 
     # ----------------------------------------------------------------------------- events
 
     def _emit(self, kind: str, depth: int, **data: Any) -> None:
         self.events.append(Event(self.now, self.cycle, kind, depth, data))
-
-
-def _changed_terms(test: RecomputeTest) -> Iterable[Term]:
-    if test.op == "changed" and test.term is not None:
-        yield test.term
-    for k in test.children:
-        yield from _changed_terms(k)
-
-
-def _as_value(v: object) -> Value:
-    if isinstance(v, (bool, int, float, str)):
-        return v
-    return str(v)
