@@ -99,6 +99,7 @@ class Update:
 @dataclass
 class _Manoeuvre:
     kind: str
+    began: float = 0.0
     until_distance: float = 0.0
     until_time: float = 0.0
     start: tuple[float, float] = (0.0, 0.0)
@@ -207,6 +208,15 @@ class Navigator:
         if self.stalled():
             self._mark_collision(self.pose())
 
+    def _fresh_stall(self, now: float) -> bool:
+        """Whether a held or tilted robot has met something new: not the collision it is
+        restarting after, nor the one a manoeuvre has just begun to back away from (the
+        drive current takes seconds to fall while the wheels reverse), nor mid-shuffle."""
+        m = self.manoeuvre
+        if m is None:
+            return now - self.started_at > self.RESTART_GRACE
+        return m.kind == "back-up" and now - m.began > self.RESTART_GRACE
+
     def _mark_collision(self, pose: Pose) -> None:
         c = self.config
         x, y, h = pose
@@ -309,9 +319,9 @@ class Navigator:
         out = Update()
         pose = self.pose()
         goal = self.goal()
-        if self.stalled() and (self.manoeuvre is None or self.manoeuvre.kind != "skid-turn"):
+        if self.stalled() and self._fresh_stall(now):
             self._mark_collision(pose)
-            if self.manoeuvre is None and now - self.started_at > self.RESTART_GRACE:
+            if self.manoeuvre is None:
                 # A new collision: the navigation primitive reports it as its failure (the
                 # control layer's monitor reads the same drive current); the recovery
                 # starts the navigator again.
@@ -363,7 +373,9 @@ class Navigator:
             self.face.set_parameter("back-curvature", k)
             self.face.enable("back-up")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-            self.manoeuvre = _Manoeuvre("back-up", until_distance=value, start=(pose[0], pose[1]))
+            self.manoeuvre = _Manoeuvre(
+                "back-up", began=now, until_distance=value, start=(pose[0], pose[1])
+            )
             out.asserts.append(f"(nav-manoeuvre back-up {_fmt(value)} {_fmt(now)})")
         elif kind == "skid-turn":
             turn, legs, _ = self.tactical.shuffle(nat, pose, 16)
@@ -373,7 +385,7 @@ class Navigator:
             self.face.set_parameter("skid-leg-time", leg_time)
             self.face.enable("skid-turn")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-            self.manoeuvre = _Manoeuvre("skid-turn", until_time=now + legs * leg_time)
+            self.manoeuvre = _Manoeuvre("skid-turn", began=now, until_time=now + legs * leg_time)
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
         elif self.stalled():
             # Held or tilted with no checked way out: back up along the way it came, the one
@@ -381,7 +393,9 @@ class Navigator:
             self.face.set_parameter("back-curvature", 0.0)
             self.face.enable("back-up")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-            self.manoeuvre = _Manoeuvre("back-up", until_distance=1.5, start=(pose[0], pose[1]))
+            self.manoeuvre = _Manoeuvre(
+                "back-up", began=now, until_distance=1.5, start=(pose[0], pose[1])
+            )
             out.manoeuvre = "retrace"
             out.asserts.append(f"(nav-manoeuvre retrace 1.500 {_fmt(now)})")
             self.replan = True
