@@ -95,7 +95,7 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "no mission gives three goals to choose among yet",
+        "a mission with three goals to choose among",
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",
@@ -104,7 +104,7 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/plan_rocks"),
         "no mission yet",
-        "the eight-hour mission (collecting, refuelling, photographing) is not built yet",
+        "the eight-hour mission (collecting, refuelling, photographing)",
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
