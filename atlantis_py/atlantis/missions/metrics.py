@@ -157,7 +157,9 @@ def measure(run: MissionRun) -> Metrics:
         failures=failures,
         collisions=collisions,
         fuel_outages=outages,
-        photographs=photographs + shots,
+        # The world counts the photographs taken on the simulator; a scripted run has only its
+        # photograph primitives (counting both would count a simulated photograph twice).
+        photographs=shots if run.assembly.simulation is not None else photographs,
         planner_calls=calls,
         wall_seconds=round(wall, 6),
         speed=round(simulated / wall, 3) if wall > 0 else None,
