@@ -252,3 +252,11 @@ def test_wall_time_is_counted_by_layer_and_planner_calls_have_latencies() -> Non
     assert set(calls) == {"vision", "task-planner"}
     assert calls["task-planner"].layer == "planners" and calls["task-planner"].latency > 0
     assert calls["vision"].outcome == "terminated" and calls["vision"].wall_seconds is not None
+
+
+def test_the_figure_shows_where_the_martians_went() -> None:
+    run = run_mission("robbie/look_and_plan")
+    assert run.martians and all(len(where) == 3 for _, where in run.martians)
+    ax = run.figure().axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert {"martian tracks", "boulders believed", "goals", "true path"} <= set(labels)

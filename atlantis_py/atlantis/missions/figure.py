@@ -47,12 +47,15 @@ def draw_run(run: MissionRun) -> Figure:
     if simulation is None or run.assembly.world_path is None:
         raise MissionError(f"{run.name} runs on the scripted back end: there is no world to draw")
     boulders, goals = beliefs(run.sequencer.facts, run.sequencer.now)
+    count = max((len(where) for _, where in run.martians), default=0)
+    tracks = [[(t, *where[k]) for t, where in run.martians if len(where) > k] for k in range(count)]
     ax = plot_mission(
         run.assembly.world_path,
         simulation.world.poses(),
         believed=run.believed or None,
         boulders=boulders,
         goals=goals,
+        martians=tracks,
     )
     ax.set_title(f"{run.name} (seed {run.mission.spec.mission.seed})  {ax.get_title()}")
     figure = ax.get_figure()

@@ -69,6 +69,8 @@ class MissionRun:
         self.wall_seconds = 0.0
         #: The believed path: (t, x, y) of the robot's odometry, every BELIEF_PERIOD.
         self.believed: list[tuple[float, float, float]] = []
+        #: The martians' true positions (world face), every BELIEF_PERIOD: (t, [(x, y), ...]).
+        self.martians: list[tuple[float, list[tuple[float, float]]]] = []
         self._next_belief = 0.0
         self._sent = 0
         self._interrupted = False
@@ -272,6 +274,12 @@ class MissionRun:
         pose = self.assembly.believed_pose()
         if pose is not None:
             self.believed.append((t, pose[0], pose[1]))
+        simulation = self.assembly.simulation
+        if simulation is not None:
+            # Ground truth, for the figure only: the missions layer may read the world face.
+            where = [(float(x), float(y)) for x, y in simulation.world.martians()]
+            if where:
+                self.martians.append((t, where))
         self._next_belief = t + BELIEF_PERIOD
 
     def _flush(self) -> None:

@@ -43,6 +43,7 @@ PATH = "tab:orange"
 BELIEVED = "tab:blue"
 BELIEVED_BOULDER = "tab:red"
 GOAL = "gold"
+MARTIAN_TRACK = "darkred"
 
 _COLOURS = {"white": "whitesmoke"}
 
@@ -121,11 +122,13 @@ def plot_mission(
     boulders: Sequence[tuple[float, float, float]] = (),
     goals: Sequence[tuple[str, float, float]] = (),
     ax: Axes | None = None,
+    martians: Sequence[npt.ArrayLike] = (),
 ) -> Axes:
     """A mission's figure, drawn as the thesis draws its runs: the world (its true boulders
     shaded), the true path, the path the robot believed it drove (``believed``, (n, 3) of t, x,
     y: its odometry), the boulders it believed in ((x, y, radius) each, dashed red circles) and
-    its goals ((label, x, y) each, stars)."""
+    its goals ((label, x, y) each, stars) and where the martians went (``martians``: one (n, 3)
+    track of t, x, y each, dotted, ending in a ring)."""
     ax = plot_run(world, poses, ax)
     legend = _legend_entries(ax)
     if legend.get("path") is not None:
@@ -139,6 +142,13 @@ def plot_mission(
         ring = Circle((x, y), radius, fill=False, ec=BELIEVED_BOULDER, lw=1.2, ls="--", zorder=8)
         ax.add_patch(ring)
         legend["boulders believed"] = ring
+    for sampled in martians:
+        path = np.asarray(sampled, dtype=float)
+        if path.ndim != 2 or path.shape[1] < 3 or not len(path):
+            continue
+        (line,) = ax.plot(path[:, 1], path[:, 2], color=MARTIAN_TRACK, lw=1.0, ls=":", zorder=6)
+        ax.plot([path[-1, 1]], [path[-1, 2]], "o", mfc="none", mec=MARTIAN_TRACK, zorder=6)
+        legend["martian tracks"] = line
     for label, x, y in goals:
         (star,) = ax.plot([x], [y], marker="*", ms=13, color=GOAL, mec="black", zorder=9)
         ax.annotate(label, (x, y), xytext=(4, 4), textcoords="offset points", fontsize="small")
