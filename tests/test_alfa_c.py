@@ -328,3 +328,30 @@ def test_the_runtime_semantics_hold_in_c_for_a_sequence_of_programs() -> None:
     instances["first"].step({"range": 2.0, "bumps": [0, 0, 0]}, 0.0)
     assert instances["first"].read("range")[0] == 2.0
     assert instances["second"].read("range")[0] == 0.0
+
+
+def _benchmark() -> Any:
+    """``benchmarks/alfa_c.py`` as a module (it imports its sibling ``alfa_cycle``)."""
+    import importlib.util
+    import sys
+
+    path = ROOT / "benchmarks" / "alfa_c.py"
+    spec = importlib.util.spec_from_file_location("benchmark_alfa_c", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("benchmark_alfa_c", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("seed", [1, 7])
+def test_the_benchmarks_c_driver_computes_the_runtimes_checksum(seed: int, tmp_path: Path) -> None:
+    bench = _benchmark()
+    cycle = bench.alfa_cycle
+    net = cycle.generate(seed, sensors=6, channels=16, modules=8, drives=6)
+    exe, state = bench.build_c(net, cycle.to_alfa(net, seed), tmp_path)
+    _, total, half = bench.run_c(exe, 60, 30)
+    _, columns, _ = cycle.run_runtime(net, seed, 60, 1, None)
+    assert total == cycle.checksum_of_columns(columns, 60)
+    assert half == cycle.checksum_of_columns(columns, 30)
+    assert 0 < state
