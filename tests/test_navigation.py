@@ -219,3 +219,84 @@ def test_the_side_of_a_recovery_path_gives_the_spin() -> None:
     path = [(0.0, 0.0), (10.0, 0.0)]
     assert side_of_path(path, (5.0, 1.0)) == "counterclockwise"
     assert side_of_path(path, (5.0, -1.0)) == "clockwise"
+
+
+class Face:
+    """A robot face for the navigator: sensors and channels in dicts, calls recorded."""
+
+    def __init__(self, **sensors: float) -> None:
+        self.sensors = {
+            "_odo_x": 0.0,
+            "_odo_y": 0.0,
+            "_odo_heading": 0.0,
+            "_drive_current": 0.0,
+            "_pitch": 0.0,
+            "_roll": 0.0,
+        } | sensors
+        self.channels: dict[str, float] = {"goal-x": 20.0, "goal-y": 0.0}
+        self.enabled: set[str] = set()
+
+    def sensor(self, interface: str) -> float:
+        return self.sensors[interface]
+
+    def read(self, name: str) -> float:
+        return self.channels[name]
+
+    def set_parameter(self, name: str, value: float) -> None:
+        self.channels[name] = value
+
+    def enable(self, module: str) -> None:
+        self.enabled.add(module)
+
+    def disable(self, module: str) -> None:
+        self.enabled.discard(module)
+
+
+def test_the_navigator_takes_the_corridor_planners_spins_and_steers_round() -> None:
+    from atlantis.navigation import Navigator
+
+    db = FactBase()
+    db.assert_fact("(boulder b1 6.0 0.3 0.8)", time=0.0, lifetime=None)
+    face = Face()
+    nav = Navigator(face)
+    nav.start(0.0)
+    nav.update(0.5, db)
+    # The heuristic keeps a boulder left of the line on the left: the robot bears right.
+    assert nav.spins["b1"] == "counterclockwise" and face.channels["goal-heading"] < 0.0
+    db.assert_fact("(spin b1 clockwise)", time=1.0, lifetime=None)
+    nav.update(1.0, db)
+    # The corridor planner says keep it on the right: the robot bears left, round its north.
+    assert face.channels["goal-heading"] > 0.0
+
+
+def test_a_held_robot_marks_the_place_and_reports_it() -> None:
+    from atlantis.navigation import Navigator
+
+    face = Face()
+    nav = Navigator(face)
+    nav.start(0.0)
+    assert nav.update(10.0, FactBase()).manoeuvre == "forward"
+    face.sensors["_drive_current"] = 0.8
+    out = nav.update(10.5, FactBase())
+    assert out.manoeuvre == "held"
+    [mark] = [f for f in out.asserts if f.startswith("(impassable")]
+    # Just beyond the front of the 3 m footprint, heading east.
+    _, name, x, y, r = mark.strip("()").split()
+    assert name == "bump1" and float(x) > 1.5 + float(r) and abs(float(y)) < 1e-9
+
+
+def test_the_builder_refuses_what_it_cannot_use() -> None:
+    from atlantis.navigation.builders import navigator_builder
+
+    class Context:
+        def __init__(self, robot: object, mode: str = "deterministic", **options: object) -> None:
+            self.robot, self.mode, self.options = robot, mode, options
+            self.clock = lambda: 0.0
+
+    with pytest.raises(ValueError, match="needs the robot"):
+        navigator_builder(Context(None))
+    with pytest.raises(ValueError, match="deterministic"):
+        navigator_builder(Context(Face(), mode="realtime"))
+    with pytest.raises(ValueError, match="unknown navigator options: clearence"):
+        navigator_builder(Context(Face(), clearence=1.0))
+    assert callable(navigator_builder(Context(Face(), clearance=2.0)))
