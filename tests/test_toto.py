@@ -181,7 +181,7 @@ def test_the_position_fix_is_reproducible_across_seeds_and_starts() -> None:
     west, south, final = [], [], []
     for seed, start in enumerate(FIX_STARTS, start=1):
         mission = Mission.from_file(MISSIONS / "position_fix.toml").replace(
-            seed=seed, start=list(start)
+            seed=seed, start=[start[0], start[1], math.degrees(start[2])]  # a mission's: degrees
         )
         run = _run(mission)
         assert run.succeeded, (seed, start, run.report)

@@ -31,6 +31,7 @@ from atlantis.missions.spec import (
     ScriptFile,
 )
 from atlantis.missions.timing import LayerTimes, TimedPrimitives, TimedProcesses
+from atlantis.resources import data_root
 from atlantis.sequencer import parse
 from atlantis.sequencer.backends import (
     AlfaBackend,
@@ -121,12 +122,14 @@ def assemble(
     times = times if times is not None else LayerTimes()
     text = _text_of(mission)
     lines = KeyLines.scan(text)
-    paths = _named(
-        mission,
-        lines,
-        "robot" if m.schemas is None else "schemas",
-        lambda: names.schema_paths(m.schemas, m.robot, mission.base),
-    )
+    if m.schemas is None:
+        paths = _named(
+            mission, lines, "robot", lambda: names.schema_paths(None, m.robot, mission.base)
+        )
+    else:  # the mission's own replace the robot's
+        paths = [_mission_path(mission, lines, "schemas", s, "schema folder") for s in m.schemas]
+    for s in m.add_schemas or []:  # added to the robot's (or the mission's) folders
+        paths.append(_mission_path(mission, lines, "add_schemas", s, "schema folder"))
     try:
         library = parse.load(paths)
     except (OSError, UnicodeDecodeError) as err:
@@ -152,7 +155,7 @@ def assemble(
             ) from None
     script: ScriptFile | MissionFile = spec
     if m.script is not None:
-        script = load_script_file(mission.base / m.script)
+        script = load_script_file(_mission_path(mission, lines, "script", m.script, "script file"))
     prims: PrimitiveBackend
     advance: Callable[[float], float]
     clock: Callable[[], float]
@@ -258,6 +261,30 @@ def _named(mission: Mission, lines: KeyLines, key: str, find: Callable[[], _T]) 
         ) from None
 
 
+def _mission_path(mission: Mission, lines: KeyLines, key: str, name: str, what: str) -> Path:
+    """A file or folder ``[mission] key`` names: relative to the mission file first, then in
+    the shipped data (the robot's folder, then the data root); else a MissionFileError at the
+    key's line saying where it was looked for."""
+    m = mission.spec.mission
+    shipped: list[Path] = []
+    try:
+        shipped = [names.robot_file(m.robot).parent, data_root()]
+    except (MissionError, AtlantisError):
+        pass  # no robot or data root: the mission's folder alone
+    for root in (mission.base, *shipped):
+        candidate = root / name
+        if candidate.exists():
+            return candidate
+    looked = ", ".join(str(r) for r in (mission.base, *shipped))
+    raise MissionFileError(
+        mission.source,
+        f"{name}: no such {what} (looked in {looked})",
+        line=lines.line(("mission", key)),
+        table="[mission]",
+        key=key,
+    )
+
+
 def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, Path]:
     """The simulator of a mission on the simulator back end, and its world file."""
     from atlantis import alfa, sim
@@ -267,8 +294,16 @@ def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, P
     assert world_name is not None and program_name is not None  # checked by the model
     robot_path = _named(mission, lines, "robot", lambda: names.robot_file(m.robot))
     world_path = _named(mission, lines, "world", lambda: names.world_file(world_name, mission.base))
-    program_path = _named(
-        mission, lines, "program", lambda: names.program_path(program_name, m.robot, mission.base)
+    local_program = mission.base / program_name
+    program_path = (
+        local_program  # the mission's folder first, the robot's shipped programs second
+        if local_program.is_file()
+        else _named(
+            mission,
+            lines,
+            "program",
+            lambda: names.program_path(program_name, m.robot, mission.base),
+        )
     )
     try:
         world = sim.load_world(world_path)
@@ -279,7 +314,9 @@ def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, P
     # Every primitive the tasks can reach names only what the program has (program_check.py).
     program_check.require_program(library, program.report(), [t.name for t in mission.spec.task])
     _require_beacon(mission, lines, world.text, robot_path, program.report())
-    start = None if m.start is None else (m.start[0], m.start[1], m.start[2])
+    # A mission's heading is in degrees, as a world's and the CLI's are; the simulator takes
+    # radians.
+    start = None if m.start is None else (m.start[0], m.start[1], math.radians(m.start[2]))
     try:
         simulation = sim.Simulation(world, robot, program, seed=m.seed, start=start)
     except (AtlantisError, ValueError, OverflowError) as err:

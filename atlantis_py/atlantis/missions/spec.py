@@ -83,11 +83,15 @@ class MissionTable(_Table):
     program: Name | None = None
     backend: Literal["scripted", "simulator"] = "scripted"
     seed: Annotated[int, Field(ge=0, lt=2**64)] = 0
+    #: x, y (m) and heading (degrees, as in the world files and the CLI).
     start: Annotated[list[Finite], Field(min_length=3, max_length=3)] | None = None
     cycle: Positive = 0.5
     until: Positive | None = None
     max_cycles: Annotated[int, Field(ge=1, le=MAX_CYCLES)] = MAX_CYCLES
+    #: Schema files and folders replacing the robot's shipped ones; ``add_schemas`` adds to
+    #: them. Each is looked for relative to the mission file first, in the shipped data second.
     schemas: Annotated[list[Name], Field(min_length=1, max_length=1000)] | None = None
+    add_schemas: Annotated[list[Name], Field(min_length=1, max_length=1000)] | None = None
     facts: Annotated[list[Fact], Field(max_length=100_000)] = []
     script: Name | None = None
 
