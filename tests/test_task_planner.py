@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import re
 from pathlib import Path
 
 import pytest
@@ -19,11 +20,18 @@ from hypothesis import strategies as st
 from atlantis.deliberative.asp import PlannerError
 from atlantis.deliberative.baseline import plan_by_orderings
 from atlantis.deliberative.plan_checker import PlanViolation, assert_valid_plan, check_plan
+from atlantis.deliberative.planner_processes import task_instance_facts, task_instance_from_facts
 from atlantis.deliberative.task_generator import generate_task_instance
 from atlantis.deliberative.task_instance import (
     HOME,
+    TASK_FACT_PATTERNS,
+    TOML_SCHEMA,
+    Durations,
     InstanceError,
     Martian,
+    Order,
+    Quarry,
+    Site,
     TaskInstance,
     load_task_instance,
     parse_task_instance,
@@ -34,9 +42,12 @@ from atlantis.deliberative.task_planner import (
     PlanStop,
     TaskPlan,
     plan_tasks,
+    situation_facts,
     task_facts,
 )
 from atlantis.facts import FactBase
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # ------------------------------------------------------------------------------ strategies
 
@@ -700,3 +711,74 @@ def test_an_instance_built_in_code_with_a_trillion_rocks_is_refused_not_split_fo
     with pytest.raises(PlannerError) as info:
         plan_tasks(huge)
     assert info.value.code == "instance_too_large"
+
+
+# ------------------------------------------------------------------ one schema of an instance
+
+
+def test_the_toml_schema_covers_every_field_of_the_records() -> None:
+    records = {
+        "Quarry": Quarry,
+        "Site": Site,
+        "Order": Order,
+        "Martian": Martian,
+        "Durations": Durations,
+    }
+    filled_by_tables = {"robot"}
+    for table, (record, keys) in TOML_SCHEMA.items():
+        if record in records:
+            fields = {f.name for f in dataclasses.fields(records[record])}
+            assert set(keys.values()) == fields, table
+    robot = set(TOML_SCHEMA["robot"][1].values())
+    instance_fields = {f.name for f in dataclasses.fields(TaskInstance)}
+    # Every field of the instance is a [robot] key, the top-level home, a table, or its name
+    # (the file's stem).
+    tables = {"quarries", "sites", "orders", "martians", "aboard", "durations", "travel"}
+    assert instance_fields == robot | {"home", "name"} | tables
+    assert filled_by_tables <= set(TOML_SCHEMA)
+    # The fact-database form names every field but the name.
+    assert set(TASK_FACT_PATTERNS) == instance_fields - {"name"}
+
+
+def _head(fact: str) -> tuple[str, int]:
+    words = fact.strip("()").split()
+    return words[0], len(words) - 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(any_instance())
+def test_writers_and_readers_agree_with_the_schema(inst: TaskInstance) -> None:
+    rich = dataclasses.replace(inst, travel={("start", HOME): 7})
+    # The TOML writer's text reads back to the same instance, and every table it writes is in
+    # the schema.
+    text = task_instance_toml(rich)
+    assert parse_task_instance(text, "x.toml", rich.name) == rich
+    headers = {line.strip("[]") for line in text.splitlines() if line.startswith("[")}
+    assert headers <= set(TOML_SCHEMA)
+    # Every fact the fact-database writer emits has the form of a schema pattern, and the
+    # reader gives the instance back.
+    patterns = {_head(p) for p in TASK_FACT_PATTERNS.values()}
+    facts = task_instance_facts(rich)
+    assert {_head(f) for f in facts} <= patterns
+    db = FactBase()
+    for f in facts:
+        db.assert_fact(f)
+    back = task_instance_from_facts(db, name=rich.name)
+    assert back == rich
+
+
+def test_the_encodings_read_predicates_the_fact_writer_emits_and_the_docs_name() -> None:
+    inst = generate_task_instance(orders=3, seed=2, martians=2)
+    inst = dataclasses.replace(inst, aboard={"o1": 1})
+    emitted = set()
+    for line in situation_facts(inst):
+        if line.startswith("%"):
+            continue
+        name, _, rest = line.partition("(")
+        emitted.add(f"{name}/{rest.count(',') + 1}")
+    docs = (ROOT / "docs" / "planners.md").read_text("utf-8")
+    for predicate in emitted:
+        assert f"`{predicate.split('/')[0]}" in docs, predicate
+    header = (ROOT / "planners" / "asp" / "task_steps.lp").read_text("utf-8").split("\n\n")[0]
+    read = set(re.findall(r"\b([a-z_]+/\d)\b", header.split("It reads only")[1].split(";")[0]))
+    assert read and read <= emitted

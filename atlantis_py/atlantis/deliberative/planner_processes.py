@@ -90,6 +90,7 @@ from atlantis.deliberative.task_instance import (
     Site,
     TaskInstance,
 )
+from atlantis.deliberative.task_instance import TASK_FACT_PATTERNS as _TASK_FACTS
 from atlantis.deliberative.task_planner import DEFAULT_ARGUMENTS, decode, task_facts
 from atlantis.vocabulary import Value
 
@@ -191,18 +192,18 @@ def task_instance_from_facts(
     """The task-planning problem the fact database describes (the vocabulary is in the module
     docstring). Raises :class:`PlannerError` naming a missing, duplicated or malformed fact."""
     r = _Reader(facts, now, "task planner")
-    at = "(robot-at ?x ?y)"
+    at = _TASK_FACTS["position"]
     position = r.point(r.one(at, "where the robot is"), at, "x", "y")
-    pat = "(fuel ?seconds)"
+    pat = _TASK_FACTS["fuel"]
     # Fuel is whole seconds to the planner; a fractional reading is rounded down (safe side).
     fuel = math.floor(r.number(r.one(pat, "seconds of fuel left")["seconds"], pat, "seconds"))
-    pat = "(fuel-capacity ?seconds)"
+    pat = _TASK_FACTS["fuel_capacity"]
     capacity = r.whole(r.one(pat, "a full tank, in seconds")["seconds"], pat, "seconds")
     if not 0 <= fuel <= capacity:
         raise r.fail(f"(fuel {fuel}) must be between 0 and (fuel-capacity {capacity})")
-    pat = "(storage-capacity ?rocks)"
+    pat = _TASK_FACTS["storage"]
     storage = r.whole(r.one(pat, "rocks the robot can carry")["rocks"], pat, "rocks")
-    pat = "(home ?x ?y)"
+    pat = _TASK_FACTS["home"]
     home = r.point(r.one(pat, "where the home base is"), pat, "x", "y")
 
     taken = {HOME, "start"}
@@ -215,7 +216,7 @@ def task_instance_from_facts(
         return n
 
     quarries = []
-    pat = "(quarry ?name ?colour ?rocks ?x ?y)"
+    pat = _TASK_FACTS["quarries"]
     for row in r.all(pat):
         quarries.append(
             Quarry(
@@ -226,12 +227,12 @@ def task_instance_from_facts(
             )
         )
     sites = []
-    pat = "(site ?name ?x ?y)"
+    pat = _TASK_FACTS["sites"]
     for row in r.all(pat):
         sites.append(Site(fresh(row["name"], pat), r.point(row, pat, "x", "y")))
     destinations = {HOME} | {s.name for s in sites}
     orders = []
-    pat = "(order ?name ?colour ?count ?destination)"
+    pat = _TASK_FACTS["orders"]
     for row in r.all(pat):
         order = Order(
             fresh(row["name"], pat),
@@ -248,7 +249,7 @@ def task_instance_from_facts(
             raise r.fail(f"(order {order.name} ...): ?count must be at least 1")
         orders.append(order)
     martians = []
-    pat = "(martian ?name ?x ?y ?vx ?vy ?value)"
+    pat = _TASK_FACTS["martians"]
     for row in r.all(pat):
         martians.append(
             Martian(
@@ -262,7 +263,7 @@ def task_instance_from_facts(
         raise r.fail("nothing to plan: no (order ?name ?colour ?count ?destination) fact")
     by_name = {o.name: o for o in orders}
     aboard: dict[str, int] = {}
-    pat = "(aboard ?order ?count)"
+    pat = _TASK_FACTS["aboard"]
     for row in r.all(pat):
         o = r.name(row["order"], pat, "order")
         if o not in by_name:
@@ -273,23 +274,23 @@ def task_instance_from_facts(
     if sum(aboard.values()) > storage:
         raise r.fail("(aboard ...): more rocks aboard than the (storage-capacity ...)")
     travel: dict[tuple[str, str], int] = {}
-    pat = "(travel ?from ?to ?seconds)"
+    pat = _TASK_FACTS["travel"]
     for row in r.all(pat):
         a, b = r.name(row["from"], pat, "from"), r.name(row["to"], pat, "to")
         if a not in taken or b not in taken or a in {m.name for m in martians}:
             raise r.fail(f"(travel {a} {b} ...): no place named {a if a not in taken else b}")
         # A travel estimate may be fractional; the planner's seconds are whole, rounded up.
         travel[(a, b)] = math.ceil(r.number(row["seconds"], pat, "seconds") - 1e-9)
-    pat = "(robot-speed ?mps)"
+    pat = _TASK_FACTS["speed"]
     row_or_none = r.optional(pat)
     speed = 0.1 if row_or_none is None else r.number(row_or_none["mps"], pat, "mps")
-    pat = "(detour-factor ?f)"
+    pat = _TASK_FACTS["detour"]
     row_or_none = r.optional(pat)
     detour = 1.3 if row_or_none is None else r.number(row_or_none["f"], pat, "f")
     if speed <= 0.0 or detour < 1.0:
         raise r.fail("(robot-speed ?mps) must be above 0 and (detour-factor ?f) at least 1")
     given: dict[str, int] = {}
-    pat = "(duration ?action ?seconds)"
+    pat = _TASK_FACTS["durations"]
     for row in r.all(pat):
         action = r.name(row["action"], pat, "action")
         if action not in ("collect", "deliver", "refuel", "photograph"):

@@ -26,6 +26,8 @@ __all__ = [
     "MAX_COORDINATE",
     "MAX_ROCKS",
     "MAX_SECONDS",
+    "TASK_FACT_PATTERNS",
+    "TOML_SCHEMA",
     "Durations",
     "InstanceError",
     "Martian",
@@ -227,16 +229,54 @@ class _Locator:
         return start
 
 
-_TABLES: dict[str, frozenset[str]] = {
-    "robot": frozenset({"position", "fuel", "fuel_capacity", "storage", "speed", "detour"}),
-    "durations": frozenset({"collect", "deliver", "refuel", "photograph"}),
-    "quarry": frozenset({"name", "colour", "rocks", "position"}),
-    "site": frozenset({"name", "position"}),
-    "order": frozenset({"name", "colour", "count", "destination"}),
-    "martian": frozenset({"name", "position", "velocity", "value"}),
-    "aboard": frozenset({"order", "count"}),
-    "travel": frozenset({"from", "to", "seconds"}),
+TOML_SCHEMA: dict[str, tuple[str, dict[str, str]]] = {
+    "robot": (
+        "TaskInstance",
+        {
+            "position": "position",
+            "fuel": "fuel",
+            "fuel_capacity": "fuel_capacity",
+            "storage": "storage",
+            "speed": "speed",
+            "detour": "detour",
+        },
+    ),
+    "durations": (
+        "Durations",
+        {k: k for k in ("collect", "deliver", "refuel", "photograph")},
+    ),
+    "quarry": ("Quarry", {k: k for k in ("name", "colour", "rocks", "position")}),
+    "site": ("Site", {k: k for k in ("name", "position")}),
+    "order": ("Order", {k: k for k in ("name", "colour", "count", "destination")}),
+    "martian": ("Martian", {k: k for k in ("name", "position", "velocity", "value")}),
+    "aboard": ("aboard", {"order": "key", "count": "value"}),
+    "travel": ("travel", {"from": "key[0]", "to": "key[1]", "seconds": "value"}),
 }
+"""The one definition of the instance format: every TOML table, the record it fills and, for
+each of its keys, the record's field (``aboard`` and ``travel`` fill mappings of the instance).
+The reader's accepted keys are made from it; ``tests/test_task_planner.py`` checks it against
+the dataclasses, the writer, the fact-database reader and writer and the encodings' facts."""
+
+TASK_FACT_PATTERNS: dict[str, str] = {
+    "position": "(robot-at ?x ?y)",
+    "fuel": "(fuel ?seconds)",
+    "fuel_capacity": "(fuel-capacity ?seconds)",
+    "storage": "(storage-capacity ?rocks)",
+    "home": "(home ?x ?y)",
+    "speed": "(robot-speed ?mps)",
+    "detour": "(detour-factor ?f)",
+    "durations": "(duration ?action ?seconds)",
+    "quarries": "(quarry ?name ?colour ?rocks ?x ?y)",
+    "sites": "(site ?name ?x ?y)",
+    "orders": "(order ?name ?colour ?count ?destination)",
+    "martians": "(martian ?name ?x ?y ?vx ?vy ?value)",
+    "aboard": "(aboard ?order ?count)",
+    "travel": "(travel ?from ?to ?seconds)",
+}
+"""The fact-database form of each field of :class:`TaskInstance` (all but its name), as the
+task-planner process reads it and ``task_instance_facts`` writes it."""
+
+_TABLES: dict[str, frozenset[str]] = {t: frozenset(keys) for t, (_, keys) in TOML_SCHEMA.items()}
 """Every table of the format and its keys; anything else is a typo and refused."""
 
 Bounds = tuple[float, float]
