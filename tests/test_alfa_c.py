@@ -136,6 +136,59 @@ def test_random_unbounded_programs_agree_on_infinities_and_nans(
     run_in_c(*case)
 
 
+@DIFFERENTIAL
+@given(program_and_trace(all_actuators=True, disabled_modules=True), st.data())
+def test_modules_switched_and_parameters_set_mid_run_agree(
+    case: tuple[GeneratedProgram, Trace], data: st.DataObject
+) -> None:
+    """Modules enabled and disabled and parameters set between cycles: the C's enable flags and
+    parameter fields are the runtime's."""
+    spec, (times, sensors) = case
+    program = alfa.compile(spec.source, "switched.alfa")
+    generated = program.to_c()
+    modules = program.modules
+    toggles = data.draw(
+        st.lists(
+            st.tuples(st.integers(0, len(times) - 1), st.sampled_from(modules), st.booleans()),
+            max_size=6,
+        ),
+        label="toggles",
+    )
+    values = {
+        "bit": st.booleans(),
+        "digital": st.integers(-1000, 1000),
+        "analog": st.floats(-1e3, 1e3, allow_nan=False),
+    }
+    parameters = [
+        (
+            data.draw(st.integers(0, len(times) - 1)),
+            name,
+            data.draw(values[spec.channel_types[name]]),
+        )
+        for name, kind in spec.channels.items()
+        if kind == "parameter"
+    ]
+    rt = program.instantiate()
+    instance = alfa_c.load([generated], flags=("-O1",))[generated.prefix]
+    for k, now in enumerate(times):
+        for cycle, module, enabled in toggles:
+            if cycle == k:
+                (rt.enable if enabled else rt.disable)(module)
+                instance.set_enabled(module, enabled)
+        for cycle, name, value in parameters:
+            if cycle == k:
+                rt.set_parameter(name, value)
+                instance.set_parameter(name, float(value))
+        for name, values in sensors.items():
+            rt.set_sensor(name, values[k])
+        rt.step(float(now))
+        instance.step({name: values[k] for name, values in sensors.items()}, float(now))
+        for name in program.channels:
+            want = rt.read(name)
+            got = alfa_c.as_runtime_value(instance.read(name), want)
+            assert same_value(got, want), f"{name} at cycle {k}: C {got!r}, Rust {want!r}"
+
+
 # --------------------------------------------------------------------------------------------
 # the thesis examples and the shipped programs, built into one library
 # --------------------------------------------------------------------------------------------
