@@ -233,7 +233,7 @@ def _dask(
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=processes,
-                dashboard_address=None,
+                dashboard_address=":0",  # any free port: never a clash with another cluster
             )
             client = Client(cluster)  # type: ignore[no-untyped-call]
         else:
