@@ -97,11 +97,29 @@ def write_c(program: CProgram, directory: str | os.PathLike[str]) -> tuple[Path,
     return header, source
 
 
+#: Built libraries and drivers kept in the cache; past this the oldest go.
+CACHE_LIMIT = 400
+
+
 def _cache_dir() -> Path:
     """Where built libraries are kept between runs, one folder per user."""
     root = Path(tempfile.gettempdir()) / f"atlantis-alfa-c-{os.getuid()}"
     root.mkdir(parents=True, exist_ok=True)
     return root
+
+
+def _prune_cache() -> None:
+    """Removes the least recently built files past :data:`CACHE_LIMIT` (a random program per
+    hypothesis example would otherwise fill the folder run after run)."""
+    built = [p for p in _cache_dir().iterdir() if p.is_file()]
+    if len(built) <= CACHE_LIMIT:
+        return
+    built.sort(key=lambda p: p.stat().st_mtime)
+    for old in built[: len(built) - CACHE_LIMIT]:
+        try:
+            old.unlink()
+        except OSError:  # another process removed it first
+            continue
 
 
 def _digest(programs: Sequence[CProgram], flags: Sequence[str], extra: str = "") -> str:
@@ -137,14 +155,18 @@ def build_library(
     all_flags = [*SEMANTIC_FLAGS, *WARNING_FLAGS, "-fPIC", "-shared", *flags]
     key = _digest(programs, [cc, *all_flags])
     library = _cache_dir() / f"lib{key}.so"
-    if library.exists():
+    try:
+        os.utime(library)  # recently used: the last to be pruned
         return library
+    except OSError:  # not built yet, or pruned meanwhile
+        pass
     with tempfile.TemporaryDirectory(dir=_cache_dir()) as work:
         sources = [str(write_c(p, work)[1]) for p in programs]
         partial = Path(work) / library.name
         _run([cc, *all_flags, "-o", str(partial), *sources, "-lm"], "building the C library")
         # A rename is atomic: a concurrent build of the same key finds a whole file or none.
         os.replace(partial, library)
+    _prune_cache()
     return library
 
 
@@ -340,8 +362,11 @@ def build_driver(
     driver = driver_source(programs)
     key = _digest(programs, [cc, *all_flags], driver)
     executable = _cache_dir() / f"driver{key}"
-    if executable.exists():
+    try:
+        os.utime(executable)
         return executable
+    except OSError:
+        pass
     with tempfile.TemporaryDirectory(dir=_cache_dir()) as work:
         sources = [str(write_c(p, work)[1]) for p in programs]
         main = Path(work) / "driver_main.c"
@@ -350,6 +375,7 @@ def build_driver(
         command = [cc, *all_flags, "-I", work, "-o", str(partial), str(main), *sources, "-lm"]
         _run(command, "building the C driver")
         os.replace(partial, executable)
+    _prune_cache()
     return executable
 
 
