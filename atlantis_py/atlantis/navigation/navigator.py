@@ -221,8 +221,11 @@ class Navigator:
         c = self.config
         x, y, h = pose
         backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
-        # Just beyond the footprint, so that backing away from it is a clear motion.
-        reach = (c.length / 2 + c.mark_radius + 0.05) * (-1.0 if backwards else 1.0)
+        # A boulder that holds the wheels is just beyond the footprint (so backing away from it
+        # is a clear motion); a rock that tilts the robot is under its leading wheels.
+        tilted = any(abs(float(self.face.sensor(t))) > c.max_tilt for t in c.tilt_sensors)
+        ahead = c.length / 2 if tilted else c.length / 2 + c.mark_radius + 0.05
+        reach = ahead * (-1.0 if backwards else 1.0)
         mx, my = x + reach * math.cos(h), y + reach * math.sin(h)
         if any(math.hypot(m.x - mx, m.y - my) < c.mark_radius for m in self.marks):
             return
