@@ -1,0 +1,254 @@
+"""Several goals (Gat 1991, 5.3.3 and the Arroyo run of 5.3.6): go to the one easiest to reach
+given what the robot knows, and drop the one it is going to for another when what it finds on
+the way makes the other easier, coming back to it later.
+
+"The planner handled multiple goals by choosing the goal which was easiest to achieve" (5.3.3):
+easiest is the length of the grid planner's path (``grid_path``, the recovery planner's A*)
+from the robot to the goal round every boulder it believes in, infinite where there is none.
+On the Arroyo "the robot began by moving towards goal B because it was the closest. Once goal B
+was reached, the robot chose to go to goal A because the obstacles which it discovered to its
+left blocked the direct route to goal C ... On the way to goal A many obstacles were discovered
+which caused the path planner ... to conclude that goal C would actually be easier to achieve
+than goal A. Goal A was therefore temporarily abandoned in favor of goal C" (5.3.6).
+
+:class:`GoalSelector` keeps the goals still to visit and the one being pursued; each
+:meth:`GoalSelector.update` judges them again and says what it decided. A goal is dropped
+for another only when the other's path is shorter by a margin (``switch_ratio`` and
+``switch_margin``), so that two nearly equal goals do not make it dither. :class:`GoalProcess`
+runs it as a process that writes the goal the navigator reads (``goal-x``, ``goal-y``) and
+posts ``(goal-chosen g)``, ``(goal-reached g)`` and ``(goal-abandoned g for h)``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from atlantis._core import NavigationError, grid_path
+from atlantis.navigation.beliefs import Boulder, FactsLike, believed_boulders
+from atlantis.navigation.process import Post, Progress
+
+__all__ = [
+    "Decision",
+    "GoalProcess",
+    "GoalSelector",
+    "PlannerSettings",
+    "easiest_goal",
+    "goal_builder",
+    "path_length",
+]
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """The grid planner as the goal choice uses it (Robbie's width by default): the grid is
+    the box round the robot and every goal, ``border`` metres wider."""
+
+    cell: float = 0.5
+    clearance: float = 1.0
+    margin: float = 0.6
+    border: float = 10.0
+
+
+def path_length(
+    start: Point,
+    goal: Point,
+    boulders: Sequence[tuple[float, float, float]],
+    bounds: tuple[float, float, float, float],
+    settings: PlannerSettings = PlannerSettings(),
+) -> float:
+    """The length of the grid planner's path from ``start`` to ``goal`` round the boulders
+    (x, y, radius), or infinity when it finds none."""
+    try:
+        path = grid_path(
+            start,
+            goal,
+            list(boulders),
+            bounds,
+            cell=settings.cell,
+            clearance=settings.clearance,
+            margin=settings.margin,
+        )
+    except NavigationError:
+        return math.inf
+    points = [start, *path]
+    return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
+
+
+def _bounds(
+    start: Point, goals: Sequence[Point], border: float
+) -> tuple[float, float, float, float]:
+    xs = [start[0], *(g[0] for g in goals)]
+    ys = [start[1], *(g[1] for g in goals)]
+    return (min(xs) - border, min(ys) - border, max(xs) + border, max(ys) + border)
+
+
+def easiest_goal(
+    start: Point,
+    goals: Mapping[str, Point],
+    boulders: Sequence[tuple[float, float, float]],
+    settings: PlannerSettings = PlannerSettings(),
+) -> tuple[str | None, dict[str, float]]:
+    """The goal with the shortest planned path from ``start`` (ties by name), and every
+    goal's path length; None when no goal can be reached."""
+    bounds = _bounds(start, list(goals.values()), settings.border)
+    costs = {
+        name: path_length(start, goals[name], boulders, bounds, settings) for name in sorted(goals)
+    }
+    reachable = [(c, n) for n, c in costs.items() if math.isfinite(c)]
+    return (min(reachable)[1] if reachable else None), costs
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What one update decided: ``kind`` is ``chosen``, ``reached``, ``abandoned`` (for
+    ``other``), ``kept`` or ``none`` (no goal reachable, or none left)."""
+
+    kind: str
+    goal: str | None
+    other: str | None = None
+    costs: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class GoalSelector:
+    """The goals still to visit and the one being pursued (see the module's text)."""
+
+    goals: dict[str, Point]
+    reach: float = 1.5
+    switch_ratio: float = 0.8
+    switch_margin: float = 2.0
+    settings: PlannerSettings = PlannerSettings()
+    current: str | None = None
+    visited: list[str] = field(default_factory=list)
+    abandoned: list[tuple[str, str]] = field(default_factory=list)
+
+    def pending(self) -> dict[str, Point]:
+        """The goals not visited yet."""
+        return {n: p for n, p in self.goals.items() if n not in self.visited}
+
+    def update(self, position: Point, boulders: Sequence[tuple[float, float, float]]) -> Decision:
+        """Judge the goals again from ``position`` with what the robot now believes."""
+        if self.current is not None and math.dist(position, self.goals[self.current]) <= self.reach:
+            reached = self.current
+            self.visited.append(reached)
+            self.current = None
+            return Decision("reached", reached)
+        pending = self.pending()
+        if not pending:
+            return Decision("none", None)
+        best, costs = easiest_goal(position, pending, boulders, self.settings)
+        if best is None:
+            return Decision("none", self.current, costs=costs)
+        if self.current is None:
+            self.current = best
+            return Decision("chosen", best, costs=costs)
+        mine = costs[self.current]
+        if best != self.current and (
+            not math.isfinite(mine) or costs[best] < self.switch_ratio * mine - self.switch_margin
+        ):
+            dropped, self.current = self.current, best
+            self.abandoned.append((dropped, best))
+            return Decision("abandoned", dropped, best, costs)
+        return Decision("kept", self.current, costs=costs)
+
+
+class GoalFace(Protocol):
+    """What the goal process uses of the robot face: the pose sensors and the goal channels."""
+
+    def sensor(self, interface: str) -> float:
+        """The held reading of a sensor interface."""
+
+    def set_parameter(self, name: str, value: float) -> None:
+        """Set a parameter channel (the goal the navigator reads)."""
+
+
+class GoalProcess:
+    """The goal choice as a deliberative process (the engine protocol, by shape): each unit of
+    work granted judges the goals once with the boulders believed now, and writes the chosen
+    goal to the goal channels. It is done when every goal is visited."""
+
+    unit = "updates"
+
+    def __init__(
+        self,
+        selector: GoalSelector,
+        face: GoalFace,
+        facts: FactsLike,
+        pose_sensors: tuple[str, str] = ("_odo_x", "_odo_y"),
+        goal_channels: tuple[str, str] = ("goal-x", "goal-y"),
+    ) -> None:
+        self.selector = selector
+        self.face = face
+        self.facts = facts
+        self.pose_sensors = pose_sensors
+        self.goal_channels = goal_channels
+        self.work = 0
+        self.cancelled = False
+
+    def advance(self, budget: int | None) -> Progress:
+        """One judgement when at least one unit is granted."""
+        if self.cancelled:
+            return Progress(0, (), True, "cancelled")
+        units = 1 if budget is None else budget
+        if units <= 0:
+            return Progress(0, (), False)
+        self.work += units
+        position = (
+            float(self.face.sensor(self.pose_sensors[0])),
+            float(self.face.sensor(self.pose_sensors[1])),
+        )
+        boulders: list[Boulder] = believed_boulders(self.facts)
+        decision = self.selector.update(position, [(b.x, b.y, b.radius) for b in boulders])
+        asserts: list[str] = []
+        if decision.kind == "reached":
+            asserts.append(f"(goal-reached {decision.goal})")
+        elif decision.kind == "abandoned":
+            asserts.append(f"(goal-abandoned {decision.goal} for {decision.other})")
+        if decision.kind in ("chosen", "abandoned"):
+            name = self.selector.current
+            assert name is not None
+            asserts.append(f"(goal-chosen {name})")
+            gx, gy = self.selector.goals[name]
+            self.face.set_parameter(self.goal_channels[0], gx)
+            self.face.set_parameter(self.goal_channels[1], gy)
+        done = not self.selector.pending()
+        posts = (Post(self.work, tuple(asserts)),) if asserts else ()
+        return Progress(units, posts, done)
+
+    def cancel(self) -> None:
+        """Stop choosing (the goal channels keep the last goal)."""
+        self.cancelled = True
+
+
+def goal_builder(context: Any) -> Callable[..., GoalProcess]:
+    """The builder a mission names, ``builder = "atlantis.navigation.goals:goal_builder"``,
+    with ``options = { goals = { A = [x, y], ... } }`` and optionally ``reach``,
+    ``switch_ratio``, ``switch_margin``. One selector serves every start of the process."""
+    face = context.robot
+    if face is None:
+        raise ValueError("the goal choice needs the robot: run the mission on the simulator")
+    options = dict(context.options)
+    raw = options.pop("goals", None)
+    if not isinstance(raw, Mapping) or not raw:
+        raise ValueError("the goal choice needs goals = { name = [x, y], ... }")
+    goals = {str(k): (float(v[0]), float(v[1])) for k, v in raw.items()}
+    unknown = sorted(set(options) - {"reach", "switch_ratio", "switch_margin"})
+    if unknown:
+        raise ValueError(f"unknown goal options: {', '.join(unknown)}")
+    selector = GoalSelector(
+        goals,
+        reach=float(options.get("reach", 1.5)),
+        switch_ratio=float(options.get("switch_ratio", 0.8)),
+        switch_margin=float(options.get("switch_margin", 2.0)),
+    )
+
+    def factory(args: tuple[Any, ...], facts: FactsLike, now: float) -> GoalProcess:
+        return GoalProcess(selector, face, facts)
+
+    return factory
