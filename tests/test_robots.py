@@ -242,7 +242,7 @@ def test_robot_file_has_the_documented_fields(path: Path) -> None:
     assert len(seen) == len(set(seen)), "an interface is bound twice"
     assert not set(seen) & actuator_interfaces(config), "an interface is sensor and actuator"
     if "gripper" in config:
-        assert set(config["gripper"]) <= {"close", "raise", "reach"}
+        assert set(config["gripper"]) <= {"close", "raise", "reach", "miss"}
 
 
 def test_tooth_is_the_robot_of_section_5_1_1() -> None:

@@ -109,7 +109,7 @@ def test_no_failure_of_the_run_is_swallowed(collected: MissionRun) -> None:
     failed = [
         e for e in collected.events if e["event"] == "primitive-end" and e["outcome"] == "failed"
     ]
-    # The default seed has spells of ten minutes without a delivery: each is a failure.
+    # The default seed has grasps that slip and spells of ten minutes without a delivery.
     assert failed
     transcript = collected.transcript(cycles=False)
     assert transcript.count("Invoking primitive TOOTH-DELIVER-TOY...FAILED!") == len(failed)
@@ -119,17 +119,28 @@ def test_no_failure_of_the_run_is_swallowed(collected: MissionRun) -> None:
         (e["time"], e["reason"]) for e in failed
     ]
     assert collected.query("(setbacks ?k)") == [{"k": len(failed)}]
+    # Every grasp that slipped (ground truth: the world's toy_missed) is a failure Layer 3
+    # counted and the sequencer reported: a failed grasp, or the one that made Tooth give up.
+    missed = sum(e["kind"] == "toy_missed" for e in collected.assembly.simulation.world.events())
+    face = collected.assembly.simulation.robot
+    assert missed > 0 and face.read("grasps-failed") == missed
+    reasons = [e["reason"] for e in failed]
+    assert reasons.count("grasp-failed") + reasons.count("gave-up") == missed
+    assert reasons.count("gave-up") == face.read("grasps-abandoned")
 
 
 def test_a_failure_with_no_recovery_left_reaches_the_top() -> None:
-    # With no setback left to spend, the first ten minutes without a delivery fail the task
-    # to the top, where it is reported with its cause.
+    # With no setback left to spend, the first failure (a grasp that slipped, or ten minutes
+    # without a delivery) fails the task to the top, where it is reported with its cause.
     mission = Mission.from_file(MISSION).replace(facts=["(toys-delivered 0)", "(setbacks 50)"])
     run = run_mission(mission)
     assert not run.succeeded and run.end_record()["stopped_by"] == "done"
     assert len(run.report) == 1
     chain = run.report[0].chain()
-    assert chain[-1] == "primitive tooth-deliver-toy: timeout"
+    first = next(
+        e for e in run.events if e["event"] == "primitive-end" and e["outcome"] == "failed"
+    )
+    assert chain[-1] == f"primitive tooth-deliver-toy: {first['reason']}"
     assert chain[0].startswith("(tooth-collect-toys 8)")
     assert "Procedure TOOTH-COLLECT-TOYS FAILED!" in run.transcript(cycles=False)
     assert run.metrics().as_json()["tasks_failed"] == 1
