@@ -1,0 +1,230 @@
+"""Chasing a martian for a photograph (Gat 1991, 5.4.3: "computing martian intercept
+trajectories"; "the opportunity to photograph one must be seized when it arises").
+
+The robot knows the martians only through the orbiter's feed (``face.martians()``, declared in
+its robot file: each report is ``delay`` seconds old and noisy). :class:`Interceptor` keeps the
+last two reports of its target, estimates its velocity from them, predicts where it is now and
+where the robot, at its top speed, can meet it; it writes that point to the goal channels the
+navigator steers to (``goal-x``, ``goal-y``), turns the camera toward the predicted martian once
+it is near, and takes the photograph (``face.photograph()``) when the prediction is within the
+camera's reach and the head has had a cycle to turn. After the photograph it holds the goal
+where the robot stands, so the navigation primitive that drives it succeeds. It never reads
+the world face.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from typing import Any, Protocol
+
+from atlantis.navigation.beliefs import FactsLike
+from atlantis.navigation.process import Post, Progress
+
+__all__ = [
+    "InterceptConfig",
+    "Interceptor",
+    "InterceptorComputation",
+    "intercept_builder",
+    "intercept_point",
+]
+
+Point = tuple[float, float]
+
+
+def intercept_point(
+    robot: Point, martian: Point, velocity: Point, speed: float, horizon: float = 3600.0
+) -> tuple[Point, float]:
+    """Where and in how many seconds a robot at ``robot`` moving at ``speed`` meets a martian
+    at ``martian`` moving at ``velocity``: the earliest t with |m + v t - r| = speed t (the
+    quadratic's smallest positive root), or, when it cannot catch it, where the martian will
+    be at ``horizon`` (the robot heads that way and the feed corrects it)."""
+    dx, dy = martian[0] - robot[0], martian[1] - robot[1]
+    vx, vy = velocity
+    a = vx * vx + vy * vy - speed * speed
+    b = 2.0 * (dx * vx + dy * vy)
+    c = dx * dx + dy * dy
+    roots: list[float] = []
+    if abs(a) < 1e-12:
+        if abs(b) > 1e-12:
+            roots = [-c / b]
+    else:
+        disc = b * b - 4.0 * a * c
+        if disc >= 0.0:
+            s = math.sqrt(disc)
+            roots = [(-b - s) / (2.0 * a), (-b + s) / (2.0 * a)]
+    times = sorted(t for t in roots if t >= 0.0)
+    t = times[0] if times and times[0] <= horizon else horizon
+    return (martian[0] + vx * t, martian[1] + vy * t), t
+
+
+class InterceptFace(Protocol):
+    """What the interceptor uses of the robot face."""
+
+    @property
+    def time(self) -> float: ...
+
+    def sensor(self, interface: str) -> float: ...
+
+    def set_parameter(self, name: str, value: float) -> None: ...
+
+    def martians(self) -> list[tuple[str, float, float, float]]: ...
+
+    def photograph(self) -> list[str] | None: ...
+
+
+@dataclass(frozen=True)
+class InterceptConfig:
+    """Robbie's defaults: 2 m a minute, a photograph reaching 10 m (robot.toml's photo_range);
+    the shot is taken within ``reach_margin`` of that reach, for the feed's noise and delay."""
+
+    target: str | None = None
+    speed: float = 0.0333
+    photo_range: float = 10.0
+    reach_margin: float = 0.7
+    pose_sensors: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
+    goal_channels: tuple[str, str] = ("goal-x", "goal-y")
+    pan_parameter: str = "camera-pan"
+    pan_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+
+
+@dataclass
+class _Track:
+    x: float
+    y: float
+    seen: float
+    vx: float = 0.0
+    vy: float = 0.0
+
+
+@dataclass
+class Interceptor:
+    """One chase; ``photographed`` names what the camera caught, ``attempts`` counts shots."""
+
+    face: InterceptFace
+    config: InterceptConfig = InterceptConfig()
+    tracks: dict[str, _Track] = field(default_factory=dict)
+    photographed: list[str] = field(default_factory=list)
+    attempts: int = 0
+    _aimed: bool = False
+
+    def _observe(self) -> None:
+        for name, x, y, seen in self.face.martians():
+            old = self.tracks.get(name)
+            if old is None:
+                self.tracks[name] = _Track(x, y, seen)
+            elif seen > old.seen:
+                dt = seen - old.seen
+                self.tracks[name] = _Track(x, y, seen, (x - old.x) / dt, (y - old.y) / dt)
+
+    def target(self, here: Point, now: float) -> str | None:
+        """The martian chased: the configured one, else the one predicted nearest."""
+        if self.config.target is not None:
+            return self.config.target if self.config.target in self.tracks else None
+        best: tuple[float, str] | None = None
+        for name, t in sorted(self.tracks.items()):
+            d = math.dist(here, self.predict(t, now))
+            if best is None or d < best[0]:
+                best = (d, name)
+        return None if best is None else best[1]
+
+    @staticmethod
+    def predict(track: _Track, now: float) -> Point:
+        """Where the track says the martian is now (the report is late)."""
+        age = now - track.seen
+        return (track.x + track.vx * age, track.y + track.vy * age)
+
+    def update(self, now: float) -> list[str]:
+        """One period: read the feed, steer, aim, shoot. Returns the facts to post."""
+        c = self.config
+        px, py, ph = c.pose_sensors
+        here = (self.face.sensor(px), self.face.sensor(py))
+        heading = self.face.sensor(ph)
+        gx, gy = c.goal_channels
+        if self.photographed:
+            self.face.set_parameter(gx, here[0])
+            self.face.set_parameter(gy, here[1])
+            return []
+        self._observe()
+        name = self.target(here, now)
+        if name is None:
+            return []
+        track = self.tracks[name]
+        now_at = self.predict(track, now)
+        meet, _ = intercept_point(here, now_at, (track.vx, track.vy), c.speed)
+        self.face.set_parameter(gx, meet[0])
+        self.face.set_parameter(gy, meet[1])
+        distance = math.dist(here, now_at)
+        bearing = math.atan2(now_at[1] - here[1], now_at[0] - here[0]) - heading
+        pan = math.atan2(math.sin(bearing), math.cos(bearing))
+        lo, hi = c.pan_limits
+        if distance > c.photo_range * 2:
+            self._aimed = False
+            return []
+        self.face.set_parameter(c.pan_parameter, min(max(pan, lo), hi))
+        out: list[str] = []
+        if self._aimed and distance <= c.photo_range * c.reach_margin:
+            self.attempts += 1
+            pictured = self.face.photograph() or []
+            out.append(f"(photo-attempt {name} {now:.1f})")
+            if pictured:
+                self.photographed.extend(pictured)
+                out += [f"(photographed {m} {now:.1f})" for m in pictured]
+        # A shot waits an update after the head is turned (the pan reaches the actuator at the
+        # next control cycle), and a martian beyond the head's limits cannot be aimed at.
+        self._aimed = lo <= pan <= hi
+        return out
+
+
+class InterceptorComputation:
+    """The interceptor as a deliberative process (the engine protocol, by shape): an update
+    per granted unit; done once a photograph is taken."""
+
+    unit = "updates"
+
+    def __init__(self, interceptor: Interceptor, clock: Callable[[], float]) -> None:
+        self.interceptor = interceptor
+        self.clock = clock
+        self.work = 0
+        self.cancelled = False
+
+    def advance(self, budget: int | None) -> Progress:
+        """One update when at least one unit is granted."""
+        if self.cancelled:
+            return Progress(0, (), True, "cancelled")
+        units = 1 if budget is None else budget
+        if units <= 0:
+            return Progress(0, (), False)
+        facts = self.interceptor.update(self.clock())
+        self.work += units
+        posts = (Post(self.work, tuple(facts)),) if facts else ()
+        return Progress(units, posts, False)
+
+    def cancel(self) -> None:
+        """Stop chasing."""
+        self.cancelled = True
+
+
+def intercept_builder(context: Any) -> Callable[..., InterceptorComputation]:
+    """The builder a mission names, ``builder = "atlantis.navigation.intercept:intercept_builder"``;
+    ``options`` are :class:`InterceptConfig` fields (``target``: a martian's name)."""
+    face = context.robot
+    if face is None:
+        raise ValueError("the interceptor needs the robot: run the mission on the simulator")
+    if context.mode != "deterministic":
+        raise ValueError("the intercept builder needs mode = deterministic")
+    known = {f.name for f in fields(InterceptConfig)}
+    unknown = sorted(set(context.options) - known)
+    if unknown:
+        raise ValueError(f"unknown intercept options: {', '.join(unknown)}")
+    values: dict[str, Any] = {
+        k: tuple(v) if isinstance(v, list) else v for k, v in context.options.items()
+    }
+    interceptor = Interceptor(face, InterceptConfig(**values))
+    clock: Callable[[], float] = context.clock
+
+    def factory(args: tuple[Any, ...], facts: FactsLike, now: float) -> InterceptorComputation:
+        return InterceptorComputation(interceptor, clock)
+
+    return factory
