@@ -34,14 +34,19 @@ SCHEMA = """
 """
 
 
-def build(tasks: int, facts: int) -> tuple[Sequencer, Any]:
-    """A sequencer with ``tasks`` running tasks over a base of ``facts`` facts."""
+def build(tasks: int, facts: int, blocked: bool = False) -> tuple[Sequencer, Any]:
+    """A sequencer with ``tasks`` tasks over a base of ``facts`` facts: running (each waiting
+    on its primitive), or with ``blocked`` kept from starting by their constraints, which are
+    then tested every cycle (a ``(blocked src)`` fact each)."""
     module = importlib.import_module("atlantis.facts")
     db = module.FactBase()
-    for i in range(facts - tasks):
+    own = tasks * (2 if blocked else 1)
+    for i in range(max(0, facts - own)):
         db.assert_fact(f"(sample s{i} {i % 7} {i % 13})")
     for k in range(tasks):
         db.assert_fact(f"(rock-count src{k} {k + 1})")
+        if blocked:
+            db.assert_fact(f"(blocked src{k})")
     lib = parse.parse(SCHEMA, "bench.schema")
     table = ScriptTable.from_mapping(
         {"primitive": [{"name": "watch", "outcomes": [{"after": 1e9}]}]}, "primitive", "<bench>"
@@ -92,6 +97,43 @@ def py_trees_tick_seconds(tasks: int, cycles: int, with_condition: bool) -> floa
     return (time.perf_counter() - t0) / cycles
 
 
+def cycle_seconds(tasks: int, facts: int, cycles: int, blocked: bool = False) -> float:
+    """Seconds per cycle of a bin built by :func:`build`, after five cycles of warming up."""
+    seq, _db = build(tasks, facts, blocked)
+    now = 0.0
+    for _ in range(5):  # start every task and its primitive; warm the query cache
+        seq.step(now)
+        now += 0.01
+    running = sum(1 for a in seq.activities if a.active)
+    assert running == (0 if blocked else tasks), f"{running} activities running"
+    t0 = time.perf_counter()
+    for _ in range(cycles):
+        seq.step(now)
+        now += 0.01
+    elapsed = (time.perf_counter() - t0) / cycles
+    seq.events.clear()
+    return elapsed
+
+
+def curve(cycles: int) -> None:
+    """The cost of a cycle for 10, 100, 1,000 tasks over 1k, 10k, 100k facts, both bins."""
+    print("the curve: us a cycle (us a task), waiting bin | blocked bin (constraints tested)")
+    print(f"{'tasks':>6} {'facts':>8} {'waiting':>18} {'blocked':>18}")
+    for tasks in (10, 100, 1_000):
+        for facts in (1_000, 10_000, 100_000):
+            n = max(20, cycles * 100 // tasks)
+            wait = cycle_seconds(tasks, facts, n)
+            block = cycle_seconds(tasks, facts, n, blocked=True)
+            print(
+                f"{tasks:>6} {facts:>8} {wait * 1e6:>9.1f} ({wait * 1e6 / tasks:5.2f})"
+                f" {block * 1e6:>9.1f} ({block * 1e6 / tasks:5.2f})"
+            )
+    for tasks in (10, 100, 1_000):
+        tick = py_trees_tick_seconds(tasks, max(20, cycles * 100 // tasks), False)
+        if tick is not None:
+            print(f"py_trees, {tasks} trivial leaves: {tick * 1e6:.1f} us a tick")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Measure and print; exit status 0, or 1 when the fact base is missing."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -99,33 +141,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--facts", type=int, default=10_000, help="facts in the base (10,000)")
     ap.add_argument("--cycles", type=int, default=2_000, help="cycles to time (2,000)")
     ap.add_argument("--quick", action="store_true", help="a short run, for CI (200 cycles)")
+    ap.add_argument(
+        "--curve", action="store_true", help="also the curve over 10-1,000 tasks, 1k-100k facts"
+    )
     args = ap.parse_args(argv)
     cycles = 200 if args.quick else args.cycles
     try:
-        seq, db = build(args.tasks, args.facts)
+        cycle = cycle_seconds(args.tasks, args.facts, cycles)
+        blocked = cycle_seconds(args.tasks, args.facts, cycles, blocked=True)
+        _seq, db = build(args.tasks, args.facts)
     except ModuleNotFoundError as err:
         print(f"needs the fact base (atlantis.facts): {err}", file=sys.stderr)
         return 1
-    now = 0.0
-    for _ in range(5):  # start every task and its primitive; warm the query cache
-        seq.step(now)
-        now += 0.01
-    running = sum(1 for a in seq.activities if a.active)
-    assert running == args.tasks, f"only {running} activities running"
-    t0 = time.perf_counter()
-    for _ in range(cycles):
-        seq.step(now)
-        now += 0.01
-    cycle = (time.perf_counter() - t0) / cycles
-    seq.events.clear()
     query = db.compile("(and (rock-count src7 ?n) (> ?n 0) (not (blocked src7)))", "<bench>")
     reps = 2_000 if args.quick else 20_000
     t1 = time.perf_counter()
     for _ in range(reps):
-        query.first(db, now)
+        query.first(db, 0.0)
     per_query = (time.perf_counter() - t1) / reps
     print(f"tasks {args.tasks}, facts {args.facts}, cycles {cycles}")
-    print(f"one cycle: {cycle * 1e6:.1f} us  ({1.0 / cycle:,.0f} cycles/s)")
+    print(
+        f"one cycle, tasks waiting on their primitives: {cycle * 1e6:.1f} us ({1.0 / cycle:,.0f}/s)"
+    )
+    print(f"one cycle, tasks blocked by their constraints (tested): {blocked * 1e6:.1f} us")
     print(f"one condition query: {per_query * 1e6:.2f} us")
     print(f"goal: under 1000 us a cycle ({'met' if cycle < 1e-3 else 'NOT met'})")
     for label, with_condition in (("(p1) trivial leaves", False), ("(p2) condition leaves", True)):
@@ -134,9 +172,11 @@ def main(argv: list[str] | None = None) -> int:
             print("py_trees is not installed (pip install py_trees): no reference measured")
             break
         print(
-            f"py_trees {label}, {args.tasks} leaves: {tick * 1e6:.1f} us a tick; "
-            f"the sequencer's cycle is {tick / cycle:.2f}x as fast"
+            f"py_trees {label}, {args.tasks} leaves: {tick * 1e6:.1f} us a tick; the sequencer's "
+            f"cycle is {tick / cycle:.2f}x as fast (blocked bin: {tick / blocked:.2f}x)"
         )
+    if args.curve:
+        curve(cycles)
     return 0
 
 

@@ -76,14 +76,27 @@ def scenarios(draw: st.DrawFn) -> Scenario:
     return Scenario("\n".join(prims + tasks), {"primitive": script}, arrivals)
 
 
-def simulate(sc: Scenario) -> Sequencer:
+class EveryCycle:
+    """The scripted back end without ``quiet_until``: the sequencer polls it every cycle."""
+
+    def __init__(self, inner: ScriptedBackend) -> None:
+        self.inner = inner
+
+    def start(self, prim: Any, args: Any, now: float) -> object:
+        return self.inner.start(prim, args, now)
+
+    def poll(self, handle: object, now: float) -> Any:
+        return self.inner.poll(handle, now)
+
+    def terminate(self, handle: object, now: float) -> None:
+        self.inner.terminate(handle, now)
+
+
+def simulate(sc: Scenario, every_cycle: bool = False) -> Sequencer:
     lib = parse.parse(sc.schema, "random.schema")
     parse.check(lib)
-    seq = Sequencer(
-        lib,
-        new_facts(),
-        ScriptedBackend(ScriptTable.from_mapping(sc.script, "primitive", "<s>")),
-    )
+    scripted = ScriptedBackend(ScriptTable.from_mapping(sc.script, "primitive", "<s>"))
+    seq = Sequencer(lib, new_facts(), EveryCycle(scripted) if every_cycle else scripted)
     pending = sorted(sc.arrivals)
     now = 0.0
     while now < 400.0:
@@ -193,3 +206,12 @@ def test_task_bin_laws(sc: Scenario) -> None:
 @given(scenarios())
 def test_the_run_is_deterministic(sc: Scenario) -> None:
     assert transcript.jsonl(simulate(sc).events) == transcript.jsonl(simulate(sc).events)
+
+
+@settings(max_examples=60, deadline=None)
+@given(scenarios())
+def test_polling_only_when_a_monitor_may_answer_changes_nothing(sc: Scenario) -> None:
+    """A back end's ``quiet_until`` lets the cycle skip monitors that cannot answer yet; the
+    run is byte for byte the run that polls every monitor every cycle."""
+    quiet = transcript.jsonl(simulate(sc).events)
+    assert quiet == transcript.jsonl(simulate(sc, every_cycle=True).events)

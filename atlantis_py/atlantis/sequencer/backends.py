@@ -50,6 +50,10 @@ class PrimitiveBackend(Protocol):
     def terminate(self, handle: object, now: float) -> None:
         """Run the terminator (also after the monitor reported an outcome)."""
 
+    # Optional: ``quiet_until(handle) -> float``, the earliest time ``poll`` may return an
+    # outcome (a promise: before it, poll returns None and does nothing). A back end that has
+    # it is polled from then on only; one without it is polled every cycle.
+
 
 class ProcessBackend(Protocol):
     """Deliberative processes: asynchronous computations that post results as facts."""
@@ -244,6 +248,11 @@ class ScriptedBackend:
         assert isinstance(handle, _ScriptedActivity)
         return handle.outcome if now >= handle.ends_at - 1e-9 else None
 
+    def quiet_until(self, handle: object) -> float:
+        """The earliest time ``poll`` may answer: the sequencer polls it from then on only."""
+        assert isinstance(handle, _ScriptedActivity)
+        return handle.ends_at - 1e-9
+
     def terminate(self, handle: object, now: float) -> None:
         """Nothing to undo."""
 
@@ -270,6 +279,11 @@ class ScriptedProcesses:
         """The outcome once the process's cost has elapsed."""
         assert isinstance(handle, _ScriptedActivity)
         return handle.outcome if now >= handle.ends_at - 1e-9 else None
+
+    def quiet_until(self, handle: object) -> float:
+        """The earliest time ``poll`` may answer: the sequencer polls it from then on only."""
+        assert isinstance(handle, _ScriptedActivity)
+        return handle.ends_at - 1e-9
 
     def stop(self, handle: object, now: float) -> None:
         """Forget the process."""

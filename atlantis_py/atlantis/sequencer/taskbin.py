@@ -18,6 +18,8 @@ keeping its bindings and progress, and resumes when its resources are free again
 
 from __future__ import annotations
 
+import bisect
+import heapq
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -166,6 +168,7 @@ class Task:
     to_restart: list[tuple[str, tuple[Value, ...], str]] = field(default_factory=list)
     spawned: dict[str, Task] = field(default_factory=dict)
     saved_wait: tuple[Activity | Task | None, Failure | bool | None] | None = None
+    checks: list[Any] = field(default_factory=list)  # the constraints, compiled as reached
 
     @property
     def label(self) -> str:
@@ -250,6 +253,15 @@ class Sequencer:
         self.now = 0.0
         self._next_id = 1
         self.queries = Queries(facts)
+        # The cycle's bookkeeping, kept incrementally so that a cycle costs what changed: the
+        # unfinished tasks in run order, the activities to poll every cycle (by id, which is
+        # start order), the others by the time their back end says they may first answer.
+        self._order: list[Task] = []
+        self._poll_always: dict[int, Activity] = {}
+        self._poll_later: list[tuple[float, int, Activity]] = []
+        self._quiet_primitives = getattr(primitives, "quiet_until", None)
+        self._quiet_processes = getattr(processes, "quiet_until", None)
+        self._some_ended = False
         self.cachables = CachableStore(library.cachables, self.queries, self.externals, self._emit)
 
     # ----------------------------------------------------------------------------- public
@@ -279,19 +291,62 @@ class Sequencer:
         self.now = now
         self.cycle += 1
         self._emit("cycle", 0, status=self.robot_status())
-        for act in [a for a in self.activities if a.active]:
+        for act in self._due(now):
             self._monitor(act)
-        self.activities = [a for a in self.activities if a.active]
-        order = sorted(
-            (t for t in self.tasks if t.status not in _DONE_STATES),
-            key=lambda t: (-t.priority, t.id),
-        )
+            if act.active:
+                self._schedule(act)
+        # The unfinished tasks (the order is pruned at the end of a cycle in which any ended,
+        # and the monitors end none), as they stand now: subtasks put in the bin by this
+        # cycle's steps run from the next.
+        order = self._order.copy()
+        running, pending = TaskStatus.RUNNING, TaskStatus.PENDING
+        succeeded, failed = TaskStatus.SUCCEEDED, TaskStatus.FAILED
         for t in order:
-            if t.status in _DONE_STATES:
-                continue
+            status = t.status
+            if status is running and t.result is None and t.waiting is not None:
+                if t.pending_failure is None and not t.cleaning and t.method is not None:
+                    # Waiting, with nothing delivered: running it would change nothing (its
+                    # constraints, were they tested, only decide whether it runs at all).
+                    continue
+            elif status is succeeded or status is failed:
+                continue  # ended by an earlier task's steps this cycle
+            elif status is pending and not self._constraints_hold(t):
+                continue  # not started: it waits for its constraints (a pure test)
             self._run(t)
-        self.tasks = [t for t in self.tasks if t.status not in _DONE_STATES or t.parent is None]
+        if self._some_ended:
+            self._some_ended = False
+            self.activities = [a for a in self.activities if a.active]
+            self._order = [t for t in self._order if t.status not in _DONE_STATES]
+            self.tasks = [t for t in self.tasks if t.status not in _DONE_STATES or t.parent is None]
         self._emit("cycle-end", 0, status=self.robot_status())
+
+    def _due(self, now: float) -> list[Activity]:
+        """The active activities whose monitors may answer at ``now``, in start order."""
+        due = [a for a in self._poll_always.values() if a.active]
+        later = self._poll_later
+        if later and later[0][0] <= now:
+            while later and later[0][0] <= now:
+                act = heapq.heappop(later)[2]
+                if act.active:
+                    due.append(act)
+            due.sort(key=lambda a: a.id)
+        return due
+
+    def _schedule(self, act: Activity) -> None:
+        """Poll ``act`` every cycle, or from the time its back end says it may first answer
+        (``quiet_until``; a scripted outcome's time) or its timeout, whichever is sooner."""
+        quiet = self._quiet_primitives if act.kind == "primitive" else self._quiet_processes
+        if quiet is None:
+            self._poll_always[act.id] = act
+            return
+        wake = float(quiet(act.handle))
+        if act.deadline is not None:
+            wake = min(wake, act.deadline)
+        heapq.heappush(self._poll_later, (wake, act.id, act))
+
+    def _ended(self, act: Activity) -> None:
+        self._poll_always.pop(act.id, None)
+        self._some_ended = True
 
     def cached(self, name: str, args: Sequence[Value] = ()) -> Value:
         """The value of a cachable, recomputed when its recompute test says so (2.2.7)."""
@@ -339,6 +394,7 @@ class Sequencer:
         )
         self._next_id += 1
         self.tasks.append(t)
+        bisect.insort(self._order, t, key=lambda x: (-x.priority, x.id))
         if parent is not None:
             parent.children.append(t)
         return t
@@ -373,7 +429,22 @@ class Sequencer:
         self._execute(t, t.frames, cleanup=False)
 
     def _constraints_hold(self, t: Task) -> bool:
-        return all(self._holds(q, b) for q, b in t.constraints)
+        """Whether the task's and its ancestors' constraints hold now. Their bindings are the
+        tasks' parameters, fixed at creation, so each is compiled once, the first time it is
+        tested (in order, as the test goes: a later one is compiled only when reached)."""
+        checks = t.checks
+        db, now = self.facts, self.now
+        if len(checks) == len(t.constraints):  # all compiled: the cycle's usual case
+            for q in checks:
+                if not q.holds(db, now):
+                    return False
+            return True
+        for i, (template, bindings) in enumerate(t.constraints):
+            if i == len(checks):
+                checks.append(self.queries.compile(template, bindings))
+            if not checks[i].holds(db, now):
+                return False
+        return True
 
     def _choose_method(self, t: Task) -> None:
         candidates: list[tuple[float, int, Method, dict[str, Value]]] = []
@@ -427,6 +498,7 @@ class Sequencer:
         self._end_activities(t)
         self._release(t)
         t.status = TaskStatus.SUCCEEDED
+        self._some_ended = True
         self._emit("task-end", t.depth, task=t.schema.name, outcome="completed", id=t.id)
         if t.parent is not None:
             self._deliver(t.parent, t, True)
@@ -436,6 +508,7 @@ class Sequencer:
         self._end_activities(t)
         self._release(t)
         t.status = TaskStatus.FAILED
+        self._some_ended = True
         self._emit(
             "task-end",
             t.depth,
@@ -486,6 +559,7 @@ class Sequencer:
             self._end_activities(c)
             self._release(c)
             c.status = TaskStatus.FAILED
+            self._some_ended = True
             self._emit(
                 "task-end",
                 c.depth,
@@ -714,6 +788,7 @@ class Sequencer:
             )
             self._next_id += 1
             self.activities.append(act4)
+            self._schedule(act4)
             t.activities[s.label] = act4
             self._emit("process-start", t.depth + 1, process=s.name, args=list(pargs), id=act4.id)
             frames[-1].pc += 1
@@ -854,6 +929,7 @@ class Sequencer:
                 raise AssertionError(f"resource {r} taken twice")
             self.holders[r] = act
         self.activities.append(act)
+        self._schedule(act)
         old = t.activities.get(label)
         if old is not None and old.active:
             self._terminate(old)
@@ -965,6 +1041,7 @@ class Sequencer:
         return False
 
     def _free(self, act: Activity) -> None:
+        self._ended(act)
         for r in act.resources:
             if self.holders.get(r) is act:
                 del self.holders[r]
