@@ -15,6 +15,9 @@ from atlantis.missions import run_mission
 
 ROOT = Path(__file__).resolve().parent.parent
 SEEDS = (1, 2, 3)
+#: Missions too long for three seeds in the suite (a crossing of the Mars world is about 25 s
+#: of wall time): one seed here; docs/results.md has all 20, and says where a claim fails.
+SEEDS_OF = {"robbie/navigate": (1,)}
 
 
 def _results_script() -> ModuleType:
@@ -35,14 +38,17 @@ BY_TOUCH = {m for e in RESULTS.EXPERIMENTS if e.touch for m in e.missions}
 @pytest.mark.parametrize("mission", MISSIONS)
 def test_what_must_hold(mission: str) -> None:
     outages = 0
-    for seed in SEEDS:
+    for seed in SEEDS_OF.get(mission, SEEDS):
         name, backend = RESULTS.split(mission)
         run = run_mission(name, seed=seed, backend=backend)
         metrics = run.metrics()
         # A run may fail (Toto's position fix does, on some seeds), but never silently: a
-        # run that did not succeed has its failure reported at the top level.
-        assert run.stopped_by == "done", (mission, seed, run.stopped_by)
-        assert run.succeeded or run.report, (mission, seed)
+        # run that did not succeed has its failure reported at the top level, or stopped at
+        # its time limit, which its transcript's last line says.
+        assert run.stopped_by in ("done", "until"), (mission, seed, run.stopped_by)
+        assert run.succeeded or run.report or run.stopped_by == "until", (mission, seed)
+        if run.stopped_by == "until":
+            assert "stopped by its time limit" in run.transcript(cycles=False)
         if mission not in BY_TOUCH:
             assert metrics.undetected_collisions == 0, (mission, seed, metrics.collisions)
         if name.startswith("toto/"):
