@@ -232,6 +232,8 @@ class Face:
             "_drive_current": 0.0,
             "_pitch": 0.0,
             "_roll": 0.0,
+            "_bump_front": 0.0,
+            "_bump_rear": 0.0,
         } | sensors
         self.channels: dict[str, float] = {"goal-x": 20.0, "goal-y": 0.0}
         self.enabled: set[str] = set()
@@ -267,6 +269,25 @@ def test_the_navigator_takes_the_corridor_planners_spins_and_steers_round() -> N
     nav.update(1.0, db)
     # The corridor planner says keep it on the right: the robot bears left, round its north.
     assert face.channels["goal-heading"] > 0.0
+
+
+@pytest.mark.parametrize(
+    ("sensor", "value", "ahead"),
+    [("_drive_current", 0.8, True), ("_bump_front", 1.0, True), ("_bump_rear", 1.0, False)],
+)
+def test_a_touch_marks_the_place_on_its_side(sensor: str, value: float, ahead: bool) -> None:
+    from atlantis.navigation import Navigator
+
+    face = Face()
+    nav = Navigator(face)
+    nav.start(0.0)
+    nav.update(10.0, FactBase())
+    face.sensors[sensor] = value
+    out = nav.update(10.5, FactBase())
+    assert out.manoeuvre == "held"
+    [mark] = [f for f in out.asserts if f.startswith("(impassable")]
+    x = float(mark.strip("()").split()[2])
+    assert (x > 1.5) if ahead else (x < -1.5)
 
 
 def test_a_held_robot_marks_the_place_and_reports_it() -> None:

@@ -48,7 +48,8 @@ def navigator_builder(context: ContextLike) -> Callable[..., NavigatorComputatio
     for key, value in context.options.items():
         options[key] = tuple(value) if isinstance(value, list) else value
     config = NavigatorConfig(**options)
-    for sensor in (*config.pose_sensors, config.current_sensor):
+    bumpers = [b for b in (config.front_bumper, config.rear_bumper) if b is not None]
+    for sensor in (*config.pose_sensors, config.current_sensor, *config.tilt_sensors, *bumpers):
         try:
             face.sensor(sensor)
         except Exception as err:

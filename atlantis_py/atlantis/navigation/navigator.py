@@ -67,6 +67,8 @@ class NavigatorConfig:
     pose_sensors: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
     current_sensor: str = "_drive_current"
     tilt_sensors: tuple[str, ...] = ("_pitch", "_roll")
+    front_bumper: str | None = "_bump_front"
+    rear_bumper: str | None = "_bump_rear"
     max_tilt: float = 0.1
     goal_channels: tuple[str, str] = ("goal-x", "goal-y")
     heading_parameter: str = "goal-heading"
@@ -181,11 +183,16 @@ class Navigator:
 
     def stalled(self) -> bool:
         """Whether the robot has run into something: the drive current says the wheels are
-        held, or the inclinometers that it is riding up a rock."""
+        held, a bumper touches, or the inclinometers say it is riding up a rock."""
         c = self.config
         if float(self.face.sensor(c.current_sensor)) > c.stall_current:
             return True
+        if self._bumped(c.front_bumper) or self._bumped(c.rear_bumper):
+            return True
         return any(abs(float(self.face.sensor(s))) > c.max_tilt for s in c.tilt_sensors)
+
+    def _bumped(self, bumper: str | None) -> bool:
+        return bumper is not None and float(self.face.sensor(bumper)) > 0.5
 
     # ------------------------------------------------------------------ the lifecycle
 
@@ -215,12 +222,15 @@ class Navigator:
         m = self.manoeuvre
         if m is None:
             return now - self.started_at > self.RESTART_GRACE
-        return m.kind == "back-up" and now - m.began > self.RESTART_GRACE
+        return now - m.began > self.RESTART_GRACE
 
     def _mark_collision(self, pose: Pose) -> None:
         c = self.config
         x, y, h = pose
-        backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
+        if self._bumped(c.rear_bumper) != self._bumped(c.front_bumper):
+            backwards = self._bumped(c.rear_bumper)
+        else:
+            backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
         # A boulder that holds the wheels is just beyond the footprint (so backing away from it
         # is a clear motion); a rock that tilts the robot is under its leading wheels.
         tilted = any(abs(float(self.face.sensor(t))) > c.max_tilt for t in c.tilt_sensors)
@@ -351,7 +361,10 @@ class Navigator:
             self.last_strategic = now
             self._strategic(nat, pose, boulders, facts, out)
             nat = self.field(pose, goal, boulders, facts)
-        # A manoeuvre under way runs to its end before the next plan.
+        # A manoeuvre under way runs to its end before the next plan; after its first seconds
+        # the primitive reports a collision again.
+        if self.manoeuvre is not None and now - self.manoeuvre.began > self.RESTART_GRACE:
+            self.face.set_parameter(c.status_parameter, self.STATUS_OK)
         if self.manoeuvre is not None:
             if self._manoeuvre_done(now, pose):
                 self._end_manoeuvre()
