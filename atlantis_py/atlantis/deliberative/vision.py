@@ -337,9 +337,12 @@ class BoulderMapper:
       frame has added to it for this many frames (a phantom off to the side, never rescanned).
     - ``cluster_points``: the most points a cluster keeps: half of them the ones with the
       smallest error (seen from nearest), the rest spread evenly over the cluster's history
-      (:meth:`_thin`). This bounds the state: at most
+      (:meth:`_choose`). This bounds the state: at most
       ``cluster_points`` per boulder believed in, plus the unconfirmed points of the last
       ``patience`` frames, however long the run.
+    - ``refit``: a boulder is fitted again once this fraction of its points is new or gone
+      since its last fit (0: whenever anything changed), and ``fit_points``: the most points a
+      fit takes (chosen as ``cluster_points`` are). Together they bound a frame's time.
     - ``wall_length``: a cluster longer than this along its main axis (a wall, a ridge, a row
       of boulders) is not one boulder: it is cut into pieces at ``piece`` grid lines fixed in
       the world, and each piece becomes a boulder of its own, so a wall is a chain of boulders
@@ -363,6 +366,8 @@ class BoulderMapper:
     cluster_points: int = 1024
     wall_length: float = 3.0
     piece: float = 1.5
+    refit: float = 0.2
+    fit_points: int = 1024
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -380,10 +385,11 @@ class BoulderMapper:
     _named: dict[str, Boulder] = field(default_factory=dict, repr=False)
     _belief: dict[str, int] = field(default_factory=dict, repr=False)
     _next: int = field(default=1, repr=False)
-    # Fits by the exact set of points a cluster holds: a boulder out of view keeps its points,
-    # and its fit (a pure function of those points) is reused instead of refitted at every
-    # frame. Only the clusters of the last call are kept.
-    _fits: dict[bytes, tuple[float, float, float] | None] = field(
+    # Fits by a cluster's earliest point: (its points then, its newest point then, the fit).
+    # A boulder out of view keeps its points, and one in view changes by a frame's worth at a
+    # time, so its fit is reused until ``refit`` of its points are new or gone. Only the
+    # clusters of the last call are kept.
+    _fits: dict[int, tuple[int, int, tuple[float, float, float] | None]] = field(
         default_factory=dict, repr=False, compare=False
     )
 
@@ -396,6 +402,8 @@ class BoulderMapper:
             raise ValueError("need 0 < fov < 2 pi, clear_range >= 0 and patience >= 1")
         if self.cluster_points < self.min_points or self.wall_length <= 0 or self.piece <= 0:
             raise ValueError("need cluster_points >= min_points, wall_length and piece > 0")
+        if not 0 <= self.refit < 1 or self.fit_points < 3:
+            raise ValueError("need 0 <= refit < 1 and fit_points >= 3")
 
     @property
     def frames(self) -> int:
@@ -509,24 +517,34 @@ class BoulderMapper:
             ):
                 mask[members] = False
             elif len(members) > self.cluster_points:
-                mask[self._thin(members)] = False
+                mask[members] = False
+                mask[self._choose(members, self.cluster_points)] = True
         if not mask.all():
             self._keep(mask)
 
-    def _thin(self, members: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
-        """The points of an overfull cluster to drop: it keeps the half of ``cluster_points``
-        with the smallest error (seen from nearest; ties to the latest), and of the rest an
-        even spread in order of arrival, so that the views from every side stay represented
-        (the silhouette fit needs the spread of a view, not only its nearest frame)."""
-        best = self.cluster_points // 2
+    def _still_fits(self, ids: npt.NDArray[np.int64], count: int, newest: int) -> bool:
+        """Whether a cluster whose fit saw ``count`` points up to arrival ``newest`` has
+        changed by less than ``refit`` since: new points and points gone together."""
+        new = int((ids > newest).sum())
+        gone = count - (len(ids) - new)
+        return new + max(gone, 0) <= self.refit * max(count, 1)
+
+    def _choose(self, members: npt.NDArray[np.int64], limit: int) -> npt.NDArray[np.int64]:
+        """At most ``limit`` of a cluster's points: half of them the ones with the smallest
+        error (seen from nearest; ties to the latest), and of the rest an even spread in order
+        of arrival, so that the views from every side stay represented (the silhouette fit
+        needs the spread of a view, not only its nearest frame)."""
+        if len(members) <= limit:
+            return members
+        best = limit // 2
         # Smallest error first, then the latest: lexsort's last key is the primary.
         order = np.lexsort((-self._seq[members], self._sigma[members]))
         rest = np.sort(order[best:])  # members are ascending, and so in order of arrival
-        spread = rest[np.linspace(0, len(rest) - 1, self.cluster_points - best).astype(np.int64)]
+        spread = rest[np.linspace(0, len(rest) - 1, limit - best).astype(np.int64)]
         keep = np.zeros(len(members), dtype=bool)
         keep[order[:best]] = True
         keep[spread] = True
-        return members[~keep]
+        return members[keep]
 
     def boulders(self) -> list[Boulder]:
         """The boulders the frames so far show, in the order of their names' numbers."""
@@ -535,7 +553,7 @@ class BoulderMapper:
             return []
         xy, view, sigma, frame, seq = self._xy, self._view, self._sigma, self._frame, self._seq
         found: list[tuple[int, float, float, float, int]] = []
-        fits: dict[bytes, tuple[float, float, float] | None] = {}
+        fits: dict[int, tuple[int, int, tuple[float, float, float] | None]] = {}
         for members in _clusters(xy, self.cell):
             if len(members) < self.min_points:
                 continue
@@ -543,15 +561,18 @@ class BoulderMapper:
             if belief < self.min_frames:
                 continue
             for part in self._pieces(xy, view, sigma, members):
-                key = seq[part].tobytes()
-                fit = (
-                    self._fits[key]
-                    if key in self._fits
-                    else self._fit(xy[part], view[part], sigma[part])
-                )
-                fits[key] = fit
+                ids = seq[part]
+                key = int(ids.min())
+                cached = self._fits.get(key)
+                if cached is not None and self._still_fits(ids, cached[0], cached[1]):
+                    fits[key] = cached
+                else:
+                    chosen = self._choose(part, self.fit_points)
+                    fit = self._fit(xy[chosen], view[chosen], sigma[chosen])
+                    fits[key] = (len(part), int(ids.max()), fit)
+                fit = fits[key][2]
                 if fit is not None:
-                    found.append((int(seq[part].min()), *fit, belief))
+                    found.append((key, *fit, belief))
         self._fits = fits
         # Earliest point first: the order of first sighting, which fixes the fresh names.
         found.sort()

@@ -1,0 +1,193 @@
+#!/usr/bin/env python3
+"""How fast is perception: a stereo frame into boulders, and how far does scan matching drift?
+
+Two measurements, each beside a plain baseline in the same run:
+
+(1) A 2,000-point stereo frame (250 columns x 8 rows over Robbie's 30 degrees, eight boulders
+    in view, two phantoms), and one of Robbie's own 192-point frames, into boulders:
+    ``BoulderMapper.add_frame`` and ``boulders()`` on a mapper that has seen forty frames of
+    the scene (its state at its bound), against a plain
+    numpy pass over the frame alone: grid clusters and an algebraic (Kasa) circle per cluster,
+    no belief, no rescans, no fit cache. Goal: <= 5 ms a frame.
+(2) kiss-icp drift against dead reckoning: robbie_scanner with a misaligned wheel (10 degrees
+    per metre at most) drives 20 m through a yard of boulders and walls; the distance of each
+    estimate from the true pose at the end (the simulator's world face, read by the benchmark
+    alone), and kiss-icp's time per scan.
+
+Printed: ms per frame (the median of repeated batches), metres of drift. ``--quick`` runs fewer
+repetitions (for CI).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from atlantis import alfa, sim
+from atlantis.deliberative.vision import BoulderMapper, _clusters
+from atlantis.navigation.odometry import SCAN_POSE, ScanMatchedFace, ScanOdometryConfig
+from atlantis.resources import data_root
+
+FOV = math.radians(30.0)
+SCENE = [
+    (8.0, -1.5, 0.6),
+    (9.5, 1.2, 0.5),
+    (11.0, -0.2, 0.8),
+    (12.5, 2.6, 0.7),
+    (13.0, -2.8, 0.9),
+    (15.0, 0.9, 0.6),
+    (16.5, -1.3, 1.0),
+    (18.0, 3.5, 0.8),
+]
+
+
+def stereo_frame(
+    pose: tuple[float, float, float], rng: np.random.Generator, columns: int, rows: int
+) -> np.ndarray:
+    """A frame as the simulator's stereo model makes one: a ray a column, ``rows`` points up
+    the nearest boulder it meets, 5 % range noise per metre, and two phantoms."""
+    x, y, h = pose
+    a = -FOV / 2 + FOV * (np.arange(columns) + 0.5) / columns
+    ux, uy = np.cos(h + a), np.sin(h + a)
+    best = np.full(columns, np.inf)
+    for cx, cy, r in SCENE:
+        dx, dy = cx - x, cy - y
+        along = dx * ux + dy * uy
+        off2 = dx * dx + dy * dy - along * along
+        hit = (along > 0) & (off2 < r * r)
+        best = np.where(hit, np.minimum(best, along - np.sqrt(np.maximum(r * r - off2, 0))), best)
+    seen = np.isfinite(best)
+    rho = np.repeat(best[seen], rows)
+    ang = np.repeat(a[seen], rows)
+    rho = rho + rng.normal(0.0, 0.05 * rho)
+    pts = np.column_stack([rho * np.cos(ang), rho * np.sin(ang), np.full(len(rho), 0.5)])
+    ghosts = np.column_stack(
+        [rng.uniform(2.0, 20.0, 2), rng.uniform(-2.0, 2.0, 2), np.full(2, 0.5)]
+    )
+    return np.vstack([pts, ghosts])
+
+
+def plain_numpy(points: np.ndarray, pose: tuple[float, float, float]) -> list[tuple[float, ...]]:
+    """The baseline: the frame's points alone, grid clusters, a Kasa circle each."""
+    x, y, h = pose
+    c, s = math.cos(h), math.sin(h)
+    xy = np.column_stack(
+        [x + c * points[:, 0] - s * points[:, 1], y + s * points[:, 0] + c * points[:, 1]]
+    )
+    out = []
+    for members in _clusters(xy, 0.4):
+        if len(members) < 10:
+            continue
+        p = xy[members]
+        m = p.mean(axis=0)
+        q = p - m
+        a = np.column_stack([q[:, 0], q[:, 1], np.ones(len(q))])
+        sol, *_ = np.linalg.lstsq(a, -(q[:, 0] ** 2 + q[:, 1] ** 2), rcond=None)
+        cx, cy = -sol[0] / 2, -sol[1] / 2
+        out.append((cx + m[0], cy + m[1], math.sqrt(max(cx * cx + cy * cy - sol[2], 0.0))))
+    return out
+
+
+def frame_benchmark(
+    rng: np.random.Generator, batches: int, columns: int = 250, rows: int = 8
+) -> tuple[float, float]:
+    """(1): ms per frame of columns x rows points, the mapper against the plain pass."""
+    warm = 40
+    poses = [(0.05 * k, 0.0, 0.0) for k in range(warm + batches)]
+    mapper = BoulderMapper()
+    for pose in poses[:warm]:
+        mapper.add_frame(stereo_frame(pose, rng, columns, rows), pose, 0.0)
+        mapper.boulders()
+    frames = [(stereo_frame(p, rng, columns, rows), p) for p in poses[warm:]]
+    points = len(frames[0][0])
+    mapped, plain = [], []
+    found = 0
+    for frame, pose in frames:
+        began = time.perf_counter()
+        mapper.add_frame(frame, pose, 0.0)
+        found = len(mapper.boulders())
+        mapped.append((time.perf_counter() - began) * 1e3)
+        began = time.perf_counter()
+        plain_numpy(frame, pose)
+        plain.append((time.perf_counter() - began) * 1e3)
+    t_map, t_plain = statistics.median(mapped), statistics.median(plain)
+    print(f"a {points}-point frame into boulders ({found} found, {mapper.points} points kept)")
+    print(f"  BoulderMapper.add_frame + boulders {t_map:8.2f} ms   (goal <= 5 ms)")
+    print(
+        f"  plain numpy, the frame alone       {t_plain:8.2f} ms   {t_map / t_plain:6.1f}x its time"
+    )
+    return t_map, t_plain
+
+
+YARD = """[world]
+name = "yard"
+bounds = [-20.0, -20.0, 40.0, 20.0]
+[[circle]]
+center = [5.0, 6.0]
+radius = 1.0
+[[circle]]
+center = [12.0, -5.0]
+radius = 0.8
+[[circle]]
+center = [20.0, 4.0]
+radius = 1.2
+[[wall]]
+from = [-5.0, 10.0]
+to = [30.0, 12.0]
+[[polygon]]
+points = [[25.0, -10.0], [28.0, -10.0], [28.0, -6.0]]
+"""
+
+
+def drift_benchmark(seconds: float) -> None:
+    """(2): the distance from the truth at the end, scan matching against dead reckoning."""
+    data = Path(data_root())
+    text = (data / "robots/robbie_scanner/robot.toml").read_text()
+    text = text.replace(
+        "acceleration = 0.02 ", "misalignment_deg_per_m = 10.0\nacceleration = 0.02 "
+    )
+    run = sim.Simulation(
+        sim.world_from_toml(YARD),
+        sim.robot_from_toml(text, "robbie_scanner+misaligned.toml"),
+        alfa.compile_file(data / "robots/robbie/alfa/drive.alfa"),
+        seed=1,
+        start=(0.0, 0.0, 0.0),
+    )
+    face = ScanMatchedFace(run.robot, (0.0, 0.0, 0.0), ScanOdometryConfig(scan_period=2.0))
+    spent = 0.0
+    steps = round(seconds / 2.0)
+    for k in range(1, steps + 1):
+        face.set_parameter("goal-heading", 0.3 * math.sin(k / 40))
+        run.advance(2.0 * k)
+        began = time.perf_counter()
+        estimate = [face.sensor(n) for n in SCAN_POSE]
+        spent += time.perf_counter() - began
+    tx, ty, _ = run.world.pose()
+    wheels = math.dist((tx, ty), (face.sensor("_odo_x"), face.sensor("_odo_y")))
+    scanned = math.dist((tx, ty), estimate[:2])
+    travelled = math.hypot(tx, ty)
+    print(f"drift over {travelled:.1f} m, misaligned wheel (10 deg/m at most)")
+    print(f"  kiss-icp scan matching   {scanned:6.3f} m   ({spent / steps * 1e3:.1f} ms a scan)")
+    print(f"  dead reckoning           {wheels:6.3f} m   {wheels / scanned:6.1f}x the drift")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (CI)")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args(argv)
+    rng = np.random.default_rng(args.seed)
+    frame_benchmark(rng, 5 if args.quick else 30)
+    frame_benchmark(rng, 5 if args.quick else 30, columns=48, rows=4)  # Robbie's own frames
+    drift_benchmark(120.0 if args.quick else 600.0)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
