@@ -88,12 +88,13 @@ class BoulderMap:
         n = len(poses)
         if n > len(self._boxes):
             raise ValueError(f"{n} poses, more than the map's {len(self._boxes)} a check")
-        arr = np.asarray(poses, dtype=float).reshape(n, 3)
-        self._translations[:n, :2] = arr[:, :2]
-        half = arr[:, 2] * 0.5
-        self._rotations[:n, 0] = np.cos(half)
-        self._rotations[:n, 3] = np.sin(half)
-        for box, t, q in self._rows[:n]:
+        # Element by element into rows kept for each box: for ten poses this beats building
+        # arrays, and python-fcl copies each row anyway.
+        for (box, t, q), (x, y, h) in zip(self._rows, poses, strict=False):
+            t[0] = x
+            t[1] = y
+            q[0] = math.cos(h * 0.5)
+            q[3] = math.sin(h * 0.5)
             box.setTranslation(t)
             box.setQuatRotation(q)
         return n
