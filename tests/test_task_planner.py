@@ -38,6 +38,7 @@ from atlantis.deliberative.task_instance import (
     task_instance_toml,
 )
 from atlantis.deliberative.task_planner import (
+    IncrementalTaskPlanner,
     PlannedTrip,
     PlanStop,
     TaskPlan,
@@ -782,3 +783,63 @@ def test_the_encodings_read_predicates_the_fact_writer_emits_and_the_docs_name()
     header = (ROOT / "planners" / "asp" / "task_steps.lp").read_text("utf-8").split("\n\n")[0]
     read = set(re.findall(r"\b([a-z_]+/\d)\b", header.split("It reads only")[1].split(";")[0]))
     assert read and read <= emitted
+
+
+# ------------------------------------------------------------------------ multi-shot replanning
+
+
+def _changed(inst: TaskInstance, change: str, amount: int) -> TaskInstance:
+    """The instance after one fact changed, as the rocks-and-martians mission sees them."""
+    if change == "fuel":
+        return dataclasses.replace(inst, fuel=max(0, inst.fuel - amount * 40))
+    if change == "moved":
+        x, y = inst.position
+        return dataclasses.replace(inst, position=(x + amount, y - amount / 2), fuel=inst.fuel - 60)
+    if change == "dry" and inst.quarries:
+        q = inst.quarries[amount % len(inst.quarries)]
+        dry = dataclasses.replace(q, rocks=max(0, q.rocks - amount))
+        return dataclasses.replace(
+            inst, quarries=tuple(dry if x.name == q.name else x for x in inst.quarries)
+        )
+    if change == "martian":
+        m = Martian("mx", (inst.position[0] + amount, inst.position[1]), (0.01, 0.0), 300)
+        return dataclasses.replace(inst, martians=(*inst.martians[:1], m))
+    colour = inst.quarries[0].colour
+    order = Order(f"new{amount}", colour, 1 + amount % 3, HOME)
+    return dataclasses.replace(inst, orders=(*inst.orders, order))
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    any_instance(),
+    st.lists(
+        st.tuples(st.sampled_from(["fuel", "moved", "dry", "martian", "order"]), st.integers(1, 9)),
+        min_size=1,
+        max_size=3,
+    ),
+)
+def test_replanning_incrementally_finds_the_optimum_of_planning_afresh(
+    inst: TaskInstance, changes: list[tuple[str, int]]
+) -> None:
+    try:
+        planner = IncrementalTaskPlanner(inst)
+    except PlannerError:
+        return
+    worlds = 0
+    for change, amount in [("same", 0), *changes]:
+        if change != "same":
+            before = inst
+            inst = _changed(inst, change, amount)
+            worlds += change == "order" and inst.orders != before.orders
+        fresh = _plan_or_none(inst)
+        try:
+            plan = planner.replan(inst)
+        except PlannerError:
+            assert fresh is None
+            continue
+        assert fresh is not None
+        assert_valid_plan(inst, plan)
+        assert plan.optimal and plan.cost == fresh.cost
+    # Only a new order grounds the world again; the robot's moves, fuel and martians and a
+    # quarry running short do not.
+    assert planner.regrounds == worlds

@@ -34,11 +34,12 @@ from atlantis.deliberative.asp import (
     solve,
 )
 from atlantis.deliberative.task_instance import HOME, TaskInstance
-from atlantis.deliberative.trip_candidates import Part, Trip, TripSet, candidate_trips
+from atlantis.deliberative.trip_candidates import Part, PartClass, Trip, TripSet, candidate_trips
 from atlantis.deliberative.trip_routes import FIRST, leg_times
 
 __all__ = [
     "DEFAULT_ARGUMENTS",
+    "IncrementalTaskPlanner",
     "PlanStop",
     "PlannedTrip",
     "TaskPlan",
@@ -341,13 +342,21 @@ def decode(problem: TaskProblem, symbols: Sequence[clingo.Symbol]) -> TaskPlan:
     for s in symbols:
         if s.name == "times":
             homes += [problem.trip(s.arguments[0].name)] * s.arguments[1].number
-    homes.sort(key=lambda t: (-t.cost, t.route.stops, sorted(t.class_use().items())))
-    left = {k.name: list(k.parts) for k in problem.trips.classes}
+    return _plan_of_choice(inst, problem.trips.classes, first[0], homes)
+
+
+def _plan_of_choice(
+    instance: TaskInstance, classes: Sequence[PartClass], first: Trip, homes: list[Trip]
+) -> TaskPlan:
+    """The plan of a first trip and home trips chosen: the home trips in a fixed order, and
+    the parts of each class handed out to the trips that carry the class, in order."""
+    homes = sorted(homes, key=lambda t: (-t.cost, t.route.stops, sorted(t.class_use().items())))
+    left = {k.name: list(k.parts) for k in classes}
 
     def hand_out(trip: Trip) -> list[tuple[Part, str]]:
         return [(left[k.name].pop(0), q) for k, q, n in trip.loads for _ in range(n)]
 
-    return plan_from_trips(inst, [(t, hand_out(t)) for t in [first[0], *homes]])
+    return plan_from_trips(instance, [(t, hand_out(t)) for t in [first, *homes]])
 
 
 def plan_from_trips(
@@ -641,3 +650,157 @@ def _with_model(
         seconds=model.seconds,
         statistics=statistics,
     )
+
+
+# ------------------------------------------------------------------------ multi-shot replanning
+
+
+def _world_key(instance: TaskInstance) -> tuple[object, ...]:
+    """What the ground home trips depend on: everything but where the robot is, its fuel, the
+    martians and how many rocks the quarries have left."""
+    return (
+        instance.storage,
+        instance.fuel_capacity,
+        instance.home,
+        tuple((q.name, q.colour, q.position) for q in instance.quarries),
+        instance.sites,
+        instance.orders,
+        tuple(sorted(instance.aboard.items())),
+        instance.speed,
+        instance.detour,
+        instance.durations,
+        tuple(sorted(instance.travel.items())),
+    )
+
+
+def _situation_key(instance: TaskInstance) -> tuple[object, ...]:
+    """What the first trips depend on besides the world."""
+    return (instance.position, instance.fuel, instance.martians)
+
+
+@dataclass
+class IncrementalTaskPlanner:
+    """The task planner for replanning as multi-shot solving (``planners/asp/task_replan.lp``):
+    the home trips are generated and grounded once; a replan after the robot moved, burnt fuel
+    or a martian moved grounds only the new situation's first trips, and one after a quarry ran
+    short only reassigns external atoms. A change to the orders, the rocks aboard, the places or
+    the storage (or a quarry gaining rocks) builds the planner afresh (``regrounds`` counts it).
+    Its optimum is :func:`plan_tasks`'s on the same instance."""
+
+    instance: TaskInstance
+    arguments: Sequence[str] = DEFAULT_ARGUMENTS
+    regrounds: int = 0
+    situations: int = 0
+
+    def __post_init__(self) -> None:
+        self._build(self.instance)
+
+    def _build(self, instance: TaskInstance) -> None:
+        world = candidate_trips(instance, kinds=("home",), every_colour_binding=True)
+        self._classes = world.classes
+        self._home = list(world.trips)
+        self._world = _world_key(instance)
+        self._stock = {q.name: q.rocks for q in instance.quarries}
+        self._first: list[Trip] = []
+        self._situation: tuple[object, ...] | None = None
+        size = {k.name: len(k.parts) for k in world.classes}
+        lines = [f"storage({instance.storage})."]
+        lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
+        lines += [f"class({k.name},{len(k.parts)},{k.count})." for k in world.classes]
+        for i, t in enumerate(self._home, 1):
+            lines.append(f"trip(h{i},home,{t.route.duration},{t.load}).")
+            uses = t.class_use()
+            lines += [f"carries(h{i},{k},{n})." for k, n in sorted(uses.items())]
+            lines += [f"takes(h{i},{q},{n})." for q, n in sorted(t.quarry_use().items())]
+            lines.append(f"most(h{i},{min(size[k] // n for k, n in uses.items())}).")
+        self._ctl = clingo.Control([*self.arguments], logger=lambda _code, _message: None)
+        self._ctl.load(str(encoding_path("task_replan")))
+        self._ctl.add("base", [], "\n".join(lines))
+        self._ctl.ground([("base", [])])
+        self.instance = instance
+
+    def _situate(self, instance: TaskInstance) -> None:
+        """Ground the first trips of a new situation as part ``situation(k)`` and switch the
+        previous one off."""
+        firsts = candidate_trips(instance, kinds=("first",), every_colour_binding=True).trips
+        k = self.situations + 1
+        aboard = sum(instance.aboard.values())
+        kept = _kept_load(instance)
+        lines = [f"fkept_aboard({k},{kept})."]
+        for i, t in enumerate(firsts, 1):
+            name = f"f{k}_{i}"
+            lines.append(f"ftrip({k},{name},first,{t.route.duration},{t.load}).")
+            lines += [f"fcarries({k},{name},{c},{n})." for c, n in sorted(t.class_use().items())]
+            lines += [f"ftakes({k},{name},{q},{n})." for q, n in sorted(t.quarry_use().items())]
+            if t.route.photo_value:
+                lines.append(f"fphoto({k},{name},{t.route.origin},{t.route.photo_value}).")
+            if aboard:
+                if _keeps_aboard(instance, t):
+                    lines.append(f"fkeeps({k},{name}).")
+                    if aboard - kept:
+                        lines.append(f"fdelivers_aboard({k},{name},{aboard - kept}).")
+                else:
+                    lines.append(f"fdelivers_aboard({k},{name},{aboard}).")
+        self._ctl.add(f"facts_{k}", [], "\n".join(lines))
+        self._ctl.ground([(f"facts_{k}", []), ("situation", [clingo.Number(k)])])
+        if self.situations:
+            self._ctl.release_external(clingo.Function("now", [clingo.Number(self.situations)]))
+        self._ctl.assign_external(clingo.Function("now", [clingo.Number(k)]), True)
+        self.situations = k
+        self._first = list(firsts)
+        self._situation = _situation_key(instance)
+
+    def _set_stock(self, instance: TaskInstance) -> None:
+        for q in instance.quarries:
+            for r in range(self._stock[q.name] + 1):
+                atom = clingo.Function("stock", [clingo.Function(q.name), clingo.Number(r)])
+                self._ctl.assign_external(atom, r == q.rocks)
+
+    def replan(
+        self,
+        instance: TaskInstance | None = None,
+        time_limit: float | None = None,
+        on_plan: Callable[[TaskPlan], None] | None = None,
+    ) -> TaskPlan:
+        """Plan for ``instance`` (the last one if None), reusing what is ground; as
+        :func:`plan_tasks`, the best plan found, optimal unless stopped."""
+        instance = instance or self.instance
+        gains = any(q.rocks > self._stock.get(q.name, -1) for q in instance.quarries)
+        if _world_key(instance) != self._world or gains:
+            self._build(instance)
+            self.regrounds += 1
+        self.instance = instance
+        if _situation_key(instance) != self._situation:
+            self._situate(instance)
+        self._set_stock(instance)
+        k = self.situations
+
+        def decoded(symbols: Sequence[clingo.Symbol]) -> TaskPlan:
+            first = [
+                self._first[int(s.arguments[1].name.split("_")[1]) - 1]
+                for s in symbols
+                if s.name == "first" and s.arguments[0].number == k
+            ]
+            if len(first) != 1:
+                raise PlannerError("the replanning answer names no single first trip")
+            homes: list[Trip] = []
+            for s in symbols:
+                if s.name == "times":
+                    homes += [self._home[int(s.arguments[0].name[1:]) - 1]] * s.arguments[1].number
+            return _plan_of_choice(instance, self._classes, first[0], homes)
+
+        def improved(model: AspModel) -> None:
+            if on_plan is not None:
+                on_plan(_with_model(decoded(model.symbols), model))
+
+        result = solve(self._ctl, time_limit=time_limit, on_model=improved if on_plan else None)
+        best = result.best
+        if best is None:
+            raise PlannerError(
+                f"{instance.name}: no plan (replanning: {result.statistics.result})",
+                code="unsatisfiable"
+                if result.statistics.result == "unsatisfiable"
+                else "time_limit",
+            )
+        plan = _with_model(decoded(best.symbols), best, result.statistics)
+        return replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))

@@ -179,14 +179,23 @@ def _loads(items: list[Item], room: int, start: int = 0) -> Iterator[tuple[tuple
                     yield ((items[i], n), *rest)
 
 
-def candidate_trips(instance: TaskInstance, deadline: Deadline | None = None) -> TripSet:
+def candidate_trips(
+    instance: TaskInstance,
+    deadline: Deadline | None = None,
+    kinds: tuple[str, ...] = ("first", "home"),
+    every_colour_binding: bool = False,
+) -> TripSet:
     """Every trip a plan may use: first trips from the start (and by way of each martian it can
     catch), home trips from the base, within fuel, storage and quarry stock. ``deadline`` stops
-    the enumeration when its time is up; more than :data:`MAX_LOADS` loads is refused."""
+    the enumeration when its time is up; more than :data:`MAX_LOADS` loads is refused.
+    ``kinds`` limits the trips to first or home ones; ``every_colour_binding`` keeps every
+    choice of quarries, as if any could run short (for replanning after stock drops)."""
     deadline = deadline or Deadline(None)
     parts = order_parts(instance)
     classes = part_classes(parts)
     binding = binding_colours(instance, parts)
+    if every_colour_binding:
+        binding = frozenset(k.colour for k in classes)
     routes = {(r.origin, r.quarries, r.sites): r for r in trip_routes(instance, deadline)}
     items = [
         (k, q.name)
@@ -207,6 +216,8 @@ def candidate_trips(instance: TaskInstance, deadline: Deadline | None = None) ->
         ("first", first_origins, instance.storage - aboard, instance.fuel),
         ("home", [HOME], instance.storage, instance.fuel_capacity),
     ):
+        if kind not in kinds:
+            continue
         for origin in origins:
             # At home with a full tank the first trip is just a home trip: it is left empty.
             only_empty = kind == "first" and origin == FIRST and at_home_full(instance)
@@ -238,7 +249,7 @@ def candidate_trips(instance: TaskInstance, deadline: Deadline | None = None) ->
                 if key not in best or trip.cost < best[key].cost:
                     best[key] = trip
             trips.extend(best.values())
-    if aboard and aboard_sites:
+    if aboard and aboard_sites and "first" in kinds:
         # The first trip that only goes home keeps the rocks aboard for sites.
         home_only = routes.get((FIRST, frozenset(), frozenset()))
         if home_only is not None and home_only.fuel_needed <= instance.fuel:

@@ -1,0 +1,45 @@
+% task.lp for multi-shot replanning (clingo's incremental interface): the same model, split so
+% that a replan after one changed fact does not reground the world.
+%
+% The part "base" holds what stays while the robot works: the home trips (trip/4, carries/3,
+% takes/3, most/2 as in task.lp), the classes, the quarries and the storage; it is grounded
+% once. A quarry's stock is an external atom, stock(Q,R) for R = 0..its rocks at the start, so a
+% quarry running short is an assignment, not a new grounding. The part "situation" is grounded
+% once for every new situation of the robot (where it is, its fuel, the martians), with its
+% first trips as ftrip/5, fcarries/4, ftakes/4, fphoto/4, fkeeps/2, fdelivers_aboard/3 and
+% fkept_aboard/2, all carrying the situation's number K; only the current one is switched on
+% through the external now(K), so the earlier situations' rules fall silent.
+%
+% Output: first(K,T) the first trip of situation K; times(T,N) home trip T made N times.
+
+#program base.
+#external stock(Q,R) : quarry(Q,_,M), R = 0..M.
+
+{ more(T,I) } :- trip(T,home,_,_), most(T,M), I = 1..M.
+:- more(T,I), I > 1, not more(T,I-1).
+times(T,N) :- more(T,N), not more(T,N+1).
+
+#maximize{ L@2,T,I : more(T,I), trip(T,home,_,L) }.
+#minimize{ C@1,T,I : more(T,I), trip(T,home,C,_) }.
+
+#program situation(k).
+#external now(k).
+
+1 { first(k,T) : ftrip(k,T,first,_,_) } 1 :- now(k).
+
+% no class's parts carried more often than there are parts
+:- now(k), class(K,N,_),
+   #sum{ M,T,0 : first(k,T), fcarries(k,T,K,M) ; M,T,I : more(T,I), carries(T,K,M) } > N.
+
+% rocks never taken that a quarry does not have now
+:- now(k), stock(Q,R),
+   #sum{ N,T,0 : first(k,T), ftakes(k,T,Q,N) ; N,T,I : more(T,I), takes(T,Q,N) } > R.
+
+% rocks kept aboard take room on every home trip
+:- first(k,F), fkeeps(k,F), more(T,1), trip(T,_,_,L), storage(S), fkept_aboard(k,A), L > S - A.
+
+#maximize{ L@2,k,T : first(k,T), ftrip(k,T,_,_,L) ; N@2,k,a : first(k,T), fdelivers_aboard(k,T,N) }.
+#minimize{ C@1,k,T : first(k,T), ftrip(k,T,_,C,_) ; -V@1,k,p : first(k,T), fphoto(k,T,_,V) }.
+
+#show first/2.
+#show times/2.
