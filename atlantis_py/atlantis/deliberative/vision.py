@@ -138,15 +138,23 @@ def fit_circle(
     if n < 3:
         return float(centroid[0]), float(centroid[1]), float(min_radius)
     algebraic = _kasa(pts, w, centroid, min_radius)
-    least = _geometric(pts, w, algebraic, iterations)
+
+    def least_squares() -> tuple[float, float, float]:
+        least = _geometric(pts, w, algebraic, iterations)
+        return least if least is not None else algebraic
+
     if viewpoints is None:
-        return clamp(least if least is not None else algebraic)
+        return clamp(least_squares())
     views = np.asarray(viewpoints, dtype=np.float64).reshape(n, 2)
     start = _silhouette(pts, w, centroid, views, min_radius, max_radius)
     if start is None:
-        return clamp(least if least is not None else algebraic)
-    if _surrounds(views, start) and least is not None and min_radius <= least[2] <= max_radius:
-        start = least
+        return clamp(least_squares())
+    # The least-squares circle is wanted only for a boulder seen all round (it costs as much
+    # as the ray fit, so it is not computed otherwise).
+    if _surrounds(views, start):
+        least = _geometric(pts, w, algebraic, iterations)
+        if least is not None and min_radius <= least[2] <= max_radius:
+            start = least
     ray = _ray_fit(pts, views, raw, start, iterations)
     if ray is not None:
         moved = math.hypot(ray[0] - start[0], ray[1] - start[1])
@@ -207,17 +215,45 @@ def _ray_fit(
         wide = max(p[2] - float(np.abs(off).max()) - _RAY_SLACK, 0.0) / _RAY_MISS
         return np.concatenate([(rho - depth) * sw, miss, [wide]])
 
-    # Levenberg-Marquardt with a forward-difference Jacobian (three unknowns).
+    n = len(v)
+
+    def jacobian(p: FloatArray) -> FloatArray:
+        # The residuals' derivatives in (cx, cy, r), by hand: along = d.u, off = d x u, the
+        # near surface's depth along - sqrt(r^2 - off^2). Near a tangent the square root's
+        # slope is held to that of a tenth of the radius, as a difference quotient would be.
+        d = p[:2] - v
+        off = d[:, 0] * u[:, 1] - d[:, 1] * u[:, 0]
+        inside = p[2] * p[2] - off * off
+        live = inside > 0.0
+        root = np.sqrt(np.maximum(inside, (0.1 * p[2]) ** 2))
+        ds_dx = np.where(live, -off * u[:, 1] / root, 0.0)
+        ds_dy = np.where(live, off * u[:, 0] / root, 0.0)
+        ds_dr = np.where(live, p[2] / root, 0.0)
+        jac = np.zeros((2 * n + 1, 3))
+        jac[:n, 0] = -(u[:, 0] - ds_dx) * sw
+        jac[:n, 1] = -(u[:, 1] - ds_dy) * sw
+        jac[:n, 2] = ds_dr * sw
+        missing = np.abs(off) > p[2]
+        sign = np.sign(off)
+        jac[n : 2 * n, 0] = np.where(missing, sign * u[:, 1] / _RAY_MISS, 0.0)
+        jac[n : 2 * n, 1] = np.where(missing, -sign * u[:, 0] / _RAY_MISS, 0.0)
+        jac[n : 2 * n, 2] = np.where(missing, -1.0 / _RAY_MISS, 0.0)
+        k = int(np.argmax(np.abs(off)))
+        if p[2] - abs(float(off[k])) - _RAY_SLACK > 0.0:
+            jac[2 * n] = [
+                -sign[k] * u[k, 1] / _RAY_MISS,
+                sign[k] * u[k, 0] / _RAY_MISS,
+                1.0 / _RAY_MISS,
+            ]
+        return jac
+
+    # Levenberg-Marquardt (three unknowns).
     p = np.array([0.0, 0.0, start[2]], dtype=np.float64)
     r = residuals(p)
     cost = float(r @ r)
     lam = 1e-3
     for _ in range(iterations):
-        jac = np.empty((len(r), 3))
-        for k in range(3):
-            q = p.copy()
-            q[k] += 1e-6
-            jac[:, k] = (residuals(q) - r) / 1e-6
+        jac = jacobian(p)
         a, g = jac.T @ jac, jac.T @ r
         while True:
             step = np.linalg.solve(a + lam * np.diag(np.diag(a) + 1e-9), -g)
@@ -366,7 +402,7 @@ class BoulderMapper:
     cluster_points: int = 1024
     wall_length: float = 3.0
     piece: float = 1.5
-    refit: float = 0.2
+    refit: float = 0.5
     fit_points: int = 1024
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
@@ -385,12 +421,12 @@ class BoulderMapper:
     _named: dict[str, Boulder] = field(default_factory=dict, repr=False)
     _belief: dict[str, int] = field(default_factory=dict, repr=False)
     _next: int = field(default=1, repr=False)
-    # Fits by a cluster's earliest point: (its points then, its newest point then, the fit).
-    # A boulder out of view keeps its points, and one in view changes by a frame's worth at a
-    # time, so its fit is reused until ``refit`` of its points are new or gone. Only the
-    # clusters of the last call are kept.
-    _fits: dict[int, tuple[int, int, tuple[float, float, float] | None]] = field(
-        default_factory=dict, repr=False, compare=False
+    # The last call's fits: (the cluster's centroid, its points then, its newest point then,
+    # the fit). A boulder out of view keeps its points, and one in view changes by a frame's
+    # worth at a time, so the fit of the cluster at (about) the same place is reused until
+    # ``refit`` of its points are new or gone.
+    _fits: list[tuple[float, float, int, int, tuple[float, float, float] | None]] = field(
+        default_factory=list, repr=False, compare=False
     )
 
     def __post_init__(self) -> None:
@@ -553,7 +589,8 @@ class BoulderMapper:
             return []
         xy, view, sigma, frame, seq = self._xy, self._view, self._sigma, self._frame, self._seq
         found: list[tuple[int, float, float, float, int]] = []
-        fits: dict[int, tuple[int, int, tuple[float, float, float] | None]] = {}
+        fits: list[tuple[float, float, int, int, tuple[float, float, float] | None]] = []
+        unused = list(range(len(self._fits)))
         for members in _clusters(xy, self.cell):
             if len(members) < self.min_points:
                 continue
@@ -562,17 +599,23 @@ class BoulderMapper:
                 continue
             for part in self._pieces(xy, view, sigma, members):
                 ids = seq[part]
-                key = int(ids.min())
-                cached = self._fits.get(key)
-                if cached is not None and self._still_fits(ids, cached[0], cached[1]):
-                    fits[key] = cached
-                else:
+                cx, cy = (float(v) for v in xy[part].mean(axis=0))
+                entry = None
+                for k in unused:
+                    old = self._fits[k]
+                    near = math.hypot(old[0] - cx, old[1] - cy) <= 2 * self.cell
+                    if near and self._still_fits(ids, old[2], old[3]):
+                        entry = old
+                        unused.remove(k)
+                        break
+                if entry is None:
                     chosen = self._choose(part, self.fit_points)
-                    fit = self._fit(xy[chosen], view[chosen], sigma[chosen])
-                    fits[key] = (len(part), int(ids.max()), fit)
-                fit = fits[key][2]
+                    fitted = self._fit(xy[chosen], view[chosen], sigma[chosen])
+                    entry = (cx, cy, len(part), int(ids.max()), fitted)
+                fits.append(entry)
+                fit = entry[4]
                 if fit is not None:
-                    found.append((key, *fit, belief))
+                    found.append((int(ids.min()), *fit, belief))
         self._fits = fits
         # Earliest point first: the order of first sighting, which fixes the fresh names.
         found.sort()
