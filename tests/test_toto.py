@@ -181,7 +181,8 @@ def test_the_position_fix_is_reproducible_across_seeds_and_starts() -> None:
     west, south, final = [], [], []
     for seed, start in enumerate(FIX_STARTS, start=1):
         mission = Mission.from_file(MISSIONS / "position_fix.toml").replace(
-            seed=seed, start=[start[0], start[1], math.degrees(start[2])]  # a mission's: degrees
+            seed=seed,
+            start=[start[0], start[1], math.degrees(start[2])],  # a mission's: degrees
         )
         run = _run(mission)
         assert run.succeeded, (seed, start, run.report)
@@ -302,7 +303,10 @@ def test_a_target_door_not_on_the_map_is_refused_at_load() -> None:
         start_run(Mission(spec, mission.base, mission.source))
     assert "target 'office-209' is not a door of the map door_map.toml" in str(err.value)
     assert "expected one of conference, office-201" in str(err.value)
-    assert text  # the file itself is untouched
+    # At the line of the entry's options in the mission file.
+    options_line = 1 + text.splitlines().index('options = { target = "office-209" }')
+    assert getattr(err.value, "line", None) == options_line
+    assert str(err.value).startswith(f"{path}:{options_line}: [[deliberative.process]] #1")
 
 
 def test_a_bad_door_map_names_its_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -202,6 +202,7 @@ def assemble(
             mission,
             simulation.robot if simulation is not None else None,
             clock,
+            lines,
         )
     timed_prims = TimedPrimitives(prims, times)
     timed_processes = TimedProcesses(processes, times)
@@ -376,9 +377,11 @@ def _deliberative(
     mission: Mission,
     robot: Any,
     clock: Callable[[], float],
+    lines: KeyLines,
 ) -> tuple[ProcessBackend, bool]:
     """The deliberative layer for the processes the table names (and those given in code), the
-    script for the rest; and whether it runs in real time.
+    script for the rest; and whether it runs in real time. An entry's error is reported at its
+    line in the mission file (its ``options`` where a builder refused them).
 
     An entry names its ``factory``, or a ``builder`` given a
     :class:`~atlantis.deliberative.builders.ProcessContext` (the robot face, None on the
@@ -408,7 +411,18 @@ def _deliberative(
                     raise MissionError(f"builder {spec!r} returned no factory")
             registry[entry.name] = ProcessSpec(factory, entry.seconds_per_unit, entry.startup)
         except MissionError as err:
-            raise MissionError(f"{where}: {err}") from err
+            entry_at = ("deliberative", "process", i)
+            line = lines.line((*entry_at, "options")) if entry.options else 0
+            if not line:
+                line = lines.tables.get(entry_at, 0)
+            if not line:
+                raise MissionError(f"{where}: {err}") from err
+            raise MissionFileError(
+                mission.source,
+                str(err),
+                line=line,
+                table=f"[[deliberative.process]] #{i + 1} ({entry.name})",
+            ) from err
     layer = DeliberativeLayer(
         registry, facts, mode=table.mode, slice_units=table.slice_units, post=True
     )
