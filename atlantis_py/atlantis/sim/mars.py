@@ -22,6 +22,7 @@ a quarry in are drawn again).
 
 from __future__ import annotations
 
+import heapq
 import math
 import os
 import random
@@ -317,22 +318,18 @@ class _Generator:
     # -- reachability ----------------------------------------------------------------------
 
     def keep_reachable(self, boulders: list[_Boulder]) -> list[_Boulder]:
-        """Redraw the first boulder that shuts a quarry off from the home base, until none does."""
+        """Redraw the first boulder that shuts a quarry off from the home base, until none does.
+
+        The first such boulder is the one that ends the longest prefix of the boulders leaving
+        every quarry reachable; one widest-path search a repair finds it (see _Grid.cut)."""
         grid = _Grid(self.bounds, _GRID)
         goals = [grid.cell(q.center) for q in self.quarries]
         start = grid.cell(self.home)
         footprints = [grid.footprint(b, ROBOT_CLEARANCE) for b in boulders]
         for _ in range(_MAX_REPAIRS):
-            if grid.connected(footprints, start, goals):
+            culprit = grid.cut(footprints, start, goals)
+            if culprit is None:
                 return boulders
-            low, high = 0, len(boulders)  # the prefix of `low` boulders is connected; `high` not
-            while high - low > 1:
-                middle = (low + high) // 2
-                if grid.connected(footprints[:middle], start, goals):
-                    low = middle
-                else:
-                    high = middle
-            culprit = high - 1
             boulders[culprit] = self.boulder()
             footprints[culprit] = grid.footprint(boulders[culprit], ROBOT_CLEARANCE)
         raise ValueError("the clutter is too dense to keep every quarry reachable")
@@ -381,25 +378,77 @@ class _Grid:
         self, footprints: list[Footprint], start: tuple[int, int], goals: list[tuple[int, int]]
     ) -> bool:
         """Whether every goal cell is reachable from the start cell through free cells."""
-        blocked = self.walls.copy()
-        for rows, cols, mask in footprints:
-            blocked[rows, cols] |= mask
-        free = ~blocked
-        free[start] = True
-        reach = np.zeros_like(free)
-        reach[start] = True
-        while True:
-            grown = reach.copy()
-            grown[1:, :] |= reach[:-1, :]
-            grown[:-1, :] |= reach[1:, :]
-            grown[:, 1:] |= reach[:, :-1]
-            grown[:, :-1] |= reach[:, 1:]
-            grown &= free
-            if all(grown[g] for g in goals):
-                return True
-            if np.array_equal(grown, reach):
-                return False
-            reach = grown
+        return self.cut(footprints, start, goals) is None
+
+    def cut(
+        self, footprints: list[Footprint], start: tuple[int, int], goals: list[tuple[int, int]]
+    ) -> int | None:
+        """The index of the first footprint whose prefix shuts a goal off, or None if none does.
+
+        A cell is free for the prefix of ``j`` footprints when the first footprint covering it
+        comes at ``j`` or later, so the longest connected prefix is the smallest, over the goals,
+        of the widest path's bottleneck from the start: one search instead of a binary search of
+        flood fills (adding footprints only blocks cells, so the prefixes' reachability is
+        monotone and both give the same index)."""
+        count = len(footprints)
+        first = np.full((self.ny, self.nx), count, dtype=np.int64)
+        # Painted last to first, so each cell keeps the earliest footprint that covers it.
+        for index in range(count - 1, -1, -1):
+            rows, cols, mask = footprints[index]
+            first[rows, cols][mask] = index
+        first[self.walls] = -1
+        first[start] = count
+        longest = _widest_bottleneck(
+            first.ravel().tolist(),
+            self.nx,
+            start[0] * self.nx + start[1],
+            {row * self.nx + col for row, col in goals},
+        )
+        return None if longest >= count else max(longest, 0)
+
+
+def _widest_bottleneck(values: list[int], width: int, start: int, goals: set[int]) -> int:
+    """The smallest over ``goals`` of the largest, over 4-connected paths from ``start``, of the
+    least value on the path (cells of negative value are never entered); -1 if a goal is cut off.
+
+    A maximin Dijkstra: levels are settled from the highest down, and a flood through cells of at
+    least the current level settles them at that level with no heap traffic."""
+    size = len(values)
+    best = [-1] * size
+    best[start] = values[start]
+    heap = [(-values[start], start)]
+    waiting = set(goals)
+    answer = values[start]
+    while heap and waiting:
+        level, cell = heapq.heappop(heap)
+        level = -level
+        if level < best[cell]:
+            continue
+        stack = [cell]
+        while stack:
+            here = stack.pop()
+            if here in waiting:
+                waiting.discard(here)
+                answer = min(answer, level)
+            row, col = divmod(here, width)
+            for there in (
+                here - width if row > 0 else -1,
+                here + width if here + width < size else -1,
+                here - 1 if col > 0 else -1,
+                here + 1 if col + 1 < width else -1,
+            ):
+                if there < 0:
+                    continue
+                value = values[there]
+                reach = level if value >= level else value
+                if reach < 0 or reach <= best[there]:
+                    continue
+                best[there] = reach
+                if reach == level:
+                    stack.append(there)
+                else:
+                    heapq.heappush(heap, (-reach, there))
+    return -1 if waiting else answer
 
 
 def _near_polygon(
