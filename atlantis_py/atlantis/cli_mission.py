@@ -25,8 +25,10 @@ from atlantis.errors import AtlantisError
 __all__ = [
     "EXIT_INTERRUPTED",
     "add_mission_commands",
+    "add_replay_command",
     "add_sweep_command",
     "cmd_mission_run",
+    "cmd_replay",
     "cmd_sweep",
     "main",
     "mission_main",
@@ -203,12 +205,14 @@ def _drive(run: Any, args: argparse.Namespace) -> int:
 
 
 def _write_results(run: Any, out: Path, plot: bool) -> None:
-    """``metrics.json`` and (on the simulator) ``run.png``."""
+    """``metrics.json``, ``replay.html`` and (on the simulator) ``run.png``."""
     from atlantis.missions.record import open_for_writing
+    from atlantis.missions.replay import write_replay
 
     with open_for_writing(out / METRICS) as stream:
         json.dump(run.metrics().as_json(), stream, indent=2, sort_keys=True)
         stream.write("\n")
+    write_replay(run, out)
     if plot and run.assembly.simulation is not None:
         figure = run.figure()
         try:
@@ -376,12 +380,66 @@ def add_sweep_command(commands: Any) -> None:
     sweep.set_defaults(handler=cmd_sweep)
 
 
+# --------------------------------------------------------------------------- replay
+
+
+def _has_display() -> bool:
+    """Whether a browser could show a window here (a desktop session, or not Linux)."""
+    import os
+
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Open ``DIR/replay.html`` in a browser, or print its path where none is available."""
+    import webbrowser
+
+    from atlantis.missions.replay import REPLAY
+
+    folder = Path(args.dir)
+    page = folder / REPLAY if folder.is_dir() else folder
+    if not page.is_file():
+        return _error(f"no {REPLAY} in {folder} (write one with: atlantis mission run --out DIR)")
+    page = page.resolve()
+    opened = False
+    if _has_display() and not args.print_path:
+        try:
+            opened = webbrowser.open(page.as_uri())
+        except webbrowser.Error:
+            opened = False
+    if opened:
+        print(f"atlantis: opened {page}", file=sys.stderr)
+    else:
+        print(page)
+    return EXIT_OK
+
+
+def add_replay_command(commands: Any) -> None:
+    """Add ``replay`` to the sub-commands ``commands`` of the ``atlantis`` parser."""
+    replay = commands.add_parser(
+        "replay",
+        help="open a run's replay.html in a browser (docs/missions.md)",
+        description=(
+            "Open DIR/replay.html (written by mission run and by every sweep run) in a web "
+            "browser; where no browser is available (no display), print its path instead."
+        ),
+    )
+    replay.add_argument("dir", metavar="DIR", help="a run's folder (or its replay.html)")
+    replay.add_argument(
+        "--print-path", action="store_true", help="print the page's path, open nothing"
+    )
+    replay.set_defaults(handler=cmd_replay)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``mission run`` and ``sweep`` on their own (what ``atlantis`` adds to its commands)."""
+    """``mission run``, ``sweep`` and ``replay`` on their own (as ``atlantis`` adds them)."""
     parser = argparse.ArgumentParser(prog="atlantis")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     add_mission_commands(commands)
     add_sweep_command(commands)
+    add_replay_command(commands)
     try:
         args = parser.parse_args(argv)
     except SystemExit as stop:

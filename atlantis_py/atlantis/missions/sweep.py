@@ -63,6 +63,7 @@ def run_one(
     from atlantis.missions.build import assemble
     from atlantis.missions.mission import Mission
     from atlantis.missions.record import EventSink, JsonLines, Transcript, open_for_writing
+    from atlantis.missions.replay import write_replay
     from atlantis.missions.run import MissionRun
 
     out = Path(folder)
@@ -82,6 +83,7 @@ def run_one(
         with open_for_writing(out / "metrics.json") as stream:
             json.dump(metrics.as_json(), stream, indent=2, sort_keys=True)
             stream.write("\n")
+        write_replay(run, out)
         if plot and run.assembly.simulation is not None:
             run.figure().savefig(out / "run.png", dpi=90)
     except (AtlantisError, Exception) as err:

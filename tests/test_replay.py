@@ -1,0 +1,307 @@
+"""A run's replay.html: written by ``mission run`` and by every sweep run, self-contained, and
+working in a real browser (headless Debian Chromium driven by Playwright)."""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from atlantis.cli_mission import main
+from atlantis.missions.errors import MissionError
+from atlantis.missions.replay import MAX_POINTS, REPLAY, render, thin
+
+CHROMIUM = Path("/usr/bin/chromium")
+WORLD = Path(__file__).parents[1] / "atlantis_py/atlantis/data/sim/worlds/office_floor.toml"
+START = (13.2, 8.9)  # follow_wall.toml's start
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``atlantis mission run toto/follow_wall --out DIR``: the folder it wrote."""
+    out = tmp_path_factory.mktemp("follow_wall")
+    assert main(["mission", "run", "toto/follow_wall", "--out", str(out), "-q"]) == 0
+    return out
+
+
+# ---------------------------------------------------------------- the file itself
+
+
+def test_the_run_writes_a_self_contained_replay(run_dir: Path) -> None:
+    page = (run_dir / REPLAY).read_text(encoding="utf-8")
+    # The only URL is the SVG namespace; nothing is loaded: no src, no link, no import.
+    assert set(re.findall(r"https?://[^\s\"')]+", page)) == {"http://www.w3.org/2000/svg"}
+    assert not re.search(r"<(link|img|iframe)\b|\bsrc=|@import|fetch\(", page)
+    data = _data(page)
+    assert data["mission"] == "toto-follow-wall"
+    assert data["end"]["stopped_by"] == "done"
+    assert len(data["cycles"]) == data["end"]["cycles"]
+    assert data["poses"][0][1:3] == pytest.approx(START, abs=1e-3)
+    assert data["world"]["world"]["bounds"] == [0.0, 0.0, 30.0, 13.0]
+    # Every event but the cycle banners is kept whole, in order, with its transcript lines.
+    events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+    kept = [e for e in events if e["event"] not in ("cycle", "cycle-end", "mission-end")]
+    assert [{k: v for k, v in e.items() if k != "_lines"} for e in data["events"]] == kept
+
+
+def _data(page: str) -> dict[str, Any]:
+    found = re.search(
+        r'<script type="application/json" id="replay-data">(.*?)</script>', page, re.S
+    )
+    assert found is not None
+    data: dict[str, Any] = json.loads(found.group(1))
+    return data
+
+
+def test_no_string_in_the_data_can_close_its_script() -> None:
+    data = _minimal(say="</script><script>alert(1)</script>")
+    page = render(data)
+    assert page.count("</script>") == 2  # the data's and the code's own
+    assert _data(page)["events"][0]["text"] == "</script><script>alert(1)</script>"
+    assert render(data) == page  # same data, same bytes
+
+
+def _minimal(say: str) -> dict[str, Any]:
+    end = {"stopped_by": "done", "succeeded": True, "cycles": 1, "time": 0.5}
+    event = {"event": "say", "text": say, "cycle": 1, "time": 0.5, "depth": 0, "_lines": [say]}
+    return {
+        "mission": "m<1>",
+        "seed": 1,
+        "period": 0.5,
+        "end": end,
+        "end_line": None,
+        "world": {},
+        "poses": [],
+        "believed": [],
+        "martians": [],
+        "boulders": [],
+        "goals": [],
+        "cycles": [[1, 0.5, 0, 0]],
+        "statuses": ["MOVING"],
+        "events": [event],
+        "failures": [],
+        "collisions": [],
+        "max_points": MAX_POINTS,
+    }
+
+
+@given(
+    st.lists(st.floats(-1e4, 1e4), min_size=0, max_size=300).map(
+        lambda xs: [[float(i), x, -x] for i, x in enumerate(xs)]
+    ),
+    st.integers(2, 50),
+)
+def test_thin_keeps_the_ends_in_order_within_the_bound(rows: list[list[float]], limit: int) -> None:
+    kept = thin(rows, limit)
+    assert len(kept) == min(len(rows), limit)
+    if rows:
+        assert kept[0] == pytest.approx(rows[0], abs=5e-4)
+        assert kept[-1] == pytest.approx(rows[-1], abs=5e-4)
+    times = [row[0] for row in kept]
+    assert times == sorted(set(times))
+
+
+def test_thin_refuses_a_bound_below_two() -> None:
+    with pytest.raises(MissionError):
+        thin([[0.0], [1.0]], 1)
+
+
+def test_every_sweep_run_writes_its_replay(tmp_path: Path) -> None:
+    from atlantis.missions.sweep import run_one
+
+    row = run_one("toto/follow_wall", 2, str(tmp_path / "seed2"), until=2.0, plot=False)
+    assert not row.error
+    data = _data((tmp_path / "seed2" / REPLAY).read_text(encoding="utf-8"))
+    assert data["seed"] == 2 and data["end"]["stopped_by"] == "until"
+
+
+# ---------------------------------------------------------------- atlantis replay
+
+
+def test_replay_prints_the_path_where_no_browser_can_open(
+    run_dir: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    assert main(["replay", str(run_dir)]) == 0
+    assert capsys.readouterr().out.strip() == str((run_dir / REPLAY).resolve())
+
+
+def test_replay_opens_the_page_in_a_browser(
+    run_dir: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    opened: list[str] = []
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr("webbrowser.open", lambda url: opened.append(url) or True)
+    assert main(["replay", str(run_dir)]) == 0
+    assert opened == [(run_dir / REPLAY).resolve().as_uri()]
+    assert capsys.readouterr().out == ""
+
+
+def test_replay_of_a_folder_without_one_is_an_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["replay", str(tmp_path)]) == 1
+    assert capsys.readouterr().err.startswith("atlantis: error: no replay.html in")
+
+
+# ---------------------------------------------------------------- in a real browser
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    """Headless Chromium from Debian's package (Playwright's own download cannot work here)."""
+    sync_api = pytest.importorskip("playwright.sync_api")
+    if not CHROMIUM.exists():
+        pytest.skip("no /usr/bin/chromium (apt-get install -y chromium)")
+    with sync_api.sync_playwright() as pw:
+        chromium = pw.chromium.launch(executable_path=str(CHROMIUM), args=["--no-sandbox"])
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture
+def page(browser: Any, run_dir: Path) -> Iterator[Any]:
+    """The replay open in a 1200 x 800 page; fails on any page error, console error or any
+    request but the file's own."""
+    tab = browser.new_page(viewport={"width": 1200, "height": 800})
+    errors: list[str] = []
+    requests: list[str] = []
+    url = (run_dir / REPLAY).resolve().as_uri()
+    tab.on("pageerror", lambda err: errors.append(f"page error: {err}"))
+    tab.on("console", lambda m: errors.append(f"console: {m.text}") if m.type == "error" else None)
+    tab.on("request", lambda r: requests.append(r.url))
+    tab.goto(url)
+    tab.wait_for_function("window.replay !== undefined")
+    yield tab
+    assert errors == []
+    assert requests == [url]
+    tab.close()
+
+
+def test_the_page_opens_at_the_first_cycle(page: Any) -> None:
+    assert page.inner_text("#clock").startswith("cycle 1 ")
+    assert "toto-follow-wall-task" in page.inner_text("#bin")
+    assert "resources held: drive" in page.inner_text("#bin")
+    assert page.inner_text("#transcript div.now").startswith("Beginning cycle 1.")
+    assert page.locator("#plots canvas").count() == 3
+
+
+def test_moving_the_slider_moves_the_robot_and_the_transcript(page: Any) -> None:
+    before = _robot(page)
+    assert before == pytest.approx(START, abs=1e-3)
+    page.focus("#slider")
+    page.keyboard.press("End")  # a real input event, as a person dragging to the end makes
+    after = _robot(page)
+    assert after[0] > before[0] + 1.0  # it followed the wall east
+    now = page.locator("#transcript div.now")
+    assert now.first.inner_text().startswith("Beginning cycle 44.")
+    assert now.first.is_visible()
+    assert "Procedure TOTO-FOLLOW-WALL-TASK completed." in now.all_inner_texts()
+    assert "resources held: none" in page.inner_text("#bin")
+
+
+def _robot(page: Any) -> tuple[float, float]:
+    found = re.match(
+        r"translate\(([-\d.e]+),([-\d.e]+)\)", page.get_attribute("#robot", "transform")
+    )
+    assert found is not None
+    return float(found.group(1)), float(found.group(2))
+
+
+def test_clicking_a_transcript_line_moves_the_slider(page: Any) -> None:
+    page.locator("#transcript div", has_text="Beginning cycle 10.").first.click()
+    assert page.input_value("#slider") == "9"
+    assert page.inner_text("#clock").startswith("cycle 10 ")
+    assert page.inner_text("#transcript div.now").startswith("Beginning cycle 10.")
+
+
+def test_play_advances_the_slider(page: Any) -> None:
+    page.select_option("#speed", "1000")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('slider').value === '43'")
+    assert page.inner_text("#play") == "play"  # it stopped itself at the end
+
+
+def test_the_world_is_where_the_runs_figure_has_it(
+    page: Any, run_dir: Path, tmp_path: Path
+) -> None:
+    """The screenshot's world outline (the walled bounds, the only pure black there) has the
+    world's extent and shape, and the robot starts where run.png's start marker is in it."""
+    shot = tmp_path / "map.png"
+    page.locator("#map").screenshot(path=str(shot))
+    pixels = _rgb(shot)
+    box = page.locator("#map").bounding_box()
+    bounds = tomllib.loads(WORLD.read_text(encoding="utf-8"))["world"]["bounds"]
+    # Where the view box maps the bounds (preserveAspectRatio: centred, scaled to fit).
+    vx, vy, vw, vh = page.evaluate("replay.view()")
+    scale = min(box["width"] / vw, box["height"] / vh)
+    ox = (box["width"] - vw * scale) / 2
+    oy = (box["height"] - vh * scale) / 2
+    expected = (
+        ox + (bounds[0] - vx) * scale,
+        oy + (-bounds[3] - vy) * scale,
+        ox + (bounds[2] - vx) * scale,
+        oy + (-bounds[1] - vy) * scale,
+    )
+    ys, xs = np.nonzero(pixels.max(axis=2) < 20)
+    found = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    assert found == pytest.approx(expected, abs=3.0)
+    # Against the run's own figure: the same shape, and the start at the same place in it.
+    figure = _rgb(run_dir / "run.png")
+    left, top, right, bottom = _figure_bounds(figure)
+    shape = (right - left) / (bottom - top)
+    assert (found[2] - found[0]) / (found[3] - found[1]) == pytest.approx(shape, rel=0.02)
+    # The start marker ("go": pure green), inside the border (the legend has one outside).
+    inside = figure[top:bottom, left:right]
+    green = (inside[:, :, 0] < 30) & (inside[:, :, 1] > 100) & (inside[:, :, 2] < 30)
+    gy, gx = np.nonzero(green)
+    in_figure = (gx.mean() / (right - left), gy.mean() / (bottom - top))
+    robot = page.locator("#robot circle").bounding_box()
+    cx, cy = robot["x"] - box["x"] + robot["width"] / 2, robot["y"] - box["y"] + robot["height"] / 2
+    in_page = ((cx - found[0]) / (found[2] - found[0]), (cy - found[1]) / (found[3] - found[1]))
+    assert in_page == pytest.approx(in_figure, abs=0.02)
+
+
+def _rgb(path: Path) -> np.ndarray[Any, Any]:
+    from PIL import Image
+
+    with Image.open(path) as image:
+        return np.asarray(image.convert("RGB")).astype(int)
+
+
+def _figure_bounds(pixels: np.ndarray[Any, Any]) -> tuple[int, int, int, int]:
+    """The world's border in run.png: of the black rectangles (the axes' frame outside, the
+    border 3 % inside it), the inner one; from the rows and columns of long black runs."""
+
+    def lines(mask: np.ndarray[Any, Any]) -> list[int]:
+        longest = np.array([_longest_run(row) for row in mask])
+        rows = np.nonzero(longest > 0.5 * longest.max())[0]
+        groups: list[list[int]] = []
+        for r in rows:
+            if groups and r - groups[-1][-1] <= 1:
+                groups[-1].append(int(r))
+            else:
+                groups.append([int(r)])
+        assert len(groups) == 4, groups  # frame, border, border, frame
+        return [groups[1][0], groups[2][-1] + 1]
+
+    black = pixels.max(axis=2) < 40
+    top, bottom = lines(black)
+    left, right = lines(black.T)
+    return left, top, right, bottom
+
+
+def _longest_run(row: np.ndarray[Any, Any]) -> int:
+    padded = np.concatenate(([0], row.astype(int), [0]))
+    edges = np.nonzero(np.diff(padded))[0]
+    return int((edges[1::2] - edges[::2]).max()) if len(edges) else 0
