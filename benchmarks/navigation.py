@@ -247,6 +247,12 @@ def main(argv: list[str] | None = None) -> int:
     calls, batches = (200, 3) if args.quick else (2000, 7)
     gradient_benchmark(rng, calls, batches)
     sweep_benchmark(rng, calls, batches)
+    # The perception half of issue 12 (benchmarks/perception.py, beside this file): a
+    # 2,000-point frame into boulders, and kiss-icp's drift against dead reckoning.
+    import perception
+
+    perception.frame_benchmark(rng, 5 if args.quick else 30)
+    perception.drift_benchmark(600.0)
     return 0
 
 

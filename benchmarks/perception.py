@@ -185,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(args.seed)
     frame_benchmark(rng, 5 if args.quick else 30)
     frame_benchmark(rng, 5 if args.quick else 30, columns=48, rows=4)  # Robbie's own frames
-    drift_benchmark(120.0 if args.quick else 600.0)
+    drift_benchmark(600.0)  # a shorter drive shows kiss-icp's start-up error, not its drift
     return 0
 
 
