@@ -4,6 +4,7 @@ working in a real browser (headless Debian Chromium driven by Playwright)."""
 from __future__ import annotations
 
 import json
+import math
 import re
 import tomllib
 from collections.abc import Iterator
@@ -107,6 +108,27 @@ def test_thin_keeps_the_ends_in_order_within_the_bound(rows: list[list[float]], 
         assert kept[-1] == pytest.approx(rows[-1], abs=5e-4)
     times = [row[0] for row in kept]
     assert times == sorted(set(times))
+
+
+def test_an_eight_hour_run_stays_under_the_documented_size() -> None:
+    """57,600 cycles of 0.5 s, an event every 20 cycles, a true path sampled at 50 Hz: the
+    tracks are thinned to MAX_POINTS and the page stays under 2 MB (docs/missions.md)."""
+    cycles = 57_600
+    data = _minimal(say="hello")
+    data["cycles"] = [[k + 1, 0.5 * (k + 1), 0, 0] for k in range(cycles)]
+    data["events"] = [
+        {"event": "say", "text": f"at {k}", "cycle": k, "time": 0.5 * k, "depth": 0, "_lines": []}
+        for k in range(1, cycles, 20)
+    ]
+    path = [
+        (0.02 * i, 10.0 + math.cos(i / 9e4), 5.0 + math.sin(i / 9e4), i / 9e4)
+        for i in range(cycles * 25)
+    ]
+    data["poses"] = thin(path)
+    data["believed"] = thin([row[:3] for row in path[::50]])
+    assert len(data["poses"]) == len(data["believed"]) == MAX_POINTS
+    assert data["poses"][-1][0] == pytest.approx(path[-1][0], abs=1e-3)
+    assert len(render(data).encode("utf-8")) < 2_000_000
 
 
 def test_thin_refuses_a_bound_below_two() -> None:

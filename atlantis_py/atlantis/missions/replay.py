@@ -10,7 +10,8 @@ bin at that moment and plots of a few channels over time with a cursor.
 
 Size bound: the pose tracks are thinned to at most :data:`MAX_POINTS` points each (every
 event is kept; the cycle banners, which are most of a long run's events, are stored as
-columns), so a page weighs about 80 bytes a pose point plus 30 a cycle plus the other events.
+columns): a page is about 18 KB of code, 20 bytes a cycle, 30 a track point and the other
+events as JSON (an eight-hour run of 0.5 s cycles: 1.7 MB).
 """
 
 from __future__ import annotations
