@@ -11,11 +11,16 @@ Two robots of the thesis, each three ways, so that the cost of every layer shows
 
 and each again with its ALFA program replaced by a one-line program that drives the actuators
 with constants (the sensors are still simulated, the control cycle costs next to nothing), and
-with a robot of the same body that has no sensors and runs no program (rapier alone).
+with a robot of the same body that has no sensors, driven by the same constants (rapier alone).
+Robbie runs at its robot file's physics rate (20 Hz) and once more at 60 Hz, the default, to
+show what the lower rate saves.
 
 Every figure is simulated seconds per wall second for one ``Simulation.advance(until)`` call,
 the best of ``--repeat`` fresh runs; setting a run up (parsing, building the rapier scene, which
-for 500 polygons means their convex decomposition) is timed apart. The goals: at least 2000x
+for 500 polygons means their convex decomposition) is timed apart. Each case is run once more
+with ``profile=True``: the simulator then times each layer of its step loop (sensors, the ALFA
+control cycle, physics, the rest) on that one run, so the shares are of the same path and add up
+to one; the profiled run's extra wall time is the profiling's own cost. The goals: at least 2000x
 real time for Toto and 1000x for Robbie, under their ALFA programs.
 """
 
@@ -87,7 +92,7 @@ class Case:
     robot: str  # "toto" or "robbie": which goal applies
     control: str  # "alfa", "constant" or "none"
     label: str
-    make: Callable[[], Any]  # a fresh Simulation
+    make: Callable[[bool], Any]  # a fresh Simulation, profiled or not
     program: Any = None  # the ALFA program, to time its control cycle alone
     control_rate: float = 10.0
 
@@ -104,6 +109,10 @@ class Result:
     distance: float
     contacts: int
     alfa_alone: float | None  # wall s of the same number of control cycles, Runtime.run alone
+    physics_rate: float  # rapier steps per simulated second
+    layers: dict[str, float]  # share of the profiled run's step-loop time per layer
+    profiled_wall: float  # wall s of the profiled run (best of repeat)
+    end: tuple[float, float, float]  # the last logged pose
 
     @property
     def speedup(self) -> float:
@@ -131,11 +140,15 @@ def cases(seed: int, obstacles: int) -> list[Case]:
     robbie_bare = sim.robot_from_toml(ROBBIE_BARE, "robbie-bare.toml")
     start = mars.mars_start()
 
-    def toto_run(robot: Any, program: Any) -> Callable[[], Any]:
-        return lambda: sim.Simulation(office, robot, program, seed=seed, start=TOTO_START)
+    def toto_run(robot: Any, program: Any) -> Callable[[bool], Any]:
+        return lambda profile: sim.Simulation(
+            office, robot, program, seed=seed, start=TOTO_START, profile=profile
+        )
 
-    def robbie_run(robot: Any, program: Any) -> Callable[[], Any]:
-        return lambda: sim.Simulation(planet, robot, program, seed=seed, start=start)
+    def robbie_run(robot: Any, program: Any, rate: float | None = None) -> Callable[[bool], Any]:
+        return lambda profile: sim.Simulation(
+            planet, robot, program, seed=seed, start=start, physics_rate=rate, profile=profile
+        )
 
     where = f"mars, {obstacles} boulders"
     return [
@@ -148,7 +161,12 @@ def cases(seed: int, obstacles: int) -> list[Case]:
             toto.control_rate,
         ),
         Case("toto", "constant", "Toto, office floor, constant", toto_run(toto, toto_constant)),
-        Case("toto", "none", "bare body, office floor (rapier)", toto_run(toto_bare, None)),
+        Case(
+            "toto",
+            "none",
+            "bare body, office floor, constant (rapier)",
+            toto_run(toto_bare, toto_constant),
+        ),
         Case(
             "robbie",
             "alfa",
@@ -160,7 +178,20 @@ def cases(seed: int, obstacles: int) -> list[Case]:
         Case(
             "robbie", "constant", f"Robbie, {where}, constant", robbie_run(robbie, robbie_constant)
         ),
-        Case("robbie", "none", f"bare body, {where} (rapier)", robbie_run(robbie_bare, None)),
+        Case(
+            "robbie",
+            "none",
+            f"bare body, {where}, constant (rapier)",
+            robbie_run(robbie_bare, robbie_constant, robbie.physics_rate),
+        ),
+        Case(
+            "robbie",
+            "alfa-60hz",
+            f"Robbie, {where}, drive.alfa, 60 Hz physics",
+            robbie_run(robbie, drive, 60.0),
+            drive,
+            robbie.control_rate,
+        ),
     ]
 
 
@@ -195,13 +226,24 @@ def measure(case: Case, until: float, repeat: int) -> Result:
     best_wall, best_setup = float("inf"), float("inf")
     for _ in range(repeat):
         begin = time.perf_counter()
-        run = case.make()
+        run = case.make(False)
         setup = time.perf_counter() - begin
         begin = time.perf_counter()
         run.advance(until=until)
         wall = time.perf_counter() - begin
         best_wall, best_setup = min(best_wall, wall), min(best_setup, setup)
     simulated = float(run.time)
+    profiled_wall, profile = float("inf"), None
+    for _ in range(repeat):
+        profiled = case.make(True)
+        begin = time.perf_counter()
+        profiled.advance(until=until)
+        wall = time.perf_counter() - begin
+        if wall < profiled_wall:
+            profiled_wall, profile = wall, profiled.profile()
+    assert profile is not None  # set up with profile=True
+    total = float(profile["total"]) or float("inf")
+    layers = {k: float(profile[k]) / total for k in ("sensors", "control", "physics", "rest")}
     poses = run.world.poses()
     distance = float(np.sum(np.hypot(np.diff(poses[:, 1]), np.diff(poses[:, 2]))))
     alone = None
@@ -215,10 +257,14 @@ def measure(case: Case, until: float, repeat: int) -> Result:
         simulated=simulated,
         setup=best_setup,
         wall=best_wall,
-        steps_per_second=simulated * 60.0 / best_wall,  # the default physics rate
+        steps_per_second=float(profile["steps"]) / best_wall,
         distance=distance,
         contacts=len(run.world.contacts()),
         alfa_alone=alone,
+        physics_rate=float(profile["steps"]) / simulated,
+        layers=layers,
+        profiled_wall=profiled_wall,
+        end=(float(poses[-1, 1]), float(poses[-1, 2]), float(poses[-1, 3])),
     )
 
 
@@ -229,6 +275,7 @@ def table(results: Sequence[Result]) -> list[str]:
         "setup s",
         "wall s",
         "x real time",
+        "physics Hz",
         "us / physics step",
         "path m",
         "contacts",
@@ -240,6 +287,7 @@ def table(results: Sequence[Result]) -> list[str]:
             f"{r.setup:.3f}",
             f"{r.wall:.3f}",
             f"{r.speedup:,.0f}",
+            f"{r.physics_rate:.0f}",
             f"{1e6 / r.steps_per_second:.2f}",
             f"{r.distance:.1f}",
             str(r.contacts),
@@ -262,6 +310,23 @@ def table(results: Sequence[Result]) -> list[str]:
     return out
 
 
+def layer_table(results: Sequence[Result]) -> list[str]:
+    """Each run's profiled step loop: the layers' shares of one run, and what profiling cost."""
+    out = [
+        "layers of the same run (profile=True): sensors / ALFA control cycle / physics / rest;"
+        " the profiled run's wall time over the plain run's"
+    ]
+    width = max(len(r.label) for r in results)
+    for r in results:
+        shares = "  ".join(
+            f"{name} {100.0 * r.layers[name]:5.1f}%"
+            for name in ("sensors", "control", "physics", "rest")
+        )
+        overhead = 100.0 * (r.profiled_wall / r.wall - 1.0) if r.wall > 0 else 0.0
+        out.append(f"  {r.label.ljust(width)}  {shares}  profiling {overhead:+.1f}%")
+    return out
+
+
 def ratios(results: Sequence[Result]) -> tuple[list[str], bool]:
     """Per robot: the goal, the cost of the control cycle, and of the sensors and the drive."""
     lines, ok = [], True
@@ -272,24 +337,34 @@ def ratios(results: Sequence[Result]) -> tuple[list[str], bool]:
         met = program.speedup >= goal
         ok &= met
         lines.append(
-            f"{robot}: {program.speedup:,.0f}x real time under its ALFA program; "
+            f"{robot}: {program.speedup:,.0f}x real time under its ALFA program "
+            f"({program.physics_rate:.0f} Hz physics); "
             f"goal >= {goal:,.0f}x: {'met' if met else 'MISSED'}"
         )
         lines.append(
             f"  wall time, ALFA program / constant command: {program.wall / constant.wall:.2f}; "
-            f"constant command / rapier alone: {constant.wall / bare.wall:.2f}"
+            f"constant command / rapier alone: {constant.wall / bare.wall:.2f} (different paths)"
         )
         if program.alfa_alone is not None:
             share = 100.0 * program.alfa_alone / program.wall
             lines.append(
                 f"  the control cycle alone (Runtime.run over the run's cycles): "
-                f"{program.alfa_alone * 1e3:.2f} ms, {share:.1f}% of the run's wall time"
+                f"{program.alfa_alone * 1e3:.2f} ms, {share:.1f}% of the run's wall time; "
+                f"in the run, profiled: {100.0 * program.layers['control']:.1f}%"
             )
-    lines.append(
-        "(the runs of a robot take different paths, and contacts cost rapier more than free "
-        "motion; the control cycle alone is what ALFA costs)"
-    )
+        if "alfa-60hz" in by:
+            fast = by["alfa-60hz"]
+            lines.append(
+                f"  physics at {program.physics_rate:.0f} Hz instead of 60 Hz: "
+                f"{fast.wall / program.wall:.2f}x faster "
+                f"(end poses {end_gap(program, fast):.3f} m apart)"
+            )
     return lines, ok
+
+
+def end_gap(a: Result, b: Result) -> float:
+    """Metres between the end positions of two runs."""
+    return float(np.hypot(a.end[0] - b.end[0], a.end[1] - b.end[1]))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -324,6 +399,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     results = [measure(case, until, repeat) for case in cases(args.seed, args.obstacles)]
     print()
     print("\n".join(table(results)))
+    print()
+    print("\n".join(layer_table(results)))
     print()
     lines, ok = ratios(results)
     print("\n".join(lines))

@@ -45,6 +45,7 @@ Config = dict[str, Any]
 # --------------------------------------------------------------------------------------------
 
 ROBOT_FIELDS = {"name", "shape", "mass", "control_rate"}
+OPTIONAL_ROBOT_FIELDS = {"physics_rate"}  # 60 Hz when a file states none
 DRIVE_FIELDS = {
     "kind",
     "speed",
@@ -190,7 +191,7 @@ def test_robot_file_has_the_documented_fields(path: Path) -> None:
     config = load(path)
     assert set(config) <= {"robot", "drive", "sensor", "gripper"}
     body = config["robot"]
-    assert set(body) == ROBOT_FIELDS
+    assert ROBOT_FIELDS <= set(body) <= ROBOT_FIELDS | OPTIONAL_ROBOT_FIELDS
     assert body["name"] == path.parent.name
     shape = body["shape"]
     assert len(shape) == 1

@@ -886,9 +886,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim_run.add_argument(
         "--physics-rate",
         type=_positive,
-        default=60.0,
+        default=None,
         metavar="HZ",
-        help="physics steps per simulated second (default 60)",
+        help="physics steps per simulated second (default: the robot file's physics_rate, or 60)",
     )
     sim_run.add_argument(
         "--log-period",

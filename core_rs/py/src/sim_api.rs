@@ -146,6 +146,12 @@ impl RobotSpec {
         self.inner.control_rate
     }
 
+    /// rapier steps per second, as the robot file states it (60 when it states none).
+    #[getter]
+    fn physics_rate(&self) -> f64 {
+        self.inner.physics_rate
+    }
+
     /// Every sensor interface, in file order.
     #[getter]
     fn sensor_interfaces(&self) -> Vec<String> {
@@ -214,9 +220,10 @@ pub struct Simulation {
 impl Simulation {
     /// Sets up a run. `program` is an `atlantis.alfa.Program` (or None: every command stays 0);
     /// `start` is (x, y, heading in radians), by default the world's start, else its home base,
-    /// else its middle.
+    /// else its middle. `physics_rate` (steps a second) overrides the robot file's; `profile` times
+    /// each layer of the step loop for [`Simulation::profile`].
     #[new]
-    #[pyo3(signature = (world, robot, program = None, *, seed = 0, start = None, physics_rate = 60.0, log_period = 0.1, realtime = false))]
+    #[pyo3(signature = (world, robot, program = None, *, seed = 0, start = None, physics_rate = None, log_period = 0.1, realtime = false, profile = false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -225,9 +232,10 @@ impl Simulation {
         program: Option<&Bound<'_, Program>>,
         seed: u64,
         start: Option<(f64, f64, f64)>,
-        physics_rate: f64,
+        physics_rate: Option<f64>,
         log_period: f64,
         realtime: bool,
+        profile: bool,
     ) -> PyResult<Simulation> {
         let runtime = program.map(|p| p.get().inner.instantiate());
         let options = sim::simulation::Options {
@@ -235,6 +243,7 @@ impl Simulation {
             start: start.map_or_else(|| world.get().inner.default_start(), |s| [s.0, s.1, s.2]),
             physics_rate,
             log_period,
+            profile,
         };
         let sim = sim::simulation::Simulation::new(
             world.get().inner.clone(),
@@ -247,6 +256,23 @@ impl Simulation {
             shared: Arc::new(Mutex::new(sim)),
             realtime,
         })
+    }
+
+    /// The wall seconds each layer of the step loop took so far (sensors, control, physics,
+    /// rest, total) with the steps and control cycles counted; None unless set up with profile.
+    fn profile<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(p) = lock(&self.shared)?.profile() else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("steps", p.steps)?;
+        d.set_item("control_cycles", p.control_cycles)?;
+        d.set_item("sensors", p.sensors.as_secs_f64())?;
+        d.set_item("control", p.control.as_secs_f64())?;
+        d.set_item("physics", p.physics.as_secs_f64())?;
+        d.set_item("rest", p.rest.as_secs_f64())?;
+        d.set_item("total", p.total().as_secs_f64())?;
+        Ok(Some(d))
     }
 
     /// Runs until simulated time `until` (seconds); in real-time mode, paced to the wall clock.

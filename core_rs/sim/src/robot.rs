@@ -40,6 +40,8 @@ struct Header {
     mass: f64,
     #[serde(default = "default_control_rate")]
     control_rate: f64,
+    #[serde(default = "default_physics_rate")]
+    physics_rate: f64,
 }
 
 fn default_mass() -> f64 {
@@ -48,6 +50,12 @@ fn default_mass() -> f64 {
 
 fn default_control_rate() -> f64 {
     10.0
+}
+
+/// rapier steps per second when the robot file names none: Toto's sonar and bumper timing was
+/// tuned at this rate.
+fn default_physics_rate() -> f64 {
+    60.0
 }
 
 /// The drive kinds of docs/sim.md.
@@ -637,6 +645,8 @@ pub struct Robot {
     pub mass: f64,
     /// ALFA cycles per second.
     pub control_rate: f64,
+    /// rapier steps per second (a run's `physics_rate` option overrides it).
+    pub physics_rate: f64,
     /// The drive.
     pub drive: Drive,
     /// The sensors.
@@ -692,6 +702,15 @@ impl Robot {
                 format!(
                     "the robot's control_rate must lie in (0, 1000] cycles per second, found {}",
                     r.control_rate
+                ),
+            ));
+        }
+        if !(r.physics_rate > 0.0 && r.physics_rate <= 10_000.0) {
+            return Err(err(
+                header_at("physics_rate"),
+                format!(
+                    "the robot's physics_rate must lie in (0, 10000] steps per second, found {}",
+                    r.physics_rate
                 ),
             ));
         }
@@ -882,6 +901,7 @@ impl Robot {
             shape: r.shape,
             mass: r.mass,
             control_rate: r.control_rate,
+            physics_rate: r.physics_rate,
             drive: file.drive.into_inner(),
             sensors: file.sensor.into_iter().map(Spanned::into_inner).collect(),
             gripper: file.gripper.map(Spanned::into_inner),
@@ -1013,6 +1033,12 @@ interfaces = { x = "_x", y = "_y", heading = "_h" }
                 "shape = { circle = 0.15 }\ncontrol_rate = 0.0",
                 5,
                 "control_rate",
+            ),
+            (
+                "shape = { circle = 0.15 }",
+                "shape = { circle = 0.15 }\nphysics_rate = 0.0",
+                5,
+                "physics_rate",
             ),
             (
                 "turn_rate = \"_turn\"",

@@ -14,6 +14,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp};
 use std::collections::VecDeque;
+use std::time::{Duration, Instant};
 
 /// How a run is set up.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,10 +23,12 @@ pub struct Options {
     pub seed: u64,
     /// The robot's start: x, y, heading (rad).
     pub start: [f64; 3],
-    /// Physics steps per simulated second.
-    pub physics_rate: f64,
+    /// Physics steps per simulated second; `None` takes the robot file's `physics_rate`.
+    pub physics_rate: Option<f64>,
     /// Seconds between two poses of the log.
     pub log_period: f64,
+    /// Whether to time each layer of the step loop (see [`Profile`]); off, a step reads no clock.
+    pub profile: bool,
 }
 
 impl Default for Options {
@@ -33,8 +36,9 @@ impl Default for Options {
         Options {
             seed: 0,
             start: [0.0, 0.0, 0.0],
-            physics_rate: 60.0,
+            physics_rate: None,
             log_period: 0.1,
+            profile: false,
         }
     }
 }
@@ -144,6 +148,53 @@ struct Gripper {
     held: Option<usize>,
 }
 
+/// Wall time a profiled run spent in each layer of its step loop, so that the layers' shares of
+/// one run (one path) add up to the whole.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Profile {
+    /// Physics steps taken while profiling.
+    pub steps: u64,
+    /// ALFA control cycles run while profiling.
+    pub control_cycles: u64,
+    /// Firing the sonars and sampling every other sensor.
+    pub sensors: Duration,
+    /// The control cycle: feeding the program, stepping it, reading and applying its outputs.
+    pub control: Duration,
+    /// rapier's step.
+    pub physics: Duration,
+    /// Everything else in a step: the drive, the world's events, odometry, fuel, the log.
+    pub rest: Duration,
+}
+
+impl Profile {
+    /// The wall time of every profiled step.
+    pub fn total(&self) -> Duration {
+        self.sensors + self.control + self.physics + self.rest
+    }
+}
+
+/// A stopwatch that reads the clock only when profiling is on, and otherwise returns zero.
+struct Lap(Option<Instant>);
+
+impl Lap {
+    fn start(on: bool) -> Lap {
+        Lap(on.then(Instant::now))
+    }
+
+    /// The time since the last lap (or the start).
+    fn take(&mut self) -> Duration {
+        match &mut self.0 {
+            Some(at) => {
+                let now = Instant::now();
+                let spent = now - *at;
+                *at = now;
+                spent
+            }
+            None => Duration::ZERO,
+        }
+    }
+}
+
 /// A running simulation: the ground truth, the robot, and its control program.
 pub struct Simulation {
     world: World,
@@ -192,6 +243,8 @@ pub struct Simulation {
     photo_range: f64,
     scanner: Option<Scanner>,
     orbiter: Option<Orbiter>,
+    /// The layers' wall time, when the run is profiled.
+    profile: Option<Profile>,
 }
 
 /// The orbiter's feed (5.4.3): what it saw, when, and what has reached the robot. It draws its
@@ -232,8 +285,9 @@ impl Simulation {
         runtime: Option<Runtime>,
         options: Options,
     ) -> Result<Simulation, SimError> {
-        let valid = options.physics_rate > 0.0
-            && options.physics_rate <= 10_000.0
+        let physics_rate = options.physics_rate.unwrap_or(robot.physics_rate);
+        let valid = physics_rate > 0.0
+            && physics_rate <= 10_000.0
             && options.log_period > 0.0
             && options.log_period.is_finite();
         if !valid {
@@ -465,7 +519,8 @@ impl Simulation {
             quarry_rocks: world.quarries.iter().map(|q| q.initial).collect(),
             delivered: vec![false; world.toys.len()],
             odometry: options.start,
-            dt: 1.0 / options.physics_rate,
+            dt: 1.0 / physics_rate,
+            profile: options.profile.then(Profile::default),
             control_period: 1.0 / robot.control_rate,
             next_control: 0.0,
             next_log: 0.0,
@@ -708,8 +763,8 @@ impl Simulation {
         }
     }
 
+    /// Runs one control cycle on the sensor values [`Simulation::sample`] left.
     fn control(&mut self, t: f64) {
-        self.sample(t);
         let Some(rt) = self.runtime.as_mut() else {
             return;
         };
@@ -900,13 +955,22 @@ impl Simulation {
     }
 
     fn step(&mut self) {
+        let mut lap = Lap::start(self.profile.is_some());
+        let (mut sensors, mut control) = (Duration::ZERO, Duration::ZERO);
         let t = self.time();
         let dt = self.dt;
         self.fire_sonars(t);
-        if t + 1e-9 >= self.next_control {
+        let due = t + 1e-9 >= self.next_control;
+        if due {
+            self.sample(t);
+            sensors += lap.take();
             self.control(t);
             self.next_control += self.control_period;
+            control += lap.take();
+        } else {
+            sensors += lap.take();
         }
+        let mut rest = Duration::ZERO;
         let mut commands = self.commands;
         if self.fuel <= 0.0 {
             commands = Commands::default();
@@ -926,7 +990,9 @@ impl Simulation {
         ];
         self.scene.command(linear, w + curl);
         self.update_world(t);
+        rest += lap.take();
         self.scene.step(dt);
+        let physics = lap.take();
         // Dead reckoning counts what the wheels did, not what the body did.
         let vel = self.scene.robot_velocity();
         self.odometry[2] = wrap(self.odometry[2] + w * dt);
@@ -950,6 +1016,19 @@ impl Simulation {
         if now + 1e-9 >= self.next_log {
             self.log_pose();
         }
+        if let Some(p) = self.profile.as_mut() {
+            p.steps += 1;
+            p.control_cycles += u64::from(due);
+            p.sensors += sensors;
+            p.control += control;
+            p.physics += physics;
+            p.rest += rest + lap.take();
+        }
+    }
+
+    /// The layers' wall time so far, when the run was set up to be profiled.
+    pub fn profile(&self) -> Option<Profile> {
+        self.profile
     }
 
     fn burn_fuel(&mut self, dt: f64) {
