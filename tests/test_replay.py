@@ -91,6 +91,7 @@ def _minimal(say: str) -> dict[str, Any]:
         "failures": [],
         "collisions": [],
         "max_points": MAX_POINTS,
+        "scan": {"fov": 0.5, "range": 10.0},
     }
 
 
@@ -254,6 +255,21 @@ def test_play_advances_the_slider(page: Any) -> None:
     assert page.inner_text("#play") == "play"  # it stopped itself at the end
 
 
+def test_the_wheel_zooms_and_a_drag_pans(page: Any) -> None:
+    box = page.locator("#map").bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    before = page.evaluate("replay.view()")
+    page.mouse.wheel(0, -300)
+    page.wait_for_function(f"replay.view()[2] < {before[2]}")
+    zoomed = page.evaluate("replay.view()")
+    assert zoomed[2] / zoomed[3] == pytest.approx(before[2] / before[3])
+    page.mouse.down()
+    page.mouse.move(box["x"] + box["width"] / 2 + 100, box["y"] + box["height"] / 2)
+    page.mouse.up()
+    panned = page.evaluate("replay.view()")
+    assert panned[0] < zoomed[0] and panned[1:] == pytest.approx(zoomed[1:])
+
+
 def test_the_world_is_where_the_runs_figure_has_it(
     page: Any, run_dir: Path, tmp_path: Path
 ) -> None:
@@ -327,3 +343,29 @@ def _longest_run(row: np.ndarray[Any, Any]) -> int:
     padded = np.concatenate(([0], row.astype(int), [0]))
     edges = np.nonzero(np.diff(padded))[0]
     return int((edges[1::2] - edges[::2]).max()) if len(edges) else 0
+
+
+def test_beliefs_at_the_sliders_time(browser: Any, tmp_path: Path) -> None:
+    """robbie/look_and_plan's vision posts boulders and scanned views as it drives: none are
+    drawn before the first, and at the end the page draws the boulders the run believed."""
+    assert main(["mission", "run", "robbie/look_and_plan", "--out", str(tmp_path), "-q"]) == 0
+    data = _data((tmp_path / REPLAY).read_text(encoding="utf-8"))
+    tab = browser.new_page(viewport={"width": 1200, "height": 800})
+    errors: list[str] = []
+    tab.on("pageerror", lambda err: errors.append(str(err)))
+    tab.goto((tmp_path / REPLAY).resolve().as_uri())
+    tab.wait_for_function("window.replay !== undefined")
+    assert tab.locator("#beliefs circle").count() == 0
+    assert tab.locator("#scanned path").count() == 0
+    tab.evaluate(f"replay.setCycle({len(data['cycles']) - 1})")
+    drawn = tab.locator("#beliefs circle")
+    assert drawn.count() == len(data["boulders"]) > 0
+    centres = sorted(
+        (float(drawn.nth(i).get_attribute("cx")), float(drawn.nth(i).get_attribute("cy")))
+        for i in range(drawn.count())
+    )
+    believed = sorted((b[0], b[1]) for b in data["boulders"])
+    assert [v for c in centres for v in c] == pytest.approx([v for c in believed for v in c])
+    assert tab.locator("#scanned path").count() > 0
+    assert errors == []
+    tab.close()

@@ -68,8 +68,9 @@ function drawWorld() {
   }
 }
 drawWorld();
-for (const b of D.boulders)
-  el("circle", {cx: b[0], cy: b[1], r: b[2], fill: "none", stroke: "#d62728", "stroke-dasharray": SPAN / 300, "stroke-width": SPAN / 600, class: "boulder-believed"}, world);
+// The scanned views and boulders believed at the slider's time are drawn into these groups.
+const scannedLayer = el("g", {id: "scanned"}, world);
+const beliefLayer = el("g", {id: "beliefs"}, world);
 for (const g of D.goals) {
   el("circle", {cx: g[1], cy: g[2], r: SPAN / 120, fill: "gold", stroke: "#555", "stroke-width": SPAN / 1000, class: "goal"}, world);
 }
@@ -192,6 +193,50 @@ function taskBin(k) {
   return out.join("\n");
 }
 
+// ---- beliefs over time: the boulder and scanned facts the events assert and retract
+const WATCHED = new Set(["boulder", "scanned"]);
+function tokens(fact) { return String(fact).replace(/[()]/g, " ").trim().split(/\s+/); }
+const beliefSteps = [];  // [cycle, facts asserted, patterns retracted], in event order
+for (const e of events) {
+  const asserts = (e.asserts || []).concat(e.event === "assert" ? [e.fact] : []);
+  const retracts = (e.retracts || []).concat(e.event === "retract" ? [e.pattern] : []);
+  const a = asserts.map(tokens).filter((t) => WATCHED.has(t[0]));
+  const r = retracts.map(tokens).filter((t) => WATCHED.has(t[0]));
+  if (a.length || r.length) beliefSteps.push([e.cycle, a, r]);
+}
+function matches(pattern, fact) {
+  return pattern.length === fact.length && pattern.every((p, i) => p[0] === "?" || p === fact[i]);
+}
+function beliefsAt(k) {
+  const limit = k + 1 < cycles.length ? cycles[k + 1][0] : Infinity;
+  let facts = [];
+  const views = [];
+  for (const [cycle, asserted, retracted] of beliefSteps) {
+    if (cycle >= limit) break;
+    for (const p of retracted) facts = facts.filter((f) => !matches(p, f));
+    for (const f of asserted) {
+      if (!facts.some((g) => g.join(" ") === f.join(" "))) facts.push(f);
+      if (f[0] === "scanned") views.push(f.slice(1, 4).map(Number));
+    }
+  }
+  return {boulders: facts.filter((f) => f[0] === "boulder").map((f) => f.slice(2, 5).map(Number)), views: views};
+}
+function drawBeliefs(k) {
+  // Without boulder facts in the events (a run whose beliefs came another way), the end's.
+  const now = beliefSteps.length ? beliefsAt(k) : {boulders: D.boulders, views: []};
+  beliefLayer.textContent = "";
+  for (const b of now.boulders)
+    el("circle", {cx: b[0], cy: b[1], r: b[2], fill: "none", stroke: "#d62728", "stroke-dasharray": SPAN / 300, "stroke-width": SPAN / 600, class: "boulder-believed"}, beliefLayer);
+  scannedLayer.textContent = "";
+  const fov = D.scan.fov, reach = D.scan.range;
+  now.views.forEach(([x, y, h], i) => {
+    const a0 = h - fov / 2, a1 = h + fov / 2, last = i === now.views.length - 1;
+    el("path", {d: `M${x},${y} L${x + reach * Math.cos(a0)},${y + reach * Math.sin(a0)} A${reach},${reach} 0 0 1 ${x + reach * Math.cos(a1)},${y + reach * Math.sin(a1)} Z`,
+      fill: last ? "rgba(44,160,44,0.18)" : "rgba(44,160,44,0.05)", stroke: "none", class: "scanned-view"}, scannedLayer);
+  });
+  return now;
+}
+
 // ---- where things were at a time
 function search(rows, t) {
   let lo = 0, hi = rows.length - 1;
@@ -203,9 +248,13 @@ function search(rows, t) {
 // ---- plots of channels over time, each with a cursor
 const channels = [];
 if (D.poses.length > 1) {
+  // Speed over at least a second of poses: the millimetre rounding of nearer samples is noise.
   const speed = [], heading = [];
+  let back = 0;
   for (let i = 1; i < D.poses.length; i++) {
-    const a = D.poses[i - 1], b = D.poses[i], dt = b[0] - a[0];
+    const b = D.poses[i];
+    while (back + 1 < i && b[0] - D.poses[back + 1][0] >= 1.0) back++;
+    const a = D.poses[back], dt = b[0] - a[0];
     if (dt > 0) speed.push([b[0], Math.hypot(b[1] - a[1], b[2] - a[2]) / dt]);
     heading.push([b[0], Math.atan2(Math.sin(b[3]), Math.cos(b[3])) * 180 / Math.PI]);
   }
@@ -279,6 +328,7 @@ function setCycle(k) {
   }
   $("clock").textContent = cycles.length ? `cycle ${cycles[k][0]}  t = ${t.toFixed(2)} s` : "no cycles";
   $("bin").textContent = taskBin(k);
+  drawBeliefs(k);
   showTranscript(k);
   for (const p of plots) drawPlot(p, t);
 }

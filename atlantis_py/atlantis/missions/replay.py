@@ -156,7 +156,17 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
             {"time": c.time, "x": c.x, "y": c.y, "detected": c.detected} for c in metrics.collisions
         ],
         "max_points": MAX_POINTS,
+        "scan": _scan(),
     }
+
+
+def _scan() -> dict[str, float]:
+    """The cameras' field of view (rad) and the range a view clears, as the vision process's
+    defaults have them: how a ``(scanned x y direction time)`` view is drawn."""
+    from atlantis.deliberative.vision import BoulderMapper
+
+    defaults = BoulderMapper()
+    return {"fov": round(defaults.fov, 6), "range": defaults.clear_range}
 
 
 def render(data: dict[str, Any]) -> str:
