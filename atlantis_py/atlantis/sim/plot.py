@@ -16,15 +16,17 @@ import os
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
-from matplotlib.artist import Artist
-from matplotlib.axes import Axes
-from matplotlib.colors import to_rgba
-from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Patch, Polygon, Rectangle, Wedge
+
+if TYPE_CHECKING:
+    # matplotlib costs most of a short run's start-up; the drawing functions import it when they
+    # draw, so load_world_table (the replay's reader) does not pull it in.
+    from matplotlib.artist import Artist
+    from matplotlib.axes import Axes
+    from matplotlib.patches import Patch, Polygon
 
 __all__ = ["WorldSource", "load_world_table", "plot_mission", "plot_run", "plot_world"]
 
@@ -59,6 +61,8 @@ def load_world_table(world: WorldSource) -> dict[str, Any]:
 
 def plot_world(world: WorldSource, ax: Axes | None = None) -> Axes:
     """Draw a world (its file, TOML text or parsed table) on ``ax``: equal aspect, a legend."""
+    from matplotlib.patches import Rectangle
+
     table = load_world_table(world)
     info = table.get("world", {})
     bounds = info.get("bounds")
@@ -129,6 +133,8 @@ def plot_mission(
     y: its odometry), the boulders it believed in ((x, y, radius) each, dashed red circles) and
     its goals ((label, x, y) each, stars) and where the martians went (``martians``: one (n, 3)
     track of t, x, y each, dotted, ending in a ring)."""
+    from matplotlib.patches import Circle
+
     ax = plot_run(world, poses, ax)
     legend = _legend_entries(ax)
     if legend.get("path") is not None:
@@ -162,6 +168,8 @@ def plot_mission(
 
 def _axes(ax: Axes | None, bounds: Sequence[float] | None) -> Axes:
     """The given axes, or those of a new figure shaped like the world (no pyplot: no window)."""
+    from matplotlib.figure import Figure
+
     if ax is not None:
         return ax
     aspect = 1.5
@@ -208,6 +216,8 @@ def _pair(value: Sequence[float]) -> tuple[float, float]:
 
 def _thick_segment(a: tuple[float, float], b: tuple[float, float], width: float) -> Polygon:
     """A segment drawn as the rectangle it occupies, so that thickness is in metres."""
+    from matplotlib.patches import Polygon
+
     dx, dy = b[0] - a[0], b[1] - a[1]
     length = math.hypot(dx, dy) or 1.0
     nx, ny = -dy / length * width / 2, dx / length * width / 2
@@ -253,6 +263,8 @@ def _draw_walls(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -
 
 
 def _draw_obstacles(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -> None:
+    from matplotlib.patches import Circle, Polygon
+
     patch: Patch
     for poly in table.get("polygon", []):
         patch = Polygon(
@@ -279,6 +291,9 @@ def _draw_obstacles(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist
 
 def _draw_sites(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -> None:
     """The areas under everything else: compass anomalies, the home base, the quarries."""
+    from matplotlib.colors import to_rgba
+    from matplotlib.patches import Circle, Wedge
+
     for anomaly in table.get("compass_anomaly", []):
         center, radius = _pair(anomaly["center"]), float(anomaly["radius"])
         patch = Circle(center, radius, fill=False, ec=ANOMALY, ls=":", lw=1.2, zorder=1)
@@ -331,6 +346,8 @@ def _draw_sites(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -
 
 def _draw_things(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -> None:
     """Points: the beacon, toys, martians (with their velocities) and landmarks."""
+    from matplotlib.patches import Circle
+
     beacon = table.get("beacon")
     if beacon is not None:
         x, y = _pair(beacon["position"])
