@@ -803,9 +803,9 @@ def _changed(inst: TaskInstance, change: str, amount: int) -> TaskInstance:
         )
     if change == "martian":
         m = Martian("mx", (inst.position[0] + amount, inst.position[1]), (0.01, 0.0), 300)
-        return dataclasses.replace(inst, martians=(*inst.martians[:1], m))
+        return dataclasses.replace(inst, martians=(m,))  # it moved: where it is now
     colour = inst.quarries[0].colour
-    order = Order(f"new{amount}", colour, 1 + amount % 3, HOME)
+    order = Order(f"new{len(inst.orders)}", colour, 1 + amount % 3, HOME)
     return dataclasses.replace(inst, orders=(*inst.orders, order))
 
 

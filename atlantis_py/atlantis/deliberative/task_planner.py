@@ -35,7 +35,7 @@ from atlantis.deliberative.asp import (
 )
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 from atlantis.deliberative.trip_candidates import Part, PartClass, Trip, TripSet, candidate_trips
-from atlantis.deliberative.trip_routes import FIRST, leg_times
+from atlantis.deliberative.trip_routes import FIRST, at_home_full, leg_times
 
 __all__ = [
     "DEFAULT_ARGUMENTS",
@@ -674,16 +674,17 @@ def _world_key(instance: TaskInstance) -> tuple[object, ...]:
 
 
 def _situation_key(instance: TaskInstance) -> tuple[object, ...]:
-    """What the first trips depend on besides the world."""
-    return (instance.position, instance.fuel, instance.martians)
+    """What the first trips depend on besides the world and the fuel (a trip's route and the
+    fuel it needs do not depend on the fuel there is, so lower fuel only rules trips out)."""
+    return (instance.position, instance.martians, at_home_full(instance))
 
 
 @dataclass
 class IncrementalTaskPlanner:
     """The task planner for replanning as multi-shot solving (``planners/asp/task_replan.lp``):
-    the home trips are generated and grounded once; a replan after the robot moved, burnt fuel
-    or a martian moved grounds only the new situation's first trips, and one after a quarry ran
-    short only reassigns external atoms. A change to the orders, the rocks aboard, the places or
+    the home trips are generated and grounded once; a replan after the robot moved or a martian
+    moved grounds only the new situation's first trips, and one after a quarry ran short or the
+    fuel fell only reassigns external atoms. A change to the orders, the rocks aboard, the places or
     the storage (or a quarry gaining rocks) builds the planner afresh (``regrounds`` counts it).
     Its optimum is :func:`plan_tasks`'s on the same instance."""
 
@@ -703,6 +704,7 @@ class IncrementalTaskPlanner:
         self._stock = {q.name: q.rocks for q in instance.quarries}
         self._first: list[Trip] = []
         self._situation: tuple[object, ...] | None = None
+        self._fuel = -1
         size = {k.name: len(k.parts) for k in world.classes}
         lines = [f"storage({instance.storage})."]
         lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
@@ -749,6 +751,14 @@ class IncrementalTaskPlanner:
         self.situations = k
         self._first = list(firsts)
         self._situation = _situation_key(instance)
+        self._fuel = instance.fuel
+
+    def _set_fuel(self, instance: TaskInstance) -> None:
+        """Switch on the current situation's first trips that the fuel there is covers."""
+        k = clingo.Number(self.situations)
+        for i, t in enumerate(self._first, 1):
+            atom = clingo.Function("usable", [k, clingo.Function(f"f{self.situations}_{i}")])
+            self._ctl.assign_external(atom, t.route.fuel_needed <= instance.fuel)
 
     def _set_stock(self, instance: TaskInstance) -> None:
         for q in instance.quarries:
@@ -770,9 +780,10 @@ class IncrementalTaskPlanner:
             self._build(instance)
             self.regrounds += 1
         self.instance = instance
-        if _situation_key(instance) != self._situation:
+        if _situation_key(instance) != self._situation or instance.fuel > self._fuel:
             self._situate(instance)
         self._set_stock(instance)
+        self._set_fuel(instance)
         k = self.situations
 
         def decoded(symbols: Sequence[clingo.Symbol]) -> TaskPlan:

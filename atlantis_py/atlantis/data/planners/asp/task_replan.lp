@@ -8,7 +8,8 @@
 % once for every new situation of the robot (where it is, its fuel, the martians), with its
 % first trips as ftrip/5, fcarries/4, ftakes/4, fphoto/4, fkeeps/2, fdelivers_aboard/3 and
 % fkept_aboard/2, all carrying the situation's number K; only the current one is switched on
-% through the external now(K), so the earlier situations' rules fall silent.
+% through the external now(K), so the earlier situations' rules fall silent. Fuel lower than
+% when the situation was grounded only switches first trips off (the external usable(K,T)).
 %
 % Output: first(K,T) the first trip of situation K; times(T,N) home trip T made N times.
 
@@ -25,7 +26,9 @@ times(T,N) :- more(T,N), not more(T,N+1).
 #program situation(k).
 #external now(k).
 
-1 { first(k,T) : ftrip(k,T,first,_,_) } 1 :- now(k).
+% a first trip is usable while the fuel covers it: lower fuel switches trips off, no grounding
+#external usable(k,T) : ftrip(k,T,first,_,_).
+1 { first(k,T) : ftrip(k,T,first,_,_), usable(k,T) } 1 :- now(k).
 
 % no class's parts carried more often than there are parts
 :- now(k), class(K,N,_),
