@@ -137,12 +137,26 @@ def test_task_bin_laws(sc: Scenario) -> None:
         root, by, res = e.data["id"], e.data["by_id"], e.data["resource"]
         later = events[i + 1 :]
         done = next(
-            j for j, x in enumerate(later) if x.kind == "interrupted" and x.data["id"] == root
-        )
+            j
+            for j, x in enumerate(later)
+            if x.data.get("id") == root
+            and (
+                x.kind == "interrupted"
+                or (x.kind == "task-end" and x.data["outcome"] != "completed")
+            )
+        )  # its clean-ups done, or the subtree abandoned by its parent's failing method
         window = later[:done]
+        if later[done].kind == "task-end":  # abandoned mid clean-up: only the resource law holds
+            assert not any(
+                x.kind == "primitive-start"
+                and x.data["task_id"] == by
+                and res in x.data["resources"]
+                for x in window
+            )
+            continue
         mine = [
             x for x in window if x.kind in ("cleanup-start", "cleanup-end") and x.data["id"] == root
-        ]  # the tasks are top-level: the tree is the root
+        ]  # the interrupted subtree's root's own clean-up
         starts = [x for x in mine if x.kind == "cleanup-start"]
         ends = [x for x in mine if x.kind == "cleanup-end"]
         assert len(starts) <= 1 and len(ends) <= 1
@@ -155,7 +169,7 @@ def test_task_bin_laws(sc: Scenario) -> None:
         if interrupted:
             method = next(
                 m
-                for m in next(t for t in seq.tasks if t.id == root).schema.methods
+                for m in seq.library.tasks[e.data["task"]].methods  # the subtree's root's
                 if m.name == interrupted[-1].data["method"]
             )
             if method.cleanup and not any(
