@@ -369,3 +369,34 @@ def test_beliefs_at_the_sliders_time(browser: Any, tmp_path: Path) -> None:
     assert tab.locator("#scanned path").count() > 0
     assert errors == []
     tab.close()
+
+
+def test_a_scripted_run_with_failures(browser: Any, tmp_path: Path) -> None:
+    """toto/door_jamb (scripted: no world) fails twice on the way: both failures are marked on
+    the timeline, their transcript lines stand out, and the map says there is no world."""
+    main(["mission", "run", "toto/door_jamb", "--out", str(tmp_path), "-q"])
+    metrics = json.loads((tmp_path / "metrics.json").read_text(encoding="utf-8"))
+    assert len(metrics["failures"]) >= 1
+    tab = browser.new_page(viewport={"width": 1200, "height": 800})
+    errors: list[str] = []
+    tab.on("pageerror", lambda err: errors.append(str(err)))
+    tab.goto((tmp_path / REPLAY).resolve().as_uri())
+    tab.wait_for_function("window.replay !== undefined")
+    assert tab.locator(".failure-mark").count() == len(metrics["failures"])
+    tab.evaluate("replay.setCycle(1e9)")
+    failed = tab.locator("#transcript div.fail").all_inner_texts()
+    assert failed and all("FAILED" in line for line in failed)
+    assert "no world to draw" in tab.text_content("#no-world")
+    assert not tab.locator("#robot").is_visible()
+    assert errors == []
+    tab.close()
+
+
+def test_the_same_seed_gives_the_same_page(tmp_path: Path) -> None:
+    from atlantis.missions.sweep import run_one
+
+    pages = []
+    for name in ("a", "b"):
+        run_one("toto/follow_wall", 3, str(tmp_path / name), until=3.0, plot=False)
+        pages.append((tmp_path / name / REPLAY).read_bytes())
+    assert pages[0] == pages[1]

@@ -85,7 +85,16 @@ const martians = D.martians.map((track) => {
 const robot = el("g", {id: "robot"}, world);
 const robotDisc = el("circle", {cx: 0, cy: 0, r: SPAN / 80, fill: "#ff7f0e", stroke: "#222", "stroke-width": SPAN / 1000}, robot);
 el("line", {x1: 0, y1: 0, x2: SPAN / 40, y2: 0, stroke: "#222", "stroke-width": SPAN / 600}, robot);
+if (!D.poses.length) {
+  // A scripted run has no world face: no robot to draw, say so where the map would be (in the
+  // view box's own frame, outside the flipped world group, so the text reads upright).
+  robot.setAttribute("visibility", "hidden");
+  const note = el("text", {x: BOUNDS[0] + PAD, y: -(BOUNDS[1] + BOUNDS[3]) / 2, "font-size": SPAN / 30, fill: "#666", id: "no-world"});
+  note.textContent = "no world to draw: this run had no simulator (scripted back end)";
+  world.parentNode.appendChild(note);
+}
 const ghost = el("circle", {id: "believed-robot", r: SPAN / 110, fill: "none", stroke: "#1f77b4", "stroke-width": SPAN / 600}, world);
+if (!D.believed.length) ghost.setAttribute("visibility", "hidden");
 
 // ---- pan and zoom: the view box, in metres with y flipped
 const map = $("map");
