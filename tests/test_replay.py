@@ -207,7 +207,7 @@ def page(browser: Any, run_dir: Path) -> Iterator[Any]:
     tab.wait_for_function("window.replay !== undefined")
     yield tab
     assert errors == []
-    assert requests == [url]
+    assert set(requests) == {url}  # the file itself (again after a reload), nothing else
     tab.close()
 
 
@@ -248,10 +248,20 @@ def test_clicking_a_transcript_line_moves_the_slider(page: Any) -> None:
     assert page.inner_text("#transcript div.now").startswith("Beginning cycle 10.")
 
 
-def test_play_advances_the_slider(page: Any) -> None:
-    page.select_option("#speed", "1000")
+def test_play_runs_at_the_chosen_speed(page: Any) -> None:
+    """On the page's own (faked) clock: 5 s at 1x are 10 cycles of 0.5 s; then at 100x the
+    run plays to its end and stops there."""
+    page.clock.install()
+    page.reload()
+    page.wait_for_function("window.replay !== undefined")
+    page.select_option("#speed", "1")
     page.click("#play")
-    page.wait_for_function("document.getElementById('slider').value === '43'")
+    page.clock.run_for(5_000)
+    assert int(page.input_value("#slider")) == pytest.approx(10, abs=1)
+    assert page.inner_text("#play") == "pause"
+    page.select_option("#speed", "100")
+    page.clock.run_for(5_000)
+    assert page.input_value("#slider") == "43"
     assert page.inner_text("#play") == "play"  # it stopped itself at the end
 
 

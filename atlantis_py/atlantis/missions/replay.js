@@ -344,16 +344,15 @@ function setCycle(k) {
 slider.addEventListener("input", () => setCycle(Number(slider.value)));
 
 // ---- play and pause
-let playing = null, last = 0;
+// The simulated clock while playing: it runs at the chosen speed from the slider's cycle.
+let playing = null, last = 0, clock = 0;
 function tick(now) {
   if (!playing) return;
-  const dt = (now - last) / 1000;
+  clock += (now - last) / 1000 * Number($("speed").value);
   last = now;
-  const target = times[current] + dt * Number($("speed").value);
   let k = current;
-  while (k + 1 < times.length && times[k + 1] <= target) k++;
-  if (k === current && k + 1 < times.length && target - times[current] >= D.period) k++;
-  setCycle(k);
+  while (k + 1 < times.length && times[k + 1] <= clock) k++;
+  if (k !== current) setCycle(k);
   if (k >= times.length - 1) { stop(); return; }
   playing = requestAnimationFrame(tick);
 }
@@ -363,6 +362,7 @@ $("play").addEventListener("click", () => {
   if (current >= times.length - 1) setCycle(0);
   $("play").textContent = "pause";
   last = performance.now();
+  clock = times[current];
   playing = requestAnimationFrame(tick);
 });
 
