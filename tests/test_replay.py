@@ -170,6 +170,20 @@ def test_replay_opens_the_page_in_a_browser(
     assert capsys.readouterr().out == ""
 
 
+def test_replay_prints_the_path_when_the_browser_fails(
+    run_dir: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import webbrowser
+
+    def refuse(url: str) -> bool:
+        raise webbrowser.Error("could not locate runnable browser")
+
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr("webbrowser.open", refuse)
+    assert main(["replay", str(run_dir / REPLAY)]) == 0
+    assert capsys.readouterr().out.strip() == str((run_dir / REPLAY).resolve())
+
+
 def test_replay_of_a_folder_without_one_is_an_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -228,7 +242,13 @@ def test_moving_the_slider_moves_the_robot_and_the_transcript(page: Any) -> None
     assert after[0] > before[0] + 1.0  # it followed the wall east
     now = page.locator("#transcript div.now")
     assert now.first.inner_text().startswith("Beginning cycle 44.")
-    assert now.first.is_visible()
+    # Scrolled to: the highlighted line lies inside the transcript's visible box.
+    inside = page.evaluate(
+        """() => { const box = document.getElementById("transcript").getBoundingClientRect();
+        const line = document.querySelector("#transcript div.now").getBoundingClientRect();
+        return line.top >= box.top && line.bottom <= box.bottom; }"""
+    )
+    assert inside
     assert "Procedure TOTO-FOLLOW-WALL-TASK completed." in now.all_inner_texts()
     assert "resources held: none" in page.inner_text("#bin")
 
