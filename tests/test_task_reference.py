@@ -111,3 +111,12 @@ def test_the_reference_is_deterministic() -> None:
     inst = generate_task_instance(orders=3, seed=5, max_count=2, martians=1)
     first, second = reference_optimum(inst), reference_optimum(inst)
     assert first == second
+
+
+def test_the_module_examples_hold() -> None:
+    import doctest
+
+    import atlantis.deliberative.reference as reference
+
+    result = doctest.testmod(reference)
+    assert result.attempted > 0 and result.failed == 0
