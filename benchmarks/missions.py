@@ -28,6 +28,9 @@ from atlantis.missions.names import shipped_missions
 #: the calls it makes into the control layer and the processes (timed apart).
 LAYERS = ("simulator", "sequencer", "control", "vision", "planners", "deliberative")
 
+#: ``--quick``'s missions: one short mission of Toto's and one of Robbie's.
+QUICK = ("toto/follow_wall", "robbie/look_and_plan")
+
 
 def _own_seconds(times: dict[str, Any]) -> dict[str, float]:
     seconds = {k: float(v["seconds"]) for k, v in times.items()}
@@ -85,8 +88,13 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs a mission; the fastest is kept")
     ap.add_argument("--only", nargs="*", help="mission names (ROBOT/NAME or NAME)")
     ap.add_argument("--json", action="store_true", help="print JSON")
+    ap.add_argument(
+        "--quick", action="store_true", help=f"one run each of {', '.join(QUICK)} (a smoke test)"
+    )
     args = ap.parse_args()
     names = shipped_missions()
+    if args.quick:
+        args.repeat, args.only = 1, args.only or list(QUICK)
     if args.only:
         names = [n for n in names if n in args.only or n.split("/")[1] in args.only]
     results = []
