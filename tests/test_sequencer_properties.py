@@ -177,6 +177,18 @@ def test_task_bin_laws(sc: Scenario) -> None:
             ):
                 assert len(starts) == 1, "the interrupted method's clean-up must run"
 
+    # the interruption state machine: per subtree root, interrupt -> interrupted -> resume,
+    # again and again, cut short only by the end of the run or the subtree's end
+    step_of = {"interrupt": "interrupted", "interrupted": "resume", "resume": "interrupt"}
+    state: dict[int, str] = {}
+    for e in events:
+        if e.kind in step_of:
+            expected = step_of[state.get(e.data["id"], "resume")]
+            assert e.kind == expected, (e.kind, e.data, expected)
+            state[e.data["id"]] = e.kind
+        elif e.kind == "task-end":
+            state.pop(e.data["id"], None)
+
     # every failure reaches a handler (its task's next method or clean-up) or the report
     for i, e in enumerate(events):
         if e.kind == "primitive-end" and e.data["outcome"] == "failed":
