@@ -352,3 +352,40 @@ impl Scene {
         b.set_linvel(Vector::new(velocity[0] as f32, velocity[1] as f32), true);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ROBOT: &str = "[robot]\nname = \"r\"\nshape = { circle = 0.15 }\n[drive]\nkind = \"synchro\"\nspeed = \"_speed\"\nturn_rate = \"_turn\"\n";
+
+    #[test]
+    fn resting_toys_fall_asleep_so_rapier_stops_stepping_them_and_the_robot_never_does() {
+        let world = World::parse(
+            "[world]\nname = \"w\"\nbounds = [0.0, 0.0, 10.0, 10.0]\n[[toy]]\nposition = [5.0, 5.0]\n[[toy]]\nposition = [8.0, 2.0]\n",
+            "w.toml",
+        )
+        .unwrap();
+        let robot = Robot::parse(ROBOT, "r.toml").unwrap();
+        let mut scene = Scene::new(&world, &robot, [1.0, 1.0, 0.0]).unwrap();
+        for _ in 0..240 {
+            scene.command([0.0, 0.0], 0.0);
+            scene.step(1.0 / 60.0);
+        }
+        for (body, _) in &scene.toys {
+            assert!(scene.physics.bodies[*body].is_sleeping());
+        }
+        assert!(!scene.physics.bodies[scene.robot].is_sleeping());
+    }
+
+    #[test]
+    fn convex_outlines_are_one_convex_shape_and_concave_ones_triangles() {
+        let square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let notch = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [1.0, 0.5], [0.0, 2.0]];
+        let convex = polygon(&square).unwrap();
+        assert!(convex.shape().as_convex_polygon().is_some());
+        let concave = polygon(&notch).unwrap();
+        let parts = concave.shape().as_compound().unwrap().shapes();
+        assert_eq!(parts.len(), 3, "five corners ear-clip into three triangles");
+    }
+}
