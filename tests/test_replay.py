@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from atlantis.cli_mission import main
 from atlantis.missions.errors import MissionError
-from atlantis.missions.replay import MAX_POINTS, REPLAY, render, thin
+from atlantis.missions.replay import MAX_POINTS, REPLAY, SENSOR_POINTS, SensorSamples, render, thin
 
 CHROMIUM = Path("/usr/bin/chromium")
 WORLD = Path(__file__).parents[1] / "atlantis_py/atlantis/data/sim/worlds/office_floor.toml"
@@ -112,8 +112,9 @@ def test_thin_keeps_the_ends_in_order_within_the_bound(rows: list[list[float]], 
 
 
 def test_an_eight_hour_run_stays_under_the_documented_size() -> None:
-    """57,600 cycles of 0.5 s, an event every 20 cycles, a true path sampled at 50 Hz: the
-    tracks are thinned to MAX_POINTS and the page stays under 2 MB (docs/missions.md)."""
+    """57,600 cycles of 0.5 s, an event every 20 cycles, a true path sampled at 50 Hz, 16
+    sensors sampled every second: the tracks are thinned to MAX_POINTS, the sensors to
+    SENSOR_POINTS, and the page stays under 2.1 MB (docs/missions.md)."""
     cycles = 57_600
     data = _minimal(say="hello")
     data["cycles"] = [[k + 1, 0.5 * (k + 1), 0, 0] for k in range(cycles)]
@@ -127,9 +128,16 @@ def test_an_eight_hour_run_stays_under_the_documented_size() -> None:
     ]
     data["poses"] = thin(path)
     data["believed"] = thin([row[:3] for row in path[::50]])
+    sampler = SensorSamples(None)
+    sampler.times = [float(t) for t in range(28_800)]
+    sampler.values = {
+        f"_sonar_{k}": [5.0 + 0.001 * (t % 997) for t in range(28_800)] for k in range(16)
+    }
+    data["sensors"] = sampler.channels()
+    assert len(data["sensors"]["_sonar_3"]) == SENSOR_POINTS
     assert len(data["poses"]) == len(data["believed"]) == MAX_POINTS
     assert data["poses"][-1][0] == pytest.approx(path[-1][0], abs=1e-3)
-    assert len(render(data).encode("utf-8")) < 2_000_000
+    assert len(render(data).encode("utf-8")) < 2_100_000
 
 
 def test_thin_refuses_a_bound_below_two() -> None:
@@ -230,7 +238,22 @@ def test_the_page_opens_at_the_first_cycle(page: Any) -> None:
     assert "toto-follow-wall-task" in page.inner_text("#bin")
     assert "resources held: drive" in page.inner_text("#bin")
     assert page.inner_text("#transcript div.now").startswith("Beginning cycle 1.")
-    assert page.locator("#plots canvas").count() == 3
+    assert page.locator("#plots canvas").count() == 4  # speed, heading, odometry, a sensor
+    assert page.input_value("#sensor") == "_compass"  # the first that is not odometry
+
+
+def test_the_sensors_are_sampled_and_one_is_plotted(page: Any, run_dir: Path) -> None:
+    data = _data((run_dir / REPLAY).read_text(encoding="utf-8"))
+    sonar = data["sensors"]["_sonar_0"]
+    assert [row[0] for row in sonar[:3]] == pytest.approx([0.0, 1.0, 2.0])  # a sample a second
+    assert sonar[-1][0] == pytest.approx(data["end"]["time"], abs=1.0)
+    assert 0.0 < min(row[1] for row in sonar) <= max(row[1] for row in sonar) <= 6.0
+    canvas = page.locator("#plots canvas").nth(3)
+    assert canvas.get_attribute("title") == "sensor _compass"
+    before = canvas.screenshot()
+    page.select_option("#sensor", "_sonar_0")
+    assert canvas.get_attribute("title") == "sensor _sonar_0"
+    assert canvas.screenshot() != before  # another channel drawn
 
 
 def test_moving_the_slider_moves_the_robot_and_the_transcript(page: Any) -> None:

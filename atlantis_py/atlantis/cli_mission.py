@@ -136,6 +136,7 @@ def _mission_run(args: argparse.Namespace) -> int:
     from atlantis.missions import Mission
     from atlantis.missions.build import assemble
     from atlantis.missions.record import JsonLines, Transcript, open_for_writing
+    from atlantis.missions.replay import SensorSamples
     from atlantis.missions.run import MissionRun
 
     try:
@@ -161,7 +162,7 @@ def _mission_run(args: argparse.Namespace) -> int:
         for s in streams:
             s.stream.close()
         return _error(err)
-    sinks = [Transcript(None, cycles), *streams]
+    sinks = [Transcript(None, cycles), *streams, SensorSamples(assembly)]
     run = MissionRun(assembly, sinks, args.until)
     status = _drive(run, args)
     try:

@@ -277,6 +277,28 @@ if (D.believed.length && D.poses.length) {
   })});
 }
 const T0 = times.length ? times[0] : 0, T1 = times.length ? times[times.length - 1] : 1;
+// The robot's sensors as sampled: one plot, its channel chosen in a list above it.
+const sensorNames = Object.keys(D.sensors || {});
+let sensorPlot = null;
+if (sensorNames.length) {
+  const pick = document.createElement("select");
+  pick.id = "sensor";
+  for (const name of sensorNames) {
+    const o = document.createElement("option");
+    o.value = name; o.textContent = "sensor " + name;
+    pick.appendChild(o);
+  }
+  const first = sensorNames.find((n) => !n.startsWith("_odo")) || sensorNames[0];
+  pick.value = first;
+  $("plots").appendChild(pick);
+  sensorPlot = {name: "sensor " + first, rows: D.sensors[first]};
+  channels.push(sensorPlot);
+  pick.addEventListener("change", () => {
+    sensorPlot.name = "sensor " + pick.value;
+    sensorPlot.rows = D.sensors[pick.value];
+    setCycle(current);
+  });
+}
 const plots = channels.map((c) => {
   const canvas = document.createElement("canvas");
   canvas.title = c.name;
@@ -285,6 +307,7 @@ const plots = channels.map((c) => {
 });
 function drawPlot(p, t) {
   const cv = p.canvas, w = cv.clientWidth || 600, h = cv.clientHeight || 60;
+  cv.title = p.channel.name;
   if (cv.width !== w) { cv.width = w; cv.height = h; }
   const g = cv.getContext("2d");
   g.clearRect(0, 0, w, h);

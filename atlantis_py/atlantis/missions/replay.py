@@ -10,8 +10,9 @@ bin at that moment and plots of a few channels over time with a cursor.
 
 Size bound: the pose tracks are thinned to at most :data:`MAX_POINTS` points each (every
 event is kept; the cycle banners, which are most of a long run's events, are stored as
-columns): a page is about 18 KB of code, 20 bytes a cycle, 30 a track point and the other
-events as JSON (an eight-hour run of 0.5 s cycles: 1.7 MB).
+columns), and the sensors are sampled every simulated second, at most 16 channels thinned to
+1,000 samples each: a page is about 18 KB of code, 20 bytes a cycle, 30 a track point, up to
+250 KB of sensors and the other events as JSON (an eight-hour run of 0.5 s cycles: 2 MB).
 """
 
 from __future__ import annotations
@@ -30,7 +31,17 @@ from atlantis.sequencer import transcript
 if TYPE_CHECKING:
     from atlantis.missions.run import MissionRun
 
-__all__ = ["MAX_POINTS", "REPLAY", "render", "replay_data", "thin", "write_replay"]
+__all__ = [
+    "MAX_CHANNELS",
+    "MAX_POINTS",
+    "REPLAY",
+    "SENSOR_POINTS",
+    "SensorSamples",
+    "render",
+    "replay_data",
+    "thin",
+    "write_replay",
+]
 
 #: The file a run's replay is written to, beside ``metrics.json``.
 REPLAY = "replay.html"
@@ -38,6 +49,14 @@ REPLAY = "replay.html"
 #: At most this many points a track (true path, believed path, each martian): more than a
 #: screen's width of pixels shows, few enough that an eight-hour run opens in seconds.
 MAX_POINTS = 4000
+
+#: At most this many sensor channels are kept (in their names' order), each thinned to
+#: SENSOR_POINTS samples (a plot is narrower than that): at most about 250 KB of a page.
+MAX_CHANNELS = 16
+SENSOR_POINTS = 1000
+
+#: Simulated seconds between two sensor samples.
+SENSOR_PERIOD = 1.0
 
 #: The world file's tables the page draws.
 _WORLD_KEYS = (
@@ -116,6 +135,45 @@ def _transcript(
     return cycles, others, statuses
 
 
+class SensorSamples:
+    """An event sink that reads the simulated robot's sensors at the end of a cycle, every
+    SENSOR_PERIOD simulated seconds, for the replay's plots (nothing on the scripted back end)."""
+
+    def __init__(self, assembly: Any) -> None:
+        self.assembly = assembly
+        self.times: list[float] = []
+        self.values: dict[str, list[float]] = {}
+        self._next = -math.inf
+
+    def write(self, events: Sequence[Any]) -> None:
+        """Sample the sensors if a period has gone by since the last sample."""
+        simulation = self.assembly.simulation
+        if simulation is None:
+            return
+        now = float(simulation.time)
+        if now + 1e-9 < self._next:
+            return
+        self._next = now + SENSOR_PERIOD
+        readings = simulation.robot.sensors()
+        names = sorted(readings)[:MAX_CHANNELS] if not self.values else list(self.values)
+        for name in names:
+            self.values.setdefault(name, [float("nan")] * len(self.times))
+            value = readings.get(name)
+            self.values[name].append(float(value) if isinstance(value, int | float) else math.nan)
+        self.times.append(now)
+
+    def finish(self, end: dict[str, Any]) -> None:
+        """Nothing to close."""
+
+    def channels(self) -> dict[str, list[list[float]]]:
+        """Each channel as thinned ``[t, value]`` rows (unreadable samples left out)."""
+        out: dict[str, list[list[float]]] = {}
+        for name, values in self.values.items():
+            rows = [(t, v) for t, v in zip(self.times, values, strict=True) if math.isfinite(v)]
+            out[name] = thin(rows, SENSOR_POINTS)
+        return out
+
+
 def replay_data(run: MissionRun) -> dict[str, Any]:
     """Everything the page shows, JSON-ready: the world, the tracks (thinned), every event,
     failures and collisions, the beliefs at the end."""
@@ -133,6 +191,7 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
         thin([(t, *where[k]) for t, where in run.martians if len(where) > k]) for k in range(count)
     ]
     end = run.end_record()
+    samplers = [sink for sink in run.sinks if isinstance(sink, SensorSamples)]
     return {
         "mission": run.name,
         "seed": run.mission.spec.mission.seed,
@@ -157,6 +216,7 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
         ],
         "max_points": MAX_POINTS,
         "scan": _scan(),
+        "sensors": samplers[0].channels() if samplers else {},
     }
 
 

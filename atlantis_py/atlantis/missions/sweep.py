@@ -63,7 +63,7 @@ def run_one(
     from atlantis.missions.build import assemble
     from atlantis.missions.mission import Mission
     from atlantis.missions.record import EventSink, JsonLines, Transcript, open_for_writing
-    from atlantis.missions.replay import write_replay
+    from atlantis.missions.replay import SensorSamples, write_replay
     from atlantis.missions.run import MissionRun
 
     out = Path(folder)
@@ -76,6 +76,7 @@ def run_one(
         sinks: list[EventSink] = [
             Transcript(open_for_writing(out / "transcript.txt")),
             JsonLines(open_for_writing(out / "events.jsonl")),
+            SensorSamples(assembly),
         ]
         run = MissionRun(assembly, sinks, until)
         run.run()
