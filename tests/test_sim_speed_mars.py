@@ -62,10 +62,13 @@ discs = st.lists(
 )
 
 
-@settings(max_examples=60, deadline=None)
-@given(
-    discs, st.lists(st.tuples(st.floats(-9.0, 9.0), st.floats(-9.0, 9.0)), min_size=1, max_size=4)
-)
+# Goals off the wall band (the outer metre), as the generator's quarries always are: a goal in it
+# is cut off by no boulder at all, which the old search could not name either.
+goals = st.lists(st.tuples(st.floats(-8.5, 8.5), st.floats(-8.5, 8.5)), min_size=1, max_size=4)
+
+
+@settings(max_examples=100, deadline=None)
+@given(discs, goals)
 def test_the_widest_path_cut_names_the_binary_searchs_culprit(
     shapes: list[tuple[float, float, float, bool]], goal_points: list[tuple[float, float]]
 ) -> None:
