@@ -223,7 +223,10 @@ def alfa_alone(program: Any, cycles: int, rate: float, repeat: int) -> float:
 
 
 def measure(case: Case, until: float, repeat: int) -> Result:
+    """The best of ``repeat`` plain runs and of ``repeat`` profiled ones, taken in turns so that
+    a load on the machine that comes and goes weighs on both alike."""
     best_wall, best_setup = float("inf"), float("inf")
+    profiled_wall, profile = float("inf"), None
     for _ in range(repeat):
         begin = time.perf_counter()
         run = case.make(False)
@@ -232,15 +235,13 @@ def measure(case: Case, until: float, repeat: int) -> Result:
         run.advance(until=until)
         wall = time.perf_counter() - begin
         best_wall, best_setup = min(best_wall, wall), min(best_setup, setup)
-    simulated = float(run.time)
-    profiled_wall, profile = float("inf"), None
-    for _ in range(repeat):
         profiled = case.make(True)
         begin = time.perf_counter()
         profiled.advance(until=until)
         wall = time.perf_counter() - begin
         if wall < profiled_wall:
             profiled_wall, profile = wall, profiled.profile()
+    simulated = float(run.time)
     assert profile is not None  # set up with profile=True
     total = float(profile["total"]) or float("inf")
     layers = {k: float(profile[k]) / total for k in ("sensors", "control", "physics", "rest")}
