@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import tomllib
 from collections.abc import Iterator
@@ -205,6 +206,9 @@ def test_replay_of_a_folder_without_one_is_an_error(
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     """Headless Chromium from Debian's package (Playwright's own download cannot work here)."""
+    if os.environ.get("CI"):
+        # CI installs both (.ci/run): there a missing browser is a failure, not a skip.
+        assert CHROMIUM.exists(), "CI has no /usr/bin/chromium"
     sync_api = pytest.importorskip("playwright.sync_api")
     if not CHROMIUM.exists():
         pytest.skip("no /usr/bin/chromium (apt-get install -y chromium)")

@@ -904,11 +904,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim_run.set_defaults(handler=cmd_sim_run)
 
     from atlantis.cli_data import add_data_commands
-    from atlantis.cli_mission import add_mission_commands, add_sweep_command
+    from atlantis.cli_mission import add_mission_commands, add_replay_command, add_sweep_command
     from atlantis.cli_plan import add_plan_commands
 
     add_mission_commands(commands)
     add_sweep_command(commands)
+    add_replay_command(commands)
     add_plan_commands(commands)
     add_data_commands(commands)
     return parser
