@@ -465,7 +465,11 @@ def test_malformed_toml_names_file_and_line(tmp_path: Path) -> None:
             13,
             "lies right of entry->exit, expected left",
         ),
-        ("start = [0, 0]\ngoal = [1, 1]\nunknown_penalty = 0.5\n", 3, "expected a number from 1 to 10"),
+        (
+            "start = [0, 0]\ngoal = [1, 1]\nunknown_penalty = 0.5\n",
+            3,
+            "expected a number from 1 to 10",
+        ),
     ],
 )
 def test_invalid_instances_name_the_line_and_what_was_expected(
