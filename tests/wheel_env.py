@@ -18,8 +18,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def tools_missing() -> str | None:
     """Why a wheel cannot be built here, or None."""
-    if importlib.util.find_spec("maturin") is None and shutil.which("maturin") is None:
-        return "maturin is not installed"
+    # `pip wheel --no-build-isolation` imports maturin into this interpreter (scripts/test
+    # installs it with the test tools).
+    if importlib.util.find_spec("maturin") is None:
+        return "maturin is not installed in this interpreter"
     if shutil.which("cargo") is None:
         return "cargo is not installed"
     return None

@@ -74,7 +74,9 @@ class Kind:
         """Every (name, path) of this kind under ``root``, sorted by name."""
         found: list[tuple[str, Path]] = []
         for path in root.glob(self.pattern):
-            found.append((self.name_of(path.relative_to(root)), path))
+            # Only files: a run of the examples leaves a __pycache__ folder beside them.
+            if path.is_file():
+                found.append((self.name_of(path.relative_to(root)), path))
         yield from sorted(found)
 
     def name_of(self, relative: Path) -> str:
