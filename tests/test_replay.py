@@ -258,6 +258,11 @@ def test_the_sensors_are_sampled_and_one_is_plotted(page: Any, run_dir: Path) ->
     page.select_option("#sensor", "_sonar_0")
     assert canvas.get_attribute("title") == "sensor _sonar_0"
     assert canvas.screenshot() != before  # another channel drawn
+    # The program's actuator channels are plotted too: Toto's speed is what follow_wall drove.
+    speed = data["sensors"]["speed"]
+    assert len(speed) == len(sonar) and max(row[1] for row in speed) > 0.0
+    page.select_option("#sensor", "speed")
+    assert canvas.get_attribute("title") == "sensor speed"
 
 
 def test_moving_the_slider_moves_the_robot_and_the_transcript(page: Any) -> None:

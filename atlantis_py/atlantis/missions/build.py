@@ -67,6 +67,8 @@ class Assembly:
     simulation: Any = None
     world_path: Path | None = None
     times: LayerTimes = field(default_factory=LayerTimes)
+    #: The program's actuator channels, which a replay plots beside the sensors.
+    channels: tuple[str, ...] = ()
 
     def believed_pose(self) -> tuple[float, float] | None:
         """Where the robot thinks it is (its odometry), or None when it has none."""
@@ -161,6 +163,7 @@ def assemble(
     clock: Callable[[], float]
     simulation: Any = None
     world_path: Path | None = None
+    channels: tuple[str, ...] = ()
     reporter: Callable[[float], str | None] | None = None
     if m.backend == "scripted":
         prims = ScriptedBackend(_table(script.primitive, script.default, True))
@@ -175,7 +178,7 @@ def assemble(
 
         first = 0.0
     else:
-        simulation, world_path = _simulation(mission, lines, library)
+        simulation, world_path, channels = _simulation(mission, lines, library)
         face = simulation.robot
         prims = AlfaBackend(face)
 
@@ -237,6 +240,7 @@ def assemble(
         simulation,
         world_path,
         times,
+        channels,
     )
 
 
@@ -286,8 +290,11 @@ def _mission_path(mission: Mission, lines: KeyLines, key: str, name: str, what: 
     )
 
 
-def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, Path]:
-    """The simulator of a mission on the simulator back end, and its world file."""
+def _simulation(
+    mission: Mission, lines: KeyLines, library: Any
+) -> tuple[Any, Path, tuple[str, ...]]:
+    """The simulator of a mission on the simulator back end, its world file and the program's
+    actuator channels."""
     from atlantis import alfa, sim
 
     m = mission.spec.mission
@@ -329,7 +336,10 @@ def _simulation(mission: Mission, lines: KeyLines, library: Any) -> tuple[Any, P
             table="[mission]",
             key=key,
         ) from None
-    return simulation, world_path
+    actuators = tuple(
+        str(c["name"]) for c in program.report()["channels"] if c.get("actuator") is not None
+    )
+    return simulation, world_path, actuators
 
 
 def _require_beacon(

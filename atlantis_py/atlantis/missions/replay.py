@@ -136,8 +136,9 @@ def _transcript(
 
 
 class SensorSamples:
-    """An event sink that reads the simulated robot's sensors at the end of a cycle, every
-    SENSOR_PERIOD simulated seconds, for the replay's plots (nothing on the scripted back end)."""
+    """An event sink that reads the program's actuator channels and the simulated robot's
+    sensors at the end of a cycle, every SENSOR_PERIOD simulated seconds, for the replay's
+    plots (nothing on the scripted back end)."""
 
     def __init__(self, assembly: Any) -> None:
         self.assembly = assembly
@@ -154,12 +155,26 @@ class SensorSamples:
         if now + 1e-9 < self._next:
             return
         self._next = now + SENSOR_PERIOD
-        readings = simulation.robot.sensors()
-        names = sorted(readings)[:MAX_CHANNELS] if not self.values else list(self.values)
+        face = simulation.robot
+        readings: dict[str, Any] = dict(face.sensors())
+        # The program's actuator channels first (what the control layer decided), then the
+        # sensors (what it saw), within the page's budget of plots.
+        for channel in self.assembly.channels:
+            try:
+                readings[channel] = face.read(channel)
+            except (KeyError, TypeError, ValueError):
+                continue
+        if not self.values:
+            chosen = [c for c in self.assembly.channels if c in readings]
+            chosen += sorted(n for n in readings if n not in chosen)
+            names = chosen[:MAX_CHANNELS]
+        else:
+            names = list(self.values)
         for name in names:
             self.values.setdefault(name, [float("nan")] * len(self.times))
             value = readings.get(name)
-            self.values[name].append(float(value) if isinstance(value, int | float) else math.nan)
+            number = float(value) if isinstance(value, bool | int | float) else math.nan
+            self.values[name].append(number)
         self.times.append(now)
 
     def finish(self, end: dict[str, Any]) -> None:
