@@ -20,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from atlantis.cli import _seed
 from atlantis.errors import AtlantisError
 
 __all__ = [
@@ -46,16 +47,6 @@ FIGURE = "run.png"
 def _error(message: object) -> int:
     print(f"atlantis: error: {' '.join(str(message).split())}", file=sys.stderr)
     return EXIT_FAILED
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer seed, got {text!r}") from None
-    if not 0 <= value < 2**64:
-        raise argparse.ArgumentTypeError(f"expected a seed in 0 .. 2**64 - 1, got {text!r}")
-    return value
 
 
 def _time(text: str) -> float:
