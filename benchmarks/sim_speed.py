@@ -186,9 +186,9 @@ def cases(seed: int, obstacles: int) -> list[Case]:
         ),
         Case(
             "robbie",
-            "alfa-60hz",
-            f"Robbie, {where}, drive.alfa, 60 Hz physics",
-            robbie_run(robbie, drive, 60.0),
+            "alfa-20hz",
+            f"Robbie, {where}, drive.alfa, 20 Hz physics",
+            robbie_run(robbie, drive, 20.0),
             drive,
             robbie.control_rate,
         ),
@@ -353,11 +353,11 @@ def ratios(results: Sequence[Result]) -> tuple[list[str], bool]:
                 f"{program.alfa_alone * 1e3:.2f} ms, {share:.1f}% of the run's wall time; "
                 f"in the run, profiled: {100.0 * program.layers['control']:.1f}%"
             )
-        if "alfa-60hz" in by:
-            fast = by["alfa-60hz"]
+        if "alfa-20hz" in by:
+            fast = by["alfa-20hz"]
             lines.append(
-                f"  physics at {program.physics_rate:.0f} Hz instead of 60 Hz: "
-                f"{fast.wall / program.wall:.2f}x faster "
+                f"  physics at {fast.physics_rate:.0f} Hz instead of "
+                f"{program.physics_rate:.0f} Hz: {program.wall / fast.wall:.2f}x faster "
                 f"(end poses {end_gap(program, fast):.3f} m apart)"
             )
     return lines, ok

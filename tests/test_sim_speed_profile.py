@@ -59,7 +59,8 @@ def test_profiling_leaves_the_run_unchanged() -> None:
 
 
 def test_robot_files_state_their_physics_rate() -> None:
-    assert sim.load_robot(ROBBIE / "robot.toml").physics_rate == 20.0
+    assert sim.load_robot(ROBBIE / "robot.toml").physics_rate == 60.0
+    assert "physics_rate = 60.0" in (ROBBIE / "robot.toml").read_text()  # stated, not defaulted
     assert sim.load_robot(TOTO / "robot.toml").physics_rate == 60.0  # the default
 
 
@@ -92,7 +93,7 @@ def test_robbies_end_pose_agrees_from_15_to_240_hz_and_the_argument_overrides_th
         # 300 s at 0.033 m/s: a 10 m drive; the rates agree within a few centimetres.
         assert math.hypot(*(end[:2] - reference[:2])) < 0.05, (rate, end, reference)
         assert abs(end[2] - reference[2]) < 0.02, (rate, end, reference)
-    assert steps == [240 * 300, 15 * 300, 30 * 300, 60 * 300, 120 * 300, 20 * 300]
+    assert steps == [240 * 300, 15 * 300, 30 * 300, 60 * 300, 120 * 300, 60 * 300]
 
 
 def _sim_speed() -> Any:
