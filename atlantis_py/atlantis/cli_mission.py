@@ -1,10 +1,11 @@
-"""``atlantis mission run`` and ``atlantis sweep``: the missions layer from the command line.
+"""``atlantis mission run``, ``atlantis sweep`` and ``atlantis replay``: the missions layer from
+the command line.
 
 ``mission run MISSION`` prints the transcript as the thesis prints it and writes, into
 ``--out`` (default ``runs/<mission>-seed<N>``), ``transcript.txt`` and ``events.jsonl``
-(streamed as the run goes, so Ctrl-C or a crash keeps everything up to it), ``metrics.json``
-and ``run.png``. ``sweep MISSION --seeds 1-20`` runs many seeds, locally or on Dask, and
-writes ``summary.csv`` beside each run's folder.
+(streamed as the run goes, so Ctrl-C or a crash keeps everything up to it), ``metrics.json``,
+``run.png`` and ``replay.html``. ``sweep MISSION --seeds 1-20`` runs many seeds, locally or on
+Dask, and writes ``summary.csv`` beside each run's folder. ``replay DIR`` opens a run's page.
 
 Exit status: 0 the mission (every run of a sweep) succeeded, 1 it failed or could not be run
 (one ``atlantis: error:`` line says why), 2 a usage error, 130 interrupted by Ctrl-C.
