@@ -6,6 +6,7 @@ wheel. The odometry reads only the robot face; the test alone reads the world fa
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,25 +25,10 @@ from atlantis.resources import data_root
 
 DATA = Path(data_root())
 
-# A yard with things to match against: boulders, a wall, a polygon, and the bounds' walls.
-YARD = """[world]
-name = "yard"
-bounds = [-20.0, -20.0, 40.0, 20.0]
-[[circle]]
-center = [5.0, 6.0]
-radius = 1.0
-[[circle]]
-center = [12.0, -5.0]
-radius = 0.8
-[[circle]]
-center = [20.0, 4.0]
-radius = 1.2
-[[wall]]
-from = [-5.0, 10.0]
-to = [30.0, 12.0]
-[[polygon]]
-points = [[25.0, -10.0], [28.0, -10.0], [28.0, -6.0]]
-"""
+# A yard with things to match against (boulders, a wall, a polygon, the bounds' walls): the
+# one benchmarks/perception.py drives through, so the test and the benchmark judge one drive.
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from perception import YARD  # noqa: E402
 
 
 def misaligned_scanner(degrees_per_metre: float = 10.0) -> sim.RobotSpec:
