@@ -5,12 +5,18 @@
 //! fact never matches a query but stays stored until [`FactBase::expire`] drops it. Asserting a
 //! fact that is already stored refreshes its time stamp and lifetime and keeps its place in the
 //! order. Retracted facts leave holes that are compacted away once they outnumber the live ones.
+//!
+//! A query's answer at `now` depends only on the stored facts and on which of them are live, so
+//! [`FactBase::generation`] (bumped by every change that can alter some answer) and
+//! [`FactBase::next_expiry`] (the next instant a fact goes stale) tell a caller that re-asks the
+//! same query whether its answer can have changed, without asking it.
 
 use crate::error::{at, read_forms, FactError};
 use crate::query::{parse_pattern, Pattern, RESERVED};
 use crate::value::{intern, FastMap, Sym, Value};
 use alfa::sexp::{Sexp, SexpKind};
 use alfa::source::SourceMap;
+use std::collections::BTreeMap;
 use std::fmt;
 
 /// One stored fact.
@@ -95,6 +101,27 @@ pub struct FactBase {
     live: usize,
     lookup: FastMap<(Sym, Box<[Value]>), u32>,
     pub(crate) preds: FastMap<Sym, PredIndex>,
+    generation: u64,
+    /// The finite expiries of the stored facts (key: [`expiry_key`]), with how many share each.
+    expiries: BTreeMap<u64, u32>,
+}
+
+/// A finite expiry as a key whose unsigned order is the numbers' order (-0 read as 0).
+fn expiry_key(expires: f64) -> u64 {
+    let bits = (expires + 0.0).to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | (1 << 63)
+    }
+}
+
+fn key_expiry(key: u64) -> f64 {
+    f64::from_bits(if key >> 63 == 1 {
+        key & !(1 << 63)
+    } else {
+        !key
+    })
 }
 
 fn expiry(time: f64, lifetime: Option<f64>) -> f64 {
@@ -122,7 +149,52 @@ impl FactBase {
 
     /// Drops every fact.
     pub fn clear(&mut self) {
+        let generation = self.generation + 1;
         *self = FactBase::default();
+        self.generation = generation;
+    }
+
+    /// A number that changes whenever a change of the stored facts can alter the answer of some
+    /// query at some time: a new fact, a refresh that moves a fact's expiry, a removal. While it
+    /// stays the same, a query's answer changes only when time passes a [`next_expiry`].
+    ///
+    /// [`next_expiry`]: FactBase::next_expiry
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// The earliest expiry at or after `now` of a stored fact (infinity when none will expire):
+    /// with no change of [`generation`], every query has at each time in `now..=next_expiry(now)`
+    /// the answer it has at `now`.
+    ///
+    /// [`generation`]: FactBase::generation
+    pub fn next_expiry(&self, now: f64) -> f64 {
+        if now.is_nan() {
+            return f64::NEG_INFINITY;
+        }
+        self.expiries
+            .range(expiry_key(now)..)
+            .next()
+            .map_or(f64::INFINITY, |(&k, _)| key_expiry(k))
+    }
+
+    fn add_expiry(&mut self, expires: f64) {
+        if expires.is_finite() {
+            *self.expiries.entry(expiry_key(expires)).or_default() += 1;
+        }
+    }
+
+    fn drop_expiry(&mut self, expires: f64) {
+        if !expires.is_finite() {
+            return;
+        }
+        let key = expiry_key(expires);
+        if let Some(n) = self.expiries.get_mut(&key) {
+            *n -= 1;
+            if *n == 0 {
+                self.expiries.remove(&key);
+            }
+        }
     }
 
     /// Asserts `pred(args...)` at `time`; returns true when the fact is new, false when an
@@ -162,6 +234,7 @@ impl FactBase {
         let key = (pred, args);
         if let Some(&id) = self.lookup.get(&key) {
             if let Some(Some(stored)) = self.facts.get_mut(id as usize) {
+                let old = stored.fact.expires;
                 stored.fact.time = time;
                 stored.fact.lifetime = lifetime;
                 stored.fact.expires = expires;
@@ -171,6 +244,12 @@ impl FactBase {
                     .and_then(|i| i.entries.get_mut(stored.pos as usize))
                 {
                     e.expires = expires;
+                }
+                // Answers read only liveness: a refresh that keeps the expiry changes none.
+                if old.to_bits() != expires.to_bits() {
+                    self.generation += 1;
+                    self.drop_expiry(old);
+                    self.add_expiry(expires);
                 }
                 return false;
             }
@@ -201,6 +280,8 @@ impl FactBase {
             pos,
         }));
         self.live += 1;
+        self.generation += 1;
+        self.add_expiry(expires);
         true
     }
 
@@ -314,6 +395,8 @@ impl FactBase {
                 continue;
             };
             if let Some(stored) = slot.take() {
+                self.generation += 1;
+                let expires = stored.fact.expires;
                 if let Some(e) = self
                     .preds
                     .get_mut(&stored.fact.pred)
@@ -323,6 +406,7 @@ impl FactBase {
                 }
                 self.lookup.remove(&(stored.fact.pred, stored.fact.args));
                 self.live -= 1;
+                self.drop_expiry(expires);
             }
         }
         self.compact_if_sparse();
@@ -361,6 +445,7 @@ impl FactBase {
         let old = std::mem::take(&mut self.facts);
         self.lookup.clear();
         self.preds.clear();
+        self.expiries.clear();
         self.live = 0;
         for s in old.into_iter().flatten() {
             let f = s.fact;
@@ -468,6 +553,59 @@ mod tests {
         let e = db.assert_text("(at b", "f", 0.0, None).unwrap_err();
         assert_eq!(e.code(), "syntax");
         assert!(db.is_empty(), "a failed text asserts nothing");
+    }
+
+    #[test]
+    fn generation_and_next_expiry_follow_every_change() {
+        let mut db = FactBase::new();
+        let g0 = db.generation();
+        assert_eq!(db.next_expiry(0.0), f64::INFINITY);
+        db.assert_text("(a 1) (b 2)", "<t>", 0.0, Some(5.0))
+            .unwrap();
+        db.assert_text("(c 3)", "<t>", 0.0, None).unwrap();
+        let g1 = db.generation();
+        assert!(g1 > g0);
+        assert_eq!(db.next_expiry(-1.0), 5.0);
+        assert_eq!(db.next_expiry(5.0), 5.0, "a fact is live at its expiry");
+        assert_eq!(db.next_expiry(5.5), f64::INFINITY);
+        db.assert_text("(c 3)", "<t>", 3.0, None).unwrap();
+        assert_eq!(
+            db.generation(),
+            g1,
+            "a refresh that keeps the expiry changes no answer"
+        );
+        db.assert_text("(a 1)", "<t>", 3.0, Some(5.0)).unwrap();
+        let g2 = db.generation();
+        assert!(g2 > g1);
+        assert_eq!(db.next_expiry(0.0), 5.0, "(b 2) still expires at 5");
+        assert_eq!(db.next_expiry(6.0), 8.0);
+        assert_eq!(db.expire(6.0), 1);
+        assert!(db.generation() > g2);
+        assert_eq!(db.next_expiry(0.0), 8.0);
+        assert_eq!(db.retract_text("(a ?_)", "<t>").unwrap(), 1);
+        assert_eq!(db.next_expiry(0.0), f64::INFINITY);
+        let g3 = db.generation();
+        assert_eq!(db.retract_text("(a ?_)", "<t>").unwrap(), 0);
+        assert_eq!(db.generation(), g3, "removing nothing changes nothing");
+        db.clear();
+        assert!(db.generation() > g3, "clear keeps the count going");
+        db.assert_text("(z 0)", "<t>", -0.0, Some(-0.0)).unwrap();
+        assert_eq!(db.next_expiry(0.0), 0.0, "-0 expiries are found from 0");
+        assert_eq!(db.next_expiry(f64::NEG_INFINITY), 0.0);
+    }
+
+    #[test]
+    fn compaction_keeps_expiries() {
+        let mut db = FactBase::new();
+        for i in 0..300 {
+            db.assert(intern("n"), vec![Value::Int(i)], 0.0, Some(i as f64))
+                .unwrap();
+        }
+        for i in 0..250 {
+            assert!(db.retract(intern("n"), &[Value::Int(i)]));
+        }
+        assert_eq!(db.next_expiry(0.0), 250.0);
+        assert_eq!(db.next_expiry(299.5), f64::INFINITY);
     }
 
     #[test]

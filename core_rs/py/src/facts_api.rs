@@ -276,6 +276,19 @@ impl FactBase {
         self.db.clear();
     }
 
+    /// A number that changes whenever a change of the facts can alter some query's answer; while
+    /// it stays, an answer changes only when time passes `next_expiry`.
+    #[getter]
+    fn generation(&self) -> u64 {
+        self.db.generation()
+    }
+
+    /// The earliest expiry at or after `now` of a stored fact (inf when none expires): with the
+    /// same `generation`, every query answers at any time up to it as it answers at `now`.
+    fn next_expiry(&self, now: f64) -> f64 {
+        self.db.next_expiry(now)
+    }
+
     fn __len__(&self) -> usize {
         self.db.len()
     }
