@@ -1,7 +1,14 @@
 """The navigator (Gat 1991, 5.3.1, 5.3.3 and 5.4.3.2): the periodic process that turns the
 robot's goal, its pose estimate and the boulders it believes in into a heading for the control
 layer, with the tactical planner's manoeuvres, the strategic planner's spin changes, collisions
-sensed by the drive current, and grid recovery paths.
+sensed by the bumpers, the drive current and the inclinometers, and grid recovery paths.
+
+Every contact is reported: the navigator watches its contact sensors every update, and the
+moment one of them comes on that was off (a new contact, whatever the robot was doing:
+driving, backing up, skid-turning, escaping the last contact) it marks the place impassable,
+stops any manoeuvre and sets ``nav-status`` to 3 (collision) or 4 (tilted), which fails the
+navigation primitive. A contact that goes on is not reported twice: after the restart the
+navigator backs away from it (or drives on, if it is behind).
 
 It reads only the robot face (sensors, and the parameter channels the sequencer writes: the
 goal) and the fact database; it writes parameter channels and enables the control layer's
@@ -83,6 +90,7 @@ class NavigatorConfig:
     skid_leg: float = 1.0
     stall_current: float = 0.1
     mark_radius: float = 0.8
+    rock_reach: float = 0.8
     strategic_period: float = 20.0
     grid_cell: float = 0.25
     grid_border: float = 12.0
@@ -133,11 +141,14 @@ def side_of_path(path: list[tuple[float, float]], point: tuple[float, float]) ->
 
 class Navigator:
     """The navigation activity's mind: one per robot, kept across the process's starts (the
-    spins it chose, the areas it bumped into and its recovery path persist)."""
+    spins it chose, the areas it bumped into, the contacts it has reported and its recovery
+    path persist)."""
 
     STATUS_OK = 0.0
     STATUS_BLOCKED = 1.0
     STATUS_MANOEUVRING = 2.0
+    STATUS_COLLISION = 3.0
+    STATUS_TILTED = 4.0
 
     def __init__(self, face: RobotControl, config: NavigatorConfig | None = None) -> None:
         self.face = face
@@ -168,6 +179,13 @@ class Navigator:
         # before the tactical planner looks again (otherwise it dithers: back up a metre,
         # forward a metre, and the same projection is refused again).
         self.commit: tuple[float, float, float] | None = None
+        # The contact sensors that were on at the last update: a sensor that comes on is a new
+        # contact, reported once; one that stays on is the contact already reported.
+        self.contacts: frozenset[str] = frozenset()
+        # A contact has been reported and the primitive has not been restarted yet: nothing
+        # may overwrite the verdict before the primitive reads it.
+        self.reported = False
+        self.contact_count = 0
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -181,24 +199,30 @@ class Navigator:
         gx, gy = self.config.goal_channels
         return (float(self.face.read(gx)), float(self.face.read(gy)))
 
-    def stalled(self) -> bool:
-        """Whether the robot has run into something: the drive current says the wheels are
-        held, a bumper touches, or the inclinometers say it is riding up a rock."""
+    def sensed(self) -> frozenset[str]:
+        """The contact sensors that are on: ``held`` (the drive current says the wheels are
+        held), ``front`` and ``rear`` (a bumper touches), ``tilted`` (the inclinometers say
+        it is riding up a rock)."""
         c = self.config
+        on = set()
         if float(self.face.sensor(c.current_sensor)) > c.stall_current:
-            return True
-        if self._bumped(c.front_bumper) or self._bumped(c.rear_bumper):
-            return True
-        return any(abs(float(self.face.sensor(s))) > c.max_tilt for s in c.tilt_sensors)
+            on.add("held")
+        if self._bumped(c.front_bumper):
+            on.add("front")
+        if self._bumped(c.rear_bumper):
+            on.add("rear")
+        if any(abs(float(self.face.sensor(s))) > c.max_tilt for s in c.tilt_sensors):
+            on.add("tilted")
+        return frozenset(on)
+
+    def stalled(self) -> bool:
+        """Whether the robot is against something: any contact sensor is on."""
+        return bool(self.sensed())
 
     def _bumped(self, bumper: str | None) -> bool:
         return bumper is not None and float(self.face.sensor(bumper)) > 0.5
 
     # ------------------------------------------------------------------ the lifecycle
-
-    #: Seconds after a start in which a held or tilted robot is the last collision's: the
-    #: navigator backs away from it instead of leaving the failure to the primitive.
-    RESTART_GRACE = 5.0
 
     def start(self, now: float = 0.0) -> None:
         """A new start of the navigation process: replan a recovery path if the robot has
@@ -207,6 +231,8 @@ class Navigator:
         self.manoeuvre = None
         self.started_at = now
         self.replan = bool(self.marks)
+        self.reported = False
+        self.commit = None
 
     def stop(self) -> None:
         """The process is stopped: end any manoeuvre, and if it was stopped because the wheels
@@ -215,33 +241,61 @@ class Navigator:
         if self.stalled():
             self._mark_collision(self.pose())
 
-    def _fresh_stall(self, now: float) -> bool:
-        """Whether a held or tilted robot has met something new: not the collision it is
-        restarting after, nor the one a manoeuvre has just begun to back away from (the
-        drive current takes seconds to fall while the wheels reverse), nor mid-shuffle."""
-        m = self.manoeuvre
-        if m is None:
-            return now - self.started_at > self.RESTART_GRACE
-        return now - m.began > self.RESTART_GRACE
-
-    def _mark_collision(self, pose: Pose) -> None:
+    def _mark_collision(self, pose: Pose, tilt_only: bool = False) -> None:
         c = self.config
         x, y, h = pose
-        if self._bumped(c.rear_bumper) != self._bumped(c.front_bumper):
-            backwards = self._bumped(c.rear_bumper)
+        bearing = self._rock_bearing() if tilt_only else None
+        if bearing is not None:
+            # A rock under the body lifts the side it is on (the inclinometers say which):
+            # it lies that way, under the footprint.
+            mx = x + c.rock_reach * math.cos(h + bearing)
+            my = y + c.rock_reach * math.sin(h + bearing)
         else:
-            backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
-        # A boulder that holds the wheels is just beyond the footprint (so backing away from it
-        # is a clear motion); a rock that tilts the robot is under its leading wheels.
-        tilted = any(abs(float(self.face.sensor(t))) > c.max_tilt for t in c.tilt_sensors)
-        ahead = c.length / 2 if tilted else c.length / 2 + c.mark_radius + 0.05
-        reach = ahead * (-1.0 if backwards else 1.0)
-        mx, my = x + reach * math.cos(h), y + reach * math.sin(h)
+            if self._bumped(c.rear_bumper) != self._bumped(c.front_bumper):
+                backwards = self._bumped(c.rear_bumper)
+            else:
+                backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
+            # A boulder that holds the wheels is just beyond the footprint (so backing away
+            # from it is a clear motion).
+            reach = (c.length / 2 + c.mark_radius + 0.05) * (-1.0 if backwards else 1.0)
+            mx, my = x + reach * math.cos(h), y + reach * math.sin(h)
         if any(math.hypot(m.x - mx, m.y - my) < c.mark_radius for m in self.marks):
             return
         name = f"bump{len(self.marks) + 1}"
         self.marks.append(Boulder(name, mx, my, c.mark_radius, sensed=True))
         logger.info("collision sensed: %s at (%.2f, %.2f)", name, mx, my)
+
+    def _rock_bearing(self) -> float | None:
+        """Which way (from the heading) the rock under the robot lies, from pitch and roll
+        (the first two tilt sensors): a rock lifts the body on its own side."""
+        c = self.config
+        if len(c.tilt_sensors) < 2:
+            return None
+        pitch, roll = (float(self.face.sensor(s)) for s in c.tilt_sensors[:2])
+        if max(abs(pitch), abs(roll)) <= c.max_tilt:
+            return None
+        return math.atan2(math.tan(roll) * c.width, math.tan(pitch) * c.length)
+
+    def _report_contact(self, now: float, pose: Pose, fresh: frozenset[str], out: Update) -> None:
+        """A contact sensor has come on: mark the place, stop, and fail the primitive."""
+        c = self.config
+        self._mark_collision(pose, tilt_only=fresh == {"tilted"})
+        self._end_manoeuvre()
+        self.commit = None
+        self.reported = True
+        self.replan = True
+        self.contact_count += 1
+        status = self.STATUS_TILTED if fresh == {"tilted"} else self.STATUS_COLLISION
+        self.face.set_parameter(c.status_parameter, status)
+        for m in self.marks[self.posted_marks :]:
+            out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
+        self.posted_marks = len(self.marks)
+        sensors = "-".join(sorted(fresh))
+        out.asserts.append(
+            f"(nav-contact {self.contact_count} {sensors} {_fmt(pose[0])} {_fmt(pose[1])} "
+            f"{_fmt(now)})"
+        )
+        out.manoeuvre = "held"
 
     def _end_manoeuvre(self) -> None:
         for module in ("back-up", "skid-turn"):
@@ -332,19 +386,19 @@ class Navigator:
         out = Update()
         pose = self.pose()
         goal = self.goal()
-        if self.stalled() and self._fresh_stall(now):
-            self._mark_collision(pose)
-            if self.manoeuvre is None:
-                # A new collision: the navigation primitive reports it as its failure (the
-                # control layer's monitor reads the same drive current); the recovery
-                # starts the navigator again.
-                for m in self.marks[self.posted_marks :]:
-                    out.asserts.append(
-                        f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})"
-                    )
-                self.posted_marks = len(self.marks)
-                out.manoeuvre = "held"
-                return out
+        sensed = self.sensed()
+        fresh = sensed - self.contacts
+        if fresh == {"held"} and sensed & {"front", "rear"}:
+            # The wheels held against what a bumper already touches: the same contact.
+            fresh = frozenset()
+        self.contacts = sensed
+        if self.reported:
+            # The contact is reported; the primitive ends at its next poll.
+            out.manoeuvre = "held"
+            return out
+        if fresh:
+            self._report_contact(now, pose, fresh, out)
+            return out
         for m in self.marks[self.posted_marks :]:
             out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
         self.posted_marks = len(self.marks)
@@ -361,10 +415,7 @@ class Navigator:
             self.last_strategic = now
             self._strategic(nat, pose, boulders, facts, out)
             nat = self.field(pose, goal, boulders, facts)
-        # A manoeuvre under way runs to its end before the next plan; after its first seconds
-        # the primitive reports a collision again.
-        if self.manoeuvre is not None and now - self.manoeuvre.began > self.RESTART_GRACE:
-            self.face.set_parameter(c.status_parameter, self.STATUS_OK)
+        # A manoeuvre under way runs to its end before the next plan.
         if self.manoeuvre is not None:
             if self._manoeuvre_done(now, pose):
                 self._end_manoeuvre()
@@ -381,6 +432,10 @@ class Navigator:
                 return out
             self.commit = None
         kind, value, _checked = self._tactical(nat, pose)
+        if kind == "forward" and sensed and sensed != {"rear"}:
+            # Still against what it met (or on the rock): the way ahead is not open whatever
+            # the map says, and HALT holds a tilted robot; back away first.
+            kind = "retrace"
         out.manoeuvre = kind
         if kind == "forward":
             self.face.set_parameter(c.status_parameter, self.STATUS_OK)
@@ -403,7 +458,7 @@ class Navigator:
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
             self.manoeuvre = _Manoeuvre("skid-turn", began=now, until_time=now + legs * leg_time)
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
-        elif self.stalled():
+        elif sensed and sensed != {"rear"}:
             # Held or tilted with no checked way out: back up along the way it came, the one
             # thing the robot can always do (5.3), and look again from there.
             self.face.set_parameter("back-curvature", 0.0)
