@@ -8,9 +8,10 @@ and a ring of eight waypoints round every boulder, and shortest paths over it. T
 corridor planning. Measured in one run, on generated instances of 25 to 200 boulders
 (``atlantis plan generate corridor``):
 
-(a) ``unknown_ground_distances``: each vertex's visibility from the boulders' angular shadows
-    (binary search over the vertices sorted by direction, the exact test only where a shadow
-    falls) and Dijkstra from the route points only, all sources at once;
+(a) ``unknown_ground_distances``: the Rust kernel ``core_rs/nav/src/corridor_graph.rs``; each
+    vertex's visibility from the boulders' angular shadows (binary search over the vertices
+    sorted by direction, the exact test only where a shadow falls) and Dijkstra from the route
+    points only, on the dense graph;
 (b) the baseline, the plain way with NumPy: every vertex pair tested against every boulder,
     then Floyd-Warshall over the whole graph (cubic in the boulders).
 

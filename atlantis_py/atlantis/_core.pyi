@@ -38,6 +38,7 @@ __all__ = [
     "compile",
     "compile_file",
     "compile_query",
+    "corridor_route_ways",
     "format",
     "grid_path",
     "load_robot",
@@ -436,3 +437,12 @@ def grid_path(
     soft_cost: float = 4.0,
     start_escape: float = 2.0,
 ) -> list[tuple[float, float]]: ...
+
+# --- the corridor planner's ways over unknown ground (core_rs/nav/src/corridor_graph.rs) -----
+
+def corridor_route_ways(
+    points: list[tuple[float, float]],
+    boulders: list[tuple[float, float, float]],
+    clearance: float,
+    seconds: float | None = None,
+) -> npt.NDArray[np.float64]: ...

@@ -32,9 +32,8 @@ from pathlib import Path
 from typing import Literal
 
 import clingo
-import numpy as np
-import numpy.typing as npt
 
+from atlantis._core import NavigationError, corridor_route_ways
 from atlantis.deliberative.asp import (
     Deadline,
     PlannerError,
@@ -91,85 +90,12 @@ def route_points(instance: CorridorInstance) -> list[tuple[str, Point]]:
     return points
 
 
-def _visible_from(
-    u: int,
-    vertices: npt.NDArray[np.float64],
-    centres: npt.NDArray[np.float64],
-    radii: npt.NDArray[np.float64],
-    needed: npt.NDArray[np.float64],
-    inside: npt.NDArray[np.bool_],
-) -> npt.NDArray[np.bool_]:
-    """Which vertices the straight way from vertex ``u`` reaches with its clearance kept.
-
-    A segment from ``u`` runs in one direction, so it can come within ``needed`` of a boulder
-    only if that direction lies inside the boulder's angular shadow as seen from ``u``
-    (``asin(needed / distance)`` either side of it; every direction when ``u`` is that close
-    already). The vertices are sorted by direction once, each shadow picks its range of them by
-    binary search, and only those (vertex, boulder) pairs get the exact segment test: about
-    ``V log V`` a vertex instead of ``V * B``.
-    """
-    count = len(vertices)
-    p = vertices[u]
-    rel = vertices - p
-    direction = np.arctan2(rel[:, 1], rel[:, 0])
-    order = np.argsort(direction, kind="stable")
-    around = np.concatenate([direction[order], direction[order] + 2.0 * math.pi])
-    index = np.concatenate([order, order])
-    to_centre = centres - p
-    reach = np.hypot(to_centre[:, 0], to_centre[:, 1])
-    near = reach <= needed
-    bearing = np.arctan2(to_centre[:, 1], to_centre[:, 0])
-    # The shadow's half-width, widened a hair so that rounding never drops a pair the exact
-    # test would block.
-    half = np.arcsin(np.clip(needed / np.where(near, 1.0, reach), 0.0, 1.0)) + 1e-9
-    lo = bearing - half
-    lo = np.where(lo < -math.pi, lo + 2.0 * math.pi, lo)
-    first = np.searchsorted(around, lo, side="left")
-    last = np.searchsorted(around, lo + 2.0 * half, side="right")
-    first = np.where(near, 0, first)
-    spans = np.where(near, count, np.minimum(last - first, count))
-    total = int(spans.sum())
-    visible = np.ones(count, dtype=bool)
-    if total == 0:
-        return visible
-    boulder = np.repeat(np.arange(len(centres)), spans)
-    offsets = np.arange(total) - np.repeat(np.cumsum(spans) - spans, spans)
-    vertex = index[np.repeat(first, spans) + offsets]
-    d = rel[vertex]
-    w = to_centre[boulder]
-    dd = np.einsum("ki,ki->k", d, d)
-    t = np.clip(np.einsum("ki,ki->k", d, w) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    gap = np.hypot(w[:, 0] - t * d[:, 0], w[:, 1] - t * d[:, 1])
-    relaxed = inside[u, boulder] | inside[vertex, boulder]
-    required = np.where(relaxed, radii[boulder], needed[boulder])
-    visible[vertex[gap < required]] = False
-    return visible
-
-
-def _shortest_ways(
-    weights: npt.NDArray[np.float64], sources: int, deadline: Deadline
-) -> npt.NDArray[np.float64]:
-    """Shortest-way lengths from each of the first ``sources`` vertices to each of them:
-    Dijkstra on the dense graph, run for all the sources at once (each step settles one vertex
-    for every source), stopping once those vertices are settled for all of them."""
-    count = len(weights)
-    rows = np.arange(sources)
-    dist = np.full((sources, count), np.inf)
-    dist[rows, rows] = 0.0
-    settled = np.zeros((sources, count), dtype=bool)
-    for step in range(count):
-        if step % 256 == 0:
-            deadline.check("finding the ways over unknown ground")
-        open_dist = np.where(settled, np.inf, dist)
-        nearest = np.argmin(open_dist, axis=1)
-        reached = np.isfinite(open_dist[rows, nearest])
-        if not reached.any() or settled[:, :sources].all():
-            break
-        live = rows[reached]
-        settled[live, nearest[live]] = True
-        via = nearest[live]
-        dist[live] = np.minimum(dist[live], dist[live, via, None] + weights[via])
-    return dist[:, :sources]
+# The kernel's refusals as the planners' codes (PLANNER_ERROR_CODES).
+_KERNEL_CODES = {
+    "non_finite": "not_finite",
+    "not_positive": "bad_value",
+    "graph_too_large": "instance_too_large",
+}
 
 
 def unknown_ground_distances(
@@ -180,51 +106,36 @@ def unknown_ground_distances(
     The way keeps ``instance.clearance`` from each boulder, except from one whose clearance a
     point itself lies in (it still never crosses the boulder). Keys are pairs of names from
     :func:`route_points`, both orders; a pair with no way round is missing. Ways run over a
-    visibility graph of the route points and a ring of waypoints round every boulder, built in
-    about ``V^2 log V`` for ``V`` vertices; ``deadline`` stops it when its time is up.
+    visibility graph of the route points and a ring of waypoints round every boulder, found by
+    angular shadows and Dijkstra from the route points in about ``V^2 log V`` for ``V``
+    vertices (the Rust kernel ``core_rs/nav/src/corridor_graph.rs``); ``deadline`` stops it
+    when its time is up.
     """
     deadline = deadline or Deadline(None)
+    deadline.check("finding the ways over unknown ground")
     points = route_points(instance)
-    boulders = instance.map.boulders
-    n = len(points)
-    coords = [p for _, p in points]
-    if boulders:
-        centres = np.array([(b.x, b.y) for b in boulders], dtype=np.float64)
-        radii = np.array([b.radius for b in boulders], dtype=np.float64)
-        needed = radii + instance.clearance
-        angles = 2.0 * math.pi * np.arange(_SIDES) / _SIDES
-        ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        scale = (needed + _MARGIN) / math.cos(math.pi / _SIDES)
-        waypoints = (centres[:, None, :] + scale[:, None, None] * ring[None, :, :]).reshape(-1, 2)
-        # A waypoint inside another boulder's clearance is no way round anything.
-        keep = np.ones(len(waypoints), dtype=bool)
-        for start in range(0, len(waypoints), 4096):
-            chunk = waypoints[start : start + 4096]
-            gaps = np.linalg.norm(chunk[:, None, :] - centres[None, :, :], axis=2)
-            keep[start : start + 4096] = (gaps >= needed[None, :]).all(axis=1)
-        waypoints = waypoints[keep]
-    else:
-        centres = np.zeros((0, 2))
-        radii = needed = np.zeros(0)
-        waypoints = np.zeros((0, 2))
-    vertices = np.vstack([np.array(coords, dtype=np.float64).reshape(-1, 2), waypoints])
-    count = len(vertices)
-    inside = np.linalg.norm(vertices[:, None, :] - centres[None, :, :], axis=2) < needed[None, :]
-    weights = np.full((count, count), np.inf)
-    for u in range(count):
-        if u % 64 == 0:
-            deadline.check("finding the ways over unknown ground")
-        clear = _visible_from(u, vertices, centres, radii, needed, inside)
-        lengths = np.linalg.norm(vertices - vertices[u], axis=1)
-        weights[u] = np.where(clear, lengths, np.inf)
-    np.fill_diagonal(weights, 0.0)
-    weights = np.minimum(weights, weights.T)
-    ways = _shortest_ways(weights, n, deadline)
+    try:
+        ways = corridor_route_ways(
+            [p for _, p in points],
+            [(b.x, b.y, b.radius) for b in instance.map.boulders],
+            instance.clearance,
+            deadline.remaining(),
+        )
+    except NavigationError as e:
+        if getattr(e, "code", None) == "time_limit":
+            raise PlannerError(
+                f"the time limit of {deadline.seconds} s ran out while finding the ways over "
+                "unknown ground; no plan was found",
+                code="time_limit",
+            ) from None
+        code = _KERNEL_CODES.get(getattr(e, "code", ""), "planner_error")
+        raise PlannerError(f"the ways over unknown ground: {e}", code=code) from None
     out: dict[tuple[str, str], float] = {}
-    for i in range(n):
-        for j in range(n):
-            if i != j and math.isfinite(ways[i, j]):
-                out[(points[i][0], points[j][0])] = float(ways[i, j])
+    for i, (a, _) in enumerate(points):
+        row = ways[i]
+        for j, (b, _) in enumerate(points):
+            if i != j and math.isfinite(row[j]):
+                out[(a, b)] = float(row[j])
     return out
 
 

@@ -8,6 +8,7 @@
 //! rotations and rigid transforms of poses and footprints.
 #![warn(missing_docs)]
 
+pub mod corridor_graph;
 pub mod error;
 pub mod geometry;
 pub mod grid;

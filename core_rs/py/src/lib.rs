@@ -2,6 +2,7 @@
 //! re-exports what is here; nothing below is a public name of its own.
 
 mod alfa_api;
+mod corridor_api;
 mod errors;
 mod facts_api;
 mod nav_api;
@@ -19,6 +20,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sexp_api::register(m)?;
     facts_api::register(m)?;
     nav_api::register(m)?;
+    corridor_api::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
