@@ -7,6 +7,7 @@ resources.py, preemption.py) change them; nothing here runs a step.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -115,6 +116,21 @@ class Frame:
 
 
 @dataclass
+class ConstraintTest:
+    """A task's constraints (its ancestors' and its own, each with the bindings of the task that
+    wrote it), compiled once as the test reaches them, and the last answer with how long it
+    stands: while the fact base's ``generation`` is the one it was found at and the time is at
+    most ``until`` (the base's next expiry then), no query can answer otherwise, so the test is
+    not run again (a blocked task costs a comparison a cycle, not its queries)."""
+
+    templates: tuple[tuple[Template, dict[str, Value]], ...]
+    compiled: list[Any] = field(default_factory=list)
+    generation: int = -1
+    until: float = -math.inf
+    held: bool = False
+
+
+@dataclass
 class Task:
     """A task schema invoked with arguments: an entry of the bin."""
 
@@ -125,7 +141,7 @@ class Task:
     parent: Task | None
     depth: int
     priority: float
-    constraints: tuple[tuple[Template, dict[str, Value]], ...]
+    constraints: ConstraintTest
     status: TaskStatus = TaskStatus.PENDING
     method: Method | None = None
     tried: list[str] = field(default_factory=list)
@@ -152,7 +168,6 @@ class Task:
     processes_to_restart: list[tuple[str, tuple[Value, ...], str]] = field(default_factory=list)
     spawned: dict[str, Task] = field(default_factory=dict)
     saved_wait: tuple[Activity | Task | None, Failure | bool | None] | None = None
-    checks: list[Any] = field(default_factory=list)  # the constraints, compiled as reached
 
     @property
     def label(self) -> str:

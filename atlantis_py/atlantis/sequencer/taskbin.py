@@ -42,6 +42,7 @@ from atlantis.sequencer.records import (
     DONE_STATES,
     MAX_TASK_DEPTH,
     Activity,
+    ConstraintTest,
     Event,
     Failure,
     Interruption,
@@ -100,6 +101,11 @@ class Sequencer:
         self._quiet_primitives = getattr(primitives, "quiet_until", None)
         self._quiet_processes = getattr(processes, "quiet_until", None)
         self._some_ended = False
+        # A fact base that counts its changes lets a blocked task's constraints go untested
+        # until a fact changes or expires (taskbin._constraints_hold).
+        self._tracks_changes = hasattr(facts, "generation") and hasattr(facts, "next_expiry")
+        self._stable_key: tuple[int, float] | None = None
+        self._stable_value = 0.0
         self.cachables = CachableStore(library.cachables, self.queries, self.externals, self._emit)
 
     # The parts of the bin, each in its module (see the module docstring).
@@ -164,18 +170,29 @@ class Sequencer:
         order = self._order.copy()
         running, pending = TaskStatus.RUNNING, TaskStatus.PENDING
         succeeded, failed = TaskStatus.SUCCEEDED, TaskStatus.FAILED
+        # A pending task's kept constraint answer stands while the base's generation is the one
+        # it was found at and no fact has expired since (_constraints_hold); the generation is
+        # read again after each task runs, since its steps may change facts.
+        generation = self._generation()
         for t in order:
             status = t.status
-            if status is running and t.result is None and t.waiting is not None:
-                if t.pending_failure is None and not t.cleaning and t.method is not None:
-                    # Waiting, with nothing delivered: running it would change nothing (its
-                    # constraints, were they tested, only decide whether it runs at all).
-                    continue
+            if status is pending:
+                test = t.constraints
+                if test.generation == generation and now <= test.until:
+                    if not test.held:
+                        continue  # still blocked: nothing it asks about has changed
+                elif not self._constraints_hold(t):
+                    continue  # not started: it waits for its constraints (a pure test)
+            elif status is running:
+                if t.result is None and t.waiting is not None:
+                    if t.pending_failure is None and not t.cleaning and t.method is not None:
+                        # Waiting, with nothing delivered: running it would change nothing
+                        # (its constraints, were they tested, only decide whether it runs).
+                        continue
             elif status is succeeded or status is failed:
                 continue  # ended by an earlier task's steps this cycle
-            elif status is pending and not self._constraints_hold(t):
-                continue  # not started: it waits for its constraints (a pure test)
             self._run(t)
+            generation = self._generation()
         if self._some_ended:
             self._some_ended = False
             self.activities = [a for a in self.activities if a.active]
@@ -243,7 +260,7 @@ class Sequencer:
             priority = schema.priority if schema.priority is not None else 0.0
             if parent is not None:
                 priority = max(priority, parent.priority)
-        inherited = parent.constraints if parent is not None else ()
+        inherited = parent.constraints.templates if parent is not None else ()
         own = ((schema.constraints, bindings),) if schema.constraints is not None else ()
         t = Task(
             self._next_id,
@@ -253,7 +270,7 @@ class Sequencer:
             parent,
             0 if parent is None else parent.depth + 1,
             priority,
-            inherited + own,
+            ConstraintTest(inherited + own),
         )
         self._next_id += 1
         self.tasks.append(t)
@@ -292,22 +309,52 @@ class Sequencer:
         self._execute(t, t.frames, cleanup=False)
 
     def _constraints_hold(self, t: Task) -> bool:
-        """Whether the task's and its ancestors' constraints hold now. Their bindings are the
-        tasks' parameters, fixed at creation, so each is compiled once, the first time it is
-        tested (in order, as the test goes: a later one is compiled only when reached)."""
-        checks = t.checks
+        """Whether the task's and its ancestors' constraints hold now. The answer is kept while
+        the fact base says no answer can have changed (its generation is the same and no fact
+        has expired since: :class:`~.records.ConstraintTest`); a base without a generation is
+        asked every time."""
+        test = t.constraints
+        if not test.templates:
+            return True
+        generation = self._generation()
+        if generation is not None and generation == test.generation and self.now <= test.until:
+            return test.held
+        held = self._test_constraints(test)
+        if generation is not None:
+            test.generation, test.held = generation, held
+            test.until = self._stable_until(generation)
+        return held
+
+    def _test_constraints(self, test: ConstraintTest) -> bool:
+        """Ask the constraints' queries, in order, until one fails. Their bindings are the
+        tasks' parameters, fixed at creation, so each is compiled once, the first time the test
+        reaches it."""
+        compiled = test.compiled
         db, now = self.facts, self.now
-        if len(checks) == len(t.constraints):  # all compiled: the cycle's usual case
-            for q in checks:
+        if len(compiled) == len(test.templates):  # all compiled: the usual case
+            for q in compiled:
                 if not q.holds(db, now):
                     return False
             return True
-        for i, (template, bindings) in enumerate(t.constraints):
-            if i == len(checks):
-                checks.append(self.queries.compile(template, bindings))
-            if not checks[i].holds(db, now):
+        for i, (template, bindings) in enumerate(test.templates):
+            if i == len(compiled):
+                compiled.append(self.queries.compile(template, bindings))
+            if not compiled[i].holds(db, now):
                 return False
         return True
+
+    def _generation(self) -> int | None:
+        """The fact base's change count, or None when it keeps none (then tests are re-run)."""
+        return self.facts.generation if self._tracks_changes else None  # type: ignore[attr-defined]
+
+    def _stable_until(self, generation: int) -> float:
+        """Until when, the facts staying as they are at ``generation``, every query answers as
+        it does now: the base's next expiry (asked once a generation and time)."""
+        key = (generation, self.now)
+        if self._stable_key != key:
+            self._stable_key = key
+            self._stable_value = float(self.facts.next_expiry(self.now))  # type: ignore[attr-defined]
+        return self._stable_value
 
     # ----------------------------------------------------------------------------- steps
 
