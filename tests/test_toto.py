@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from atlantis.missions import Mission, MissionRun, TaskOrder, start_run
 from atlantis.missions.errors import MissionFileError
+from atlantis.missions.metrics import DETECTION_WINDOW
 from atlantis.missions.program_check import check_program, reachable_primitives
 from atlantis.sequencer import parse
 
@@ -55,7 +56,9 @@ def _failures_in_transcript(run: MissionRun) -> None:
     printed = text.count("...FAILED!")
     assert printed == len(failures), (printed, failures)
     if not run.succeeded:
-        assert "*** Task" in text and "FAILED" in text
+        # A failed task says so; a run still trying when the mission's time ran out says that.
+        ran_out = run.stopped_by == "until" and "stopped by its time limit" in text
+        assert ran_out or ("*** Task" in text and "FAILED" in text)
 
 
 def test_every_toto_primitive_names_what_the_program_has() -> None:
@@ -379,8 +382,9 @@ def _touched_only_corners(run: MissionRun) -> bool:
 
 # The thesis's claims for Experiment 1, checked over seeds: a failure never goes undetected, the
 # robot never thinks it has arrived when it has not, every failure is in the transcript, and it
-# touches nothing its sonars can see (the clutter's convex corners it cannot).
-EXPERIMENT_1_SEEDS = range(1, 11)
+# touches nothing its sonars can see (the clutter's convex corners it cannot). Over the 20 seeds
+# docs/results.md reports.
+EXPERIMENT_1_SEEDS = range(1, 21)
 
 
 def test_office_to_office_fails_only_cognizantly_across_seeds() -> None:
@@ -394,6 +398,21 @@ def test_office_to_office_fails_only_cognizantly_across_seeds() -> None:
         _failures_in_transcript(run)
         completed += run.succeeded
     assert completed >= 2
+
+
+def test_a_wobble_dragged_along_a_jamb_is_reported_as_a_stall() -> None:
+    # Seed 19: wobbling through office A's door, the robot runs into the jamb its side sonars do
+    # not watch while it squeezes through, and is dragged along it at a fifth of its speed. The
+    # drive current then says so (CURRENT-SAFETY) within the detection window, and the
+    # sequencer backs away and tries again.
+    run = _shipped("office_to_office", 19)
+    metrics = run.metrics()
+    assert metrics.collisions, "seed 19 no longer touches the jamb: pick another seed"
+    first = metrics.collisions[0]
+    stalls = [f for f in metrics.failures if f.reason == "stalled" and "wobble" in f.what]
+    assert stalls and first.time <= stalls[0].time <= first.time + DETECTION_WINDOW
+    assert stalls[0].layer == "control"
+    assert metrics.undetected_collisions == 0
 
 
 def _door_map_module(monkeypatch: pytest.MonkeyPatch) -> object:
