@@ -11,15 +11,22 @@ The reference is py_trees, measured in the same run: a tree of 100 leaves under 
 ticked once a cycle, (p1) with leaves that only answer RUNNING (the cost of the ticking itself),
 and (p2) with leaves that each check the same condition as the tasks, in plain Python over a dict
 of rock counts and a set of blocked sources, before answering RUNNING (the same decision work).
-Goal: a cycle under 1 ms, so that the sequencer never slows a mission run 1,000x faster than real
-time. Uses the real fact base, ``atlantis.facts``. The clock is the benchmark's own simulated
-time (0.01 s a cycle); wall time is measured only around the calls.
+Goals: a cycle under 1 ms, so that the sequencer never slows a mission run 1,000x faster than
+real time, and a cycle at least 5x faster than py_trees' tick in both bins (issue 15). A blocked
+task's constraints are asked again only when the fact base's generation changes or a fact
+expires; a third bin, ``blocked, a fact changes every cycle``, asserts one unrelated fact before
+each cycle so that every constraint is asked again: the cost of a cycle when the facts change.
+Each figure is the median of ``--rounds`` interleaved rounds (sequencer and py_trees one after
+the other), so that a loaded machine slows both alike; the ratios are of those medians, with the
+worst round's beside them. Uses the real fact base, ``atlantis.facts``. The clock is the
+benchmark's own simulated time (0.01 s a cycle); wall time is measured only around the calls.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import statistics
 import sys
 import time
 from typing import Any
@@ -97,41 +104,82 @@ def py_trees_tick_seconds(tasks: int, cycles: int, with_condition: bool) -> floa
     return (time.perf_counter() - t0) / cycles
 
 
-def cycle_seconds(tasks: int, facts: int, cycles: int, blocked: bool = False) -> float:
-    """Seconds per cycle of a bin built by :func:`build`, after five cycles of warming up."""
-    seq, _db = build(tasks, facts, blocked)
+def cycle_seconds(
+    tasks: int, facts: int, cycles: int, blocked: bool = False, churn: bool = False
+) -> float:
+    """Seconds per cycle of a bin built by :func:`build`, after five cycles of warming up; with
+    ``churn``, one fact outside every constraint is asserted anew before each cycle."""
+    seq, db = build(tasks, facts, blocked)
     now = 0.0
     for _ in range(5):  # start every task and its primitive; warm the query cache
         seq.step(now)
         now += 0.01
     running = sum(1 for a in seq.activities if a.active)
     assert running == (0 if blocked else tasks), f"{running} activities running"
+    noise = [f"(tick {k})" for k in range(cycles)]
     t0 = time.perf_counter()
-    for _ in range(cycles):
-        seq.step(now)
-        now += 0.01
+    if churn:
+        for fact in noise:
+            db.assert_fact(fact, time=now, lifetime=None)
+            seq.step(now)
+            now += 0.01
+    else:
+        for _ in range(cycles):
+            seq.step(now)
+            now += 0.01
     elapsed = (time.perf_counter() - t0) / cycles
     seq.events.clear()
     return elapsed
 
 
-def curve(cycles: int) -> None:
-    """The cost of a cycle for 10, 100, 1,000 tasks over 1k, 10k, 100k facts, both bins."""
-    print("the curve: us a cycle (us a task), waiting bin | blocked bin (constraints tested)")
-    print(f"{'tasks':>6} {'facts':>8} {'waiting':>18} {'blocked':>18}")
+BINS = (
+    ("waiting", {}),
+    ("blocked", {"blocked": True}),
+    ("blocked, a fact changes every cycle", {"blocked": True, "churn": True}),
+)
+
+
+def rounds_of(
+    tasks: int, facts: int, cycles: int, rounds: int
+) -> tuple[dict[str, list[float]], list[float] | None]:
+    """``rounds`` interleaved measurements of every bin and of py_trees' trivial tick."""
+    bins: dict[str, list[float]] = {name: [] for name, _ in BINS}
+    ticks: list[float] | None = []
+    for _ in range(rounds):
+        for name, options in BINS:
+            bins[name].append(cycle_seconds(tasks, facts, cycles, **options))  # type: ignore[arg-type]
+        tick = py_trees_tick_seconds(tasks, cycles, False)
+        ticks = None if tick is None or ticks is None else [*ticks, tick]
+    return bins, ticks
+
+
+def ratios(bin_rounds: list[float], ticks: list[float]) -> str:
+    """The median tick over the median cycle, and the worst round's ratio."""
+    median = statistics.median(ticks) / statistics.median(bin_rounds)
+    worst = min(t / c for t, c in zip(ticks, bin_rounds, strict=True))
+    return f"{median:6.1f}x (worst round {worst:5.1f}x)"
+
+
+def curve(cycles: int, rounds: int) -> None:
+    """The cost of a cycle for 10, 100, 1,000 tasks over 1k, 10k, 100k facts, both bins, and
+    each bin's ratio to py_trees' tick of as many trivial leaves, in the same run."""
+    print("the curve: us a cycle (us a task); ratio: py_trees' tick of as many trivial leaves")
+    print(
+        f"{'tasks':>6} {'facts':>8} {'waiting':>16} {'blocked':>16} {'py_trees':>9}"
+        f" {'waiting ratio':>14} {'blocked ratio':>14}"
+    )
     for tasks in (10, 100, 1_000):
         for facts in (1_000, 10_000, 100_000):
             n = max(20, cycles * 100 // tasks)
-            wait = cycle_seconds(tasks, facts, n)
-            block = cycle_seconds(tasks, facts, n, blocked=True)
+            bins, ticks = rounds_of(tasks, facts, n, rounds)
+            wait = statistics.median(bins["waiting"])
+            block = statistics.median(bins["blocked"])
+            tick = statistics.median(ticks) if ticks else float("nan")
             print(
-                f"{tasks:>6} {facts:>8} {wait * 1e6:>9.1f} ({wait * 1e6 / tasks:5.2f})"
-                f" {block * 1e6:>9.1f} ({block * 1e6 / tasks:5.2f})"
+                f"{tasks:>6} {facts:>8} {wait * 1e6:>8.1f} ({wait * 1e6 / tasks:5.2f})"
+                f" {block * 1e6:>8.1f} ({block * 1e6 / tasks:5.2f}) {tick * 1e6:>9.1f}"
+                f" {tick / wait:>13.1f}x {tick / block:>13.1f}x"
             )
-    for tasks in (10, 100, 1_000):
-        tick = py_trees_tick_seconds(tasks, max(20, cycles * 100 // tasks), False)
-        if tick is not None:
-            print(f"py_trees, {tasks} trivial leaves: {tick * 1e6:.1f} us a tick")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,15 +188,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tasks", type=int, default=100, help="tasks in the bin (100)")
     ap.add_argument("--facts", type=int, default=10_000, help="facts in the base (10,000)")
     ap.add_argument("--cycles", type=int, default=2_000, help="cycles to time (2,000)")
+    ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds, medians (5)")
     ap.add_argument("--quick", action="store_true", help="a short run, for CI (200 cycles)")
     ap.add_argument(
         "--curve", action="store_true", help="also the curve over 10-1,000 tasks, 1k-100k facts"
     )
     args = ap.parse_args(argv)
     cycles = 200 if args.quick else args.cycles
+    rounds = 3 if args.quick else args.rounds
     try:
-        cycle = cycle_seconds(args.tasks, args.facts, cycles)
-        blocked = cycle_seconds(args.tasks, args.facts, cycles, blocked=True)
+        bins, ticks = rounds_of(args.tasks, args.facts, cycles, rounds)
         _seq, db = build(args.tasks, args.facts)
     except ModuleNotFoundError as err:
         print(f"needs the fact base (atlantis.facts): {err}", file=sys.stderr)
@@ -159,24 +208,31 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(reps):
         query.first(db, 0.0)
     per_query = (time.perf_counter() - t1) / reps
-    print(f"tasks {args.tasks}, facts {args.facts}, cycles {cycles}")
-    print(
-        f"one cycle, tasks waiting on their primitives: {cycle * 1e6:.1f} us ({1.0 / cycle:,.0f}/s)"
-    )
-    print(f"one cycle, tasks blocked by their constraints (tested): {blocked * 1e6:.1f} us")
+    print(f"tasks {args.tasks}, facts {args.facts}, cycles {cycles}, medians of {rounds} rounds")
+    condition = py_trees_tick_seconds(args.tasks, cycles, True)
+    for name, _ in BINS:
+        cycle = statistics.median(bins[name])
+        line = f"one cycle, tasks {name}: {cycle * 1e6:8.1f} us ({1.0 / cycle:,.0f}/s)"
+        if ticks:
+            line += f"; py_trees' tick / cycle: {ratios(bins[name], ticks)}"
+        print(line)
     print(f"one condition query: {per_query * 1e6:.2f} us")
-    print(f"goal: under 1000 us a cycle ({'met' if cycle < 1e-3 else 'NOT met'})")
-    for label, with_condition in (("(p1) trivial leaves", False), ("(p2) condition leaves", True)):
-        tick = py_trees_tick_seconds(args.tasks, cycles, with_condition)
-        if tick is None:
-            print("py_trees is not installed (pip install py_trees): no reference measured")
-            break
+    worst_cycle = max(statistics.median(v) for v in bins.values())
+    print(f"goal: under 1000 us a cycle ({'met' if worst_cycle < 1e-3 else 'NOT met'})")
+    if ticks is None or condition is None:
+        print("py_trees is not installed (pip install py_trees): no reference measured")
+    else:
+        tick = statistics.median(ticks)
         print(
-            f"py_trees {label}, {args.tasks} leaves: {tick * 1e6:.1f} us a tick; the sequencer's "
-            f"cycle is {tick / cycle:.2f}x as fast (blocked bin: {tick / blocked:.2f}x)"
+            f"py_trees, {args.tasks} leaves: {tick * 1e6:.1f} us a tick (p1, trivial leaves), "
+            f"{condition * 1e6:.1f} us (p2, condition leaves)"
         )
+        for name in ("waiting", "blocked"):
+            ratio = tick / statistics.median(bins[name])
+            verdict = "met" if ratio >= 5.0 else "NOT met"
+            print(f"goal: >= 5x py_trees' tick, {name} bin: {ratio:.1f}x ({verdict})")
     if args.curve:
-        curve(cycles)
+        curve(cycles, max(1, rounds // 2))
     return 0
 
 

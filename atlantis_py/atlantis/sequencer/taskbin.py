@@ -104,8 +104,9 @@ class Sequencer:
         # A fact base that counts its changes lets a blocked task's constraints go untested
         # until a fact changes or expires (taskbin._constraints_hold).
         self._tracks_changes = hasattr(facts, "generation") and hasattr(facts, "next_expiry")
-        self._stable_key: tuple[int, float] | None = None
-        self._stable_value = 0.0
+        self._stable_generation = -1
+        self._stable_now = 0.0
+        self._stable_until = 0.0
         self.cachables = CachableStore(library.cachables, self.queries, self.externals, self._emit)
 
     # The parts of the bin, each in its module (see the module docstring).
@@ -173,7 +174,8 @@ class Sequencer:
         # A pending task's kept constraint answer stands while the base's generation is the one
         # it was found at and no fact has expired since (_constraints_hold); the generation is
         # read again after each task runs, since its steps may change facts.
-        generation = self._generation()
+        track = self._tracks_changes
+        generation = self.facts.generation if track else None  # type: ignore[attr-defined]
         for t in order:
             status = t.status
             if status is pending:
@@ -181,7 +183,7 @@ class Sequencer:
                 if test.generation == generation and now <= test.until:
                     if not test.held:
                         continue  # still blocked: nothing it asks about has changed
-                elif not self._constraints_hold(t):
+                elif not self._test_constraints(test, generation):
                     continue  # not started: it waits for its constraints (a pure test)
             elif status is running:
                 if t.result is None and t.waiting is not None:
@@ -192,7 +194,8 @@ class Sequencer:
             elif status is succeeded or status is failed:
                 continue  # ended by an earlier task's steps this cycle
             self._run(t)
-            generation = self._generation()
+            if track:
+                generation = self.facts.generation  # type: ignore[attr-defined]
         if self._some_ended:
             self._some_ended = False
             self.activities = [a for a in self.activities if a.active]
@@ -314,47 +317,39 @@ class Sequencer:
         has expired since: :class:`~.records.ConstraintTest`); a base without a generation is
         asked every time."""
         test = t.constraints
-        if not test.templates:
-            return True
-        generation = self._generation()
+        generation = self.facts.generation if self._tracks_changes else None  # type: ignore[attr-defined]
         if generation is not None and generation == test.generation and self.now <= test.until:
             return test.held
-        held = self._test_constraints(test)
-        if generation is not None:
-            test.generation, test.held = generation, held
-            test.until = self._stable_until(generation)
-        return held
+        return self._test_constraints(test, generation)
 
-    def _test_constraints(self, test: ConstraintTest) -> bool:
-        """Ask the constraints' queries, in order, until one fails. Their bindings are the
-        tasks' parameters, fixed at creation, so each is compiled once, the first time the test
+    def _test_constraints(self, test: ConstraintTest, generation: int | None) -> bool:
+        """Ask the constraints' queries, in order, until one fails, and keep the answer with
+        the base's ``generation`` (None: keep nothing). Their bindings are the tasks'
+        parameters, fixed at creation, so each is compiled once, the first time the test
         reaches it."""
         compiled = test.compiled
         db, now = self.facts, self.now
+        held = True
         if len(compiled) == len(test.templates):  # all compiled: the usual case
             for q in compiled:
                 if not q.holds(db, now):
-                    return False
-            return True
-        for i, (template, bindings) in enumerate(test.templates):
-            if i == len(compiled):
-                compiled.append(self.queries.compile(template, bindings))
-            if not compiled[i].holds(db, now):
-                return False
-        return True
-
-    def _generation(self) -> int | None:
-        """The fact base's change count, or None when it keeps none (then tests are re-run)."""
-        return self.facts.generation if self._tracks_changes else None  # type: ignore[attr-defined]
-
-    def _stable_until(self, generation: int) -> float:
-        """Until when, the facts staying as they are at ``generation``, every query answers as
-        it does now: the base's next expiry (asked once a generation and time)."""
-        key = (generation, self.now)
-        if self._stable_key != key:
-            self._stable_key = key
-            self._stable_value = float(self.facts.next_expiry(self.now))  # type: ignore[attr-defined]
-        return self._stable_value
+                    held = False
+                    break
+        else:
+            for i, (template, bindings) in enumerate(test.templates):
+                if i == len(compiled):
+                    compiled.append(self.queries.compile(template, bindings))
+                if not compiled[i].holds(db, now):
+                    held = False
+                    break
+        if generation is not None:
+            # Until when, the facts staying as they are, every query answers as it does now:
+            # the base's next expiry, asked once a generation and time.
+            if self._stable_generation != generation or self._stable_now != now:
+                self._stable_generation, self._stable_now = generation, now
+                self._stable_until = float(self.facts.next_expiry(now))  # type: ignore[attr-defined]
+            test.generation, test.held, test.until = generation, held, self._stable_until
+        return held
 
     # ----------------------------------------------------------------------------- steps
 
