@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -230,18 +230,28 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
             {"time": c.time, "x": c.x, "y": c.y, "detected": c.detected} for c in metrics.collisions
         ],
         "max_points": MAX_POINTS,
-        "scan": _scan(),
+        "scan": _scan(others),
         "sensors": samplers[0].channels() if samplers else {},
     }
 
 
-def _scan() -> dict[str, float]:
+def _scan(events: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     """The cameras' field of view (rad) and the range a view clears, as the vision process's
-    defaults have them: how a ``(scanned x y direction time)`` view is drawn."""
+    defaults have them: how a ``(scanned x y direction time)`` view is drawn. Empty for a run
+    that asserted no view, which has none to draw, so that it never imports vision and NumPy."""
+    if not any(_asserts_a_view(e) for e in events):
+        return {}
     from atlantis.deliberative.vision import BoulderMapper
 
     defaults = BoulderMapper()
     return {"fov": round(defaults.fov, 6), "range": defaults.clear_range}
+
+
+def _asserts_a_view(event: Mapping[str, Any]) -> bool:
+    facts = list(event.get("asserts", ()))
+    if event.get("event") == "assert":
+        facts.append(event.get("fact", ""))
+    return any(str(f).lstrip("( ").startswith("scanned") for f in facts)
 
 
 def render(data: dict[str, Any]) -> str:
