@@ -413,3 +413,23 @@ def test_go_subtasks_run_beside_the_method_which_ends_when_they_have() -> None:
     run(seq2)
     [failure] = seq2.report
     assert any("no camera" in line for line in failure.chain())
+
+
+def test_a_tasks_identity_is_fixed_and_its_state_grouped_by_concern() -> None:
+    """A task's id, schema, arguments, parent, depth, priority and constraints cannot be
+    reassigned; what changes lives in one record per concern, each starting empty."""
+    text = """
+    (define-primitive move () (:timeout 50.0) (:resources drive))
+    (define-task roam (?where) (:method m (:steps (primitive move))))
+    """
+    seq = make(text, {"primitive": [{"name": "move", "outcomes": [{"after": 2.0}]}]})
+    t = seq.add_task("roam", ["hall"])
+    for name in ("id", "schema", "args", "parent", "depth", "priority", "constraints"):
+        with pytest.raises(AttributeError, match="fixed"):
+            setattr(t, name, getattr(t, name))
+    assert t.progress.bindings == {"where": "hall"} and t.progress.method is None
+    assert not t.holdings.activities and not t.cleanup.running
+    seq.step(0.0)
+    assert t.progress.method is not None and t.progress.method.name == "m"
+    assert set(t.holdings.activities) and t.holdings.activities["move"].active
+    assert seq.holders["drive"] is t.holdings.activities["move"]

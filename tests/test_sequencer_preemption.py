@@ -46,7 +46,7 @@ def test_an_interruption_takes_only_the_subtree_holding_the_resource() -> None:
     # the clean-up (park) ran before the interrupter's dodge took the drive
     starts = [e.data["primitive"] for e in events if e.kind == "primitive-start"]
     assert starts.index("park") < starts.index("dodge")
-    assert all(t.interruption is Interruption.NONE for t in seq.tasks)
+    assert all(t.interrupted.state is Interruption.NONE for t in seq.tasks)
     assert not seq.report  # everything ended well: the leg resumed and drove on
 
 
@@ -61,7 +61,7 @@ def test_the_interruption_state_machine_goes_through_its_states() -> None:
             seq.add_task("tour")
         seq.step(now)
         legs = [t for t in seq.tasks if t.schema.name == "drive-leg"]
-        state = legs[0].interruption if legs else Interruption.NONE
+        state = legs[0].interrupted.state if legs else Interruption.NONE
         if not seen or seen[-1] is not state:
             seen.append(state)
         now += 0.5

@@ -33,7 +33,7 @@ def choose_method(seq: Sequencer, t: Task) -> None:
     candidates: list[tuple[float, int, Method, dict[str, Value]]] = []
     base = dict(zip(t.schema.params, t.args, strict=True))
     for i, m in enumerate(t.schema.methods):
-        if m.name in t.tried:
+        if m.name in t.progress.tried:
             continue
         b = dict(base)
         if m.when is not None:
@@ -43,19 +43,19 @@ def choose_method(seq: Sequencer, t: Task) -> None:
             b.update(sol)
         candidates.append((-m.priority, i, m, b))
     if not candidates:
-        reason = "no applicable method left" if t.tried else "no applicable method"
-        seq._fail(t, Failure(t.label, reason, seq.now, t.last_failure))
+        reason = "no applicable method left" if t.progress.tried else "no applicable method"
+        seq._fail(t, Failure(t.label, reason, seq.now, t.progress.last_failure))
         return
     candidates.sort(key=lambda c: (c[0], c[1]))
     _, _, m, b = candidates[0]
     for r in m.resources:
         holder = seq._conflict(t, r)
         if holder is not None:
-            t.tried.append(m.name)
+            t.progress.tried.append(m.name)
             if seq._contend(t, r, holder, cleanup=False):
-                t.tried.remove(m.name)
+                t.progress.tried.remove(m.name)
                 return
-            t.last_failure = Failure(
+            t.progress.last_failure = Failure(
                 f"{t.label} method {m.name}",
                 f"resource {r} is held by {holder.label}",
                 seq.now,
@@ -68,13 +68,13 @@ def choose_method(seq: Sequencer, t: Task) -> None:
                 holder=holder.schema.name,
             )
             return
-    t.tried.append(m.name)
-    t.method = m
-    t.bindings = b
+    t.progress.tried.append(m.name)
+    t.progress.method = m
+    t.progress.bindings = b
     for r in m.resources:
         seq.reservations[r] = t
-        t.reserved.append(r)
-    t.frames = [Frame(m.steps)]
+        t.holdings.reserved.append(r)
+    t.progress.frames = [Frame(m.steps)]
     seq._emit("method", t.depth, task=t.schema.name, method=m.name, id=t.id)
 
 
@@ -105,7 +105,7 @@ def fail(seq: Sequencer, t: Task, failure: Failure) -> None:
     )
     if t.parent is not None:
         if not seq._deliver(t.parent, t, failure) and t.parent.status not in DONE_STATES:
-            t.parent.pending_failure = failure  # a :go subtask failed
+            t.parent.progress.pending_failure = failure  # a :go subtask failed
     else:
         seq.report.append(failure)
         seq._emit("top-level-failure", 0, task=t.schema.name, chain=failure.chain(), id=t.id)
@@ -113,7 +113,7 @@ def fail(seq: Sequencer, t: Task, failure: Failure) -> None:
 
 
 def method_failed(seq: Sequencer, t: Task, failure: Failure) -> None:
-    m = t.method
+    m = t.progress.method
     assert m is not None
     if failure.what == t.label:  # the task's own step (fail, a refused resource, ...)
         reason, cause = failure.reason, failure.cause
@@ -121,7 +121,7 @@ def method_failed(seq: Sequencer, t: Task, failure: Failure) -> None:
         reason, cause = f"subtask {failure.what} failed", failure
     else:  # a primitive or a process
         reason, cause = failure.reason, failure
-    t.last_failure = Failure(f"{t.label} method {m.name}", reason, seq.now, cause)
+    t.progress.last_failure = Failure(f"{t.label} method {m.name}", reason, seq.now, cause)
     seq._emit(
         "method-failed",
         t.depth,
@@ -159,27 +159,27 @@ def abandon_children(seq: Sequencer, t: Task) -> None:
 
 def next_method(seq: Sequencer, t: Task) -> None:
     seq._abandon_children(t)
-    t.spawned = {}
-    t.pending_failure = None
+    t.progress.spawned = {}
+    t.progress.pending_failure = None
     seq._release(t)
-    t.method = None
-    t.frames = []
-    t.waiting = None
-    t.result = None
+    t.progress.method = None
+    t.progress.frames = []
+    t.progress.waiting = None
+    t.progress.result = None
     seq._choose_method(t)
 
 
 def method_done(seq: Sequencer, t: Task) -> None:
-    if any(c.status not in DONE_STATES for c in t.spawned.values()):
+    if any(c.status not in DONE_STATES for c in t.progress.spawned.values()):
         return  # the method ends when its :go subtasks have
-    t.spawned = {}
+    t.progress.spawned = {}
     seq._end_activities(t)
     params = dict(zip(t.schema.params, t.args, strict=True))
     if t.schema.succeed is not None and not seq._holds(t.schema.succeed, params):
         # RAP semantics: a method ran to its end but the goal does not hold yet: try again.
         seq._release(t)
-        t.method = None
-        t.frames = []
-        t.tried = []
+        t.progress.method = None
+        t.progress.frames = []
+        t.progress.tried = []
         return
     seq._succeed(t)

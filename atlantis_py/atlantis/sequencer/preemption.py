@@ -53,111 +53,118 @@ def interrupt(seq: Sequencer, root: Task, by: Task, resource: str) -> None:
     tree = root.subtree()
     held: list[str] = []
     for t in tree:
-        for act in list(t.activities.values()):
+        for act in list(t.holdings.activities.values()):
             if act.active and act.kind == "process":
                 # The process's owner stops it (the back ends have no pause); it starts again
                 # with the tree, unless a clean-up started it.
                 seq._terminate(act)
                 if not act.cleanup:
-                    t.processes_to_restart.append((act.name, act.args, act.label))
+                    t.interrupted.processes.append((act.name, act.args, act.label))
             elif act.active and act.kind == "primitive":
                 res = [r for r in act.resources if seq.holders.get(r) is act]
                 seq._terminate(act)
-                if t.waiting is not act and not act.cleanup:
-                    t.to_restart.append((act.name, act.args, act.label))  # a :go one
+                if t.progress.waiting is not act and not act.cleanup:
+                    t.interrupted.primitives.append((act.name, act.args, act.label))  # a :go one
                 for r in res:
                     seq.reservations[r] = root
-                    root.reserved.append(r)
+                    root.holdings.reserved.append(r)
                     held.append(r)
-                if t.waiting is act:
-                    t.waiting = None  # the step is run again on resumption
-                    t.result = None
-        t.activities = {k: a for k, a in t.activities.items() if a.active}
-        held.extend(t.reserved if t is not root else [])
-        t.saved_status = t.status
+                if t.progress.waiting is act:
+                    t.progress.waiting = None  # the step is run again on resumption
+                    t.progress.result = None
+        t.holdings.activities = {k: a for k, a in t.holdings.activities.items() if a.active}
+        held.extend(t.holdings.reserved if t is not root else [])
+        t.interrupted.status_before = t.status
         t.status = TaskStatus.INTERRUPTED
-    root.held_for_resume = sorted(set(held) | set(root.reserved))
-    root.interrupted_by = by
-    root.interruption = Interruption.CLEANING_UP
-    root.cleanup_queue = [t for t in reversed(tree) if t.method is not None and t.method.cleanup]
+    root.interrupted.held = sorted(set(held) | set(root.holdings.reserved))
+    root.interrupted.by = by
+    root.interrupted.state = Interruption.CLEANING_UP
+    root.interrupted.cleanups = [
+        t for t in reversed(tree) if t.progress.method is not None and t.progress.method.cleanup
+    ]
 
 
 def begin_cleanup(seq: Sequencer, t: Task, after: str) -> None:
-    assert t.method is not None
-    t.cleaning = True
-    t.after_cleanup = after
-    t.cleanup_frames = [Frame(t.method.cleanup)]
+    assert t.progress.method is not None
+    t.cleanup.running = True
+    t.cleanup.then = after
+    t.cleanup.frames = [Frame(t.progress.method.cleanup)]
     if after == "interrupted":  # the steps resume afterwards: keep what they wait for
-        t.saved_wait = (t.waiting, t.result)
-    t.waiting = None
-    t.result = None
+        t.cleanup.saved_wait = (t.progress.waiting, t.progress.result)
+    t.progress.waiting = None
+    t.progress.result = None
     seq._emit(
-        "cleanup-start", t.depth, task=t.schema.name, id=t.id, method=t.method.name, why=after
+        "cleanup-start",
+        t.depth,
+        task=t.schema.name,
+        id=t.id,
+        method=t.progress.method.name,
+        why=after,
     )
 
 
 def run_cleanup_of(seq: Sequencer, t: Task) -> None:
-    seq._execute(t, t.cleanup_frames, cleanup=True)
+    seq._execute(t, t.cleanup.frames, cleanup=True)
 
 
 def run_cleanups(seq: Sequencer, root: Task) -> None:
-    while root.cleanup_queue:
-        t = root.cleanup_queue[0]
-        if not t.cleaning:
+    while root.interrupted.cleanups:
+        t = root.interrupted.cleanups[0]
+        if not t.cleanup.running:
             seq._begin_cleanup(t, "interrupted")
-        seq._execute(t, t.cleanup_frames, cleanup=True)
-        if t.cleaning:
+        seq._execute(t, t.cleanup.frames, cleanup=True)
+        if t.cleanup.running:
             return  # waits for a clean-up step; more cycles
-    root.interruption = Interruption.WAITING
+    root.interrupted.state = Interruption.WAITING
     for t in root.subtree():
-        for r in list(t.reserved):
+        for r in list(t.holdings.reserved):
             if seq.reservations.get(r) is t:
                 del seq.reservations[r]
         if t is not root:
-            t.reserved = []
-    for r in list(root.reserved):
+            t.holdings.reserved = []
+    for r in list(root.holdings.reserved):
         if seq.reservations.get(r) is root:
             del seq.reservations[r]
-    root.reserved = []
+    root.holdings.reserved = []
     seq._emit(
         "interrupted",
         root.depth,
         task=root.schema.name,
         id=root.id,
-        by=root.interrupted_by.schema.name if root.interrupted_by else "",
+        by=root.interrupted.by.schema.name if root.interrupted.by else "",
     )
 
 
 def cleanup_done(seq: Sequencer, t: Task) -> None:
-    t.cleaning = False
-    t.cleanup_frames = []
-    t.waiting = None
-    t.result = None
-    if t.saved_wait is not None:
-        (t.waiting, t.result), t.saved_wait = t.saved_wait, None
-        w = t.waiting
-        if isinstance(w, Activity) and not w.active and t.result is None:
+    t.cleanup.running = False
+    t.cleanup.frames = []
+    t.progress.waiting = None
+    t.progress.result = None
+    if t.cleanup.saved_wait is not None:
+        (t.progress.waiting, t.progress.result), t.cleanup.saved_wait = t.cleanup.saved_wait, None
+        w = t.progress.waiting
+        if isinstance(w, Activity) and not w.active and t.progress.result is None:
             ok = w.outcome is not None and w.outcome.succeeded
-            t.result = True if ok else Failure(f"{w.kind} {w.name}", "ended", seq.now)
-    for act in list(t.activities.values()):
+            t.progress.result = True if ok else Failure(f"{w.kind} {w.name}", "ended", seq.now)
+    for act in list(t.holdings.activities.values()):
         if act.active and act.cleanup:
             seq._terminate(act)
     seq._emit("cleanup-end", t.depth, task=t.schema.name, id=t.id)
-    after, t.after_cleanup = t.after_cleanup, ""
+    after, t.cleanup.then = t.cleanup.then, ""
     root = t.interrupted_root() or t.root
-    if root.cleanup_queue and root.cleanup_queue[0] is t:
-        root.cleanup_queue.pop(0)
+    if root.interrupted.cleanups and root.interrupted.cleanups[0] is t:
+        root.interrupted.cleanups.pop(0)
     if after == "next-method":
         if t.status is TaskStatus.INTERRUPTED:
-            t.method = None  # the next method is chosen on resumption
-            t.frames = []
+            t.progress.method = None  # the next method is chosen on resumption
+            t.progress.frames = []
         else:
             seq._next_method(t)
 
 
 def try_resume(seq: Sequencer, root: Task) -> None:
     tree = root.subtree()
-    for r in root.held_for_resume:
+    for r in root.interrupted.held:
         if r in seq.holders or (
             r in seq.reservations and not any(seq.reservations[r] is x for x in tree)
         ):
@@ -165,32 +172,32 @@ def try_resume(seq: Sequencer, root: Task) -> None:
     if not seq._constraints_hold(root):
         return
     for t in tree:
-        t.status = t.saved_status
-        if t.method is not None:
-            for r in t.method.resources:
+        t.status = t.interrupted.status_before
+        if t.progress.method is not None:
+            for r in t.progress.method.resources:
                 if r not in seq.reservations:
                     seq.reservations[r] = t
-                    t.reserved.append(r)
-    root.interrupted_by = None
-    root.held_for_resume = []
-    root.interruption = Interruption.NONE
+                    t.holdings.reserved.append(r)
+    root.interrupted.by = None
+    root.interrupted.held = []
+    root.interrupted.state = Interruption.NONE
     seq._emit("resume", root.depth, task=root.schema.name, id=root.id)
     for t in tree:
-        again, t.processes_to_restart = t.processes_to_restart, []
+        again, t.interrupted.processes = t.interrupted.processes, []
         for name, args, label in again:
             launch_process(seq, t, name, args, label, cleanup=False)
-        restart, t.to_restart = t.to_restart, []
+        restart, t.interrupted.primitives = t.interrupted.primitives, []
         for name, args, label in restart:
             try:
                 act = seq._start_primitive(
                     t, seq.library.primitives[name], args, label, cleanup=False
                 )
             except StepFailed as err:
-                t.pending_failure = err.failure
+                t.progress.pending_failure = err.failure
                 continue
             if act is None:
-                t.blocked_on_resource = ""
-                t.pending_failure = Failure(
+                t.holdings.waiting_for = ""
+                t.progress.pending_failure = Failure(
                     f"primitive {name}",
                     "could not be restarted after the interruption",
                     seq.now,

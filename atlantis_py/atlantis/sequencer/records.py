@@ -131,43 +131,101 @@ class ConstraintTest:
 
 
 @dataclass
-class Task:
-    """A task schema invoked with arguments: an entry of the bin."""
+class Progress:
+    """Where a task is in its methods: the method under way and those tried, its bindings (the
+    parameters, then what the method's ``:when`` and its steps bound), the frames of steps
+    with the next step of each, what the current step waits for and what it delivered, and
+    the failures still to handle. A new method starts them afresh (methods.py)."""
 
-    id: int
-    schema: TaskSchema
-    args: tuple[Value, ...]
     bindings: dict[str, Value]
-    parent: Task | None
-    depth: int
-    priority: float
-    constraints: ConstraintTest
-    status: TaskStatus = TaskStatus.PENDING
     method: Method | None = None
     tried: list[str] = field(default_factory=list)
     frames: list[Frame] = field(default_factory=list)
     waiting: Activity | Task | None = None
-    result: Failure | bool | None = None  # True: what it waited for succeeded
+    """The activity or subtask the current step waits for."""
+    result: Failure | bool | None = None
+    """What ``waiting`` ended with (True: success), until the step loop takes it."""
     pending_failure: Failure | None = None
+    """A failure delivered while the task was not waiting for it (a ``:go`` activity's or
+    subtask's): the method fails with it when the task next runs."""
     last_failure: Failure | None = None
+    """Why the last method failed: the cause of the task's failure when none is left."""
+    spawned: dict[str, Task] = field(default_factory=dict)
+    """The method's ``:go`` subtasks by label; the method ends only when they have."""
+
+
+@dataclass
+class Holdings:
+    """What a task holds (resources.py): its activities by label, the resources its method
+    reserves, and the resource a primitive step waits to be freed ('' when none)."""
+
     activities: dict[str, Activity] = field(default_factory=dict)
     reserved: list[str] = field(default_factory=list)
-    children: list[Task] = field(default_factory=list)
-    # clean-up of this task (after a failed method, or in an interruption of its tree)
-    cleaning: bool = False
-    # interruption: the state machine (on a tree's root) and what resumption needs
-    interruption: Interruption = Interruption.NONE
-    cleanup_frames: list[Frame] = field(default_factory=list)
-    cleanup_queue: list[Task] = field(default_factory=list)
-    after_cleanup: str = ""
-    held_for_resume: list[str] = field(default_factory=list)
-    interrupted_by: Task | None = None
-    blocked_on_resource: str = ""
-    saved_status: TaskStatus = TaskStatus.PENDING
-    to_restart: list[tuple[str, tuple[Value, ...], str]] = field(default_factory=list)
-    processes_to_restart: list[tuple[str, tuple[Value, ...], str]] = field(default_factory=list)
-    spawned: dict[str, Task] = field(default_factory=dict)
+    waiting_for: str = ""
+
+
+@dataclass
+class Cleanup:
+    """A task's own clean-up (preemption.py): running after a failed method (``then`` is
+    ``next-method``) or in an interruption of its subtree (``interrupted``), its frames of
+    steps, and the wait its method's steps resume with afterwards."""
+
+    running: bool = False
+    then: str = ""
+    frames: list[Frame] = field(default_factory=list)
     saved_wait: tuple[Activity | Task | None, Failure | bool | None] | None = None
+
+
+@dataclass
+class Interrupted:
+    """A task's part in an interruption (preemption.py). On the interrupted subtree's root:
+    the :class:`Interruption` state machine, the clean-ups still to run (innermost first), the
+    task it yielded to and the resources it waits to take back. On every task of the subtree:
+    its status before, and the ``:go`` primitives and processes stopped, to start again on
+    resumption."""
+
+    state: Interruption = Interruption.NONE
+    cleanups: list[Task] = field(default_factory=list)
+    by: Task | None = None
+    held: list[str] = field(default_factory=list)
+    status_before: TaskStatus = TaskStatus.PENDING
+    primitives: list[tuple[str, tuple[Value, ...], str]] = field(default_factory=list)
+    processes: list[tuple[str, tuple[Value, ...], str]] = field(default_factory=list)
+
+
+#: The fields of a task fixed at its creation.
+_IDENTITY = frozenset({"id", "schema", "args", "parent", "depth", "priority", "constraints"})
+
+
+@dataclass(eq=False)
+class Task:
+    """A task schema invoked with arguments: an entry of the bin.
+
+    Its identity (``id`` .. ``priority``) and its constraints are fixed at creation; its
+    lifecycle is ``status``; everything else that changes is grouped by concern, each in its
+    own record: :class:`Progress` (methods and steps), :class:`Holdings` (activities and
+    resources), :class:`Cleanup` (its clean-up), :class:`Interrupted` (preemption) and
+    :class:`ConstraintTest` (the compiled constraints and their kept answer).
+    """
+
+    id: int
+    schema: TaskSchema
+    args: tuple[Value, ...]
+    parent: Task | None
+    depth: int
+    priority: float
+    constraints: ConstraintTest
+    progress: Progress
+    status: TaskStatus = TaskStatus.PENDING
+    children: list[Task] = field(default_factory=list)
+    holdings: Holdings = field(default_factory=Holdings)
+    cleanup: Cleanup = field(default_factory=Cleanup)
+    interrupted: Interrupted = field(default_factory=Interrupted)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _IDENTITY and name in self.__dict__:
+            raise AttributeError(f"a task's {name} is fixed when it is created")
+        object.__setattr__(self, name, value)
 
     @property
     def label(self) -> str:
@@ -198,7 +256,7 @@ class Task:
         top: Task = self
         t: Task | None = self
         while t is not None:
-            if resource in t.reserved:
+            if resource in t.holdings.reserved:
                 top = t
             t = t.parent
         return top
@@ -208,7 +266,7 @@ class Task:
         :class:`Interruption` is not ``NONE``), or None."""
         t: Task | None = self
         while t is not None:
-            if t.interruption is not Interruption.NONE:
+            if t.interrupted.state is not Interruption.NONE:
                 return t
             t = t.parent
         return None

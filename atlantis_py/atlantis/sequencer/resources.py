@@ -50,10 +50,10 @@ def contend(seq: Sequencer, t: Task, r: str, holder: Task, cleanup: bool) -> boo
     if (
         under is not None
         and under.status is TaskStatus.INTERRUPTED
-        and under.interruption is Interruption.CLEANING_UP
+        and under.interrupted.state is Interruption.CLEANING_UP
     ):
         # only the interrupter waits for the clean-ups; another taker fails at once
-        return under.interrupted_by is not None and under.interrupted_by.root is t.root
+        return under.interrupted.by is not None and under.interrupted.by.root is t.root
     subtree = holder.contested_subtree(r)
     if t.priority > subtree.priority:
         seq._interrupt(subtree, t, r)
@@ -69,7 +69,7 @@ def start_primitive(
         if holder_task is None:
             continue
         if seq._contend(t, r, holder_task, cleanup):
-            if t.blocked_on_resource != r:
+            if t.holdings.waiting_for != r:
                 seq._emit(
                     "resource-wait",
                     t.depth + 1,
@@ -77,7 +77,7 @@ def start_primitive(
                     resource=r,
                     holder=holder_task.schema.name,
                 )
-            t.blocked_on_resource = r
+            t.holdings.waiting_for = r
             return None
         holder_act = seq.holders.get(r)
         by = f"activity {holder_act.name}" if holder_act else "task"
@@ -93,7 +93,7 @@ def start_primitive(
             task_id=t.id,
         )
         raise StepFailed(Failure(f"{prim.name}", reason, seq.now))
-    t.blocked_on_resource = ""
+    t.holdings.waiting_for = ""
     bound = dict(zip(prim.params, args, strict=True))
     handle = seq.primitives.start(prim, bound, seq.now)
     deadline = seq.now + prim.timeout if prim.timeout is not None else None
@@ -117,10 +117,10 @@ def start_primitive(
         seq.holders[r] = act
     seq.activities.append(act)
     seq._schedule(act)
-    old = t.activities.get(label)
+    old = t.holdings.activities.get(label)
     if old is not None and old.active:
         seq._terminate(old)
-    t.activities[label] = act
+    t.holdings.activities[label] = act
     seq._emit(
         "primitive-start",
         t.depth + 1,
@@ -136,10 +136,10 @@ def start_primitive(
 
 
 def release(seq: Sequencer, t: Task) -> None:
-    for r in t.reserved:
+    for r in t.holdings.reserved:
         if seq.reservations.get(r) is t:
             del seq.reservations[r]
-    t.reserved = []
+    t.holdings.reserved = []
 
 
 def free(seq: Sequencer, act: Activity) -> None:

@@ -53,11 +53,11 @@ log = logging.getLogger("atlantis.sequencer.taskbin")  # one logger for the task
 def execute(seq: Sequencer, t: Task, frames: list[Frame], cleanup: bool) -> None:
     """Run steps until one waits; returns when the task waits, fails or finishes."""
     while True:
-        if t.waiting is not None:
-            if t.result is None:
+        if t.progress.waiting is not None:
+            if t.progress.result is None:
                 return
-            result, t.result = t.result, None
-            t.waiting = None
+            result, t.progress.result = t.progress.result, None
+            t.progress.waiting = None
             if isinstance(result, Failure):
                 seq._step_failed(t, result, cleanup)
                 return
@@ -80,7 +80,7 @@ def execute(seq: Sequencer, t: Task, frames: list[Frame], cleanup: bool) -> None
             return
         if not advanced:
             return
-        if t.status in DONE_STATES or t.cleaning != cleanup:
+        if t.status in DONE_STATES or t.cleanup.running != cleanup:
             return
 
 
@@ -89,7 +89,7 @@ def step_failed(seq: Sequencer, t: Task, failure: Failure, cleanup: bool) -> Non
         f = Failure(f"{t.label} clean-up", failure.reason, seq.now, failure)
         seq.report.append(f)
         seq._emit("cleanup-failed", t.depth, task=t.schema.name, chain=f.chain(), id=t.id)
-        t.cleanup_frames = []
+        t.cleanup.frames = []
         seq._cleanup_done(t)
     else:
         seq._method_failed(t, failure)
@@ -113,7 +113,7 @@ def value(seq: Sequencer, term: Term, b: Mapping[str, Value], s: Step) -> Value:
 def set_parameter(seq: Sequencer, t: Task, s: SetStep) -> None:
     """``(set label channel value)``: write one of the ``:parameters`` channels of a running
     primitive of this task through its back end; anything else fails the step."""
-    act = t.activities.get(s.label)
+    act = t.holdings.activities.get(s.label)
     if act is None or act.kind != "primitive" or not act.active:
         raise StepFailed(
             Failure(t.label, f"(set {s.label} ...): no running primitive {s.label}", seq.now)
@@ -127,7 +127,7 @@ def set_parameter(seq: Sequencer, t: Task, s: SetStep) -> None:
                 seq.now,
             )
         )
-    value = seq._value(s.value, t.bindings, s)
+    value = seq._value(s.value, t.progress.bindings, s)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise StepFailed(
             Failure(t.label, f"(set {s.label} {s.channel} ...): {value!r} is not a number", seq.now)
@@ -156,7 +156,7 @@ def _primitive(
     seq: Sequencer, t: Task, s: PrimitiveStep, frames: list[Frame], cleanup: bool
 ) -> bool:
     """start a primitive activity; wait for it or go on."""
-    b = t.bindings
+    b = t.progress.bindings
     prim = seq.library.primitives.get(s.name)
     if prim is None:
         raise StepFailed(Failure(t.label, f"no primitive named {s.name}", seq.now))
@@ -165,8 +165,8 @@ def _primitive(
     if act is None:
         return False  # waiting for a resource being freed
     if s.wait:
-        t.waiting = act
-        t.result = None
+        t.progress.waiting = act
+        t.progress.result = None
         return False
     frames[-1].pc += 1
     return True
@@ -174,7 +174,7 @@ def _primitive(
 
 def _subtask(seq: Sequencer, t: Task, s: SubtaskStep, frames: list[Frame], cleanup: bool) -> bool:
     """put a subtask in the bin; wait for it or go on."""
-    b = t.bindings
+    b = t.progress.bindings
     schema = seq.library.tasks.get(s.name)
     if schema is None:
         raise StepFailed(Failure(t.label, f"no task named {s.name}", seq.now))
@@ -189,11 +189,11 @@ def _subtask(seq: Sequencer, t: Task, s: SubtaskStep, frames: list[Frame], clean
         )
     child = seq._new_task(schema, tuple(seq._value(a, b, s) for a in s.args), t, None)
     if not s.wait:
-        t.spawned[s.label] = child
+        t.progress.spawned[s.label] = child
         frames[-1].pc += 1
         return True
-    t.waiting = child
-    t.result = None
+    t.progress.waiting = child
+    t.progress.result = None
     return False
 
 
@@ -201,7 +201,7 @@ def _stop(
     seq: Sequencer, t: Task, s: StopStep | StopProcessStep, frames: list[Frame], cleanup: bool
 ) -> bool:
     """terminate an activity of this task (primitive or process)."""
-    act2 = t.activities.get(s.label)
+    act2 = t.holdings.activities.get(s.label)
     if act2 is not None and act2.active:
         seq._terminate(act2)
     frames[-1].pc += 1
@@ -217,26 +217,26 @@ def _set(seq: Sequencer, t: Task, s: SetStep, frames: list[Frame], cleanup: bool
 
 def _wait(seq: Sequencer, t: Task, s: WaitStep, frames: list[Frame], cleanup: bool) -> bool:
     """wait for a :go activity or subtask to end."""
-    sub = t.spawned.get(s.label)
+    sub = t.progress.spawned.get(s.label)
     if sub is not None:
         if sub.status not in DONE_STATES:
-            t.waiting = sub
-            t.result = None
+            t.progress.waiting = sub
+            t.progress.result = None
             return False
         if sub.status is TaskStatus.FAILED:
-            t.pending_failure = None  # kept for this task by _fail: handled here
+            t.progress.pending_failure = None  # kept for this task by _fail: handled here
             raise StepFailed(Failure(t.label, f"subtask {sub.label} failed", seq.now))
         frames[-1].pc += 1
         return True
-    act3 = t.activities.get(s.label)
+    act3 = t.holdings.activities.get(s.label)
     if act3 is None:
         raise StepFailed(Failure(t.label, f"no activity labelled {s.label}", seq.now))
     if act3.active:
-        t.waiting = act3
-        t.result = None
+        t.progress.waiting = act3
+        t.progress.result = None
         return False
     if act3.outcome is not None and not act3.outcome.succeeded:
-        t.pending_failure = None  # _finish kept it for this task: handled here
+        t.progress.pending_failure = None  # _finish kept it for this task: handled here
         raise StepFailed(Failure(t.label, f"{act3.name} failed: {act3.outcome.reason}", seq.now))
     frames[-1].pc += 1
     return True
@@ -246,7 +246,7 @@ def _start_process(
     seq: Sequencer, t: Task, s: StartProcessStep, frames: list[Frame], cleanup: bool
 ) -> bool:
     """start a deliberative process and go on."""
-    b = t.bindings
+    b = t.progress.bindings
     if seq.processes is None:
         raise StepFailed(Failure(t.label, "no process back end", seq.now))
     pargs = tuple(seq._value(a, b, s) for a in s.args)
@@ -278,14 +278,14 @@ def launch_process(
     seq._next_id += 1
     seq.activities.append(act)
     seq._schedule(act)
-    t.activities[label] = act
+    t.holdings.activities[label] = act
     seq._emit("process-start", t.depth + 1, process=name, args=list(pargs), id=act.id)
     return act
 
 
 def _assert(seq: Sequencer, t: Task, s: AssertStep, frames: list[Frame], cleanup: bool) -> bool:
     """add a ground fact to the base."""
-    b = t.bindings
+    b = t.progress.bindings
     text = s.fact.render(b)
     if any(isinstance(p, Var) and p.name not in b for p in s.fact.parts):
         raise StepFailed(Failure(t.label, f"cannot assert a fact with variables: {text}", seq.now))
@@ -307,7 +307,7 @@ def _assert(seq: Sequencer, t: Task, s: AssertStep, frames: list[Frame], cleanup
 
 def _retract(seq: Sequencer, t: Task, s: RetractStep, frames: list[Frame], cleanup: bool) -> bool:
     """remove the facts matching a pattern."""
-    b = t.bindings
+    b = t.progress.bindings
     text = s.pattern.render(b)
     n = seq.facts.retract(text)
     seq._emit("retract", t.depth, pattern=text, count=n)
@@ -317,7 +317,7 @@ def _retract(seq: Sequencer, t: Task, s: RetractStep, frames: list[Frame], clean
 
 def _when(seq: Sequencer, t: Task, s: WhenStep, frames: list[Frame], cleanup: bool) -> bool:
     """the steps the situation chooses (the first solution binds variables)."""
-    b = t.bindings
+    b = t.progress.bindings
     sol = seq._first(s.query, b)
     if sol is not None:
         b.update(sol)
@@ -328,7 +328,7 @@ def _when(seq: Sequencer, t: Task, s: WhenStep, frames: list[Frame], cleanup: bo
 
 def _cached(seq: Sequencer, t: Task, s: CachedStep, frames: list[Frame], cleanup: bool) -> bool:
     """bind a variable to a cachable's value."""
-    b = t.bindings
+    b = t.progress.bindings
     c = seq.library.cachables.get(s.name)
     if c is None:
         raise StepFailed(Failure(t.label, f"no cachable named {s.name}", seq.now))
@@ -342,7 +342,7 @@ def _cached(seq: Sequencer, t: Task, s: CachedStep, frames: list[Frame], cleanup
 
 def _say(seq: Sequencer, t: Task, s: SayStep, frames: list[Frame], cleanup: bool) -> bool:
     """a line of the transcript."""
-    b = t.bindings
+    b = t.progress.bindings
     out = s.text
     for a in s.args:
         out = out.replace("~a", str(seq._value(a, b, s)), 1)

@@ -46,6 +46,7 @@ from atlantis.sequencer.records import (
     Event,
     Failure,
     Interruption,
+    Progress,
     Task,
 )
 from atlantis.vocabulary import Outcome
@@ -186,8 +187,13 @@ class Sequencer:
                 elif not self._test_constraints(test, generation):
                     continue  # not started: it waits for its constraints (a pure test)
             elif status is running:
-                if t.result is None and t.waiting is not None:
-                    if t.pending_failure is None and not t.cleaning and t.method is not None:
+                progress = t.progress
+                if progress.result is None and progress.waiting is not None:
+                    if (
+                        progress.pending_failure is None
+                        and progress.method is not None
+                        and not t.cleanup.running
+                    ):
                         # Waiting, with nothing delivered: running it would change nothing
                         # (its constraints, were they tested, only decide whether it runs).
                         continue
@@ -269,11 +275,11 @@ class Sequencer:
             self._next_id,
             schema,
             args,
-            bindings,
             parent,
             0 if parent is None else parent.depth + 1,
             priority,
             ConstraintTest(inherited + own),
+            Progress(bindings),
         )
         self._next_id += 1
         self.tasks.append(t)
@@ -285,12 +291,12 @@ class Sequencer:
     def _run(self, t: Task) -> None:
         if t.status is TaskStatus.INTERRUPTED:
             # the interrupted subtree's root drives it; its other tasks wait with it
-            if t.interruption is Interruption.CLEANING_UP:
+            if t.interrupted.state is Interruption.CLEANING_UP:
                 self._run_cleanups(t)
-            elif t.interruption is Interruption.WAITING:
+            elif t.interrupted.state is Interruption.WAITING:
                 self._try_resume(t)
             return
-        if t.cleaning:
+        if t.cleanup.running:
             self._run_cleanup_of(t)
             return
         if not self._constraints_hold(t):
@@ -298,18 +304,18 @@ class Sequencer:
         if t.status is TaskStatus.PENDING:
             self._emit("task-start", t.depth, task=t.schema.name, args=list(t.args), id=t.id)
             t.status = TaskStatus.RUNNING
-            if t.schema.succeed is not None and self._holds(t.schema.succeed, t.bindings):
+            if t.schema.succeed is not None and self._holds(t.schema.succeed, t.progress.bindings):
                 self._succeed(t)
                 return
-        if t.pending_failure is not None and t.method is not None:
-            f, t.pending_failure = t.pending_failure, None
+        if t.progress.pending_failure is not None and t.progress.method is not None:
+            f, t.progress.pending_failure = t.progress.pending_failure, None
             self._method_failed(t, f)
             return
-        if t.method is None:
+        if t.progress.method is None:
             self._choose_method(t)
-            if t.method is None:
+            if t.progress.method is None:
                 return
-        self._execute(t, t.frames, cleanup=False)
+        self._execute(t, t.progress.frames, cleanup=False)
 
     def _constraints_hold(self, t: Task) -> bool:
         """Whether the task's and its ancestors' constraints hold now. The answer is kept while
@@ -429,16 +435,16 @@ class Sequencer:
         )
         if not self._deliver(t, act, True if failure is None else failure):
             if failure is not None and t.status not in DONE_STATES:
-                t.pending_failure = failure
+                t.progress.pending_failure = failure
 
     def _deliver(self, t: Task, source: Activity | Task, result: Failure | bool) -> bool:
         """Give the outcome of what t waits for to t (or to its wait saved for a clean-up);
         False if t was not waiting for it."""
-        if t.waiting is source:
-            t.result = result
+        if t.progress.waiting is source:
+            t.progress.result = result
             return True
-        if t.saved_wait is not None and t.saved_wait[0] is source:
-            t.saved_wait = (source, result)
+        if t.cleanup.saved_wait is not None and t.cleanup.saved_wait[0] is source:
+            t.cleanup.saved_wait = (source, result)
             return True
         return False
 
@@ -462,10 +468,10 @@ class Sequencer:
         )
 
     def _end_activities(self, t: Task) -> None:
-        for act in list(t.activities.values()):
+        for act in list(t.holdings.activities.values()):
             if act.active:
                 self._terminate(act)
-        t.activities = {}
+        t.holdings.activities = {}
 
     # ----------------------------------------------------------------------------- Wesson Oil
 
