@@ -9,8 +9,14 @@ builder closes over it does, and the world face (ground truth) is never in the c
 
 Built-in builders, by the names a mission's ``[[deliberative.process]] builder`` may give:
 ``vision`` (:func:`vision_builder`), ``task-planner`` and ``corridor-planner``
-(:func:`task_planner_builder`, :func:`corridor_planner_builder`). See "Giving processes the
-robot face" in ``docs/deliberative.md``.
+(:func:`task_planner_builder`, :func:`corridor_planner_builder`), ``situation``
+(:func:`situation_builder`: the planner's situation from the robot's sensors and the declared
+feeds). See "Giving processes the robot face" in ``docs/deliberative.md``.
+
+A mission may also declare *feeds*: reports the robot receives from outside (the thesis's
+rover "is informed of how many rocks are available at any given time", 5.4.3.1). The missions
+layer builds them (it alone sees the world) and hands them over in ``ProcessContext.feeds``,
+by name; a builder reads a feed only through its ``report(now)``.
 """
 
 from __future__ import annotations
@@ -25,8 +31,10 @@ __all__ = [
     "BUILTIN_BUILDERS",
     "Builder",
     "ProcessContext",
+    "QuarryFeedLike",
     "RobotFaceLike",
     "corridor_planner_builder",
+    "situation_builder",
     "task_planner_builder",
     "vision_builder",
 ]
@@ -44,15 +52,27 @@ class RobotFaceLike(Protocol):
     def frame(self) -> tuple[Any, float] | None: ...
 
 
+class QuarryFeedLike(Protocol):
+    """A declared feed of the quarries' stock: ``report(now)`` is the latest report the robot
+    has received by ``now`` (its time and one ``(name, colour, rocks, x, y)`` a quarry), or None
+    before the first."""
+
+    def report(
+        self, now: float
+    ) -> tuple[float, list[tuple[str, str, int, float, float]]] | None: ...
+
+
 @dataclass(frozen=True)
 class ProcessContext:
     """What a builder is given: the robot face (None on the scripted back end, which has no
-    robot), the simulated clock, the layer's mode, and the entry's ``options`` table."""
+    robot), the simulated clock, the layer's mode, the entry's ``options`` table and the
+    mission's declared feeds by name (``quarries``: a :class:`QuarryFeedLike`)."""
 
     robot: RobotFaceLike | None
     clock: Callable[[], float]
     mode: str = "deterministic"
     options: Mapping[str, Any] = field(default_factory=dict)
+    feeds: Mapping[str, Any] = field(default_factory=dict)
 
     def require_robot(self, process: str) -> RobotFaceLike:
         """The robot face, or a ValueError saying that ``process`` needs the simulator."""
@@ -70,6 +90,7 @@ BUILTIN_BUILDERS: dict[str, str] = {
     "vision": "atlantis.deliberative.builders:vision_builder",
     "task-planner": "atlantis.deliberative.builders:task_planner_builder",
     "corridor-planner": "atlantis.deliberative.builders:corridor_planner_builder",
+    "situation": "atlantis.deliberative.builders:situation_builder",
 }
 
 _POSE = ("_odo_x", "_odo_y", "_odo_heading")
@@ -169,11 +190,38 @@ def _no_options(context: ProcessContext, process: str) -> None:
 
 
 def task_planner_builder(context: ProcessContext) -> Factory:
-    """The task planner (it reads everything from the fact database; the robot is not used)."""
-    from atlantis.deliberative.planner_processes import task_planner
+    """The task planner (it reads everything from the fact database; the robot is not used).
 
-    _no_options(context, "task planner")
-    return task_planner
+    Option ``incremental = true``: replan by multi-shot solving, one
+    :class:`~atlantis.deliberative.task_planner.IncrementalTaskPlanner` kept across the
+    process's starts (what is ground stays ground), each start one replan of the situation the
+    facts then describe (:func:`~atlantis.deliberative.planner_processes.replanning_task_planner`).
+    """
+    from atlantis.deliberative.planner_processes import replanning_task_planner, task_planner
+
+    opts = dict(context.options)
+    incremental = opts.pop("incremental", False)
+    if opts:
+        raise ValueError(
+            f"the task planner takes no options but incremental, got {', '.join(sorted(opts))}"
+        )
+    if not isinstance(incremental, bool):
+        raise ValueError("incremental = true or false")
+    return replanning_task_planner() if incremental else task_planner
+
+
+def situation_builder(context: ProcessContext) -> Factory:
+    """The situation process (:mod:`atlantis.deliberative.situation`): the task planner's input
+    facts from the robot's sensors (odometry, fuel gauge, storage bin), the orbiter's martian
+    reports and the mission's quarry feed, its bookkeeping of the rocks aboard and delivered,
+    and the changes that call for a replan. Options are
+    :class:`~atlantis.deliberative.situation.SituationConfig` fields."""
+    from atlantis.deliberative.situation import situation_factory
+
+    face = context.require_robot("the situation process")
+    if context.mode != "deterministic":
+        raise ValueError("the situation builder needs mode = deterministic")
+    return situation_factory(face, context.clock, context.options, context.feeds)
 
 
 def corridor_planner_builder(context: ProcessContext) -> Factory:

@@ -40,6 +40,19 @@ clingo proved the last plan optimal. ``?rocks`` is one symbol, since facts are f
 or ``order*count`` terms joined by ``+`` (``o1*2+o3*1``: two rocks of o1 and one of o3);
 :func:`atlantis.deliberative.task_planner.parse_rocks` reads it back.
 
+The replanning task planner (``replanning_task_planner()``, a mission's ``task-planner``
+builder with ``incremental = true``) reads the same facts at each start and replans with one
+:class:`~atlantis.deliberative.task_planner.IncrementalTaskPlanner` kept across starts
+(multi-shot solving: the world is ground once, a new situation adds a ``#program`` part,
+stock and fuel are ``#external`` atoms). It posts the proven optimum once, after as many
+units as clingo made choices, with what a sequencer needs to carry out the next stop:
+``(plan-made ?time)`` (the situation's time), ``(plan-next-at ?x ?y)`` (where the next stop
+is; for a martian, where the plan meets it), ``(plan-next-eta ?time)`` (when the plan arrives
+there), ``(plan-next-part ?order ?rocks)`` for each order the stop serves,
+``(plan-next-load ?rocks)`` (their sum), and
+``(plan-replan ?k ?regrounds)`` (its count of replans, and how many of them grounded the world
+afresh).
+
 The corridor planner (``corridor_planner``) reads (metres):
 
 - required: ``(robot-at ?x ?y)`` (the start), ``(route-goal ?x ?y)``;
@@ -81,6 +94,7 @@ from atlantis.deliberative.corridors import (
     side_of,
 )
 from atlantis.deliberative.layer import ProcessSpec
+from atlantis.deliberative.process import Post, Progress, describe
 from atlantis.deliberative.task_instance import (
     HOME,
     Durations,
@@ -91,17 +105,25 @@ from atlantis.deliberative.task_instance import (
     TaskInstance,
 )
 from atlantis.deliberative.task_instance import TASK_FACT_PATTERNS as _TASK_FACTS
-from atlantis.deliberative.task_planner import DEFAULT_ARGUMENTS, decode, task_facts
+from atlantis.deliberative.task_planner import (
+    DEFAULT_ARGUMENTS,
+    IncrementalTaskPlanner,
+    TaskPlan,
+    decode,
+    task_facts,
+)
 from atlantis.vocabulary import Value
 
 __all__ = [
     "CORRIDOR_OUTPUT",
+    "REPLAN_OUTPUT",
     "TASK_OUTPUT",
     "FactSource",
     "corridor_instance_facts",
     "corridor_instance_from_facts",
     "corridor_planner",
     "planner_registry",
+    "replanning_task_planner",
     "task_instance_facts",
     "task_instance_from_facts",
     "task_planner",
@@ -115,6 +137,17 @@ TASK_OUTPUT = (
     "(plan-done)",
 )
 """Retract patterns of everything the task planner posts: each new plan replaces the last."""
+
+REPLAN_OUTPUT = (
+    *TASK_OUTPUT,
+    "(plan-made ?_)",
+    "(plan-next-at ?_ ?_)",
+    "(plan-next-eta ?_)",
+    "(plan-next-part ?_ ?_)",
+    "(plan-next-load ?_)",
+    "(plan-replan ?_ ?_)",
+)
+"""Retract patterns of everything the replanning task planner posts."""
 
 CORRIDOR_OUTPUT = (
     "(corridor-route ?_ ?_ ?_)",
@@ -497,6 +530,102 @@ def task_planner(args: tuple[Value, ...], facts: FactSource, now: float) -> Clin
         return plan.facts(), TASK_OUTPUT
 
     return ClingoComputation(ctl, on_model, _final("(plan-done)", "(plan-optimal)"), limit=limit)
+
+
+def next_stop_facts(instance: TaskInstance, plan: TaskPlan, now: float) -> list[str]:
+    """What a sequencer needs to carry out ``plan``'s next stop, made at ``now``: where it is,
+    when the plan arrives, the orders it serves (see the module docstring)."""
+    nxt = plan.next
+    places = {q.name: q.position for q in instance.quarries}
+    places.update({s.name: s.position for s in instance.sites})
+    places[HOME] = instance.home
+    martians = {m.name: m for m in instance.martians}
+    if nxt.place in martians:
+        m = martians[nxt.place]
+        at = (
+            m.position[0] + m.velocity[0] * nxt.arrive,
+            m.position[1] + m.velocity[1] * nxt.arrive,
+        )
+    else:
+        at = places[nxt.place]
+    out = [
+        f"(plan-made {_n(now)})",
+        f"(plan-next-at {_n(at[0])} {_n(at[1])})",
+        f"(plan-next-eta {_n(now + nxt.arrive)})",
+    ]
+    out += [f"(plan-next-part {o} {n})" for o, n in nxt.rocks]
+    out.append(f"(plan-next-load {sum(n for _, n in nxt.rocks)})")
+    return out
+
+
+class ReplanComputation:
+    """One replan as an engine: the solve runs at the first advance (clingo's multi-shot
+    solving cannot be stepped), and its plan is posted once the budget has paid for the choices
+    clingo made, so the simulated latency follows the search's size, deterministically."""
+
+    unit = "choices"
+
+    def __init__(
+        self, planner: Callable[[], tuple[TaskPlan, list[str]]], limit: int | None
+    ) -> None:
+        self._planner = planner
+        self._limit = limit
+        self._facts: list[str] | None = None
+        self._cost = 0
+        self._work = 0
+        self._done = False
+
+    def advance(self, budget: int | None) -> Progress:
+        """Solve (the first time), then pay the choices; post the plan when they are paid."""
+        if self._done:
+            return Progress(0, (), True)
+        if self._facts is None:
+            try:
+                plan, facts = self._planner()
+            except Exception as err:
+                self._done = True
+                return Progress(0, (), True, describe(err))
+            self._facts = facts
+            choices = plan.statistics.choices if plan.statistics is not None else 0
+            self._cost = max(1, choices if self._limit is None else min(choices, self._limit))
+        need = self._cost - self._work
+        units = need if budget is None else min(need, budget)
+        self._work += units
+        if self._work < self._cost:
+            return Progress(units, (), False)
+        self._done = True
+        return Progress(units, (Post(self._work, tuple(self._facts), REPLAN_OUTPUT),), True)
+
+    def cancel(self) -> None:
+        """Stop: nothing is posted."""
+        self._done = True
+
+
+def replanning_task_planner() -> Callable[
+    [tuple[Value, ...], FactSource, float], ReplanComputation
+]:
+    """A ``task-planner`` factory that replans by multi-shot solving: one
+    :class:`IncrementalTaskPlanner` for every start, built at the first and given each later
+    start's situation (the facts it reads and posts are in the module docstring)."""
+    state: dict[str, IncrementalTaskPlanner] = {}
+
+    def factory(args: tuple[Value, ...], facts: FactSource, now: float) -> ReplanComputation:
+        limit = _limit(args, "task planner")
+        instance = task_instance_from_facts(facts, now)
+
+        def plan() -> tuple[TaskPlan, list[str]]:
+            planner = state.get("planner")
+            if planner is None:
+                planner = state["planner"] = IncrementalTaskPlanner(instance)
+            result = planner.replan(instance)
+            facts_out = result.facts() + next_stop_facts(instance, result, now)
+            facts_out.append(f"(plan-replan {planner.situations} {planner.regrounds})")
+            facts_out += ["(plan-done)"]
+            return result, facts_out
+
+        return ReplanComputation(plan, limit)
+
+    return factory
 
 
 def corridor_planner(args: tuple[Value, ...], facts: FactSource, now: float) -> ClingoComputation:

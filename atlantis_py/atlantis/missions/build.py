@@ -196,6 +196,7 @@ def assemble(
     processes: ProcessBackend = ScriptedProcesses(_table(script.process, script.default, True))
     realtime = False
     layer_processes = dict(mission.processes)
+    feeds = _feeds(mission, lines, simulation, world_path)
     if spec.deliberative is not None or layer_processes:
         processes, realtime = _deliberative(
             spec.deliberative or DeliberativeTable(),
@@ -206,6 +207,7 @@ def assemble(
             simulation.robot if simulation is not None else None,
             clock,
             lines,
+            feeds,
         )
     timed_prims = TimedPrimitives(prims, times)
     timed_processes = TimedProcesses(processes, times)
@@ -388,6 +390,7 @@ def _deliberative(
     robot: Any,
     clock: Callable[[], float],
     lines: KeyLines,
+    feeds: Mapping[str, Any] | None = None,
 ) -> tuple[ProcessBackend, bool]:
     """The deliberative layer for the processes the table names (and those given in code), the
     script for the rest; and whether it runs in real time. An entry's error is reported at its
@@ -412,7 +415,9 @@ def _deliberative(
                     known = ", ".join(sorted(BUILTIN_BUILDERS))
                     raise MissionError(f"no built-in builder named {spec!r} ({known})")
                 builder = _factory(BUILTIN_BUILDERS.get(spec, spec), mission.base)
-                context = ProcessContext(robot, clock, table.mode, dict(entry.options))
+                context = ProcessContext(
+                    robot, clock, table.mode, dict(entry.options), dict(feeds or {})
+                )
                 try:
                     factory = builder(context)
                 except Exception as err:
@@ -437,6 +442,33 @@ def _deliberative(
         registry, facts, mode=table.mode, slice_units=table.slice_units, post=True
     )
     return RoutedProcesses(dict.fromkeys(registry, layer), scripted), layer.mode == "realtime"
+
+
+def _feeds(
+    mission: Mission, lines: KeyLines, simulation: Any, world_path: Path | None
+) -> dict[str, Any]:
+    """The mission's declared feeds, by name, relayed from the world face (which stays here)."""
+    from atlantis.missions.feeds import QuarryFeed
+
+    feeds: dict[str, Any] = {}
+    for i, entry in enumerate(mission.spec.feed):
+        name = entry.name or entry.kind
+        if simulation is None or world_path is None:
+            raise MissionFileError(
+                mission.source,
+                f"the {entry.kind} feed relays the simulated world: run on the simulator",
+                line=lines.tables.get(("feed", i), 0),
+                table=f"[[feed]] #{i + 1}",
+            )
+        if name in feeds:
+            raise MissionFileError(
+                mission.source,
+                f"two feeds named {name!r}",
+                line=lines.tables.get(("feed", i), 0),
+                table=f"[[feed]] #{i + 1}",
+            )
+        feeds[name] = QuarryFeed(simulation.world, world_path, entry.period)
+    return feeds
 
 
 def _factory(spec: str, base: Path) -> Any:

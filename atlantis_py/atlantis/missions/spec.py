@@ -17,6 +17,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PlainValidato
 __all__ = [
     "MAX_CYCLES",
     "DeliberativeTable",
+    "FeedEntry",
     "MissionFile",
     "MissionTable",
     "ProcessEntry",
@@ -162,12 +163,24 @@ class TaskEntry(_Table):
     priority: Finite | None = None
 
 
+class FeedEntry(_Table):
+    """``[[feed]]``: a report the robot receives from outside its sensors, relayed by the
+    missions layer from the world (``quarries``: the quarries' stock, 5.4.3.1), every
+    ``period`` simulated seconds; builders find it in their context's ``feeds`` by ``name``
+    (the kind by default)."""
+
+    kind: Literal["quarries"]
+    name: Name | None = None
+    period: Positive = 60.0
+
+
 class MissionFile(_Table):
     """A whole mission file."""
 
     mission: MissionTable
     task: Annotated[list[TaskEntry], Field(min_length=1)]
     deliberative: DeliberativeTable | None = None
+    feed: list[FeedEntry] = []
     primitive: list[ScriptEntry] = []
     process: list[ScriptEntry] = []
     default: DefaultResult | None = None

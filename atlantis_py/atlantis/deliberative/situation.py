@@ -1,0 +1,458 @@
+"""The task planner's situation, sensed (Gat 1991, 5.4.3): a deliberative process that keeps
+the planner's input facts true to what the robot senses and is told.
+
+The planner reads facts (``planner_processes``' vocabulary); in Experiment 3 they come from the
+robot itself, not from the world: where it is from its odometry, its fuel from the ``_fuel``
+gauge, the rocks it holds from the ``_storage`` bin, the martians from the orbiter's reports
+(``face.martians()``, late and noisy as robot.toml declares them), the quarries' stock from the
+mission's declared quarry feed (5.4.3.1: the rover "is informed of how many rocks are
+available"), and orders from the fact base (given at the start, as the appendix's are) or from
+the order feed of the options, arriving at their times. Each update (one unit of work) posts:
+
+- ``(robot-at ?x ?y)``, ``(fuel ?seconds)`` (seconds of driving above the control layer's
+  reserve, where drive.alfa halts the robot), ``(fuel-capacity ?seconds)``,
+  ``(rocks-held ?n)``, ``(quarry ?name ?colour ?rocks ?x ?y)``, and, with ``plan_martians``,
+  ``(martian ?name ?x ?y ?vx ?vy ?value)`` for each martian not yet photographed;
+- the bookkeeping of the bin: rocks that arrive in it at a quarry are credited to the planned
+  stop's orders (``(plan-next-part ?order ?rocks)``) as ``(aboard ?order ?n)``; when it empties
+  at the home base each order aboard is delivered, ``(delivered ?order ?n ?time)``, its
+  ``(order ...)`` count lowered or, when complete, replaced by ``(order-done ?order)``;
+- photographs seized as they come: a martian predicted within the camera's reach is aimed at
+  (``camera-pan``) and photographed (``face.photograph()``): ``(photographed ?martian ?time)``;
+- ``(replan-wanted ?reason ?what)`` when the situation has changed under the current plan
+  (``(plan-made ?time)``): an order arrived (``order-arrived``), the next quarry holds fewer
+  rocks than the stop wants (``quarry-short``), a martian's report is far from where its track
+  put it, so it turned (``martian-turned``), or the robot will reach the next stop later, so
+  with less fuel, than the plan expected (``fuel-low``, the seconds late). Each reason is
+  raised once a plan; the sequencer decides when to replan.
+
+It never reads the world face; everything it knows arrives through the robot face and the
+feeds the mission declares.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+from atlantis.deliberative.process import Post, Progress
+
+__all__ = ["Situation", "SituationComputation", "SituationConfig", "situation_factory"]
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class SituationConfig:
+    """How the situation is read. ``tank_seconds``: a full tank, in seconds (robot.toml's fuel
+    burn rate: 0.4 of a tank an hour is 9,000 s); ``reserve``: the fraction where drive.alfa's
+    HALT stops the robot, which the planner must never count on; ``speed`` and ``detour``: the
+    planner's travel model, for the fuel projection; ``late_margin``: seconds late at the next
+    stop before the plan is called short of fuel; ``martian_turn``: metres between a report and
+    its track's prediction that mean the martian turned (the orbiter's noise is 0.5 m);
+    ``photo_range``: robot.toml's, less a margin for the feed's noise; ``orders``: an order
+    feed, each ``{at, name, colour, count, destination}``; ``status_channel``: where the
+    navigator says it finds no way (1); ``blocked_for``: seconds a place the navigator found no
+    way to is kept out of the plan (5.3.6: a goal whose route is blocked is abandoned for
+    another, and returned to later)."""
+
+    pose: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
+    fuel_sensor: str = "_fuel"
+    storage_sensor: str = "_storage"
+    tank_seconds: float = 9000.0
+    reserve: float = 0.1
+    speed: float = 0.0333
+    detour: float = 1.3
+    late_margin: float = 240.0
+    martian_turn: float = 3.0
+    photo_range: float = 8.0
+    photo_value: int = 300
+    plan_martians: bool = False
+    pan_parameter: str = "camera-pan"
+    pan_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+    quarry_feed: str = "quarries"
+    orders: tuple[Mapping[str, Any], ...] = ()
+    status_channel: str = "nav-status"
+    blocked_for: float = 1200.0
+
+
+@dataclass
+class _Track:
+    x: float
+    y: float
+    seen: float
+    vx: float = 0.0
+    vy: float = 0.0
+    reports: int = 1
+
+    def at(self, t: float) -> Point:
+        return (self.x + self.vx * (t - self.seen), self.y + self.vy * (t - self.seen))
+
+
+def _name(raw: str) -> str:
+    """A planner name (a-z, 0-9, _) for a feed's name ("martian-1", "blue-source")."""
+    out = "".join(c if c.isalnum() else "_" for c in raw.lower())
+    return out if out[:1].isalpha() else f"n_{out}"
+
+
+def _num(x: float) -> str:
+    return repr(round(float(x), 3))
+
+
+class Situation:
+    """The situation's state across updates (one per mission: the robot remembers)."""
+
+    def __init__(self, face: Any, config: SituationConfig, feeds: Mapping[str, Any]) -> None:
+        self.face = face
+        self.config = config
+        self.quarry_feed = feeds.get(config.quarry_feed)
+        self.tracks: dict[str, _Track] = {}
+        self.photographed: set[str] = set()
+        self.held = 0
+        self.aboard: dict[str, int] = {}
+        self.credited: dict[str, int] = {}  # rocks credited to each part of the current stop
+        self.stop_key: tuple[object, ...] | None = None
+        self.raised: set[tuple[float, str, str]] = set()
+        self.posted: dict[str, str] = {}  # retract pattern -> the fact last posted under it
+        self.quarry_facts: dict[str, str] = {}
+        self.orders_posted: set[int] = set()
+        self.aimed: str | None = None
+        self.started = False
+        self.blocked: dict[str, float] = {}  # place -> when the navigator found no way to it
+
+    # ------------------------------------------------------------------ one update
+
+    def update(self, now: float, facts: Any) -> tuple[list[str], list[str]]:
+        """One reading of the sensors and feeds: the facts to assert and the patterns to
+        retract (retractions first)."""
+        c = self.config
+        asserts: list[str] = []
+        retracts: list[str] = []
+
+        def put(pattern: str, fact: str) -> None:
+            if self.posted.get(pattern) != fact:
+                retracts.append(pattern)
+                asserts.append(fact)
+                self.posted[pattern] = fact
+
+        px, py, _ph = c.pose
+        here = (self.face.sensor(px), self.face.sensor(py))
+        put("(robot-at ?_ ?_)", f"(robot-at {_num(here[0])} {_num(here[1])})")
+        usable = c.tank_seconds * (1.0 - c.reserve)
+        gauge = self.face.sensor(c.fuel_sensor)
+        fuel = min(usable, max(0.0, (gauge - c.reserve) * c.tank_seconds))
+        put("(fuel ?_)", f"(fuel {math.floor(fuel)})")
+        put("(fuel-capacity ?_)", f"(fuel-capacity {math.floor(usable)})")
+        held = round(self.face.sensor(c.storage_sensor))
+        put("(rocks-held ?_)", f"(rocks-held {held})")
+        self._orders(now, facts, asserts)
+        self._quarries(now, asserts, retracts)
+        plan = self._plan(facts, now)
+        self._bin(held, now, facts, plan, asserts, retracts)
+        self._martians(now, here, plan, asserts, retracts)
+        self._triggers(now, here, fuel, plan, asserts)
+        self._blocked(now, plan, asserts, retracts)
+        self.started = True
+        return asserts, retracts
+
+    # ------------------------------------------------------------------ the feeds
+
+    def _orders(self, now: float, facts: Any, asserts: list[str]) -> None:
+        for i, order in enumerate(self.config.orders):
+            if i in self.orders_posted or float(order["at"]) > now:
+                continue
+            self.orders_posted.add(i)
+            name = str(order["name"])
+            asserts.append(
+                f"(order {name} {order['colour']} {int(order['count'])} "
+                f"{order.get('destination', 'home')})"
+            )
+            if self.started:
+                asserts.append(f"(replan-wanted order-arrived {name})")
+
+    def _quarries(self, now: float, asserts: list[str], retracts: list[str]) -> None:
+        if self.quarry_feed is None:
+            return
+        report = self.quarry_feed.report(now)
+        if report is None:
+            return
+        for name, colour, rocks, x, y in report[1]:
+            q = _name(name)
+            fact = f"(quarry {q} {_name(colour)} {int(rocks)} {_num(x)} {_num(y)})"
+            if self.quarry_facts.get(q) != fact:
+                retracts.append(f"(quarry {q} ?_ ?_ ?_ ?_)")
+                asserts.append(fact)
+                self.quarry_facts[q] = fact
+
+    # ------------------------------------------------------------------ the plan's next stop
+
+    def _plan(self, facts: Any, now: float) -> dict[str, Any] | None:
+        made = facts.query("(plan-made ?t)", now)
+        nxt = facts.query("(plan-next ?place ?action ?rocks)", now)
+        if not made or not nxt:
+            return None
+        plan: dict[str, Any] = {"made": float(made[0]["t"]), **nxt[0]}
+        at = facts.query("(plan-next-at ?x ?y)", now)
+        plan["at"] = (float(at[0]["x"]), float(at[0]["y"])) if at else None
+        eta = facts.query("(plan-next-eta ?t)", now)
+        plan["eta"] = float(eta[0]["t"]) if eta else None
+        parts = facts.query("(plan-next-part ?order ?rocks)", now)
+        plan["parts"] = sorted((str(p["order"]), int(p["rocks"])) for p in parts)
+        return plan
+
+    # ------------------------------------------------------------------ the bin
+
+    def _bin(
+        self,
+        held: int,
+        now: float,
+        facts: Any,
+        plan: dict[str, Any] | None,
+        asserts: list[str],
+        retracts: list[str],
+    ) -> None:
+        if plan is not None:
+            key = (plan["made"], plan["place"], tuple(plan["parts"]))
+            if key != self.stop_key:
+                self.stop_key = key
+                self.credited = {}
+        if held > self.held:
+            new = held - self.held
+            parts = plan["parts"] if plan is not None and plan["action"] == "collect" else []
+            for order, wanted in parts:
+                take = min(new, wanted - self.credited.get(order, 0))
+                if take <= 0:
+                    continue
+                self.credited[order] = self.credited.get(order, 0) + take
+                self.aboard[order] = self.aboard.get(order, 0) + take
+                retracts.append(f"(aboard {order} ?_)")
+                asserts.append(f"(aboard {order} {self.aboard[order]})")
+                new -= take
+            if new > 0:
+                # Rocks no planned order claims (none should come): kept, for no order.
+                asserts.append(f"(spare-rocks {new} {_num(now)})")
+        elif held < self.held and held == 0:
+            for order, n in sorted(self.aboard.items()):
+                retracts.append(f"(aboard {order} ?_)")
+                asserts.append(f"(delivered {order} {n} {_num(now)})")
+                rows = facts.query(f"(order {order} ?colour ?count ?destination)", now)
+                if not rows:
+                    continue
+                row = rows[0]
+                left = int(str(row["count"])) - n
+                retracts.append(f"(order {order} ?_ ?_ ?_)")
+                if left > 0:
+                    asserts.append(f"(order {order} {row['colour']} {left} {row['destination']})")
+                else:
+                    asserts.append(f"(order-done {order})")
+            if self.aboard:
+                asserts.append(f"(replan-wanted delivered {_num(now)})")
+            self.aboard = {}
+        self.held = held
+
+    # ------------------------------------------------------------------ martians
+
+    def _martians(
+        self,
+        now: float,
+        here: Point,
+        plan: dict[str, Any] | None,
+        asserts: list[str],
+        retracts: list[str],
+    ) -> None:
+        c = self.config
+        for raw, x, y, seen in self.face.martians():
+            name = _name(raw)
+            old = self.tracks.get(name)
+            if old is None:
+                self.tracks[name] = _Track(x, y, seen)
+                continue
+            if seen <= old.seen:
+                continue
+            if c.plan_martians and old.reports >= 2 and name not in self.photographed:
+                off = math.dist(old.at(seen), (x, y))
+                if off > c.martian_turn and plan is not None:
+                    self._raise(plan["made"], "martian-turned", name, asserts)
+            dt = seen - old.seen
+            self.tracks[name] = _Track(
+                x, y, seen, (x - old.x) / dt, (y - old.y) / dt, old.reports + 1
+            )
+        if c.plan_martians:
+            for name, t in sorted(self.tracks.items()):
+                pattern = f"(martian {name} ?_ ?_ ?_ ?_ ?_)"
+                if name in self.photographed or t.reports < 2:
+                    continue
+                x, y = t.at(now)
+                fact = (
+                    f"(martian {name} {_num(x)} {_num(y)} {_num(t.vx)} {_num(t.vy)} "
+                    f"{c.photo_value})"
+                )
+                retracts.append(pattern)
+                asserts.append(fact)
+        self._photograph(now, here, asserts, retracts)
+
+    def _photograph(self, now: float, here: Point, asserts: list[str], retracts: list[str]) -> None:
+        """Aim at the nearest martian within reach, and shoot once the head has turned (the
+        pan reaches the actuator at the next control cycle)."""
+        c = self.config
+        heading = self.face.sensor(c.pose[2])
+        best: tuple[float, str, float] | None = None
+        for name, t in sorted(self.tracks.items()):
+            if name in self.photographed:
+                continue
+            at = t.at(now)
+            d = math.dist(here, at)
+            bearing = math.atan2(at[1] - here[1], at[0] - here[0]) - heading
+            pan = math.atan2(math.sin(bearing), math.cos(bearing))
+            lo, hi = c.pan_limits
+            if d <= c.photo_range and lo <= pan <= hi and (best is None or d < best[0]):
+                best = (d, name, pan)
+        if best is None:
+            if self.aimed is not None:
+                self.face.set_parameter(c.pan_parameter, 0.0)
+                self.aimed = None
+            return
+        if self.aimed == best[1]:
+            for m in sorted(set(self.face.photograph() or [])):
+                name = _name(m)
+                if name not in self.photographed:
+                    self.photographed.add(name)
+                    asserts.append(f"(photographed {name} {_num(now)})")
+                    retracts.append(f"(martian {name} ?_ ?_ ?_ ?_ ?_)")
+        self.face.set_parameter(c.pan_parameter, best[2])
+        self.aimed = best[1]
+
+    # ------------------------------------------------------------------ blocked ways
+
+    def _blocked(
+        self, now: float, plan: dict[str, Any] | None, asserts: list[str], retracts: list[str]
+    ) -> None:
+        """A place the navigator finds no way to is out of reach from here for a while: the
+        planner is told so by a travel estimate beyond any tank, and replans; it returns to it
+        later, from elsewhere."""
+        c = self.config
+        read = getattr(self.face, "read", None)
+        status = None
+        if read is not None:
+            try:
+                status = float(read(c.status_channel))
+            except Exception:
+                status = None
+        if status == 1.0 and plan is not None and plan["place"] != "home":
+            place = str(plan["place"])
+            if place not in self.blocked:
+                self.blocked[place] = now
+                asserts.append(f"(way-blocked {place} {_num(now)})")
+                asserts.append(f"(travel start {place} {math.ceil(c.tank_seconds) * 10})")
+                self._raise(plan["made"], "blocked", place, asserts)
+        for place, since in sorted(self.blocked.items()):
+            if now - since >= c.blocked_for:
+                del self.blocked[place]
+                retracts.append(f"(travel start {place} ?_)")
+                retracts.append(f"(way-blocked {place} ?_)")
+                asserts.append(f"(way-open-again {place} {_num(now)})")
+
+    # ------------------------------------------------------------------ replanning
+
+    def _raise(self, made: float, reason: str, what: str, asserts: list[str]) -> None:
+        key = (made, reason, what)
+        if key not in self.raised:
+            self.raised.add(key)
+            asserts.append(f"(replan-wanted {reason} {what})")
+
+    def _triggers(
+        self,
+        now: float,
+        here: Point,
+        fuel: float,
+        plan: dict[str, Any] | None,
+        asserts: list[str],
+    ) -> None:
+        if plan is None:
+            return
+        c = self.config
+        if plan["action"] == "collect" and self.quarry_feed is not None:
+            q = str(plan["place"])
+            fact = self.quarry_facts.get(q)
+            wanted = sum(n for _, n in plan["parts"]) - sum(self.credited.values())
+            if fact is not None and wanted > 0:
+                rocks = int(fact.split()[3])
+                if rocks < wanted:
+                    self._raise(plan["made"], "quarry-short", q, asserts)
+        if plan["at"] is not None and plan["eta"] is not None:
+            left = math.dist(here, plan["at"]) * c.detour / c.speed
+            late = now + left - plan["eta"]
+            if late > c.late_margin and math.dist(here, plan["at"]) > 3.0:
+                self._raise(plan["made"], "fuel-low", str(math.floor(late)), asserts)
+
+
+class SituationComputation:
+    """One start of the situation process: an update per granted unit, never done."""
+
+    unit = "updates"
+
+    def __init__(self, situation: Situation, facts: Any, clock: Callable[[], float]) -> None:
+        self.situation = situation
+        self.facts = facts
+        self.clock = clock
+        self.work = 0
+        self.cancelled = False
+
+    def advance(self, budget: int | None) -> Progress:
+        """One update when at least one unit is granted; the rest of the budget is idle."""
+        if self.cancelled:
+            return Progress(0, (), True, "cancelled")
+        units = 1 if budget is None else budget
+        if units <= 0:
+            return Progress(0, (), False)
+        asserts, retracts = self.situation.update(self.clock(), self.facts)
+        self.work += units
+        posts: tuple[Post, ...] = ()
+        if asserts or retracts:
+            posts = (Post(self.work, tuple(asserts), tuple(retracts)),)
+        return Progress(units, posts, False)
+
+    def cancel(self) -> None:
+        """Stop (the situation keeps what it knows for the next start)."""
+        self.cancelled = True
+
+
+def situation_factory(
+    face: Any,
+    clock: Callable[[], float],
+    options: Mapping[str, Any],
+    feeds: Mapping[str, Any],
+) -> Callable[[tuple[Any, ...], Any, float], SituationComputation]:
+    """A process factory over one :class:`Situation` (kept across starts); ``options`` are
+    :class:`SituationConfig` fields. Raises ValueError naming an unknown option, a sensor the
+    robot lacks or a feed the mission does not declare."""
+    known = {f.name for f in fields(SituationConfig)}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ValueError(f"unknown situation options: {', '.join(unknown)}")
+    values: dict[str, Any] = {}
+    for key, value in options.items():
+        if key == "orders":
+            values[key] = tuple(dict(v) for v in value)
+            for v in values[key]:
+                missing = {"at", "name", "colour", "count"} - set(v)
+                if missing:
+                    raise ValueError(f"an order of the feed lacks {', '.join(sorted(missing))}")
+        else:
+            values[key] = tuple(value) if isinstance(value, list) else value
+    config = SituationConfig(**values)
+    for sensor in (*config.pose, config.fuel_sensor, config.storage_sensor):
+        try:
+            face.sensor(sensor)
+        except Exception as err:
+            raise ValueError(
+                f"the situation reads sensor {sensor!r}, which the robot does not have: {err}"
+            ) from err
+    situation = Situation(face, config, feeds)
+
+    def factory(args: tuple[Any, ...], facts: Any, now: float) -> SituationComputation:
+        return SituationComputation(situation, facts, clock)
+
+    return factory
