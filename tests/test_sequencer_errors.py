@@ -175,3 +175,34 @@ def test_a_refused_query_names_the_schema_position_once() -> None:
     assert info.value.code == "bad_query"
     assert text.startswith("garden.schema:2:21: the fact base refuses (count ?n): expected")
     assert text.count("garden.schema") == 1
+
+
+def test_a_primitive_that_does_not_fit_the_program_has_a_code_and_a_column(
+    tmp_path: Path,
+) -> None:
+    """The missions layer's check of primitives against the robot's compiled ALFA program
+    reports as schema errors do: file, line, column, and a code of the one table."""
+    from atlantis import alfa
+    from atlantis.missions.program_check import check_program
+
+    schema = tmp_path / "spin.schema"
+    schema.write_text(
+        "(define-task spin () (:method m (:steps (primitive spin-around))))\n"
+        "  (define-primitive spin-around ()\n"
+        "  (:enable spinner)\n"
+        "  (:parameters (cruise-sped 0.2))\n"
+        "  (:succeed (> heading-eror 1.0))\n"
+        "  (:timeout 5.0))\n"
+    )
+    library = parse.load([schema])
+    program = ROOT / "atlantis_py" / "atlantis" / "data" / "robots" / "toto" / "alfa" / "toto.alfa"
+    errors = check_program(library, alfa.compile_file(str(program)).report(), ["spin"])
+    found = [(e.code, e.line, e.column, e.key) for e in errors]
+    assert found == [
+        (ErrorCode.UNKNOWN_MODULE, 2, 3, ":enable"),
+        (ErrorCode.UNKNOWN_PARAMETER, 4, 29, ":parameters"),
+        (ErrorCode.UNKNOWN_CHANNEL, 5, 13, ":succeed"),
+    ], found
+    assert str(errors[2]).startswith(f"{schema}:5:13: (define-primitive spin-around) :succeed: ")
+    assert str(errors[2]).endswith("[unknown_channel]")
+    assert "did you mean heading-error?" in str(errors[2])

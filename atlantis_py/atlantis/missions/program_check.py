@@ -15,6 +15,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from atlantis.missions.errors import MissionFileError
+from atlantis.sequencer.errors import ErrorCode
 from atlantis.sequencer.model import (
     Library,
     PrimitiveDef,
@@ -22,9 +23,35 @@ from atlantis.sequencer.model import (
     Step,
     SubtaskStep,
     WhenStep,
+    Where,
 )
 
-__all__ = ["check_program", "reachable_primitives", "require_program"]
+__all__ = ["ProgramMismatch", "check_program", "reachable_primitives", "require_program"]
+
+
+class ProgramMismatch(MissionFileError):
+    """A primitive names what the program lacks: a :class:`MissionFileError` that also carries
+    the schema's ``column`` and a ``code`` of the sequencer's error table, rendered as schema
+    errors are (``file:line:column: ... [code]``)."""
+
+    def __init__(
+        self,
+        filename: str,
+        message: str,
+        *,
+        line: int,
+        column: int,
+        code: ErrorCode,
+        key: str,
+        table: str,
+    ) -> None:
+        super().__init__(filename, message, line=line, table=table, key=key)
+        self.column = column
+        self.code = code
+        self.args = (f"{filename}:{line}:{column}: {table} {key}: {message} [{code}]",)
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
 def reachable_primitives(library: Library, tasks: Iterable[str] | None = None) -> list[str]:
@@ -68,14 +95,20 @@ def _check_one(
     channels: Sequence[str],
     parameters: Sequence[str],
     program: str,
-) -> list[MissionFileError]:
-    errors: list[MissionFileError] = []
+) -> list[ProgramMismatch]:
+    errors: list[ProgramMismatch] = []
     table = f"(define-primitive {prim.name})"
 
-    def error(line: int, key: str, message: str) -> None:
+    def error(where: Where, key: str, message: str, code: ErrorCode) -> None:
         errors.append(
-            MissionFileError(
-                prim.where.filename, f"{message} [{program}]", line=line, table=table, key=key
+            ProgramMismatch(
+                prim.where.filename,
+                f"{message} [{program}]",
+                line=where.line,
+                column=where.column,
+                code=code,
+                table=table,
+                key=key,
             )
         )
 
@@ -85,30 +118,37 @@ def _check_one(
             # :disable defaults to the :enable list: one missing module is one mistake
             if module not in modules and module not in missing:
                 missing.add(module)
-                error(prim.where.line, key, _expected(module, modules, "a module"))
+                error(
+                    prim.where,
+                    key,
+                    _expected(module, modules, "a module"),
+                    ErrorCode.UNKNOWN_MODULE,
+                )
     for channel, expr in prim.parameters:
         if channel not in parameters:
-            error(expr.where.line, ":parameters", _expected(channel, parameters, "a parameter"))
+            message = _expected(channel, parameters, "a parameter")
+            error(expr.where, ":parameters", message, ErrorCode.UNKNOWN_PARAMETER)
     exprs = [(":parameters", e) for _, e in prim.parameters]
     exprs += [(":succeed", prim.succeed)] if prim.succeed is not None else []
     exprs += [(":fail", e) for _, e in prim.failures]
     for key, expr in exprs:
         for channel in sorted(expr.channels):
             if channel not in channels:
-                error(expr.where.line, key, _expected(channel, channels, "a channel"))
+                message = _expected(channel, channels, "a channel")
+                error(expr.where, key, message, ErrorCode.UNKNOWN_CHANNEL)
     return errors
 
 
 def check_program(
     library: Library, report: Mapping[str, Any], tasks: Iterable[str] | None = None
-) -> list[MissionFileError]:
+) -> list[ProgramMismatch]:
     """Every mismatch between the primitives ``tasks`` can reach and a compiled program's
     ``report()`` (its modules and channels), one error each, in schema order."""
     modules = [str(m["name"]) for m in report.get("modules", [])]
     channels = [str(c["name"]) for c in report.get("channels", [])]
     parameters = [str(c["name"]) for c in report.get("channels", []) if c["kind"] == "parameter"]
     program = str(report.get("filename", "the program"))
-    errors: list[MissionFileError] = []
+    errors: list[ProgramMismatch] = []
     for name in reachable_primitives(library, tasks):
         errors += _check_one(library.primitives[name], modules, channels, parameters, program)
     return errors
@@ -122,6 +162,12 @@ def require_program(
     if errors:
         first = errors[0]
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-        raise MissionFileError(
-            first.filename, first.message + more, line=first.line, table=first.table, key=first.key
+        raise ProgramMismatch(
+            first.filename,
+            first.message + more,
+            line=first.line,
+            column=first.column,
+            code=first.code,
+            table=first.table,
+            key=first.key,
         )

@@ -77,6 +77,10 @@ class ErrorCode(enum.StrEnum):
     # found by the fact database
     BAD_QUERY = "bad_query"
     BAD_FACT = "bad_fact"
+    # found when a mission loads, against the robot's compiled ALFA program
+    UNKNOWN_MODULE = "unknown_module"
+    UNKNOWN_CHANNEL = "unknown_channel"
+    UNKNOWN_PARAMETER = "unknown_parameter"
 
     @property
     def meaning(self) -> str:
@@ -137,6 +141,9 @@ _MEANINGS: dict[ErrorCode, str] = {
     ErrorCode.ARITY: "a subtask, primitive or cached step with the wrong number of arguments",
     ErrorCode.BAD_QUERY: "the fact database refuses a query once its variables are substituted",
     ErrorCode.BAD_FACT: "the fact database refuses the fact an assert step built",
+    ErrorCode.UNKNOWN_MODULE: "a primitive enables or disables a module the program lacks",
+    ErrorCode.UNKNOWN_CHANNEL: "a primitive's condition reads a channel the program lacks",
+    ErrorCode.UNKNOWN_PARAMETER: "a primitive sets a parameter channel the program lacks",
 }
 
 
