@@ -1,7 +1,10 @@
 """The task bin's records: tasks, activities, failures and events, and the bounds they keep.
 
-Plain mutable data: the task bin (taskbin.py) and its parts (methods.py, steps.py,
-resources.py, preemption.py) change them; nothing here runs a step.
+Plain data: the task bin (taskbin.py) and its parts (methods.py, steps.py, resources.py,
+preemption.py) change them; nothing here runs a step. A :class:`Task` keeps its identity fixed
+and its changing state in one record per concern (:class:`Progress`, :class:`Holdings`,
+:class:`Cleanup`, :class:`Interrupted`, :class:`ConstraintTest`), each changed by one part of
+the bin (docs/sequencer.md, "A task's parts").
 """
 
 from __future__ import annotations

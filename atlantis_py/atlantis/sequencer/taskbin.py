@@ -5,7 +5,9 @@ Each call of :meth:`Sequencer.step` is one cycle at the robot's time ``now``:
 1. every running activity's monitor is polled (it never blocks); ends go to their tasks;
    results that are not final (an anytime process's) are posted and the monitor polled again;
 2. every eligible task (constraints hold, not waiting) runs, highest priority first (ties: the
-   older task first), each executing its steps until one has to wait.
+   older task first), each executing its steps until one has to wait. A task's constraint
+   answer is kept while the fact base's generation and next expiry say it cannot have changed,
+   so a task blocked by its constraints costs a comparison, not its queries.
 
 Failures go to the task that started the step, which tries its next applicable method; a task
 with no method left fails to its parent, and a top-level failure goes into :attr:`Sequencer.report`
