@@ -6,9 +6,12 @@ Two measurements, each beside a plain baseline in the same run:
 (1) A 2,000-point stereo frame (250 columns x 8 rows over Robbie's 30 degrees, eight boulders
     in view, two phantoms), and one of Robbie's own 192-point frames, into boulders:
     ``BoulderMapper.add_frame`` and ``boulders()`` on a mapper that has seen forty frames of
-    the scene (its state at its bound), against a plain
-    numpy pass over the frame alone: grid clusters and an algebraic (Kasa) circle per cluster,
-    no belief, no rescans, no fit cache. Goal: <= 5 ms a frame.
+    the scene (its state at its bound), with its clustering, wall cutting and circle fits in
+    core_rs/nav (the default), against the same mapper on its NumPy reference kernels (the
+    plain implementation: vectorised NumPy fits, a grid-cell flood fill), whose boulders must
+    agree to 1e-6 m. For scale, a plain numpy pass over the frame alone is printed too: grid
+    clusters and an algebraic (Kasa) circle per cluster, no belief, no rescans, no ray fit
+    (less work, so not a baseline). Goal: <= 5 ms a frame.
 (2) kiss-icp drift against dead reckoning: robbie_scanner with a misaligned wheel (10 degrees
     per metre at most) drives 20 m through a yard of boulders and walls; the distance of each
     estimate from the true pose at the end (the simulator's world face, read by the benchmark
@@ -30,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from atlantis import alfa, sim
-from atlantis.deliberative.vision import BoulderMapper, _clusters
+from atlantis.deliberative.vision import BoulderMapper, grid_clusters
 from atlantis.navigation.odometry import SCAN_POSE, ScanMatchedFace, ScanOdometryConfig
 from atlantis.resources import data_root
 
@@ -81,7 +84,7 @@ def plain_numpy(points: np.ndarray, pose: tuple[float, float, float]) -> list[tu
         [x + c * points[:, 0] - s * points[:, 1], y + s * points[:, 0] + c * points[:, 1]]
     )
     out = []
-    for members in _clusters(xy, 0.4):
+    for members in grid_clusters(xy, 0.4):
         if len(members) < 10:
             continue
         p = xy[members]
@@ -97,32 +100,51 @@ def plain_numpy(points: np.ndarray, pose: tuple[float, float, float]) -> list[tu
 def frame_benchmark(
     rng: np.random.Generator, batches: int, columns: int = 250, rows: int = 8
 ) -> tuple[float, float]:
-    """(1): ms per frame of columns x rows points, the mapper against the plain pass."""
+    """(1): ms per frame of columns x rows points: the mapper on core_rs/nav's kernels against
+    the same mapper on its NumPy reference kernels (the same answers, checked), and the plain
+    pass over the frame alone."""
     warm = 40
     poses = [(0.05 * k, 0.0, 0.0) for k in range(warm + batches)]
-    mapper = BoulderMapper()
+    fast, reference = BoulderMapper(kernel="rust"), BoulderMapper(kernel="numpy")
     for pose in poses[:warm]:
-        mapper.add_frame(stereo_frame(pose, rng, columns, rows), pose, 0.0)
-        mapper.boulders()
+        frame = stereo_frame(pose, rng, columns, rows)
+        for m in (fast, reference):
+            m.add_frame(frame, pose, 0.0)
+            m.boulders()
     frames = [(stereo_frame(p, rng, columns, rows), p) for p in poses[warm:]]
     points = len(frames[0][0])
-    mapped, plain = [], []
-    found = 0
+    mapped, numpy_mapped, plain = [], [], []
+    found: list[tuple[str, float, float, float]] = []
     for frame, pose in frames:
+        # In turns, so that a passing load weighs on all three alike.
         began = time.perf_counter()
-        mapper.add_frame(frame, pose, 0.0)
-        found = len(mapper.boulders())
+        fast.add_frame(frame, pose, 0.0)
+        found = [(b.name, b.x, b.y, b.radius) for b in fast.boulders()]
         mapped.append((time.perf_counter() - began) * 1e3)
+        began = time.perf_counter()
+        reference.add_frame(frame, pose, 0.0)
+        expected = [(b.name, b.x, b.y, b.radius) for b in reference.boulders()]
+        numpy_mapped.append((time.perf_counter() - began) * 1e3)
         began = time.perf_counter()
         plain_numpy(frame, pose)
         plain.append((time.perf_counter() - began) * 1e3)
-    t_map, t_plain = statistics.median(mapped), statistics.median(plain)
-    print(f"a {points}-point frame into boulders ({found} found, {mapper.points} points kept)")
-    print(f"  BoulderMapper.add_frame + boulders {t_map:8.2f} ms   (goal <= 5 ms)")
+        assert [f[0] for f in found] == [e[0] for e in expected]
+        assert np.allclose([f[1:] for f in found], [e[1:] for e in expected], rtol=0, atol=1e-6)
+    t_map, t_ref = statistics.median(mapped), statistics.median(numpy_mapped)
+    t_plain = statistics.median(plain)
     print(
-        f"  plain numpy, the frame alone       {t_plain:8.2f} ms   {t_map / t_plain:6.1f}x its time"
+        f"a {points}-point frame into boulders ({len(found)} found, {fast.points} points kept;"
+        " the two mappers agree to 1e-6 m)"
     )
-    return t_map, t_plain
+    print(f"  BoulderMapper, core_rs/nav kernels {t_map:8.2f} ms   (goal <= 5 ms)")
+    print(
+        f"  BoulderMapper, NumPy kernels       {t_ref:8.2f} ms   {t_ref / t_map:6.1f}x the kernels"
+    )
+    print(
+        f"  plain numpy, the frame alone       {t_plain:8.2f} ms   (less work: no belief,"
+        " rescans or ray fit)"
+    )
+    return t_map, t_ref
 
 
 YARD = """[world]

@@ -47,6 +47,11 @@ __all__ = [
     "read_sexp",
     "robot_from_toml",
     "suggest_spins",
+    "vision_clusters",
+    "vision_clusters_seen",
+    "vision_fit_boulder",
+    "vision_fit_circle",
+    "vision_pieces",
     "world_from_toml",
 ]
 
@@ -399,6 +404,42 @@ class TacticalPlanner:
     def first_hit(self, field: NatField, poses: list[_Pose3]) -> int | None: ...
     def plan(self, field: NatField, pose: _Pose3) -> tuple[str, float, list[_Pose3]]: ...
     def steer(self, error: float) -> float: ...
+
+# --- the vision mapper's kernels (core_rs/nav/src/vision.rs) ---------------------------------
+
+def vision_clusters(xy: npt.NDArray[np.float64], cell: float) -> list[npt.NDArray[np.int64]]: ...
+def vision_clusters_seen(
+    xy: npt.NDArray[np.float64], frame: npt.NDArray[np.int64], cell: float
+) -> tuple[list[npt.NDArray[np.int64]], list[int], list[int]]: ...
+def vision_pieces(
+    xy: npt.NDArray[np.float64],
+    views: npt.NDArray[np.float64],
+    sigma: npt.NDArray[np.float64],
+    members: npt.NDArray[np.int64],
+    *,
+    wall_length: float,
+    piece: float,
+) -> list[npt.NDArray[np.int64]]: ...
+def vision_fit_circle(
+    xy: npt.NDArray[np.float64],
+    weights: npt.NDArray[np.float64] | None = None,
+    viewpoints: npt.NDArray[np.float64] | None = None,
+    *,
+    min_radius: float = 0.05,
+    max_radius: float = 5.0,
+    iterations: int = 40,
+) -> tuple[float, float, float]: ...
+def vision_fit_boulder(
+    xy: npt.NDArray[np.float64],
+    views: npt.NDArray[np.float64],
+    sigma: npt.NDArray[np.float64],
+    *,
+    outlier: float,
+    min_points: int,
+    min_radius: float,
+    max_radius: float,
+    iterations: int = 40,
+) -> tuple[float, float, float]: ...
 
 def assign_spins(
     pose: _Pose3,

@@ -29,11 +29,12 @@ import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from atlantis import _core
 from atlantis.deliberative.corridors import Boulder
 from atlantis.deliberative.process import Found, GeneratorComputation
 from atlantis.vocabulary import Value
@@ -45,14 +46,21 @@ __all__ = [
     "Frame",
     "FrameQueue",
     "FrameSource",
+    "Kernel",
     "RobotFrameSource",
     "boulder_facts",
     "fit_circle",
+    "grid_clusters",
     "vision_process",
 ]
 
 Pose = tuple[float, float, float]
 FloatArray = npt.NDArray[np.float64]
+
+Kernel = Literal["rust", "numpy"]
+"""Who does a mapper's clustering and fitting: core_rs/nav's vision kernels, or the plain
+NumPy functions of this module (:func:`fit_circle`, :func:`grid_clusters`), which are the
+reference the kernels are tested against and the baseline they are measured beside."""
 
 #: The retract pattern of the facts the vision process posts: it owns every boulder fact.
 BOULDER_PATTERN = "(boulder ?_ ?_ ?_ ?_)"
@@ -383,6 +391,8 @@ class BoulderMapper:
       of boulders) is not one boulder: it is cut into pieces at ``piece`` grid lines fixed in
       the world, and each piece becomes a boulder of its own, so a wall is a chain of boulders
       along it and the navigator keeps out of all of it.
+    - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
+      functions of this module): the same clusters and, to rounding, the same fits.
     """
 
     cell: float = 0.4
@@ -404,6 +414,7 @@ class BoulderMapper:
     piece: float = 1.5
     refit: float = 0.5
     fit_points: int = 1024
+    kernel: Kernel = "rust"
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -440,6 +451,19 @@ class BoulderMapper:
             raise ValueError("need cluster_points >= min_points, wall_length and piece > 0")
         if not 0 <= self.refit < 1 or self.fit_points < 3:
             raise ValueError("need 0 <= refit < 1 and fit_points >= 3")
+        if self.kernel not in ("rust", "numpy"):
+            raise ValueError(f"kernel must be 'rust' or 'numpy', not {self.kernel!r}")
+
+    def _groups(self) -> list[tuple[npt.NDArray[np.int64], int, int]]:
+        """The kept points' clusters, each with its distinct frames and its newest frame."""
+        if self.kernel == "rust":
+            groups, seen, newest = _core.vision_clusters_seen(self._xy, self._frame, self.cell)
+            return list(zip(groups, seen, newest, strict=True))
+        out = []
+        for members in grid_clusters(self._xy, self.cell):
+            frames = self._frame[members]
+            out.append((members, len(np.unique(frames)), int(frames.max())))
+        return out
 
     @property
     def frames(self) -> int:
@@ -545,12 +569,8 @@ class BoulderMapper:
         if not len(self._xy):
             return
         mask = np.ones(len(self._xy), dtype=bool)
-        for members in _clusters(self._xy, self.cell):
-            frames = self._frame[members]
-            if (
-                len(np.unique(frames)) < self.min_frames
-                and self._frames - 1 - int(frames.max()) >= self.patience
-            ):
+        for members, seen, newest in self._groups():
+            if seen < self.min_frames and self._frames - 1 - newest >= self.patience:
                 mask[members] = False
             elif len(members) > self.cluster_points:
                 mask[members] = False
@@ -587,14 +607,13 @@ class BoulderMapper:
         if not len(self._xy):
             self._named, self._belief = {}, {}
             return []
-        xy, view, sigma, frame, seq = self._xy, self._view, self._sigma, self._frame, self._seq
+        xy, view, sigma, seq = self._xy, self._view, self._sigma, self._seq
         found: list[tuple[int, float, float, float, int]] = []
         fits: list[tuple[float, float, int, int, tuple[float, float, float] | None]] = []
         unused = list(range(len(self._fits)))
-        for members in _clusters(xy, self.cell):
+        for members, belief, _ in self._groups():
             if len(members) < self.min_points:
                 continue
-            belief = len(np.unique(frame[members]))
             if belief < self.min_frames:
                 continue
             for part in self._pieces(xy, view, sigma, members):
@@ -629,6 +648,10 @@ class BoulderMapper:
         by more than the range noise can smear a boulder), its pieces on a world grid of
         ``piece`` metres (fixed in the world, so the pieces keep their places, and names, as
         the wall is seen further)."""
+        if self.kernel == "rust":
+            return _core.vision_pieces(
+                xy, view, sigma, members, wall_length=self.wall_length, piece=self.piece
+            )
         pts = xy[members]
         if len(pts) < 3:
             return [members]
@@ -654,6 +677,16 @@ class BoulderMapper:
     def _fit(
         self, xy: FloatArray, view: FloatArray, sigma: FloatArray
     ) -> tuple[float, float, float] | None:
+        if self.kernel == "rust":
+            return _core.vision_fit_boulder(
+                np.ascontiguousarray(xy),
+                np.ascontiguousarray(view),
+                np.ascontiguousarray(sigma),
+                outlier=self.outlier,
+                min_points=self.min_points,
+                min_radius=self.min_radius,
+                max_radius=self.max_radius,
+            )
         w = 1.0 / sigma**2
 
         def fit(mask: npt.NDArray[np.bool_]) -> tuple[float, float, float]:
@@ -706,7 +739,7 @@ def _span(values: FloatArray) -> float:
     return float(high - low)
 
 
-def _clusters(xy: FloatArray, cell: float) -> list[npt.NDArray[np.int64]]:
+def grid_clusters(xy: FloatArray, cell: float) -> list[npt.NDArray[np.int64]]:
     """Indices of the points of each 8-connected group of occupied grid cells, in the order of
     the groups' first cells (sorted), each index array ascending."""
     cells = np.floor(xy / cell).astype(np.int64)

@@ -16,6 +16,7 @@ pub mod nat;
 pub mod spin;
 pub mod strategic;
 pub mod tactical;
+pub mod vision;
 
 pub use error::NavError;
 pub use geometry::{Footprint, Pose};

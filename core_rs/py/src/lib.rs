@@ -8,6 +8,7 @@ mod facts_api;
 mod nav_api;
 mod sexp_api;
 mod sim_api;
+mod vision_api;
 
 use pyo3::prelude::*;
 
@@ -20,6 +21,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sexp_api::register(m)?;
     facts_api::register(m)?;
     nav_api::register(m)?;
+    vision_api::register(m)?;
     corridor_api::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
