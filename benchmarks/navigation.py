@@ -9,9 +9,11 @@ Two measurements, each beside a plain baseline in the same run:
     free-direction check vectorised), whose answers must agree to 1e-9. Goal: <= 50 µs.
 (2) One check of a 10-pose swept path (Robbie's 3 m x 1.5 m footprint along a 4.5 m arc)
     against a map of 500 boulders: ``BoulderMap.collides`` (two python-fcl broad-phase
-    managers, one call) against (a) the per-object loop, each pose's box checked against the
-    manager in its own call, and (b) numpy, the exact box-to-circle distance of all 10 x 500
-    pairs at once. The answers must agree. Goal: <= 50 µs.
+    managers, one call; boulders as spheres, which FCL meets a box with in closed form; each
+    box moved in place) against (a) the per-object loop, each pose's box given a fresh
+    transform and checked against the same map (spheres too) in its own call, and (b) numpy,
+    the exact box-to-circle distance of all 10 x 500 pairs at once. The answers must agree.
+    Goal: <= 50 µs.
 
 Printed: µs per call (the median of repeated batches) and each baseline's time against the
 kernel's. ``--quick`` runs fewer repetitions (for CI).
@@ -198,7 +200,7 @@ def sweep_benchmark(rng: np.random.Generator, calls: int, batches: int) -> None:
             paths.append(poses)
     arrays = [np.array(p) for p in paths]
     objects = [
-        fcl.CollisionObject(fcl.Cylinder(r + MARGIN, 1.0), fcl.Transform(np.array([x, y, 0.0])))
+        fcl.CollisionObject(fcl.Sphere(r + MARGIN), fcl.Transform(np.array([x, y, 0.0])))
         for x, y, r in b
     ]
     manager = fcl.DynamicAABBTreeCollisionManager()

@@ -2,14 +2,21 @@
 the check of a projected motion against it: the robot's footprint at each pose of the motion
 (a box in a second manager) against the map, before the tactical planner commits to it.
 
-The world is flat, so boulders are upright cylinders and the footprint a box of the same
-height, all at z = 0: a 3-D collision between them is exactly the 2-D collision of a circle and
-a rectangle. A boulder's cylinder is grown by the planner's margin, which is exactly the
-footprint grown by it with rounded corners.
+The world is flat, so the footprint is a box standing on z = 0 (its middle at z = 0) and a
+boulder a sphere centred at z = 0: the point of the box nearest the sphere's centre is then at
+z = 0 too, so the two meet in 3-D exactly when the circle and the rectangle meet in 2-D. (A
+sphere rather than an upright cylinder because FCL meets a sphere and a box in closed form,
+and a cylinder only by GJK.) A boulder's sphere is grown by the planner's margin, which is
+exactly the footprint grown by it with rounded corners.
+
+A check costs what python-fcl's calls cost, so it makes as few as it can: one broad-phase
+collide of the path's boxes (a manager of their own, made once for each path length) against
+the map's manager, and for each pose only a translation and a rotation set in place.
 """
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Sequence
 
@@ -22,6 +29,20 @@ Pose = tuple[float, float, float]
 """``(x, y, heading)``: metres and radians."""
 
 _HEIGHT = 1.0
+
+
+class _Vector(array.array):  # type: ignore[type-arg]
+    """Three doubles that python-fcl takes as a translation without a copy.
+
+    python-fcl converts a translation with ``vector.astype(numpy.float64)`` into a typed
+    memoryview, which copies a NumPy array each time (most of a pose's cost); a buffer whose
+    ``astype`` is itself is read in place. The random-scene tests would fail if a translation
+    were not applied.
+    """
+
+    def astype(self, _dtype: object) -> _Vector:
+        """This vector itself: it already holds doubles."""
+        return self
 
 
 class BoulderMap:
@@ -48,11 +69,8 @@ class BoulderMap:
         self._boxes = [
             fcl.CollisionObject(fcl.Box(length, width, _HEIGHT)) for _ in range(max_poses)
         ]
-        self._translations = np.zeros((max_poses, 3))
-        self._rotations = np.zeros((max_poses, 4))
-        self._rows = list(
-            zip(self._boxes, list(self._translations), list(self._rotations), strict=True)
-        )
+        self._translations = [_Vector("d", (0.0, 0.0, 0.0)) for _ in range(max_poses)]
+        self._rows = list(zip(self._boxes, self._translations, strict=True))
         self._sweeps: dict[int, fcl.DynamicAABBTreeCollisionManager] = {}
 
     @property
@@ -65,9 +83,7 @@ class BoulderMap:
         self._boulders = [(float(x), float(y), float(r)) for x, y, r in boulders]
         manager = fcl.DynamicAABBTreeCollisionManager()
         objects = [
-            fcl.CollisionObject(
-                fcl.Cylinder(r + self.margin, _HEIGHT), fcl.Transform(np.array([x, y, 0.0]))
-            )
+            fcl.CollisionObject(fcl.Sphere(r + self.margin), fcl.Transform(np.array([x, y, 0.0])))
             for x, y, r in self._boulders
         ]
         if objects:
@@ -88,15 +104,12 @@ class BoulderMap:
         n = len(poses)
         if n > len(self._boxes):
             raise ValueError(f"{n} poses, more than the map's {len(self._boxes)} a check")
-        # Element by element into rows kept for each box: for ten poses this beats building
-        # arrays, and python-fcl copies each row anyway.
-        for (box, t, q), (x, y, h) in zip(self._rows, poses, strict=False):
+        for (box, t), (x, y, h) in zip(self._rows, poses, strict=False):
             t[0] = x
             t[1] = y
-            q[0] = math.cos(h * 0.5)
-            q[3] = math.sin(h * 0.5)
             box.setTranslation(t)
-            box.setQuatRotation(q)
+            half = h * 0.5
+            box.setQuatRotation((math.cos(half), 0.0, 0.0, math.sin(half)))
         return n
 
     def collides(self, poses: Sequence[Pose]) -> bool:
@@ -115,10 +128,8 @@ class BoulderMap:
         broad-phase check of the whole motion, then pose by pose only if it collides."""
         if not self.collides(poses):
             return None
-        for i, pose in enumerate(poses):
-            box = self._boxes[0]
-            box.setTranslation(np.array([pose[0], pose[1], 0.0]))
-            box.setQuatRotation(np.array([math.cos(pose[2] / 2), 0.0, 0.0, math.sin(pose[2] / 2)]))
+        # The boxes stand where collides() put them: each alone against the map.
+        for i, box in enumerate(self._boxes[: len(poses)]):
             data = fcl.CollisionData(request=self._request)
             self._manager.collide(box, data, fcl.defaultCollisionCallback)
             if data.result.is_collision:
