@@ -86,7 +86,7 @@ class Event:
         }
 
 
-@dataclass
+@dataclass(slots=True)
 class Activity:
     """A running primitive or deliberative process, started by a task step."""
 
@@ -110,7 +110,7 @@ class Activity:
         return self.status in (PrimitiveStatus.INITIATED, PrimitiveStatus.MONITORING)
 
 
-@dataclass
+@dataclass(slots=True)
 class Frame:
     """A run of steps (a method's, a clean-up's, a ``when`` branch's) and the next one's index."""
 
@@ -118,7 +118,7 @@ class Frame:
     pc: int = 0
 
 
-@dataclass
+@dataclass(slots=True)
 class ConstraintTest:
     """A task's constraints (its ancestors' and its own, each with the bindings of the task that
     wrote it), compiled once as the test reaches them, and the last answer with how long it
@@ -133,7 +133,7 @@ class ConstraintTest:
     held: bool = False
 
 
-@dataclass
+@dataclass(slots=True)
 class Progress:
     """Where a task is in its methods: the method under way and those tried, its bindings (the
     parameters, then what the method's ``:when`` and its steps bound), the frames of steps
@@ -157,7 +157,7 @@ class Progress:
     """The method's ``:go`` subtasks by label; the method ends only when they have."""
 
 
-@dataclass
+@dataclass(slots=True)
 class Holdings:
     """What a task holds (resources.py): its activities by label, the resources its method
     reserves, and the resource a primitive step waits to be freed ('' when none)."""
@@ -167,7 +167,7 @@ class Holdings:
     waiting_for: str = ""
 
 
-@dataclass
+@dataclass(slots=True)
 class Cleanup:
     """A task's own clean-up (preemption.py): running after a failed method (``then`` is
     ``next-method``) or in an interruption of its subtree (``interrupted``), its frames of
@@ -179,7 +179,7 @@ class Cleanup:
     saved_wait: tuple[Activity | Task | None, Failure | bool | None] | None = None
 
 
-@dataclass
+@dataclass(slots=True)
 class Interrupted:
     """A task's part in an interruption (preemption.py). On the interrupted subtree's root:
     the :class:`Interruption` state machine, the clean-ups still to run (innermost first), the
@@ -200,7 +200,7 @@ class Interrupted:
 _IDENTITY = frozenset({"id", "schema", "args", "parent", "depth", "priority", "constraints"})
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Task:
     """A task schema invoked with arguments: an entry of the bin.
 
@@ -226,7 +226,7 @@ class Task:
     interrupted: Interrupted = field(default_factory=Interrupted)
 
     def __setattr__(self, name: str, value: Any) -> None:
-        if name in _IDENTITY and name in self.__dict__:
+        if name in _IDENTITY and hasattr(self, name):
             raise AttributeError(f"a task's {name} is fixed when it is created")
         object.__setattr__(self, name, value)
 
