@@ -114,7 +114,7 @@ def _fresh(seq: Sequencer, t: Any) -> bool:
 
 
 OPS = st.lists(op(), min_size=1, max_size=60)
-EXAMPLES = int(os.environ.get("ATLANTIS_HYPOTHESIS_EXAMPLES", "200"))
+EXAMPLES = int(os.environ.get("SEQ_EXAMPLES", "200"))  # as test_sequencer_properties.py
 
 
 @settings(max_examples=EXAMPLES, deadline=None)
