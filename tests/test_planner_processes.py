@@ -393,3 +393,83 @@ def test_in_real_time_the_planner_gets_to_the_optimum_too() -> None:
     assert outcomes[-2].asserts == ("(plan-done)", "(plan-optimal)")
     assert [*outcomes[-3].asserts, "(plan-optimal)"] == plan_tasks(INSTANCE).facts()
     assert our_threads() == []
+
+
+# ------------------------------------------------------------------ replanning (multi-shot)
+
+
+def _replan_db(instance_facts: list[str]) -> FactBase:
+    db = FactBase()
+    for f in instance_facts:
+        db.assert_fact(f)
+    return db
+
+
+def _cold_cost(db: FactBase, now: float) -> str:
+    """The plan-cost fact of a planner built afresh for the situation the facts describe."""
+    from atlantis.deliberative.task_planner import IncrementalTaskPlanner
+
+    plan = IncrementalTaskPlanner(task_instance_from_facts(db, now)).replan()
+    return f"(plan-cost {plan.delivered} {plan.duration} {plan.photo_value})"
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_replanning_planner_replans_as_a_planner_built_afresh_would(seed: int) -> None:
+    from atlantis.deliberative.planner_processes import REPLAN_OUTPUT, replanning_task_planner
+
+    instance = generate_task_instance(orders=4, seed=seed)
+    db = _replan_db(task_instance_facts(instance))
+    factory = replanning_task_planner()
+    first = factory((), db, 0.0)
+    assert first.unit == "choices"
+    progress = first.advance(1)
+    # The solve is paid for in choices: one unit is not enough unless clingo made one.
+    if not progress.done:
+        assert progress.posts == ()
+        progress = first.advance(None)
+    assert progress.done and progress.failure is None
+    (post,) = progress.posts
+    assert post.retracts == REPLAN_OUTPUT
+    assert _cold_cost(db, 0.0) in post.asserts
+    assert "(plan-replan 1 0)" in post.asserts and "(plan-done)" in post.asserts
+    # A later start reuses the grounding: a lower tank and a move are a new situation, not a
+    # new world, and the plan is the one a planner built afresh finds.
+    db.retract("(fuel ?_)")
+    db.assert_fact(f"(fuel {instance.fuel_capacity // 2})")
+    again = factory((), db, 10.0).advance(None)
+    (post,) = again.posts
+    assert _cold_cost(db, 10.0) in post.asserts
+    assert "(plan-replan 2 0)" in post.asserts
+    assert "(plan-made 10.0)" in post.asserts
+
+
+def test_the_replanning_planner_says_where_the_next_stop_is() -> None:
+    from atlantis.deliberative.planner_processes import next_stop_facts
+
+    instance = generate_task_instance(orders=3, seed=4)
+    plan = plan_tasks(instance)
+    facts = next_stop_facts(instance, plan, 100.0)
+    nxt = plan.next
+    places = {q.name: q.position for q in instance.quarries} | {"home": instance.home}
+    places |= {s.name: s.position for s in instance.sites}
+    x, y = places[nxt.place]
+    assert f"(plan-next-at {x!r} {y!r})" in facts
+    assert f"(plan-next-eta {100.0 + nxt.arrive!r})" in facts
+    assert f"(plan-next-load {sum(n for _, n in nxt.rocks)})" in facts
+    for order, n in nxt.rocks:
+        assert f"(plan-next-part {order} {n})" in facts
+
+
+def test_the_replanning_planner_fails_the_process_without_a_plan() -> None:
+    from atlantis.deliberative.planner_processes import replanning_task_planner
+
+    instance = generate_task_instance(orders=2, seed=1)
+    db = _replan_db(task_instance_facts(instance))
+    factory = replanning_task_planner()
+    # Away from home with a nearly empty tank: no plan gets it home.
+    db.retract("(robot-at ?_ ?_)")
+    db.assert_fact("(robot-at 40.0 -30.0)")
+    db.retract("(fuel ?_)")
+    db.assert_fact("(fuel 1)")
+    progress = factory((), db, 0.0).advance(None)
+    assert progress.done and progress.failure is not None and "no plan" in progress.failure

@@ -56,7 +56,8 @@ class SituationConfig:
     feed, each ``{at, name, colour, count, destination}``; ``status_channel``: where the
     navigator says it finds no way (1); ``blocked_for``: seconds a place the navigator found no
     way to is kept out of the plan (5.3.6: a goal whose route is blocked is abandoned for
-    another, and returned to later)."""
+    another, and returned to later); ``pose_step`` and ``fuel_step``: how far the robot moves
+    and its fuel falls before they are posted again."""
 
     pose: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
     fuel_sensor: str = "_fuel"
@@ -76,6 +77,8 @@ class SituationConfig:
     orders: tuple[Mapping[str, Any], ...] = ()
     status_channel: str = "nav-status"
     blocked_for: float = 1200.0
+    pose_step: float = 0.1
+    fuel_step: float = 10.0
 
 
 @dataclass
@@ -91,10 +94,16 @@ class _Track:
         return (self.x + self.vx * (t - self.seen), self.y + self.vy * (t - self.seen))
 
 
+_NAMES: dict[str, str] = {}
+
+
 def _name(raw: str) -> str:
     """A planner name (a-z, 0-9, _) for a feed's name ("martian-1", "blue-source")."""
-    out = "".join(c if c.isalnum() else "_" for c in raw.lower())
-    return out if out[:1].isalpha() else f"n_{out}"
+    known = _NAMES.get(raw)
+    if known is None:
+        out = "".join(c if c.isalnum() else "_" for c in raw.lower())
+        known = _NAMES[raw] = out if out[:1].isalpha() else f"n_{out}"
+    return known
 
 
 def _num(x: float) -> str:
@@ -117,10 +126,12 @@ class Situation:
         self.raised: set[tuple[float, str, str]] = set()
         self.posted: dict[str, str] = {}  # retract pattern -> the fact last posted under it
         self.quarry_facts: dict[str, str] = {}
+        self.quarry_report: float | None = None
         self.orders_posted: set[int] = set()
         self.aimed: str | None = None
         self.started = False
         self.blocked: dict[str, float] = {}  # place -> when the navigator found no way to it
+        self.posted_at: Point | None = None
 
     # ------------------------------------------------------------------ one update
 
@@ -139,11 +150,17 @@ class Situation:
 
         px, py, _ph = c.pose
         here = (self.face.sensor(px), self.face.sensor(py))
-        put("(robot-at ?_ ?_)", f"(robot-at {_num(here[0])} {_num(here[1])})")
+        # Posted in steps (a tenth of a metre, ten seconds of fuel, rounded down), so that the
+        # fact base changes a few times a minute rather than every cycle: every change makes
+        # the sequencer test its conditions afresh.
+        if self.posted_at is None or math.dist(here, self.posted_at) >= c.pose_step:
+            self.posted_at = here
+            put("(robot-at ?_ ?_)", f"(robot-at {_num(here[0])} {_num(here[1])})")
         usable = c.tank_seconds * (1.0 - c.reserve)
         gauge = self.face.sensor(c.fuel_sensor)
         fuel = min(usable, max(0.0, (gauge - c.reserve) * c.tank_seconds))
-        put("(fuel ?_)", f"(fuel {math.floor(fuel)})")
+        step = c.fuel_step
+        put("(fuel ?_)", f"(fuel {math.floor(math.floor(fuel / step) * step)})")
         put("(fuel-capacity ?_)", f"(fuel-capacity {math.floor(usable)})")
         held = round(self.face.sensor(c.storage_sensor))
         put("(rocks-held ?_)", f"(rocks-held {held})")
@@ -176,8 +193,9 @@ class Situation:
         if self.quarry_feed is None:
             return
         report = self.quarry_feed.report(now)
-        if report is None:
+        if report is None or report[0] == self.quarry_report:
             return
+        self.quarry_report = report[0]
         for name, colour, rocks, x, y in report[1]:
             q = _name(name)
             fact = f"(quarry {q} {_name(colour)} {int(rocks)} {_num(x)} {_num(y)})"

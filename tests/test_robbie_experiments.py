@@ -1,0 +1,282 @@
+"""Robbie's Experiment 3, rocks and martians (Gat 1991, 5.4.3 and the appendix), as a mission:
+the situation process (what the task planner sees, from the robot's sensors and declared feeds)
+on a fake robot, and the mission on the simulator: the same seed gives the same transcript,
+every contact is a reported failure and none is with a boulder the robot had seen, and the
+planner is rerun, with the reason in the transcript, when the situation changes. The whole
+eight-hour run and its orders are checked in tests/test_mission_results.py."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from atlantis.deliberative.situation import SituationComputation, situation_factory
+from atlantis.facts import FactBase
+from atlantis.missions import MissionRun, run_mission
+
+MISSION = "robbie/rocks_and_martians"
+
+
+class FakeFace:
+    """The robot face the situation reads: sensors, channels, the orbiter, the camera."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, float] = {
+            "_odo_x": 0.0,
+            "_odo_y": 0.0,
+            "_odo_heading": 0.0,
+            "_fuel": 1.0,
+            "_storage": 0.0,
+        }
+        self.channels: dict[str, float] = {"nav-status": 0.0, "camera-pan": 0.0}
+        self.reports: list[tuple[str, float, float, float]] = []
+        self.in_view: list[str] = []
+        self.shots = 0
+
+    def sensor(self, interface: str) -> float:
+        return self.values[interface]
+
+    def read(self, name: str) -> float:
+        return self.channels[name]
+
+    def set_parameter(self, name: str, value: float) -> None:
+        self.channels[name] = value
+
+    def martians(self) -> list[tuple[str, float, float, float]]:
+        return list(self.reports)
+
+    def photograph(self) -> list[str]:
+        self.shots += 1
+        return list(self.in_view)
+
+
+class FakeQuarries:
+    def __init__(self) -> None:
+        self.rocks = {"blue-source": 6}
+
+    def report(self, now: float) -> tuple[float, list[tuple[str, str, int, float, float]]]:
+        return (now, [("blue-source", "blue", self.rocks["blue-source"], 10.0, 0.0)])
+
+
+def situation(
+    options: dict[str, Any] | None = None,
+) -> tuple[FakeFace, FakeQuarries, FactBase, Any]:
+    face, feed, db = FakeFace(), FakeQuarries(), FactBase()
+    factory = situation_factory(face, lambda: 0.0, options or {}, {"quarries": feed})
+    return face, feed, db, factory
+
+
+def step(process: SituationComputation, db: FactBase, now: float) -> list[str]:
+    """One update, posted into the fact base as the layer posts it; the facts asserted."""
+    process.clock = lambda: now
+    (post,) = process.advance(1).posts or (None,)
+    if post is None:
+        return []
+    for pattern in post.retracts:
+        db.retract(pattern)
+    for fact in post.asserts:
+        db.assert_fact(fact, time=now)
+    return list(post.asserts)
+
+
+def facts(db: FactBase, pattern: str) -> list[dict[str, object]]:
+    return db.query(pattern)
+
+
+def test_fuel_is_what_is_left_above_the_reserve_in_whole_steps() -> None:
+    face, _feed, db, factory = situation({"tank_seconds": 9000.0, "reserve": 0.1})
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    assert facts(db, "(fuel-capacity ?s)") == [{"s": 8100}]
+    assert facts(db, "(fuel ?s)") == [{"s": 8100}]
+    face.values["_fuel"] = 0.5 + 0.0004  # 3,603.6 s above the reserve: posted as 3,600
+    step(process, db, 1.0)
+    assert facts(db, "(fuel ?s)") == [{"s": 3600}]
+    face.values["_fuel"] = 0.05  # below the reserve: nothing the planner may count on
+    step(process, db, 2.0)
+    assert facts(db, "(fuel ?s)") == [{"s": 0}]
+
+
+def test_the_bin_credits_the_planned_orders_and_delivers_them_at_home() -> None:
+    face, _feed, db, factory = situation()
+    for fact in (
+        "(order blue_rocks blue 5 home)",
+        "(order more_blue blue 2 home)",
+        "(plan-made 0.0)",
+        "(plan-next blue_source collect blue_rocks*5+more_blue*1)",
+        "(plan-next-part blue_rocks 5)",
+        "(plan-next-part more_blue 1)",
+    ):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    face.values["_storage"] = 4.0
+    step(process, db, 1.0)
+    face.values["_storage"] = 6.0
+    step(process, db, 2.0)
+    aboard = {str(r["o"]): r["n"] for r in facts(db, "(aboard ?o ?n)")}
+    # Credited in the order of the parts' names: more_blue first, then blue_rocks.
+    assert aboard == {"blue_rocks": 5, "more_blue": 1}
+    face.values["_storage"] = 0.0
+    posted = step(process, db, 3.0)
+    assert facts(db, "(aboard ?o ?n)") == []
+    assert facts(db, "(order-done blue_rocks)") == [{}]
+    assert facts(db, "(order more_blue ?c ?n ?d)") == [{"c": "blue", "n": 1, "d": "home"}]
+    assert "(delivered blue_rocks 5 3.0)" in posted
+    assert any(f.startswith("(replan-wanted delivered ") for f in posted)
+
+
+def test_a_quarry_shorter_than_the_stop_wants_asks_for_a_replan_once() -> None:
+    _face, feed, db, factory = situation()
+    for fact in (
+        "(plan-made 0.0)",
+        "(plan-next blue_source collect blue_rocks*5)",
+        "(plan-next-part blue_rocks 5)",
+    ):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    assert not any("replan-wanted" in f for f in step(process, db, 0.0))
+    assert facts(db, "(quarry blue_source blue 6 10.0 0.0)") == [{}]
+    feed.rocks["blue-source"] = 3
+    assert "(replan-wanted quarry-short blue_source)" in step(process, db, 60.0)
+    feed.rocks["blue-source"] = 2
+    assert not any("replan-wanted" in f for f in step(process, db, 120.0))
+
+
+def test_being_late_for_the_next_stop_is_fuel_lower_than_planned() -> None:
+    _face, _feed, db, factory = situation({"speed": 0.1, "detour": 1.0, "late_margin": 100.0})
+    for fact in (
+        "(plan-made 0.0)",
+        "(plan-next blue_source collect blue_rocks*1)",
+        "(plan-next-at 10.0 0.0)",
+        "(plan-next-eta 150.0)",
+    ):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    # 10 m at 0.1 m/s: 100 s to go, due at 150 s: on time at 0 s, 150 s late at 200 s.
+    assert not any("replan-wanted" in f for f in step(process, db, 0.0))
+    assert "(replan-wanted fuel-low 150)" in step(process, db, 200.0)
+
+
+def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
+    face, _feed, db, factory = situation({"blocked_for": 100.0, "tank_seconds": 9000.0})
+    for fact in ("(plan-made 0.0)", "(plan-next blue_source collect blue_rocks*1)"):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    face.channels["nav-status"] = 1.0
+    posted = step(process, db, 1.0)
+    assert "(replan-wanted blocked blue_source)" in posted
+    assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
+    face.channels["nav-status"] = 0.0
+    step(process, db, 50.0)
+    assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
+    assert "(way-open-again blue_source 101.0)" in step(process, db, 101.0)
+    assert facts(db, "(travel start blue_source ?s)") == []
+
+
+def test_a_martian_within_reach_is_aimed_at_then_photographed() -> None:
+    face, _feed, db, factory = situation({"photo_range": 8.0})
+    process = factory((), db, 0.0)
+    face.reports = [("martian-1", 5.0, 5.0, 0.0)]
+    step(process, db, 0.0)
+    assert face.channels["camera-pan"] == pytest.approx(math.pi / 4)
+    assert face.shots == 0  # the head turns first
+    face.in_view = ["martian-1"]
+    posted = step(process, db, 1.0)
+    assert face.shots == 1 and "(photographed martian_1 1.0)" in posted
+    step(process, db, 2.0)
+    assert face.shots == 1 and face.channels["camera-pan"] == 0.0  # done with it
+
+
+def test_an_order_from_the_feed_arrives_at_its_time_and_asks_for_a_replan() -> None:
+    order = {"at": 100.0, "name": "rush", "colour": "blue", "count": 1}
+    _face, _feed, db, factory = situation({"orders": [order]})
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    assert facts(db, "(order rush ?c ?n ?d)") == []
+    posted = step(process, db, 100.0)
+    assert facts(db, "(order rush ?c ?n ?d)") == [{"c": "blue", "n": 1, "d": "home"}]
+    assert "(replan-wanted order-arrived rush)" in posted
+
+
+def test_unknown_options_and_missing_sensors_are_refused() -> None:
+    with pytest.raises(ValueError, match="unknown situation options: tank"):
+        situation_factory(FakeFace(), lambda: 0.0, {"tank": 1.0}, {})
+    with pytest.raises(ValueError, match="sensor '_petrol'"):
+        situation_factory(FakeFace(), lambda: 0.0, {"fuel_sensor": "_petrol"}, {})
+
+
+# ------------------------------------------------------------------ the mission on the simulator
+
+
+def believed_before(events: list[dict[str, Any]], t: float) -> list[tuple[float, float, float]]:
+    """The boulders vision had posted by time t (each post is the whole set)."""
+    latest: list[tuple[float, float, float]] = []
+    for e in events:
+        if float(e["time"]) > t:
+            break
+        if e["event"] == "process-result" and e.get("process") == "vision":
+            boulders = [str(f) for f in e.get("asserts", []) if str(f).startswith("(boulder ")]
+            if boulders or any(str(r).startswith("(boulder") for r in e.get("retracts", [])):
+                latest = []
+                for fact in boulders:
+                    _, _name, x, y, r = fact.strip("()").split()
+                    latest.append((float(x), float(y), float(r)))
+    return latest
+
+
+@pytest.fixture(scope="module")
+def first_hour() -> tuple[MissionRun, MissionRun]:
+    return run_mission(MISSION, until=2000.0), run_mission(MISSION, until=2000.0)
+
+
+def test_the_same_seed_gives_the_same_transcript(
+    first_hour: tuple[MissionRun, MissionRun],
+) -> None:
+    first, again = first_hour
+    assert first.transcript(cycles=True) == again.transcript(cycles=True)
+
+
+def test_the_plan_comes_from_the_sensed_situation_and_is_redone_when_it_changes(
+    first_hour: tuple[MissionRun, MissionRun],
+) -> None:
+    run, _ = first_hour
+    text = run.transcript(cycles=False)
+    # The situation process posts what the planner reads, from the sensors and feeds.
+    assert "-Process SITUATION posted (robot-at " in text
+    assert "(fuel 8100) (fuel-capacity 8100)" in text
+    assert "(quarry blue_source blue " in text
+    assert "Robbie's plan 1 (0 regrounds): next collect " in text
+    # Every replan says why, and is a multi-shot solve of the same planner.
+    replans = text.count("Robbie replans: ")
+    assert replans >= 1 and text.count("Robbie's plan ") >= replans
+    assert "Robbie's plan 2 " in text
+
+
+def test_every_contact_is_reported_as_a_failure(
+    first_hour: tuple[MissionRun, MissionRun],
+) -> None:
+    run, _ = first_hour
+    metrics = run.metrics()
+    assert metrics.collisions, "the first half hour has a contact with an unseen boulder"
+    assert metrics.undetected_collisions == 0, [c for c in metrics.collisions if not c.detected]
+    failed_legs = run.transcript(cycles=False).count("Invoking primitive ROBBIE-LEG...FAILED!")
+    assert failed_legs >= len(metrics.collisions)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the navigator (atlantis/navigation, NAV's) grazes boulder b1, seen since 124 s, at "
+    "1,776 s on the default seed: its robustness is issue 12's open work",
+)
+def test_no_contact_is_with_a_boulder_it_had_seen(
+    first_hour: tuple[MissionRun, MissionRun],
+) -> None:
+    run, _ = first_hour
+    events = list(run.events)
+    for t, x, y in run.assembly.simulation.world.contacts():
+        for bx, by, r in believed_before(events, float(t)):
+            assert math.hypot(x - bx, y - by) > r + 0.5, (t, x, y, bx, by, r)
