@@ -9,7 +9,14 @@ again in the same run of this script by the simulator alone (the same world, rob
 seed and start, advanced cycle by cycle with no sequencer), so the ratio shows what the layers
 above cost. The best of ``--repeat`` runs is kept. ``--json`` prints the figures as JSON.
 
+``--profile`` runs each mission once more under cProfile and prints its own (not cumulative)
+time by area: the simulator (``Simulation.advance``: physics, sensors and the ALFA cycles),
+the fact base (the Rust ``FactBase``'s methods), the sequencer, vision, navigation, the
+planners (clingo and the task and corridor planners' Python), the situation process, the
+deliberative layer and the missions layer. ``--until`` cuts every run short.
+
     python benchmarks/missions.py [--repeat 3] [--only look_and_plan] [--json]
+    python benchmarks/missions.py --only rocks_and_martians --repeat 1 --profile
 """
 
 from __future__ import annotations
@@ -39,11 +46,11 @@ def _own_seconds(times: dict[str, Any]) -> dict[str, float]:
     return seconds
 
 
-def measure_mission(name: str) -> dict[str, Any]:
+def measure_mission(name: str, until: float | None = None) -> dict[str, Any]:
     """One run of a shipped mission, timed by layer; and the simulator alone over its time."""
     mission = Mission.from_file(name)
     began = time.perf_counter()
-    run = start_run(mission)
+    run = start_run(mission, until=until)
     setup = time.perf_counter() - began
     run.run()
     wall = run.wall_seconds
@@ -82,6 +89,50 @@ def _simulator_alone(mission: Mission, cycles: int) -> float:
     return spent
 
 
+#: Profile areas: (area, test on a cProfile entry's file name and function name), first match.
+AREAS: tuple[tuple[str, Any], ...] = (
+    ("simulator", lambda f, n: "atlantis.sim.Simulation" in n),
+    ("fact base", lambda f, n: "atlantis.facts.FactBase" in n or "/atlantis/facts" in f),
+    ("vision", lambda f, n: "deliberative/vision" in f or "vision_" in n),
+    ("navigation", lambda f, n: "/atlantis/navigation/" in f or "fcl" in f or "nat_" in n),
+    (
+        "planners",
+        lambda f, n: (
+            "clingo" in f
+            or "clingo" in n
+            or any(
+                k in f
+                for k in ("task_", "trip_", "asp.py", "planner_processes", "corridor", "plan_")
+            )
+        ),
+    ),
+    ("situation", lambda f, n: "deliberative/situation" in f),
+    ("deliberative layer", lambda f, n: "/atlantis/deliberative/" in f),
+    ("sequencer", lambda f, n: "/atlantis/sequencer/" in f or "/atlantis/sexp" in f),
+    ("missions layer", lambda f, n: "/atlantis/missions/" in f),
+)
+
+
+def profile_mission(name: str, until: float | None = None) -> dict[str, float]:
+    """Own wall seconds by area of one profiled run (cProfile's overhead included)."""
+    import cProfile
+    import pstats
+
+    mission = Mission.from_file(name)
+    run = start_run(mission, until=until)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run.run()
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+    areas: dict[str, float] = {}
+    for (filename, _line, function), (_cc, _nc, own, _cum, _callers) in stats.items():
+        area = next((a for a, test in AREAS if test(filename, function)), "other")
+        areas[area] = areas.get(area, 0.0) + own
+    areas["simulated seconds"] = float(run.sequencer.now)
+    return areas
+
+
 def main() -> None:
     """Measure every shipped mission (or ``--only`` some) and print the figures."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -91,6 +142,8 @@ def main() -> None:
     ap.add_argument(
         "--quick", action="store_true", help=f"one run each of {', '.join(QUICK)} (a smoke test)"
     )
+    ap.add_argument("--until", type=float, help="simulated seconds at most, each run")
+    ap.add_argument("--profile", action="store_true", help="own time by area, under cProfile")
     args = ap.parse_args()
     names = shipped_missions()
     if args.quick:
@@ -100,11 +153,16 @@ def main() -> None:
     results = []
     for name in names:
         try:
-            runs = [measure_mission(name) for _ in range(max(args.repeat, 1))]
+            runs = [measure_mission(name, args.until) for _ in range(max(args.repeat, 1))]
         except AtlantisError as err:
             print(f"{name}: cannot be run: {err}", file=sys.stderr)
             continue
-        results.append(min(runs, key=lambda r: r["wall_seconds"]))
+        best = min(runs, key=lambda r: r["wall_seconds"])
+        if args.profile:
+            best["profile_seconds"] = {
+                k: round(v, 3) for k, v in profile_mission(name, args.until).items()
+            }
+        results.append(best)
     if args.json:
         print(json.dumps(results, indent=2))
         return
@@ -122,6 +180,15 @@ def main() -> None:
         )
         print(line + "".join(f" {r['layer_seconds'].get(k, 0.0):9.4f}" for k in LAYERS))
     print("(layer columns: wall seconds; 'sequencer' excludes the calls it makes into the others)")
+    for r in results:
+        areas = r.get("profile_seconds")
+        if not areas:
+            continue
+        total = sum(v for k, v in areas.items() if k != "simulated seconds")
+        print(f"\n{r['mission']} under cProfile: {total:.2f} s own time in all")
+        for area, spent in sorted(areas.items(), key=lambda kv: -kv[1]):
+            if area != "simulated seconds":
+                print(f"  {area:20} {spent:8.2f} s  {100 * spent / total:5.1f} %")
 
 
 if __name__ == "__main__":

@@ -130,8 +130,10 @@ class Situation:
         self.orders_posted: set[int] = set()
         self.aimed: str | None = None
         self.started = False
+        self.values: Mapping[str, float] = {}
         self.blocked: dict[str, float] = {}  # place -> when the navigator found no way to it
         self.posted_at: Point | None = None
+        self.plan_cache: tuple[tuple[object, ...], dict[str, Any]] | None = None
 
     # ------------------------------------------------------------------ one update
 
@@ -148,8 +150,14 @@ class Situation:
                 asserts.append(fact)
                 self.posted[pattern] = fact
 
-        px, py, _ph = c.pose
-        here = (self.face.sensor(px), self.face.sensor(py))
+        px, py, ph = c.pose
+        read = getattr(self.face, "sensors", None)
+        values = read() if read is not None else None
+        if values is None:
+            names = (px, py, ph, c.fuel_sensor, c.storage_sensor)
+            values = {n: self.face.sensor(n) for n in names}
+        self.values = values
+        here = (values[px], values[py])
         # Posted in steps (a tenth of a metre, ten seconds of fuel, rounded down), so that the
         # fact base changes a few times a minute rather than every cycle: every change makes
         # the sequencer test its conditions afresh.
@@ -157,12 +165,12 @@ class Situation:
             self.posted_at = here
             put("(robot-at ?_ ?_)", f"(robot-at {_num(here[0])} {_num(here[1])})")
         usable = c.tank_seconds * (1.0 - c.reserve)
-        gauge = self.face.sensor(c.fuel_sensor)
+        gauge = values[c.fuel_sensor]
         fuel = min(usable, max(0.0, (gauge - c.reserve) * c.tank_seconds))
         step = c.fuel_step
         put("(fuel ?_)", f"(fuel {math.floor(math.floor(fuel / step) * step)})")
         put("(fuel-capacity ?_)", f"(fuel-capacity {math.floor(usable)})")
-        held = round(self.face.sensor(c.storage_sensor))
+        held = round(values[c.storage_sensor])
         put("(rocks-held ?_)", f"(rocks-held {held})")
         self._orders(now, facts, asserts)
         self._quarries(now, asserts, retracts)
@@ -207,17 +215,27 @@ class Situation:
     # ------------------------------------------------------------------ the plan's next stop
 
     def _plan(self, facts: Any, now: float) -> dict[str, Any] | None:
-        made = facts.query("(plan-made ?t)", now)
-        nxt = facts.query("(plan-next ?place ?action ?rocks)", now)
-        if not made or not nxt:
+        """The plan's next stop, read once a plan (its facts are posted together)."""
+        found = facts.query("(and (plan-made ?t) (plan-next ?place ?action ?rocks))", now)
+        if not found:
             return None
-        plan: dict[str, Any] = {"made": float(made[0]["t"]), **nxt[0]}
+        key = (found[0]["t"], found[0]["place"], found[0]["action"], found[0]["rocks"])
+        if self.plan_cache is not None and self.plan_cache[0] == key:
+            return self.plan_cache[1]
+        made = found[0]
+        plan: dict[str, Any] = {
+            "made": float(str(made["t"])),
+            "place": made["place"],
+            "action": made["action"],
+            "rocks": made["rocks"],
+        }
         at = facts.query("(plan-next-at ?x ?y)", now)
         plan["at"] = (float(at[0]["x"]), float(at[0]["y"])) if at else None
         eta = facts.query("(plan-next-eta ?t)", now)
         plan["eta"] = float(eta[0]["t"]) if eta else None
         parts = facts.query("(plan-next-part ?order ?rocks)", now)
-        plan["parts"] = sorted((str(p["order"]), int(p["rocks"])) for p in parts)
+        plan["parts"] = sorted((str(p["order"]), int(str(p["rocks"]))) for p in parts)
+        self.plan_cache = (key, plan)
         return plan
 
     # ------------------------------------------------------------------ the bin
@@ -315,7 +333,7 @@ class Situation:
         """Aim at the nearest martian within reach, and shoot once the head has turned (the
         pan reaches the actuator at the next control cycle)."""
         c = self.config
-        heading = self.face.sensor(c.pose[2])
+        heading = self.values[c.pose[2]]
         best: tuple[float, str, float] | None = None
         for name, t in sorted(self.tracks.items()):
             if name in self.photographed:
