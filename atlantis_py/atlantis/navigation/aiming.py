@@ -19,7 +19,7 @@ pan actuator from it). It reads the robot's pose estimate and the navigator's he
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
@@ -28,7 +28,9 @@ from atlantis.navigation.process import Post, Progress
 
 __all__ = [
     "SCANNED_QUERY",
+    "Aim",
     "AimerConfig",
+    "AimerFactory",
     "CameraAimer",
     "ScannedAreas",
     "aim",
@@ -58,6 +60,8 @@ class ScannedAreas:
     far: float = 10.0
     _cells: set[tuple[int, int]] = field(default_factory=set, repr=False)
     _seen: set[float] = field(default_factory=set, repr=False)
+    #: Every view recorded from the facts, ``(x, y, direction)``, in order.
+    views: list[Pose] = field(default_factory=list, repr=False)
 
     def __len__(self) -> int:
         return len(self._cells)
@@ -106,7 +110,9 @@ class ScannedAreas:
             if t in self._seen:
                 continue
             self._seen.add(t)
-            self.mark(float(s["x"]), float(s["y"]), float(s["direction"]))
+            view = (float(s["x"]), float(s["y"]), float(s["direction"]))
+            self.views.append(view)
+            self.mark(*view)
             new += 1
         return new
 
@@ -168,6 +174,23 @@ class AimerConfig:
     cell: float = 1.0
     min_unscanned: int = 3
     assume_clear: bool = True
+    # A query: while it has a solution, another activity holds the head (the interceptor's
+    # ``(camera-on ?martian)`` while it aims at a martian) and the aimer leaves the pan alone.
+    yield_to: str | None = None
+
+
+@dataclass(frozen=True)
+class Aim:
+    """One update of the aimer: when, where the robot believed it was, the gradient's
+    direction, how many views its record held (``ScannedAreas.views``), the pan the rule chose,
+    and whether it was set (False: the head was held by another)."""
+
+    time: float
+    pose: Pose
+    gradient: float
+    views: int
+    pan: float
+    set: bool
 
 
 class CameraAimer:
@@ -180,6 +203,7 @@ class CameraAimer:
         self.areas = ScannedAreas(cell=c.cell, fov=c.fov, near=c.near, far=c.far)
         self.started = False
         self.pans: list[float] = []
+        self.log: list[Aim] = []
 
     def pose(self) -> Pose:
         """The robot's own pose estimate."""
@@ -187,7 +211,8 @@ class CameraAimer:
         return (self.face.sensor(px), self.face.sensor(py), self.face.sensor(ph))
 
     def update(self, facts: FactsLike) -> float:
-        """One update: record new views, choose the pan, set it; returns the pan."""
+        """One update: record new views, choose the pan and set it, unless ``yield_to``
+        holds; returns the pan chosen."""
         c = self.config
         pose = self.pose()
         if not self.started:
@@ -199,8 +224,12 @@ class CameraAimer:
         pan = aim(
             pose, gradient, self.areas, pan_limits=c.pan_limits, min_unscanned=c.min_unscanned
         )
-        self.face.set_parameter(c.pan_parameter, pan)
-        self.pans.append(pan)
+        held = c.yield_to is not None and bool(list(facts.query(c.yield_to)))
+        if not held:
+            self.face.set_parameter(c.pan_parameter, pan)
+            self.pans.append(pan)
+        now = float(getattr(self.face, "time", math.nan))
+        self.log.append(Aim(now, pose, gradient, len(self.areas.views), pan, not held))
         return pan
 
 
@@ -233,7 +262,19 @@ class AimerComputation:
         self.cancelled = True
 
 
-def aimer_builder(context: Any) -> Callable[..., AimerComputation]:
+class AimerFactory:
+    """The process factory an aimer builder returns, ``factory(args, facts, now)``; every
+    start of the process drives the one :attr:`aimer`, which a caller may inspect (its
+    :attr:`CameraAimer.log`)."""
+
+    def __init__(self, aimer: CameraAimer) -> None:
+        self.aimer = aimer
+
+    def __call__(self, args: tuple[Any, ...], facts: FactsLike, now: float) -> AimerComputation:
+        return AimerComputation(self.aimer, facts)
+
+
+def aimer_builder(context: Any) -> AimerFactory:
     """The builder a mission names, ``builder = "atlantis.navigation.aiming:aimer_builder"``:
     a camera aimer on the robot face; ``options`` are :class:`AimerConfig` fields."""
     face = context.robot
@@ -247,10 +288,4 @@ def aimer_builder(context: Any) -> Callable[..., AimerComputation]:
     if unknown:
         raise ValueError(f"unknown aimer options: {', '.join(unknown)}")
     values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
-    config = AimerConfig(**values)
-    aimer = CameraAimer(face, config)
-
-    def factory(args: tuple[Any, ...], facts: FactsLike, now: float) -> AimerComputation:
-        return AimerComputation(aimer, facts)
-
-    return factory
+    return AimerFactory(CameraAimer(face, AimerConfig(**values)))

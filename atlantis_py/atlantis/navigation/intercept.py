@@ -23,9 +23,11 @@ from atlantis.navigation.beliefs import FactsLike
 from atlantis.navigation.process import Post, Progress
 
 __all__ = [
+    "CAMERA_PATTERN",
     "InterceptConfig",
     "Interceptor",
     "InterceptorComputation",
+    "InterceptorFactory",
     "intercept_builder",
     "intercept_point",
 ]
@@ -77,7 +79,9 @@ class InterceptFace(Protocol):
 @dataclass(frozen=True)
 class InterceptConfig:
     """Robbie's defaults: 2 m a minute, a photograph reaching 10 m (robot.toml's photo_range);
-    the shot is taken within ``reach_margin`` of that reach, for the feed's noise and delay."""
+    the shot is taken within ``reach_margin`` of that reach, for the feed's noise and delay;
+    another martian is chased instead only when it is ``switch_margin`` metres nearer; the
+    head is turned to the martian (taken from the camera aimer) within ``aim_range``."""
 
     target: str | None = None
     speed: float = 0.0333
@@ -87,6 +91,8 @@ class InterceptConfig:
     goal_channels: tuple[str, str] = ("goal-x", "goal-y")
     pan_parameter: str = "camera-pan"
     pan_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+    switch_margin: float = 3.0
+    aim_range: float = 20.0
 
 
 @dataclass
@@ -107,7 +113,10 @@ class Interceptor:
     tracks: dict[str, _Track] = field(default_factory=dict)
     photographed: list[str] = field(default_factory=list)
     attempts: int = 0
+    # The martian the head is turned to, None while the camera aimer may have it.
+    aiming_at: str | None = None
     _aimed: bool = False
+    _chasing: str | None = None
 
     def _observe(self) -> None:
         for name, x, y, seen in self.face.martians():
@@ -119,7 +128,9 @@ class Interceptor:
                 self.tracks[name] = _Track(x, y, seen, (x - old.x) / dt, (y - old.y) / dt)
 
     def target(self, here: Point, now: float) -> str | None:
-        """The martian chased: the configured one, else the one predicted nearest."""
+        """The martian chased: the configured one, else the one predicted nearest; the one
+        chased last is kept unless another is nearer by more than ``switch_margin``, so that
+        two martians at about the same distance do not swing the goal between them."""
         if self.config.target is not None:
             return self.config.target if self.config.target in self.tracks else None
         best: tuple[float, str] | None = None
@@ -127,7 +138,14 @@ class Interceptor:
             d = math.dist(here, self.predict(t, now))
             if best is None or d < best[0]:
                 best = (d, name)
-        return None if best is None else best[1]
+        if best is None:
+            return None
+        kept = self.tracks.get(self._chasing) if self._chasing is not None else None
+        if kept is not None:
+            if math.dist(here, self.predict(kept, now)) <= best[0] + self.config.switch_margin:
+                return self._chasing
+        self._chasing = best[1]
+        return best[1]
 
     @staticmethod
     def predict(track: _Track, now: float) -> Point:
@@ -145,6 +163,7 @@ class Interceptor:
         if self.photographed:
             self.face.set_parameter(gx, here[0])
             self.face.set_parameter(gy, here[1])
+            self.aiming_at = None
             return []
         self._observe()
         name = self.target(here, now)
@@ -159,9 +178,11 @@ class Interceptor:
         bearing = math.atan2(now_at[1] - here[1], now_at[0] - here[0]) - heading
         pan = math.atan2(math.sin(bearing), math.cos(bearing))
         lo, hi = c.pan_limits
-        if distance > c.photo_range * 2:
+        if distance > c.aim_range:
             self._aimed = False
+            self.aiming_at = None
             return []
+        self.aiming_at = name
         self.face.set_parameter(c.pan_parameter, min(max(pan, lo), hi))
         out: list[str] = []
         if self._aimed and distance <= c.photo_range * c.reach_margin:
@@ -177,9 +198,15 @@ class Interceptor:
         return out
 
 
+#: The fact the interceptor holds while it has the head turned to a martian, so that the
+#: camera aimer (``AimerConfig.yield_to``) leaves the pan alone.
+CAMERA_PATTERN = "(camera-on ?_)"
+
+
 class InterceptorComputation:
     """The interceptor as a deliberative process (the engine protocol, by shape): an update
-    per granted unit; done once a photograph is taken."""
+    per granted unit; done once a photograph is taken. It posts ``(camera-on ?martian)``
+    while it aims the head at a martian and retracts it when it stops."""
 
     unit = "updates"
 
@@ -188,6 +215,7 @@ class InterceptorComputation:
         self.clock = clock
         self.work = 0
         self.cancelled = False
+        self._holding: str | None = None
 
     def advance(self, budget: int | None) -> Progress:
         """One update when at least one unit is granted."""
@@ -198,7 +226,14 @@ class InterceptorComputation:
             return Progress(0, (), False)
         facts = self.interceptor.update(self.clock())
         self.work += units
-        posts = (Post(self.work, tuple(facts)),) if facts else ()
+        retracts: tuple[str, ...] = ()
+        holding = self.interceptor.aiming_at
+        if holding != self._holding:
+            retracts = (CAMERA_PATTERN,)
+            if holding is not None:
+                facts = [f"(camera-on {holding})", *facts]
+            self._holding = holding
+        posts = (Post(self.work, tuple(facts), retracts),) if facts or retracts else ()
         return Progress(units, posts, False)
 
     def cancel(self) -> None:
@@ -206,7 +241,22 @@ class InterceptorComputation:
         self.cancelled = True
 
 
-def intercept_builder(context: Any) -> Callable[..., InterceptorComputation]:
+class InterceptorFactory:
+    """The process factory an intercept builder returns, ``factory(args, facts, now)``; every
+    start of the process continues the one :attr:`interceptor` (its tracks and photographs),
+    which a caller may inspect."""
+
+    def __init__(self, interceptor: Interceptor, clock: Callable[[], float]) -> None:
+        self.interceptor = interceptor
+        self.clock = clock
+
+    def __call__(
+        self, args: tuple[Any, ...], facts: FactsLike, now: float
+    ) -> InterceptorComputation:
+        return InterceptorComputation(self.interceptor, self.clock)
+
+
+def intercept_builder(context: Any) -> InterceptorFactory:
     """The builder a mission names, ``builder = "atlantis.navigation.intercept:intercept_builder"``;
     ``options`` are :class:`InterceptConfig` fields (``target``: a martian's name)."""
     face = context.robot
@@ -221,10 +271,4 @@ def intercept_builder(context: Any) -> Callable[..., InterceptorComputation]:
     values: dict[str, Any] = {
         k: tuple(v) if isinstance(v, list) else v for k, v in context.options.items()
     }
-    interceptor = Interceptor(face, InterceptConfig(**values))
-    clock: Callable[[], float] = context.clock
-
-    def factory(args: tuple[Any, ...], facts: FactsLike, now: float) -> InterceptorComputation:
-        return InterceptorComputation(interceptor, clock)
-
-    return factory
+    return InterceptorFactory(Interceptor(face, InterceptConfig(**values)), context.clock)
