@@ -173,6 +173,7 @@ def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
     face.channels["nav-status"] = 0.0
     step(process, db, 50.0)
     assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
+    assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
     assert "(way-open-again blue_source 101.0)" in step(process, db, 101.0)
     assert facts(db, "(travel start blue_source ?s)") == []
 
@@ -280,3 +281,46 @@ def test_no_contact_is_with_a_boulder_it_had_seen(
     for t, x, y in run.assembly.simulation.world.contacts():
         for bx, by, r in believed_before(events, float(t)):
             assert math.hypot(x - bx, y - by) > r + 0.5, (t, x, y, bx, by, r)
+
+
+# ------------------------------------------------------------------ Experiment 4's corridors
+
+
+def test_the_recorded_corridor_gives_the_corridor_planner_its_spins() -> None:
+    """The recorder, fed the robot's odometry and vision's boulders, posts the corridor it
+    drove through; the corridor planner, started for the way back, plans through it and posts
+    the spins of the boulders on either hand, which the navigator consumes."""
+    from atlantis.deliberative.corridor_process import corridor_recorder_factory
+    from atlantis.deliberative.planner_processes import corridor_planner
+
+    face, db = FakeFace(), FactBase()
+    for fact in ("(boulder b1 0.0 2.0 1.0)", "(boulder b2 0.0 -2.0 1.0)"):
+        db.assert_fact(fact)
+    factory = corridor_recorder_factory(face, lambda: 0.0, {"max_gap": 3.0, "band": 1.0})
+    process = factory((), db, 0.0)
+    posted: list[str] = []
+    for i in range(81):  # west to east between the two, at 0.1 m a step
+        face.values["_odo_x"] = -4.0 + i / 10
+        posted += step(process, db, float(i))
+    corridors = facts(db, "(corridor ?c ?l ?r ?ex ?ey ?xx ?xy)")
+    assert len(corridors) == 1 and posted.count(next(f for f in posted if "(corridor" in f)) == 1
+    (c,) = corridors
+    assert (c["l"], c["r"]) == ("b1", "b2")  # driving east, b1 (north) is on the left
+    # The way back: from the east to the west; the planner takes the corridor it knows.
+    db.assert_fact("(robot-at 6.0 0.0)")
+    db.assert_fact("(route-goal -6.0 0.0)")
+    result = corridor_planner((), db, 0.0).advance(None)
+    assert result.done and result.failure is None
+    final = [f for p in result.posts for f in p.asserts]
+    assert any(f.startswith(f"(corridor-route 1 {c['c']} ") for f in final), final
+    spins = {f.split()[1]: f.split()[2].rstrip(")") for f in final if f.startswith("(spin ")}
+    assert set(spins) == {"b1", "b2"} and spins["b1"] != spins["b2"], spins
+
+
+def test_the_corridor_recorder_refuses_unknown_options_and_missing_sensors() -> None:
+    from atlantis.deliberative.corridor_process import corridor_recorder_factory
+
+    with pytest.raises(ValueError, match="unknown corridor recorder options: gap"):
+        corridor_recorder_factory(FakeFace(), lambda: 0.0, {"gap": 1.0})
+    with pytest.raises(ValueError, match="sensor '_gps_x'"):
+        corridor_recorder_factory(FakeFace(), lambda: 0.0, {"pose": ["_gps_x", "_gps_y"]})

@@ -11,7 +11,9 @@ Built-in builders, by the names a mission's ``[[deliberative.process]] builder``
 ``vision`` (:func:`vision_builder`), ``task-planner`` and ``corridor-planner``
 (:func:`task_planner_builder`, :func:`corridor_planner_builder`), ``situation``
 (:func:`situation_builder`: the planner's situation from the robot's sensors and the declared
-feeds). See "Giving processes the robot face" in ``docs/deliberative.md``.
+feeds), ``corridor-recorder`` (:func:`corridor_recorder_builder`: 5.4.4's corridors, recorded
+from the robot's odometry and the boulders vision reports). See "Giving processes the robot
+face" in ``docs/deliberative.md``.
 
 A mission may also declare *feeds*: reports the robot receives from outside (the thesis's
 rover "is informed of how many rocks are available at any given time", 5.4.3.1). The missions
@@ -34,6 +36,7 @@ __all__ = [
     "QuarryFeedLike",
     "RobotFaceLike",
     "corridor_planner_builder",
+    "corridor_recorder_builder",
     "situation_builder",
     "task_planner_builder",
     "vision_builder",
@@ -90,6 +93,7 @@ BUILTIN_BUILDERS: dict[str, str] = {
     "vision": "atlantis.deliberative.builders:vision_builder",
     "task-planner": "atlantis.deliberative.builders:task_planner_builder",
     "corridor-planner": "atlantis.deliberative.builders:corridor_planner_builder",
+    "corridor-recorder": "atlantis.deliberative.builders:corridor_recorder_builder",
     "situation": "atlantis.deliberative.builders:situation_builder",
 }
 
@@ -230,3 +234,12 @@ def corridor_planner_builder(context: ProcessContext) -> Factory:
 
     _no_options(context, "corridor planner")
     return corridor_planner
+
+
+def corridor_recorder_builder(context: ProcessContext) -> Factory:
+    """The corridor recorder (:mod:`atlantis.deliberative.corridor_process`) on the robot's
+    odometry and the boulders in the fact database; options ``pose``, ``max_gap``, ``band``."""
+    from atlantis.deliberative.corridor_process import corridor_recorder_factory
+
+    face = context.require_robot("the corridor recorder")
+    return corridor_recorder_factory(face, context.clock, context.options)

@@ -1,0 +1,131 @@
+"""The corridor recorder as a deliberative process (Gat 1991, 5.4.4): "a computational process
+was installed which checked to see when the robot was between two boulders. When it was, the
+area was marked as a corridor. The points at which the robot entered and exited the corridor
+were recorded."
+
+Each update (one unit of work) reads the robot's pose estimate from its odometry sensors and
+the boulders vision has posted (``(boulder ?name ?x ?y ?radius)``), feeds them to one
+:class:`~atlantis.deliberative.corridors.CorridorRecorder` (kept across the process's starts:
+the robot remembers where it has been), and posts what it has recorded in the corridor
+planner's vocabulary (``planner_processes``): ``(corridor ?name ?left ?right ?entry-x ?entry-y
+?exit-x ?exit-y)`` and ``(transition ?from ?from-end ?to ?to-end ?metres)``, each new or changed
+one once. The corridor planner, started for a return trip, reads them with the boulders and
+posts ``(spin ?boulder ?direction)`` facts, which the navigator consumes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from atlantis.deliberative.corridors import Boulder, CorridorRecorder
+from atlantis.deliberative.process import Post, Progress
+
+__all__ = ["CorridorRecorderComputation", "corridor_recorder_factory"]
+
+
+def _n(x: float) -> str:
+    return repr(round(float(x), 3))
+
+
+class CorridorRecorderComputation:
+    """One start of the recorder: an update per granted unit, never done."""
+
+    unit = "updates"
+
+    def __init__(
+        self,
+        recorder: CorridorRecorder,
+        posted: dict[str, str],
+        face: Any,
+        pose: tuple[str, str],
+        facts: Any,
+        clock: Callable[[], float],
+    ) -> None:
+        self.recorder = recorder
+        self.posted = posted
+        self.face = face
+        self.pose = pose
+        self.facts = facts
+        self.clock = clock
+        self.work = 0
+        self.cancelled = False
+
+    def advance(self, budget: int | None) -> Progress:
+        """One update when at least one unit is granted; the rest of the budget is idle."""
+        if self.cancelled:
+            return Progress(0, (), True, "cancelled")
+        units = 1 if budget is None else budget
+        if units <= 0:
+            return Progress(0, (), False)
+        now = self.clock()
+        boulders = [
+            Boulder(str(r["b"]), float(str(r["x"])), float(str(r["y"])), float(str(r["r"])))
+            for r in self.facts.query("(boulder ?b ?x ?y ?r)", now)
+        ]
+        x, y = (float(self.face.sensor(s)) for s in self.pose)
+        self.recorder.observe(x, y, boulders)
+        asserts: list[str] = []
+        retracts: list[str] = []
+        found = self.recorder.map
+        for c in found.corridors:
+            fact = (
+                f"(corridor {c.name} {c.left} {c.right} {_n(c.entry[0])} {_n(c.entry[1])} "
+                f"{_n(c.exit[0])} {_n(c.exit[1])})"
+            )
+            self._post(f"(corridor {c.name} ?_ ?_ ?_ ?_ ?_ ?_)", fact, asserts, retracts)
+        for t in found.transitions:
+            fact = (
+                f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} "
+                f"{_n(t.distance)})"
+            )
+            pattern = f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} ?_)"
+            self._post(pattern, fact, asserts, retracts)
+        self.work += units
+        posts: tuple[Post, ...] = ()
+        if asserts:
+            posts = (Post(self.work, tuple(asserts), tuple(retracts)),)
+        return Progress(units, posts, False)
+
+    def _post(self, pattern: str, fact: str, asserts: list[str], retracts: list[str]) -> None:
+        if self.posted.get(pattern) != fact:
+            self.posted[pattern] = fact
+            retracts.append(pattern)
+            asserts.append(fact)
+
+    def cancel(self) -> None:
+        """Stop (the recorder keeps its corridors for the next start)."""
+        self.cancelled = True
+
+
+def corridor_recorder_factory(
+    face: Any, clock: Callable[[], float], options: Mapping[str, Any]
+) -> Callable[[tuple[Any, ...], Any, float], CorridorRecorderComputation]:
+    """A process factory over one recorder. Options: ``pose`` (the x and y sensors, default
+    the odometry's), ``max_gap`` and ``band`` (:class:`CorridorRecorder`'s: metres between the
+    boulders' surfaces, and off their centre line; Robbie, 1.5 m wide, needs a wider gap than
+    the recorder's default). Raises ValueError naming an unknown option or a missing sensor."""
+    unknown = sorted(set(options) - {"pose", "max_gap", "band"})
+    if unknown:
+        raise ValueError(f"unknown corridor recorder options: {', '.join(unknown)}")
+    pose_names = options.get("pose", ("_odo_x", "_odo_y"))
+    if isinstance(pose_names, str) or len(pose_names) != 2:
+        raise ValueError("pose = [x, y] sensor interfaces")
+    pose = (str(pose_names[0]), str(pose_names[1]))
+    for sensor in pose:
+        try:
+            face.sensor(sensor)
+        except Exception as err:
+            raise ValueError(
+                f"the corridor recorder reads sensor {sensor!r}, which the robot does not "
+                f"have: {err}"
+            ) from err
+    recorder = CorridorRecorder()
+    recorder.max_gap = float(options.get("max_gap", recorder.max_gap))
+    recorder.band = float(options.get("band", recorder.band))
+    posted: dict[str, str] = {}
+
+    def factory(args: tuple[Any, ...], facts: Any, now: float) -> CorridorRecorderComputation:
+        return CorridorRecorderComputation(recorder, posted, face, pose, facts, clock)
+
+    return factory
