@@ -162,6 +162,8 @@ pub struct Runtime {
     mem: Vec<f64>,
     cycles: u64,
     scratch: Vec<f64>,
+    /// The scheduled code's runs of one opcode ([`crate::schedule::runs`]).
+    runs: Vec<std::ops::Range<usize>>,
 }
 
 impl Runtime {
@@ -173,6 +175,7 @@ impl Runtime {
         );
         Runtime {
             mem: program.memory.clone(),
+            runs: crate::schedule::runs(&program.scheduled),
             program,
             symbols,
             cycles: 0,
@@ -372,7 +375,9 @@ impl Runtime {
         mem[p.clock as usize] = now;
         mem[p.acc.clone()].copy_from_slice(&p.acc_init);
         mem.copy_within(p.state.clone(), p.next_state.start);
-        execute(&p.scheduled, mem, &p.affine);
+        for run in &self.runs {
+            execute_run(&p.scheduled[run.clone()], mem, &p.affine);
+        }
         for u in &p.updates {
             update(u, mem, &mut self.scratch);
         }
@@ -579,6 +584,101 @@ pub(crate) fn execute(code: &[Instr], m: &mut [f64], affine: &[(Slot, f64)]) {
             }
             Instr::Set { dst, v, g } => un!(dst, pick(r!(g), r!(v), r!(dst))),
         }
+    }
+}
+
+/// Runs one run of scheduled code, every instruction of one opcode: one dispatch for the run,
+/// then a loop the compiler specializes to that kind (the common kinds; the rest go through
+/// [`execute`]). An instruction of another kind in the run would be skipped, which
+/// [`crate::schedule::runs`] never builds.
+#[inline(always)]
+fn execute_run(run: &[Instr], m: &mut [f64], affine: &[(Slot, f64)]) {
+    let n = m.len();
+    macro_rules! r {
+        ($s:expr) => {{
+            let s = $s as usize;
+            debug_assert!(s < n);
+            // SAFETY: as in `execute`: every slot of a validated program is below the memory
+            // size, and a runtime's program is validated in `Runtime::new`.
+            unsafe { *m.get_unchecked(s) }
+        }};
+    }
+    macro_rules! un {
+        ($dst:expr, $v:expr) => {{
+            let v = $v;
+            let s = $dst as usize;
+            debug_assert!(s < n);
+            // SAFETY: as for `r!`.
+            unsafe { *m.get_unchecked_mut(s) = v }
+        }};
+    }
+    macro_rules! each {
+        ($pat:pat => $body:expr) => {
+            for ins in run {
+                if let $pat = *ins {
+                    $body
+                }
+            }
+        };
+    }
+    let Some(first) = run.first() else {
+        return;
+    };
+    match *first {
+        Instr::Copy { .. } => each!(Instr::Copy { dst, a } => un!(dst, r!(a))),
+        Instr::Neg { .. } => each!(Instr::Neg { dst, a } => un!(dst, -r!(a))),
+        Instr::Not { .. } => each!(Instr::Not { dst, a } => un!(dst, bit(r!(a) == 0.0))),
+        Instr::Add { .. } => each!(Instr::Add { dst, a, b } => un!(dst, r!(a) + r!(b))),
+        Instr::Sub { .. } => each!(Instr::Sub { dst, a, b } => un!(dst, r!(a) - r!(b))),
+        Instr::Mul { .. } => each!(Instr::Mul { dst, a, b } => un!(dst, r!(a) * r!(b))),
+        Instr::Div { .. } => each!(Instr::Div { dst, a, b } => un!(dst, r!(a) / r!(b))),
+        Instr::Min { .. } => each!(Instr::Min { dst, a, b } => un!(dst, minimum(r!(a), r!(b)))),
+        Instr::Max { .. } => each!(Instr::Max { dst, a, b } => un!(dst, maximum(r!(a), r!(b)))),
+        Instr::Lt { .. } => each!(Instr::Lt { dst, a, b } => un!(dst, bit(r!(a) < r!(b)))),
+        Instr::Gt { .. } => each!(Instr::Gt { dst, a, b } => un!(dst, bit(r!(a) > r!(b)))),
+        Instr::Le { .. } => each!(Instr::Le { dst, a, b } => un!(dst, bit(r!(a) <= r!(b)))),
+        Instr::Ge { .. } => each!(Instr::Ge { dst, a, b } => un!(dst, bit(r!(a) >= r!(b)))),
+        Instr::Eq { .. } => each!(Instr::Eq { dst, a, b } => un!(dst, bit(r!(a) == r!(b)))),
+        Instr::Ne { .. } => each!(Instr::Ne { dst, a, b } => un!(dst, bit(r!(a) != r!(b)))),
+        // `&` and `|` on the two tests, not `&&` and `||`: both operands are read anyway, and a
+        // branch on data would be mispredicted about as often as the data changes.
+        Instr::And { .. } => {
+            each!(Instr::And { dst, a, b } => un!(dst, bit((r!(a) != 0.0) & (r!(b) != 0.0))))
+        }
+        Instr::Or { .. } => {
+            each!(Instr::Or { dst, a, b } => un!(dst, bit((r!(a) != 0.0) | (r!(b) != 0.0))))
+        }
+        Instr::Affine { .. } => each!(Instr::Affine { dst, start, len } => {
+            let terms = &affine[start as usize..(start + len) as usize];
+            let mut acc = 0.0;
+            if let Some((&(x0, k0), rest)) = terms.split_first() {
+                acc = k0 * r!(x0);
+                for &(x, k) in rest {
+                    acc += k * r!(x);
+                }
+            }
+            un!(dst, acc)
+        }),
+        Instr::Select { .. } => {
+            each!(Instr::Select { dst, c, a, b } => un!(dst, pick(r!(c), r!(a), r!(b))))
+        }
+        Instr::DriveMax { .. } => each!(Instr::DriveMax { acc, v, g } => {
+            let old = r!(acc);
+            un!(acc, pick(r!(g), maximum(old, r!(v)), old))
+        }),
+        Instr::DriveMin { .. } => each!(Instr::DriveMin { acc, v, g } => {
+            let old = r!(acc);
+            un!(acc, pick(r!(g), minimum(old, r!(v)), old))
+        }),
+        Instr::DriveSlot { .. } => each!(Instr::DriveSlot { acc, v, g } => {
+            let on = r!(g);
+            un!(acc, pick(on, r!(v), r!(acc)));
+            un!(acc + 1, pick(on, 1.0, r!(acc + 1)))
+        }),
+        Instr::Set { .. } => {
+            each!(Instr::Set { dst, v, g } => un!(dst, pick(r!(g), r!(v), r!(dst))))
+        }
+        _ => execute(run, m, affine),
     }
 }
 

@@ -11,7 +11,7 @@ use crate::ir::{Instr, Lowered, Slot};
 use std::collections::HashMap;
 
 /// An opcode's rank, to group a level's instructions by kind.
-fn opcode(i: &Instr) -> u8 {
+pub(crate) fn opcode(i: &Instr) -> u8 {
     use Instr::*;
     match i {
         Copy { .. } => 0,
@@ -105,4 +105,34 @@ pub fn schedule(l: &Lowered) -> Vec<Instr> {
     }
     keyed.sort_by_key(|&(level, op, position, _)| (level, op, position));
     keyed.into_iter().map(|k| k.3).collect()
+}
+
+/// The runs of one opcode in scheduled code, as ranges: the runtime dispatches once a run and
+/// then loops over its instructions, as a hand-written loop over one node kind does.
+pub fn runs(code: &[Instr]) -> Vec<std::ops::Range<usize>> {
+    let mut out: Vec<std::ops::Range<usize>> = Vec::new();
+    for (k, instr) in code.iter().enumerate() {
+        match out.last_mut() {
+            Some(run) if opcode(&code[run.start]) == opcode(instr) => run.end = k + 1,
+            _ => out.push(k..k + 1),
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_cover_the_code_in_order_one_opcode_each() {
+        let code = [
+            Instr::Add { dst: 3, a: 0, b: 1 },
+            Instr::Add { dst: 4, a: 1, b: 2 },
+            Instr::Mul { dst: 5, a: 3, b: 4 },
+            Instr::Add { dst: 6, a: 5, b: 5 },
+        ];
+        assert_eq!(runs(&code), vec![0..2, 2..3, 3..4]);
+        assert!(runs(&[]).is_empty());
+    }
 }
