@@ -28,8 +28,11 @@ import statistics
 import sys
 import time
 
+from atlantis.deliberative.asp import PlannerError
 from atlantis.deliberative.baseline import plan_by_orderings
-from atlantis.deliberative.task_generator import generate_task_instance
+from atlantis.deliberative.plan_checker import check_plan
+from atlantis.deliberative.reference import ReferenceTooLarge, reference_optimum
+from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
 from atlantis.deliberative.task_instance import TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_tasks
 
@@ -46,6 +49,57 @@ def time_asp(instance: TaskInstance, limit: float) -> tuple[float, float | None,
     plan = plan_tasks(instance, time_limit=limit, on_plan=found)
     total = time.perf_counter() - began
     return first[0], (total if plan.optimal else None), plan
+
+
+def check(count: int, max_counts: list[int]) -> int:
+    """Plan ``count`` random small instances per size of order and compare with the reference:
+    every plan called optimal must cost the reference's optimum. Exit status 1 if one does not."""
+    wrong = 0
+    for max_count in max_counts:
+        equal = proven = unproven = too_large = no_plan = 0
+        planner_seconds = reference_seconds = 0.0
+        seed = 0
+        while proven + unproven < count:
+            instance = generate_small_instance(seed, max_count)
+            seed += 1
+            began = time.perf_counter()
+            try:
+                best = reference_optimum(instance, node_limit=2_000_000)
+            except ReferenceTooLarge:
+                too_large += 1  # drawn again, as for the trip model's measurement
+                continue
+            except PlannerError:
+                no_plan += 1
+                continue
+            reference_seconds += time.perf_counter() - began
+            began = time.perf_counter()
+            plan = plan_tasks(instance)
+            planner_seconds += time.perf_counter() - began
+            if check_plan(instance, plan):
+                print(f"  seed {seed - 1}: the plan breaks the problem's rules!")
+                wrong += 1
+            if plan.optimal:
+                proven += 1
+                if plan.cost == best.cost:
+                    equal += 1
+                else:
+                    wrong += 1
+                    print(f"  seed {seed - 1}: optimal {plan.cost} claimed, optimum {best.cost}!")
+            else:
+                unproven += 1
+                print(
+                    f"  seed {seed - 1}: not proven within the node limit, {plan.cost} "
+                    f"against {best.cost}"
+                )
+        print(
+            f"orders of 1-{max_count} rocks: {equal} of {proven + unproven} proven optimal and "
+            f"equal to the reference optimum, {proven - equal} wrong claims, {unproven} not "
+            f"proven; {too_large} drawn again (too large for the reference), {no_plan} without "
+            f"any plan (both agree); planner {planner_seconds:.1f} s, reference "
+            f"{reference_seconds:.1f} s",
+            flush=True,
+        )
+    return 1 if wrong else 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,7 +123,16 @@ def main(argv: list[str] | None = None) -> int:
         help="run the exhaustive walk only where it should finish within this, seconds (60)",
     )
     ap.add_argument("--quick", action="store_true", help="sizes 5 and 8, one seed, for CI")
+    ap.add_argument(
+        "--check",
+        type=int,
+        metavar="N",
+        help="instead: plan N random small instances (generate_small_instance) per size of "
+        "order, 1-2 and 1-3 rocks, and count how many proven optima equal the reference's",
+    )
     args = ap.parse_args(argv)
+    if args.check:
+        return check(args.check, [2, 3])
     sizes = [5, 8] if args.quick else args.sizes
     seeds = 1 if args.quick else args.seeds
 

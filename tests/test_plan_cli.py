@@ -41,13 +41,15 @@ def test_plan_task_json_and_baseline_agree_on_small_instances(
     status, out, _ = run(capsys, "plan", "task", path, "--json", "-q")
     assert status == 0
     asp = json.loads(out)
-    assert asp["optimal"] and asp["violations"] == []
+    # clingo proves the trip model's optimum; the exact search then finds more rocks than it
+    # (15 against 11) but cannot prove that optimal within its node limit, so no claim.
+    assert not asp["optimal"] and asp["violations"] == []
     assert asp["statistics"]["result"] == "optimum"
     status, out, _ = run(capsys, "plan", "task", path, "--baseline", "--json", "-q")
     assert status == 0
     base = json.loads(out)
     assert tuple(asp["cost"]) <= tuple(base["cost"])
-    assert base["delivered"] == asp["delivered"]
+    assert asp["delivered"] >= base["delivered"]
 
 
 def test_plan_task_runs_a_shipped_encoding_by_name_and_checks_its_plan(
@@ -131,7 +133,8 @@ def test_generate_is_reproducible_and_plannable(
     assert a.read_bytes() == b.read_bytes()
     assert "--orders 6 --seed 9" in a.read_text("utf-8").splitlines()[0]
     status, out, _ = run(capsys, "plan", "task", str(a), "-q")
-    assert status == 0 and "(optimal)" in out
+    # 18 rocks: the trip model's optimum, not proven for the problem within the node limit
+    assert status == 0 and "(optimal within the trip model" in out
     status, out, _ = run(capsys, "plan", "generate", "corridor", "--seed", "4")
     assert status == 0 and "[[boulder]]" in out
     c = tmp_path / "c.toml"
@@ -146,7 +149,12 @@ def test_the_shipped_task_instances_plan_and_check(capsys: pytest.CaptureFixture
             continue  # their proofs take seconds; the benchmark runs them
         status, out, err = run(capsys, "plan", "task", str(path), "-q")
         assert status == 0, (path, err)
-        assert "(optimal)" in out.splitlines()[0]
+        # Proven for the problem, or (the larger ones, within the exact search's node limit)
+        # not: the trip model's optimum, or a better plan the search found.
+        first = out.splitlines()[0]
+        assert first.endswith(("(optimal)", "not proven for the problem)", "(best so far)"))
+        if path.stem == "task_midway":
+            assert "(optimal)" in first
     status, out, _ = run(
         capsys, "plan", "task", str(INSTANCES / "task_15_orders.toml"), "-q", "--time-limit", "0.3"
     )

@@ -21,6 +21,7 @@ from atlantis.deliberative.asp import PlannerError
 from atlantis.deliberative.baseline import plan_by_orderings
 from atlantis.deliberative.plan_checker import PlanViolation, assert_valid_plan, check_plan
 from atlantis.deliberative.planner_processes import task_instance_facts, task_instance_from_facts
+from atlantis.deliberative.reference import reference_optimum
 from atlantis.deliberative.task_generator import generate_task_instance
 from atlantis.deliberative.task_instance import (
     HOME,
@@ -91,8 +92,9 @@ def any_instance() -> st.SearchStrategy[TaskInstance]:
 
 
 def _plan_or_none(inst: TaskInstance) -> TaskPlan | None:
+    """The trip model's plan (the exact search has tests of its own), or None."""
     try:
-        return plan_tasks(inst)
+        return plan_tasks(inst, proof_nodes=0)
     except PlannerError:
         return None
 
@@ -215,10 +217,12 @@ destination = "home"
 
 @pytest.fixture(scope="module")
 def planned() -> tuple[TaskInstance, TaskPlan]:
-    """A small instance and its optimal plan: two trips (five rocks, room for three), both
-    collecting at q1, one delivering at s1."""
+    """A small instance and the trip model's optimal plan (no exact search: the checker's tests
+    need its shape): two trips (five rocks, room for three), both collecting at q1, one
+    delivering at s1."""
     inst = parse_task_instance(INSTANCE, "fixed.toml", "fixed")
-    plan = plan_tasks(inst)
+    plan = plan_tasks(inst, proof_nodes=0)
+    assert plan.model_optimal and not plan.optimal
     assert check_plan(inst, plan) == []
     collects = [s for t in plan.trips for s in t.stops if s.action == "collect"]
     assert sum(1 for s in collects if s.place == "q1") == 2
@@ -449,15 +453,18 @@ def test_anytime_plans_improve_and_end_with_the_result() -> None:
         assert_valid_plan(inst, p)
     assert seen[-1].trips == plan.trips
     assert seen[-1].cost == plan.cost
-    # The last model is found before clingo proves it optimal, so only the result says so.
-    assert plan.optimal
+    # The last model is found before clingo proves it optimal, so only the result says so;
+    # here the exact search then finds a better plan than the trip model's optimum.
+    assert not seen[-1].optimal
     assert [c for c, _ in plan.improvements] == [p.cost for p in seen]
 
 
 def test_plan_facts_parse_and_next_is_the_first_stop(
     planned: tuple[TaskInstance, TaskPlan],
 ) -> None:
-    _, plan = planned
+    inst, _ = planned
+    plan = plan_tasks(inst)  # proven optimal for the problem by the exact search
+    assert plan.optimal
     assert plan.next == plan.trips[0].stops[0]
     facts = plan.facts()
     assert facts[0].startswith(f"(plan-next {plan.next.place} {plan.next.action} ")
@@ -641,7 +648,7 @@ def test_going_home_first_unloads_the_rocks_for_home() -> None:
     # for s1 stays aboard, so the next trip has room for o3. (The planner once kept both aboard
     # and so delivered nothing; the baseline delivered at s1 with fuel it did not have.)
     inst = parse_task_instance(GO_HOME, "go_home.toml", "go_home")
-    plan = plan_tasks(inst)
+    plan = plan_tasks(inst, proof_nodes=0)
     base = plan_by_orderings(inst).plan
     assert base is not None
     assert_valid_plan(inst, plan)
@@ -650,6 +657,11 @@ def test_going_home_first_unloads_the_rocks_for_home() -> None:
     assert plan.trips[0].stops[0].rocks == (("o2", 1),)
     assert plan.kept == ("o1",)
     assert plan.delivered == base.delivered == 2
+    # Without the trip model's restriction the rock for s1 is delivered on a later trip.
+    exact = plan_tasks(inst)
+    assert_valid_plan(inst, exact)
+    assert exact.optimal and exact.cost == reference_optimum(inst).cost
+    assert exact.delivered == 3 and not exact.kept
 
 
 def test_ctrl_c_stops_the_search_and_keeps_the_best_plan() -> None:
@@ -839,7 +851,7 @@ def test_replanning_incrementally_finds_the_optimum_of_planning_afresh(
             continue
         assert fresh is not None
         assert_valid_plan(inst, plan)
-        assert plan.optimal and plan.cost == fresh.cost
+        assert plan.model_optimal and plan.cost == fresh.cost
     # Only a new order grounds the world again; the robot's moves, fuel and martians and a
     # quarry running short do not.
     assert planner.regrounds == worlds

@@ -97,7 +97,8 @@ def test_the_reference_collects_again_after_delivering_where_that_is_sooner() ->
     assert_valid_plan(inst, best.plan)
     actions = [[s.action for s in trip.stops] for trip in best.plan.trips]
     assert ["collect", "deliver", "collect", "unload"] in actions
-    assert plan_tasks(inst).cost > best.cost
+    assert plan_tasks(inst, proof_nodes=0).cost > best.cost
+    assert plan_tasks(inst).cost == best.cost  # the exact search finds it
 
 
 def test_a_search_beyond_its_node_limit_is_refused() -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import random
+from dataclasses import replace
 
 from atlantis.deliberative.task_instance import (
     HOME,
@@ -23,7 +24,7 @@ from atlantis.deliberative.task_instance import (
     TaskInstance,
 )
 
-__all__ = ["COLOURS", "generate_task_instance"]
+__all__ = ["COLOURS", "generate_small_instance", "generate_task_instance", "midway_situation"]
 
 COLOURS = ("red", "green", "blue", "yellow")
 """The colours of the quarries' rocks, as in the thesis's figure 5.4-4."""
@@ -47,9 +48,11 @@ def generate_task_instance(
     storage: int = 4,
     fuel_capacity: int = 2400,
     max_count: int = 5,
+    midway: bool = False,
 ) -> TaskInstance:
     """An instance with ``orders`` orders of 1 to ``max_count`` rocks, to the home base or to a
-    site; every colour ordered has a quarry, and the quarries hold enough rocks in all."""
+    site; every colour ordered has a quarry, and the quarries hold enough rocks in all.
+    ``midway`` puts it in the middle of things (:func:`midway_situation`)."""
     if orders < 0 or quarries < 1 or sites < 0 or martians < 0 or storage < 1 or max_count < 1:
         raise ValueError(
             "orders, sites and martians must be >= 0; quarries, storage and max_count >= 1"
@@ -99,7 +102,7 @@ def generate_task_instance(
                 rng.choice([120, 300, 600]),
             )
         )
-    return TaskInstance(
+    instance = TaskInstance(
         position=home,
         fuel=fuel_capacity,
         fuel_capacity=fuel_capacity,
@@ -114,3 +117,52 @@ def generate_task_instance(
         durations=Durations(),
         name=f"task_{orders}_orders_seed_{seed}",
     )
+    return midway_situation(instance, seed) if midway else instance
+
+
+def midway_situation(instance: TaskInstance, seed: int = 0) -> TaskInstance:
+    """The same instance in the middle of things, drawn from ``seed``: the robot away from home
+    with a part-filled tank (enough to get home) and some rocks aboard, and, two times in
+    three, quarries with fewer rocks than ordered."""
+    rng = random.Random(f"midway {seed}")
+    aboard: dict[str, int] = {}
+    room = instance.storage
+    for order in instance.orders:
+        n = rng.randint(0, min(order.count, room))
+        room -= n
+        if n:
+            aboard[order.name] = n
+    position = _point(rng)
+    to_home = instance.seconds_between(position, instance.home)
+    low = min(instance.fuel_capacity, max(to_home, instance.fuel_capacity // 6))
+    fuel = rng.randint(low, instance.fuel_capacity)
+    quarries = instance.quarries
+    if rng.random() < 2 / 3:
+        quarries = tuple(replace(q, rocks=rng.randint(0, q.rocks)) for q in quarries)
+    return replace(
+        instance,
+        position=position,
+        fuel=fuel,
+        aboard=aboard,
+        quarries=quarries,
+        name=f"{instance.name}_midway",
+    )
+
+
+def generate_small_instance(seed: int, max_count: int = 3) -> TaskInstance:
+    """A small random instance, all its sizes drawn from ``seed``: 1-6 orders of 1 to
+    ``max_count`` rocks, storage 1-4, 1-5 quarries, 0-3 sites, 0-2 martians, fuel for
+    15-67 minutes, and three times in four in the middle of things (:func:`midway_situation`).
+    These are the instances the exact planner is checked against the reference on."""
+    rng = random.Random(f"small {seed}")
+    instance = generate_task_instance(
+        orders=rng.randint(1, 6),
+        seed=seed,
+        quarries=rng.randint(1, 5),
+        sites=rng.randint(0, 3),
+        martians=rng.randint(0, 2),
+        storage=rng.randint(1, 4),
+        fuel_capacity=rng.randint(900, 4000),
+        max_count=max_count,
+    )
+    return midway_situation(instance, seed) if rng.random() < 0.75 else instance

@@ -39,6 +39,7 @@ from atlantis.deliberative.trip_routes import FIRST, at_home_full, leg_times
 
 __all__ = [
     "DEFAULT_ARGUMENTS",
+    "DEFAULT_PROOF_NODES",
     "IncrementalTaskPlanner",
     "PlanStop",
     "PlannedTrip",
@@ -49,12 +50,18 @@ __all__ = [
     "parse_rocks",
     "plan_from_stops",
     "plan_tasks",
+    "prove_optimal",
     "rocks_term",
     "situation_facts",
     "solve_task",
     "task_facts",
 ]
 
+
+DEFAULT_PROOF_NODES = 300_000
+"""Steps the exact search (:mod:`atlantis.deliberative.task_search`) may expand to prove a plan
+optimal for the problem (about 10 s here): a count, not seconds, so that the same instance
+gets the same answer however loaded the machine is."""
 
 DEFAULT_ARGUMENTS = ("--configuration=crafty",)
 """clingo's options for the task planner: its "crafty" configuration proved optimality at 12
@@ -93,7 +100,10 @@ class PlannedTrip:
 class TaskPlan:
     """A plan: its trips, what it delivers, how long it takes (seconds, from now until the
     robot is home and refuelled after the last trip), the photograph it takes, clingo's cost
-    vector (highest priority first) and whether clingo proved it optimal."""
+    vector (highest priority first) and whether it is proven optimal **for the problem**
+    (``optimal``: by the exact search, :mod:`atlantis.deliberative.task_search`) or only for
+    the encoding's model (``model_optimal``: clingo's proof, which for ``task.lp`` is a
+    proof within the trip model and its restrictions)."""
 
     trips: tuple[PlannedTrip, ...]
     delivered: int
@@ -106,6 +116,7 @@ class TaskPlan:
     kept: tuple[str, ...] = ()
     statistics: SolveStatistics | None = None
     improvements: tuple[tuple[tuple[int, ...], float], ...] = field(default=())
+    model_optimal: bool = False
 
     @property
     def next(self) -> PlanStop:
@@ -117,7 +128,13 @@ class TaskPlan:
         out = [
             f"plan: {self.delivered} of {self.wanted} rocks delivered in {self.duration} s"
             + (f", a photograph worth {self.photo_value} s" if self.photo_value else "")
-            + (" (optimal)" if self.optimal else " (best so far)")
+            + (
+                " (optimal)"
+                if self.optimal
+                else " (optimal within the trip model, not proven for the problem)"
+                if self.model_optimal
+                else " (best so far)"
+            )
         ]
         stops = [s for trip in self.trips for s in trip.stops]
         place = max(len(s.place) for s in stops)
@@ -554,13 +571,15 @@ def plan_tasks(
     time_limit: float | None = None,
     on_plan: Callable[[TaskPlan], None] | None = None,
     arguments: Sequence[str] | None = None,
+    proof_nodes: int | None = DEFAULT_PROOF_NODES,
 ) -> TaskPlan:
-    """Plan with clingo; the best plan found (optimal unless ``time_limit`` or Ctrl-C cut the
-    proof short: the plan's statistics say which in ``stopped``). ``time_limit`` covers
-    generating the candidate trips, grounding and solving. ``on_plan`` sees every improving plan
-    as soon as clingo finds it. The encoding (a path or a shipped name) must answer with
-    first/1 and times/2, as ``planners/asp/task.lp`` does, or stop by stop, as
-    ``task_steps.lp`` does (:func:`decode_steps`); either answer becomes a :class:`TaskPlan`."""
+    """Plan with clingo, then prove the plan optimal for the problem (or find a better one)
+    with the exact search, within ``proof_nodes`` steps (None: as many as it takes; 0: no
+    proof, so ``optimal`` stays False). ``time_limit`` covers generating the candidate trips,
+    grounding, solving and the proof. ``on_plan`` sees every improving plan
+    as soon as it is found. The encoding (a path or a shipped name) must answer with first/1
+    and times/2, as ``planners/asp/task.lp`` does, or stop by stop, as ``task_steps.lp`` does
+    (:func:`decode_steps`); either answer becomes a :class:`TaskPlan`."""
     deadline = Deadline(time_limit)
     problem = task_facts(instance, deadline)
     vocabulary = encoding_vocabulary(encoding)
@@ -588,7 +607,46 @@ def plan_tasks(
     if best is None:
         raise _no_plan(problem, result.statistics, time_limit)
     plan = _with_model(decoded(best.symbols), best, result.statistics)
-    return replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+    plan = replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+    return prove_optimal(instance, plan, deadline, proof_nodes, on_plan)
+
+
+def prove_optimal(
+    instance: TaskInstance,
+    plan: TaskPlan,
+    deadline: Deadline | None = None,
+    proof_nodes: int | None = DEFAULT_PROOF_NODES,
+    on_plan: Callable[[TaskPlan], None] | None = None,
+) -> TaskPlan:
+    """``plan`` marked optimal if the exact search proves nothing beats it within
+    ``proof_nodes`` steps and the deadline's time, or the better plan the search finds
+    (optimal when the search finished); never a claim the search did not prove. A plan the
+    checker refuses is not a bound, so the search then starts from nothing."""
+    # The search builds plans with this module's plan_from_stops, so it is imported here.
+    from atlantis.deliberative.plan_checker import check_plan
+    from atlantis.deliberative.task_search import exact_search
+
+    plan = replace(plan, optimal=False)
+    remaining = deadline.remaining() if deadline is not None else None
+    stopped = plan.statistics.stopped if plan.statistics is not None else None
+    if stopped is not None or proof_nodes == 0 or (remaining is not None and remaining <= 0):
+        return plan
+    known = plan if not check_plan(instance, plan) else None
+    found = exact_search(instance, known=known, time_limit=remaining, node_limit=proof_nodes)
+    if found.plan is None:
+        return replace(plan, optimal=found.complete)
+    assert found.cost is not None
+    better = replace(
+        found.plan,
+        cost=found.cost,
+        optimal=found.complete,
+        seconds=plan.seconds + found.seconds,
+        statistics=plan.statistics,
+        improvements=(*plan.improvements, (found.cost, plan.seconds + found.seconds)),
+    )
+    if on_plan is not None:
+        on_plan(better)
+    return better
 
 
 def _no_plan(
@@ -646,7 +704,8 @@ def _with_model(
     return replace(
         plan,
         cost=model.cost,
-        optimal=model.optimality_proven,
+        optimal=False,  # a proof for the problem comes from prove_optimal alone
+        model_optimal=model.optimality_proven,
         seconds=model.seconds,
         statistics=statistics,
     )
@@ -771,9 +830,13 @@ class IncrementalTaskPlanner:
         instance: TaskInstance | None = None,
         time_limit: float | None = None,
         on_plan: Callable[[TaskPlan], None] | None = None,
+        proof_nodes: int | None = 0,
     ) -> TaskPlan:
         """Plan for ``instance`` (the last one if None), reusing what is ground; as
-        :func:`plan_tasks`, the best plan found, optimal unless stopped."""
+        :func:`plan_tasks`, the best plan found. ``model_optimal`` says clingo proved it
+        optimal within the trip model; ``optimal`` (for the problem) only after the exact
+        search, which a replan runs for ``proof_nodes`` steps (none by default, so that a
+        replan stays quick)."""
         instance = instance or self.instance
         gains = any(q.rocks > self._stock.get(q.name, -1) for q in instance.quarries)
         if _world_key(instance) != self._world or gains:
@@ -814,4 +877,5 @@ class IncrementalTaskPlanner:
                 else "time_limit",
             )
         plan = _with_model(decoded(best.symbols), best, result.statistics)
-        return replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+        plan = replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+        return prove_optimal(instance, plan, None, proof_nodes, on_plan)

@@ -1,0 +1,378 @@
+"""An exact branch and bound for the task planner's problem as documented (5.4.3 and
+``docs/planners.md``), without the trip model's restrictions: it is what lets the planner say
+``optimal`` only of a plan that is optimal for the problem, not for a narrower model.
+
+The search walks the robot's steps one at a time (collect at a quarry, deliver at a site,
+unload and refuel at home, a photograph only first), depth first, from the best plan known (the
+trip model's): a branch is cut when it cannot beat that plan, by rocks (the rocks aboard plus
+what the quarries and orders still allow) or, when it must deliver all of those to draw level,
+by time (every remaining collect, delivery and the way home costs at least its action and the
+quickest way into its place). A situation reached no sooner and with no more fuel than before,
+with the same rocks and stock, is cut too. Only dominated choices are never tried: a delivery
+hands over every rock aboard for its site and an unload at home every rock for home.
+
+It is written apart from :mod:`atlantis.deliberative.reference` (a dynamic programme over the
+situations at home), which the tests compare it with.
+
+>>> from atlantis.deliberative.task_generator import generate_task_instance
+>>> best = exact_search(generate_task_instance(orders=2, seed=0, max_count=3))
+>>> best.complete, best.cost
+(True, (-5, 1355))
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
+
+from atlantis.deliberative.task_instance import HOME, TaskInstance
+from atlantis.deliberative.task_planner import TaskPlan, plan_from_stops
+
+__all__ = ["SearchResult", "exact_search"]
+
+Step = tuple[
+    str, str, tuple[int, ...]
+]  # (place, "collect" | "deliver" | "home" | "photo", per group)
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """The best plan found (None if none beat ``known``), its cost, whether the search ran to
+    the end (then that cost is the optimum, or ``known``'s is), and the steps it expanded."""
+
+    plan: TaskPlan | None
+    cost: tuple[int, int] | None
+    complete: bool
+    nodes: int
+    seconds: float
+
+
+class _Stop(Exception):
+    """The time or node limit ran out."""
+
+
+class _Search:
+    def __init__(
+        self,
+        inst: TaskInstance,
+        bound: tuple[int, int] | None,
+        deadline: float | None,
+        node_limit: int | None,
+        clock: Callable[[], float],
+    ) -> None:
+        self.inst = inst
+        self.deadline = deadline
+        self.node_limit = node_limit
+        self.clock = clock
+        self.nodes = 0
+        keys: dict[tuple[str, str], list[str]] = {}
+        for o in inst.orders:
+            keys.setdefault((o.colour, o.destination), []).append(o.name)
+        self.group_orders = [names for names in keys.values()]
+        self.colour = [c for c, _ in keys]
+        self.dest = [d for _, d in keys]
+        self.n = len(self.colour)
+        self.need0 = tuple(
+            sum(inst.still_needed(inst.order(o)) for o in names) for names in self.group_orders
+        )
+        self.load0 = tuple(sum(inst.aboard.get(o, 0) for o in names) for names in self.group_orders)
+        wanted: dict[str, int] = {}
+        for c, n in zip(self.colour, self.need0, strict=True):
+            wanted[c] = wanted.get(c, 0) + n
+        self.quarries = [q for q in inst.quarries if wanted.get(q.colour, 0) > 0]
+        self.bounded = [q.rocks < wanted[q.colour] for q in self.quarries]
+        self.stock0 = tuple(
+            q.rocks if b else 0 for q, b in zip(self.quarries, self.bounded, strict=True)
+        )
+        self.qgroups = [
+            [g for g in range(self.n) if self.colour[g] == q.colour] for q in self.quarries
+        ]
+        self.sites = [s.name for s in inst.sites if s.name in self.dest]
+        self.sgroups = {s: [g for g in range(self.n) if self.dest[g] == s] for s in self.sites}
+        self.home_groups = [g for g in range(self.n) if self.dest[g] == HOME]
+        d = inst.durations
+        places = ["start", HOME, *(q.name for q in self.quarries), *self.sites]
+        self.travel = {(a, b): inst.travel_time(a, b) for a in places for b in places}
+        self.to_home = {a: inst.travel_time(a, HOME) for a in places}
+        # the cheapest way into each place from anywhere else: the bound's price of a visit
+        meetings = [m[1] for m in (inst.meeting(m.name) for m in inst.martians) if m is not None]
+        self.into = {
+            b: min(
+                [self.travel[a, b] for a in places if a != b]
+                + [inst.seconds_between(p, inst.places[b]) for p in meetings],
+                default=0,
+            )
+            for b in places
+        }
+        self.collect_price = {
+            q.colour: d.collect
+            + min(self.into[p.name] for p in self.quarries if p.colour == q.colour)
+            for q in self.quarries
+        }
+        self.site_price = {s: d.deliver + self.into[s] for s in self.sites}
+        self.home_price = d.refuel + self.into[HOME]
+        self.total0 = sum(self.need0) + sum(self.load0)
+        self.best_cost = bound
+        self.best_steps: list[Step] | None = None
+        self.seen: dict[tuple[object, ...], list[tuple[int, int]]] = {}
+
+    # ---------------------------------------------------------------------------- bounds
+
+    def tick(self) -> None:
+        self.nodes += 1
+        if self.node_limit is not None and self.nodes > self.node_limit:
+            raise _Stop
+        if self.deadline is not None and self.nodes % 512 == 0 and self.clock() > self.deadline:
+            raise _Stop
+
+    def most_more(
+        self, need: tuple[int, ...], load: tuple[int, ...], stock: tuple[int, ...]
+    ) -> int:
+        """Rocks still deliverable at most: those aboard, and of each colour the rocks still
+        needed or the stock left, whichever is less."""
+        return sum(load) + sum(self.stock_left(need, stock).values())
+
+    def stock_left(self, need: tuple[int, ...], stock: tuple[int, ...]) -> dict[str, int]:
+        """Rocks of each colour still wanted and there to be collected."""
+        left: dict[str, int] = {}
+        for c, n in zip(self.colour, need, strict=True):
+            left[c] = left.get(c, 0) + n
+        have: dict[str, int] = {}
+        for q, b, s in zip(self.quarries, self.bounded, stock, strict=True):
+            have[q.colour] = have.get(q.colour, 0) + (s if b else left[q.colour])
+        return {c: min(n, have.get(c, 0)) for c, n in left.items()}
+
+    def least_more(
+        self,
+        at: str,
+        need: tuple[int, ...],
+        load: tuple[int, ...],
+        stock: tuple[int, ...],
+        everything: bool,
+    ) -> int:
+        """Seconds still to spend at least: with ``everything``, every rock aboard must be
+        delivered and every rock still wanted and in stock collected; the way home in any
+        case. (Where stock is short, which order gets the rocks is open, so only rocks of
+        colours in full supply count towards their sites.)"""
+        storage = self.inst.storage
+        more = 0
+        if everything:
+            per_colour = self.stock_left(need, stock)
+            full = {
+                c
+                for c, n in per_colour.items()
+                if n == sum(k for g, k in enumerate(need) if self.colour[g] == c)
+            }
+            per_site: dict[str, int] = {}
+            for g in range(self.n):
+                n = load[g] + (need[g] if self.colour[g] in full else 0)
+                if self.dest[g] != HOME and n:
+                    per_site[self.dest[g]] = per_site.get(self.dest[g], 0) + n
+            for c, n in per_colour.items():
+                if n:
+                    more += -(-n // storage) * self.collect_price[c]
+            for s, n in per_site.items():
+                more += -(-n // storage) * self.site_price[s]
+        if more:
+            more += self.home_price  # the way home at the end, a step of its own
+        elif at == "start":
+            more += self.to_home[at]  # at home already, full, the refuel may be free
+        elif at != HOME:
+            more += self.to_home.get(at, 0) + self.inst.durations.refuel  # 0: from a martian
+        return more
+
+    # ---------------------------------------------------------------------------- search
+
+    def offer(self, cost: tuple[int, int], steps: list[Step]) -> None:
+        if self.best_cost is None or cost < self.best_cost:
+            self.best_cost = cost
+            self.best_steps = list(steps)
+
+    def walk(
+        self,
+        at: str,
+        point: tuple[float, float] | None,
+        t: int,
+        fuel: int,
+        need: tuple[int, ...],
+        load: tuple[int, ...],
+        stock: tuple[int, ...],
+        photo: int,
+        steps: list[Step],
+    ) -> None:
+        """Every continuation from here: ``fuel`` is what is left now, ``t`` seconds gone."""
+        self.tick()
+        inst = self.inst
+        d = inst.durations
+        delivered = self.total0 - sum(need) - sum(load)
+        if self.best_cost is not None:
+            most = delivered + self.most_more(need, load, stock)
+            if -most > self.best_cost[0]:
+                return
+            everything = -most == self.best_cost[0]
+            if (
+                everything
+                and t - photo + self.least_more(at, need, load, stock, True) >= self.best_cost[1]
+            ):
+                return
+        key = (at, need, load, stock)
+        if point is None and at != "start":
+            frontier = self.seen.setdefault(key, [])
+            te = t - photo  # what counts from here on: seconds less the photograph's worth
+            for t0, f0 in frontier:
+                if t0 <= te and f0 >= fuel:
+                    return
+            frontier[:] = [(t0, f0) for t0, f0 in frontier if not (te <= t0 and fuel >= f0)]
+            frontier.append((te, fuel))
+        leg = self.leg_from(at, point)
+        # home: unload what is for home, refuel; a plan may end here
+        if at != HOME:
+            arrive = leg(HOME)
+            if arrive <= fuel:
+                unloaded = tuple(load[g] if self.dest[g] == HOME else 0 for g in range(self.n))
+                free = at == "start" and arrive == 0 and fuel >= inst.fuel_capacity
+                free = free and not any(unloaded)
+                t2 = t + arrive + (0 if free else d.refuel)
+                load2 = tuple(a - b for a, b in zip(load, unloaded, strict=True))
+                steps.append((HOME, "home", unloaded))
+                self.offer((-(delivered + sum(unloaded)), t2 - photo), steps)
+                if any(need) or any(load2):
+                    self.walk(HOME, None, t2, inst.fuel_capacity, need, load2, stock, photo, steps)
+                steps.pop()
+        room = inst.storage - sum(load)
+        for qi, q in enumerate(self.quarries):
+            if q.name == at or room == 0:
+                continue
+            have = stock[qi] if self.bounded[qi] else room
+            wanted = [g for g in self.qgroups[qi] if need[g] > 0]
+            if have == 0 or not wanted:
+                continue
+            spent = leg(q.name) + d.collect
+            if fuel - spent < self.to_home[q.name]:
+                continue
+            for amounts in _splits([need[g] for g in wanted], min(room, have)):
+                take = [0] * self.n
+                for g, k in zip(wanted, amounts, strict=True):
+                    take[g] = k
+                need2 = tuple(a - b for a, b in zip(need, take, strict=True))
+                load2 = tuple(a + b for a, b in zip(load, take, strict=True))
+                stock2 = stock
+                if self.bounded[qi]:
+                    stock2 = tuple(s - sum(amounts) if i == qi else s for i, s in enumerate(stock))
+                steps.append((q.name, "collect", tuple(take)))
+                self.walk(q.name, None, t + spent, fuel - spent, need2, load2, stock2, photo, steps)
+                steps.pop()
+        for s in self.sites:
+            if s == at:
+                continue
+            drop = tuple(load[g] if self.dest[g] == s else 0 for g in range(self.n))
+            if not any(drop):
+                continue
+            spent = leg(s) + d.deliver
+            if fuel - spent < self.to_home[s]:
+                continue
+            load2 = tuple(a - b for a, b in zip(load, drop, strict=True))
+            steps.append((s, "deliver", drop))
+            self.walk(s, None, t + spent, fuel - spent, need, load2, stock, photo, steps)
+            steps.pop()
+
+    def leg_from(self, at: str, point: tuple[float, float] | None) -> Callable[[str], int]:
+        if point is None:
+            return lambda place: self.travel[at, place]
+        places = self.inst.places
+        return lambda place: self.inst.seconds_between(point, places[place])
+
+    def run(self) -> None:
+        inst = self.inst
+        roots: list[tuple[str, tuple[float, float] | None, int, int]] = []
+        for m in inst.martians:
+            meet = inst.meeting(m.name)
+            if meet is None:
+                continue
+            done = meet[0] + inst.durations.photograph
+            if inst.fuel - done >= inst.seconds_between(meet[1], inst.home):
+                roots.append((m.name, meet[1], done, m.value))
+        roots.append(("start", None, 0, 0))
+        # the photographs first: a valuable one gives a good bound early
+        for name, point, done, value in sorted(roots, key=lambda r: -r[3]):
+            steps: list[Step] = [] if point is None else [(name, "photo", ())]
+            self.walk(
+                name,
+                point,
+                done,
+                inst.fuel - done,
+                self.need0,
+                self.load0,
+                self.stock0,
+                value,
+                steps,
+            )
+
+    def plan(self) -> TaskPlan | None:
+        """The best steps as a plan: cut into trips at home, rocks handed to orders."""
+        if self.best_steps is None:
+            return None
+        inst = self.inst
+        room = {o.name: inst.still_needed(o) for o in inst.orders}
+        trips: list[list[tuple[str, str, Mapping[str, int]]]] = [[]]
+        for place, action, amounts in self.best_steps:
+            if action == "home":
+                trips.append([])
+            elif action == "photo":
+                trips[-1].append((place, "photograph", {}))
+            elif action == "deliver":
+                trips[-1].append((place, "deliver", {}))
+            else:
+                rocks: dict[str, int] = {}
+                for g, n in enumerate(amounts):
+                    for o in self.group_orders[g]:
+                        k = min(n, room[o])
+                        if k:
+                            rocks[o] = k
+                            room[o] -= k
+                            n -= k
+                trips[-1].append((place, "collect", rocks))
+        trips.pop()  # the steps end at home: nothing after the last home step
+        return plan_from_stops(inst, trips)
+
+
+def _splits(limits: list[int], most: int) -> Iterator[tuple[int, ...]]:
+    """Ways to take 1 to ``most`` rocks in all, at most ``limits[i]`` of group i, the
+    largest loads first (they give good plans, and so bounds, early)."""
+    ranges = [range(min(n, most), -1, -1) for n in limits]
+    for amounts in itertools.product(*ranges):
+        if 0 < sum(amounts) <= most:
+            yield amounts
+
+
+def exact_search(
+    instance: TaskInstance,
+    known: TaskPlan | None = None,
+    time_limit: float | None = None,
+    node_limit: int | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> SearchResult:
+    """The optimal plan for the problem as documented, by branch and bound from ``known`` (a
+    valid plan, whose cost is the first bound). ``plan`` is None when nothing beats ``known``:
+    then, if ``complete``, ``known`` is optimal. Stopped by ``time_limit`` or ``node_limit``,
+    the result is the best found, with ``complete`` False."""
+    began = clock()
+    bound = None
+    if known is not None:
+        bound = (-known.delivered, known.duration - known.photo_value)
+    deadline = None if time_limit is None else began + time_limit
+    search = _Search(instance, bound, deadline, node_limit, clock)
+    complete = True
+    try:
+        search.run()
+    except _Stop:
+        complete = False
+    return SearchResult(
+        search.plan(),
+        search.best_cost,
+        complete,
+        search.nodes,
+        clock() - began,
+    )

@@ -1,0 +1,102 @@
+"""The exact search (atlantis.deliberative.task_search) and the planner's claim of optimality
+against the exhaustive reference (atlantis.deliberative.reference), written apart from it.
+
+``plan.optimal`` must mean optimal for the problem of 5.4.3, so on random small instances
+(robots away from home with part-filled tanks and rocks aboard, quarries short of stock,
+martians) every plan the planner calls optimal costs what the reference's optimum costs.
+``benchmarks/task_planner.py --check 500`` runs the same on 500 instances of each size.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from atlantis.deliberative.asp import PlannerError
+from atlantis.deliberative.baseline import plan_by_orderings
+from atlantis.deliberative.plan_checker import assert_valid_plan
+from atlantis.deliberative.reference import reference_optimum
+from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
+from atlantis.deliberative.task_instance import load_task_instance
+from atlantis.deliberative.task_planner import plan_tasks
+from atlantis.deliberative.task_search import exact_search
+from atlantis.resources import resolve
+
+
+@pytest.mark.parametrize(("first", "count", "max_count"), [(0, 40, 2), (1000, 20, 3)])
+def test_the_planners_proven_optimum_is_the_reference_optimum(
+    first: int, count: int, max_count: int
+) -> None:
+    proven = 0
+    for seed in range(first, first + count):
+        inst = generate_small_instance(seed, max_count)
+        try:
+            best = reference_optimum(inst)
+        except PlannerError as err:
+            assert err.code == "no_fuel"
+            with pytest.raises(PlannerError):
+                plan_tasks(inst)
+            continue
+        plan = plan_tasks(inst)
+        assert_valid_plan(inst, plan)
+        assert plan.cost == (-plan.delivered, plan.duration - plan.photo_value)
+        assert plan.cost >= best.cost  # no valid plan beats the optimum
+        if plan.optimal:
+            proven += 1
+            assert plan.cost == best.cost, f"seed {seed}: a wrong optimum claimed"
+    assert proven >= count - 2
+
+
+def test_the_search_from_a_weaker_bound_finds_the_optimum() -> None:
+    # From the thesis's linear planner's plan rather than the trip model's.
+    for seed in range(200, 210):
+        inst = generate_small_instance(seed, 2)
+        try:
+            best = reference_optimum(inst)
+        except PlannerError:
+            continue
+        start = plan_by_orderings(inst).plan
+        assert start is not None
+        found = exact_search(inst, known=start)
+        assert found.complete
+        if found.plan is None:
+            assert (-start.delivered, start.duration - start.photo_value) == best.cost
+        else:
+            assert_valid_plan(inst, found.plan)
+            assert found.cost == best.cost
+
+
+def test_the_shipped_midway_instance_gets_the_problems_optimum() -> None:
+    # The trip model's optimum is 2,435 s: it keeps the rocks for sites aboard and never
+    # collects after delivering; the problem allows 1,952 s.
+    inst = load_task_instance(resolve("instance", "task_midway"))
+    plan = plan_tasks(inst)
+    assert plan.optimal and plan.cost == (-7, 1952) == reference_optimum(inst).cost
+    assert_valid_plan(inst, plan)
+    fast = plan_tasks(inst, proof_nodes=0)
+    assert fast.model_optimal and not fast.optimal and fast.cost == (-7, 2435)
+    assert "optimal within the trip model" in fast.lines()[0]
+
+
+def test_a_search_cut_short_claims_nothing() -> None:
+    inst = generate_task_instance(orders=10, seed=1)
+    plan = plan_tasks(inst, proof_nodes=2_000)
+    assert not plan.optimal
+    assert_valid_plan(inst, plan)
+    assert "(plan-optimal)" not in plan.facts()
+    found = exact_search(inst, node_limit=2_000)
+    assert not found.complete
+
+
+def test_the_search_is_deterministic() -> None:
+    inst = generate_small_instance(7, 3)
+    assert exact_search(inst).plan == exact_search(inst).plan
+    assert plan_tasks(inst).trips == plan_tasks(inst).trips
+
+
+def test_the_module_examples_hold() -> None:
+    import doctest
+
+    import atlantis.deliberative.task_search as task_search
+
+    result = doctest.testmod(task_search)
+    assert result.attempted > 0 and result.failed == 0
