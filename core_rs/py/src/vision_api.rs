@@ -140,30 +140,36 @@ fn vision_pieces<'py>(
     wall_length: f64,
     piece: f64,
 ) -> PyResult<Vec<Bound<'py, PyArray1<i64>>>> {
-    let points = pairs(&xy, "xy")?;
-    let views = pairs(&views, "views")?;
-    let sigma = sigma.as_array().to_vec();
-    if views.len() != points.len() || sigma.len() != points.len() {
+    let (xy, views, sigma) = (xy.as_array(), views.as_array(), sigma.as_array());
+    let n = xy.nrows();
+    if xy.ncols() != 2 || views.ncols() != 2 || views.nrows() != n || sigma.len() != n {
         return Err(PyValueError::new_err(
-            "xy, views and sigma must have one row a point",
+            "xy and views must be (n, 2) and sigma (n,), one row a point",
         ));
     }
+    // Only the cluster's own rows are read: the arrays are the mapper's whole state.
     let mut chosen = Vec::with_capacity(members.len());
     for &m in members.as_array() {
         match usize::try_from(m) {
-            Ok(i) if i < points.len() => chosen.push(i),
+            Ok(i) if i < n => chosen.push(i),
             _ => {
                 return Err(PyValueError::new_err(format!(
-                    "member {m} is not a point's index (0..{})",
-                    points.len()
+                    "member {m} is not a point's index (0..{n})"
                 )))
             }
         }
     }
+    let points: Vec<[f64; 2]> = chosen.iter().map(|&i| [xy[(i, 0)], xy[(i, 1)]]).collect();
+    let eyes: Vec<[f64; 2]> = chosen
+        .iter()
+        .map(|&i| [views[(i, 0)], views[(i, 1)]])
+        .collect();
+    let errors: Vec<f64> = chosen.iter().map(|&i| sigma[i]).collect();
+    let local: Vec<usize> = (0..chosen.len()).collect();
     let parts =
-        vision::pieces(&points, &views, &sigma, &chosen, wall_length, piece).map_err(refused)?;
+        vision::pieces(&points, &eyes, &errors, &local, wall_length, piece).map_err(refused)?;
     Ok(parts
         .into_iter()
-        .map(|p| PyArray1::from_iter(py, p.into_iter().map(|i| i as i64)))
+        .map(|p| PyArray1::from_iter(py, p.into_iter().map(|i| chosen[i] as i64)))
         .collect())
 }
