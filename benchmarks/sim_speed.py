@@ -22,6 +22,13 @@ with ``profile=True``: the simulator then times each layer of its step loop (sen
 control cycle, physics, the rest) on that one run, so the shares are of the same path and add up
 to one; the profiled run's extra wall time is the profiling's own cost. The goals: at least 2000x
 real time for Toto and 1000x for Robbie, under their ALFA programs.
+
+Robots put to sleep: when nothing can move (the robot commanded to stand still and touching
+nothing, every toy asleep, every martian still) the simulator does not step rapier at all
+(core_rs/sim/src/physics.rs, ``Scene::step``). Each robot is measured standing still under
+constant zero commands that way and, in the same run, with ``step_at_rest=True``, which steps
+rapier all the same (the baseline); the end poses must agree. Every run's count of spared steps
+is printed beside its layers.
 """
 
 from __future__ import annotations
@@ -112,6 +119,7 @@ class Result:
     physics_rate: float  # rapier steps per simulated second
     layers: dict[str, float]  # share of the profiled run's step-loop time per layer
     profiled_wall: float  # wall s of the profiled run (best of repeat)
+    resting_steps: int  # physics steps rapier was spared, nothing being able to move
     end: tuple[float, float, float]  # the last logged pose
 
     @property
@@ -195,6 +203,81 @@ def cases(seed: int, obstacles: int) -> list[Case]:
     ]
 
 
+# Standing still: both robots' actuators held at zero.
+TOTO_STILL = (
+    '(define-channel speed :maximum 0.0 :actuator "_speed") '
+    '(define-channel turn :maximum 0.0 :actuator "_turn")'
+)
+ROBBIE_STILL = (
+    '(define-channel speed :maximum 0.0 :actuator "_speed") '
+    '(define-channel curvature :maximum 0.0 :actuator "_curvature")'
+)
+
+
+@dataclass
+class Resting:
+    label: str
+    skipping: float  # x real time, resting steps skipped (the default)
+    stepping: float  # x real time, rapier stepped all the same (step_at_rest=True)
+    spared: int  # steps rapier was spared in the skipping run
+    steps: int
+    same_end: bool  # the two runs end at the same pose, bit for bit
+
+
+def resting(seed: int, obstacles: int, until: float, repeat: int) -> list[Resting]:
+    """Each robot standing still, with resting steps skipped and, in turns, stepped."""
+    office = sim.load_world(need(OFFICE))
+    planet = sim.world_from_toml(mars.generate_mars(seed, obstacles=obstacles), "mars.toml")
+    toto = sim.load_robot(need(TOTO / "robot.toml"))
+    robbie = sim.load_robot(need(ROBBIE / "robot.toml"))
+    runs = (
+        ("Toto standing still, office floor", office, toto, TOTO_STILL, TOTO_START),
+        ("Robbie standing still, mars", planet, robbie, ROBBIE_STILL, mars.mars_start()),
+    )
+    out = []
+    for label, world, robot, text, start in runs:
+        program = alfa.compile(text, "still.alfa")
+        best = {False: float("inf"), True: float("inf")}
+        ends: dict[bool, Any] = {}
+        spared = steps = 0
+        for _ in range(repeat):
+            for step_at_rest in (False, True):
+                run = sim.Simulation(
+                    world, robot, program, seed=seed, start=start, step_at_rest=step_at_rest
+                )
+                begin = time.perf_counter()
+                run.advance(until=until)
+                best[step_at_rest] = min(best[step_at_rest], time.perf_counter() - begin)
+                ends[step_at_rest] = run.world.pose()
+        counted = sim.Simulation(world, robot, program, seed=seed, start=start, profile=True)
+        counted.advance(until=until)
+        profile = counted.profile()
+        assert profile is not None
+        spared, steps = int(profile["resting_steps"]), int(profile["steps"])
+        out.append(
+            Resting(
+                label,
+                until / best[False],
+                until / best[True],
+                spared,
+                steps,
+                ends[False] == ends[True],
+            )
+        )
+    return out
+
+
+def resting_lines(results: Sequence[Resting]) -> list[str]:
+    out = ["robots at rest: rapier's steps skipped (default) against stepped all the same"]
+    for r in results:
+        out.append(
+            f"  {r.label}: {r.skipping:,.0f}x real time skipping, {r.stepping:,.0f}x stepping: "
+            f"{r.skipping / r.stepping:.2f}x faster; {r.spared} of {r.steps} steps spared; "
+            f"end poses equal: {'yes' if r.same_end else 'NO'}"
+        )
+    return out
+
+
 def alfa_alone(program: Any, cycles: int, rate: float, repeat: int) -> float:
     """Wall seconds for ``cycles`` control cycles of ``program`` through ``Runtime.run``, fed
     with saw-tooth readings (0.3 .. 6.0 for ANALOG sensors, so sonar thresholds trip both ways),
@@ -265,6 +348,7 @@ def measure(case: Case, until: float, repeat: int) -> Result:
         physics_rate=float(profile["steps"]) / simulated,
         layers=layers,
         profiled_wall=profiled_wall,
+        resting_steps=int(profile.get("resting_steps", 0)),
         end=(float(poses[-1, 1]), float(poses[-1, 2]), float(poses[-1, 3])),
     )
 
@@ -324,7 +408,10 @@ def layer_table(results: Sequence[Result]) -> list[str]:
             for name in ("sensors", "control", "physics", "rest")
         )
         overhead = 100.0 * (r.profiled_wall / r.wall - 1.0) if r.wall > 0 else 0.0
-        out.append(f"  {r.label.ljust(width)}  {shares}  profiling {overhead:+.1f}%")
+        out.append(
+            f"  {r.label.ljust(width)}  {shares}  profiling {overhead:+.1f}%  "
+            f"spared {r.resting_steps} steps"
+        )
     return out
 
 
@@ -405,6 +492,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print()
     lines, ok = ratios(results)
     print("\n".join(lines))
+    still = resting(args.seed, args.obstacles, until, repeat)
+    print()
+    print("\n".join(resting_lines(still)))
+    ok &= all(r.same_end for r in still)
     if args.json:
         payload = [asdict(r) | {"speedup": r.speedup} for r in results]
         Path(args.json).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")

@@ -221,9 +221,10 @@ impl Simulation {
     /// Sets up a run. `program` is an `atlantis.alfa.Program` (or None: every command stays 0);
     /// `start` is (x, y, heading in radians), by default the world's start, else its home base,
     /// else its middle. `physics_rate` (steps a second) overrides the robot file's; `profile` times
-    /// each layer of the step loop for [`Simulation::profile`].
+    /// each layer of the step loop for [`Simulation::profile`]; `step_at_rest` steps rapier even
+    /// when nothing can move (a benchmark's baseline; by default such steps are skipped).
     #[new]
-    #[pyo3(signature = (world, robot, program = None, *, seed = 0, start = None, physics_rate = None, log_period = 0.1, realtime = false, profile = false))]
+    #[pyo3(signature = (world, robot, program = None, *, seed = 0, start = None, physics_rate = None, log_period = 0.1, realtime = false, profile = false, step_at_rest = false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -236,6 +237,7 @@ impl Simulation {
         log_period: f64,
         realtime: bool,
         profile: bool,
+        step_at_rest: bool,
     ) -> PyResult<Simulation> {
         let runtime = program.map(|p| p.get().inner.instantiate());
         let options = sim::simulation::Options {
@@ -244,6 +246,7 @@ impl Simulation {
             physics_rate,
             log_period,
             profile,
+            step_at_rest,
         };
         let sim = sim::simulation::Simulation::new(
             world.get().inner.clone(),
@@ -259,9 +262,11 @@ impl Simulation {
     }
 
     /// The wall seconds each layer of the step loop took so far (sensors, control, physics,
-    /// rest, total) with the steps and control cycles counted; None unless set up with profile.
+    /// rest, total) with the steps, control cycles and resting steps (rapier spared) counted;
+    /// None unless set up with profile.
     fn profile<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(p) = lock(&self.shared)?.profile() else {
+        let sim = lock(&self.shared)?;
+        let Some(p) = sim.profile() else {
             return Ok(None);
         };
         let d = PyDict::new(py);
@@ -272,6 +277,7 @@ impl Simulation {
         d.set_item("physics", p.physics.as_secs_f64())?;
         d.set_item("rest", p.rest.as_secs_f64())?;
         d.set_item("total", p.total().as_secs_f64())?;
+        d.set_item("resting_steps", sim.resting_steps())?;
         Ok(Some(d))
     }
 

@@ -58,6 +58,13 @@ pub struct Scene {
     pub martians: Vec<RigidBodyHandle>,
     /// One collider per door, in world order: enabled while the door is closed.
     pub doors: Vec<ColliderHandle>,
+    /// Whether the next step must run whatever the bodies do: a toy was placed, a door moved or
+    /// a martian steered since the last one, which rapier's broad phase has yet to see.
+    changed: bool,
+    /// Whether a step with everything at rest is taken all the same (see [`Scene::step`]).
+    pub step_at_rest: bool,
+    /// Steps not taken because nothing would have moved.
+    pub resting_steps: u64,
 }
 
 fn v(p: Point) -> Vector {
@@ -211,6 +218,9 @@ impl Scene {
             toys,
             martians,
             doors,
+            changed: false,
+            step_at_rest: false,
+            resting_steps: 0,
         };
         // One step with no time passing fills the broad phase, so the first ray casts see everything.
         scene.physics.integration_parameters.dt = 0.0;
@@ -218,10 +228,44 @@ impl Scene {
         Ok(scene)
     }
 
-    /// Advances the physics by `dt` seconds.
+    /// Advances the physics by `dt` seconds. When nothing can move (the robot commanded to stand
+    /// still and touching nothing, every toy asleep, every martian still, nothing placed or
+    /// opened since the last step) the step is not taken: rapier would integrate zero
+    /// velocities and solve no contact, and its fixed cost a step is most of a resting robot's.
     pub fn step(&mut self, dt: f64) {
+        if !self.step_at_rest && self.at_rest() {
+            self.resting_steps += 1;
+            return;
+        }
         self.physics.integration_parameters.dt = dt as f32;
         self.physics.step();
+        self.changed = false;
+    }
+
+    /// Whether a step would move nothing (see [`Scene::step`]).
+    fn at_rest(&self) -> bool {
+        if self.changed {
+            return false;
+        }
+        let bodies = &self.physics.bodies;
+        let robot = &bodies[self.robot];
+        if robot.linvel() != Vector::ZERO || robot.angvel() != 0.0 {
+            return false;
+        }
+        if self.toys.iter().any(|(b, _)| !bodies[*b].is_sleeping()) {
+            return false;
+        }
+        if self
+            .martians
+            .iter()
+            .any(|b| bodies[*b].linvel() != Vector::ZERO)
+        {
+            return false;
+        }
+        !self
+            .physics
+            .contact_pairs_with(self.robot_collider)
+            .any(|pair| pair.has_any_active_contact())
     }
 
     /// The robot's pose: x, y, heading.
@@ -332,11 +376,13 @@ impl Scene {
         body.set_translation(Vector::new(at[0] as f32, at[1] as f32), true);
         body.set_linvel(Vector::ZERO, true);
         self.physics.colliders[c].set_enabled(solid);
+        self.changed = true;
     }
 
     /// Opens or closes door `i` (its slab stops bodies and echoes only while closed).
     pub fn set_door(&mut self, i: usize, open: bool) {
         self.physics.colliders[self.doors[i]].set_enabled(!open);
+        self.changed = true;
     }
 
     /// A martian's position and velocity.
@@ -350,6 +396,7 @@ impl Scene {
     pub fn steer_martian(&mut self, i: usize, velocity: [f64; 2]) {
         let b = &mut self.physics.bodies[self.martians[i]];
         b.set_linvel(Vector::new(velocity[0] as f32, velocity[1] as f32), true);
+        self.changed = true;
     }
 }
 
@@ -376,6 +423,66 @@ mod tests {
             assert!(scene.physics.bodies[*body].is_sleeping());
         }
         assert!(!scene.physics.bodies[scene.robot].is_sleeping());
+    }
+
+    #[test]
+    fn a_robot_standing_still_touching_nothing_is_not_stepped_and_moves_off_the_same() {
+        let world = World::parse(
+            "[world]\nname = \"w\"\nbounds = [0.0, 0.0, 10.0, 10.0]\n[[toy]]\nposition = [5.0, 5.0]\n",
+            "w.toml",
+        )
+        .unwrap();
+        let robot = Robot::parse(ROBOT, "r.toml").unwrap();
+        let drive = |scene: &mut Scene| {
+            for k in 0..600 {
+                // Standing still for the first half, then driving off.
+                let v = if k < 300 { 0.0 } else { 0.3 };
+                scene.command([v, 0.0], 0.0);
+                scene.step(1.0 / 60.0);
+            }
+            (scene.robot_pose(), scene.resting_steps)
+        };
+        let mut resting = Scene::new(&world, &robot, [1.0, 1.0, 0.0]).unwrap();
+        let mut stepped = Scene::new(&world, &robot, [1.0, 1.0, 0.0]).unwrap();
+        stepped.step_at_rest = true;
+        let (pose, skipped) = drive(&mut resting);
+        let (pose_stepped, none) = drive(&mut stepped);
+        assert_eq!(none, 0);
+        // Every step once the toy fell asleep, up to the start.
+        assert!(skipped > 200 && skipped < 300, "{skipped}");
+        assert_eq!(pose, pose_stepped);
+        assert!(pose[0] > 1.5, "it drove off: {pose:?}");
+    }
+
+    #[test]
+    fn a_robot_against_a_wall_or_a_door_moved_is_stepped() {
+        let world = World::parse(
+            "[world]\nname = \"w\"\nbounds = [0.0, 0.0, 10.0, 10.0]\n[[door]]\nname = \"d\"\nfrom = [3.0, 0.0]\nto = [3.0, 2.0]\nopen = true\n",
+            "w.toml",
+        )
+        .unwrap();
+        let robot = Robot::parse(ROBOT, "r.toml").unwrap();
+        // Pressed against the bottom wall: the solver holds it, so every step runs.
+        let mut scene = Scene::new(&world, &robot, [1.0, 0.16, 0.0]).unwrap();
+        for _ in 0..60 {
+            scene.command([0.0, -0.2], 0.0);
+            scene.step(1.0 / 60.0);
+        }
+        assert_eq!(scene.resting_steps, 0);
+        let mut scene = Scene::new(&world, &robot, [1.0, 5.0, 0.0]).unwrap();
+        scene.command([0.0, 0.0], 0.0);
+        scene.step(1.0 / 60.0);
+        let before = scene.resting_steps;
+        scene.set_door(0, false);
+        scene.step(1.0 / 60.0);
+        assert_eq!(
+            scene.resting_steps, before,
+            "a closed door reaches the broad phase"
+        );
+        assert!(
+            scene.cast([1.0, 1.0], 0.0, 5.0).is_some(),
+            "the closed door echoes"
+        );
     }
 
     #[test]

@@ -29,6 +29,9 @@ pub struct Options {
     pub log_period: f64,
     /// Whether to time each layer of the step loop (see [`Profile`]); off, a step reads no clock.
     pub profile: bool,
+    /// Whether rapier is stepped even when nothing can move (the baseline a benchmark measures
+    /// the resting robot's saving against); off, such steps are skipped ([`Scene::step`]).
+    pub step_at_rest: bool,
 }
 
 impl Default for Options {
@@ -39,6 +42,7 @@ impl Default for Options {
             physics_rate: None,
             log_period: 0.1,
             profile: false,
+            step_at_rest: false,
         }
     }
 }
@@ -299,8 +303,9 @@ impl Simulation {
             .check_start(options.start)
             .map_err(|message| SimError::Binding { message })?;
         let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-        let scene = Scene::new(&world, &robot, options.start)
+        let mut scene = Scene::new(&world, &robot, options.start)
             .map_err(|message| SimError::Binding { message })?;
+        scene.step_at_rest = options.step_at_rest;
         let mut models = Vec::new();
         let mut parts = Vec::new();
         let mut stereo = None;
@@ -1029,6 +1034,11 @@ impl Simulation {
     /// The layers' wall time so far, when the run was set up to be profiled.
     pub fn profile(&self) -> Option<Profile> {
         self.profile
+    }
+
+    /// Physics steps rapier was spared because nothing could move (see [`Scene::step`]).
+    pub fn resting_steps(&self) -> u64 {
+        self.scene.resting_steps
     }
 
     fn burn_fuel(&mut self, dt: f64) {
