@@ -17,8 +17,9 @@ Two measurements, each beside a plain baseline in the same run:
     estimate from the true pose at the end (the simulator's world face, read by the benchmark
     alone), and kiss-icp's time per scan.
 
-Printed: ms per frame (the median of repeated batches), metres of drift. ``--quick`` runs fewer
-repetitions (for CI).
+Printed: ms per frame (the median of repeated batches; for the mapper also its CPU time, which
+other processes on a shared machine stretch less than the wall time), metres of drift.
+``--quick`` runs fewer repetitions (for CI).
 """
 
 from __future__ import annotations
@@ -113,14 +114,15 @@ def frame_benchmark(
             m.boulders()
     frames = [(stereo_frame(p, rng, columns, rows), p) for p in poses[warm:]]
     points = len(frames[0][0])
-    mapped, numpy_mapped, plain = [], [], []
+    mapped, numpy_mapped, plain, cpu = [], [], [], []
     found: list[tuple[str, float, float, float]] = []
     for frame, pose in frames:
         # In turns, so that a passing load weighs on all three alike.
-        began = time.perf_counter()
+        began, cpu_began = time.perf_counter(), time.process_time()
         fast.add_frame(frame, pose, 0.0)
         found = [(b.name, b.x, b.y, b.radius) for b in fast.boulders()]
         mapped.append((time.perf_counter() - began) * 1e3)
+        cpu.append((time.process_time() - cpu_began) * 1e3)
         began = time.perf_counter()
         reference.add_frame(frame, pose, 0.0)
         expected = [(b.name, b.x, b.y, b.radius) for b in reference.boulders()]
@@ -136,7 +138,10 @@ def frame_benchmark(
         f"a {points}-point frame into boulders ({len(found)} found, {fast.points} points kept;"
         " the two mappers agree to 1e-6 m)"
     )
-    print(f"  BoulderMapper, core_rs/nav kernels {t_map:8.2f} ms   (goal <= 5 ms)")
+    print(
+        f"  BoulderMapper, core_rs/nav kernels {t_map:8.2f} ms   (goal <= 5 ms; CPU time"
+        f" {statistics.median(cpu):.2f} ms, which a load on the machine stretches less)"
+    )
     print(
         f"  BoulderMapper, NumPy kernels       {t_ref:8.2f} ms   {t_ref / t_map:6.1f}x the kernels"
     )
