@@ -62,7 +62,7 @@ def test_files_that_are_not_mission_text(tmp_path: Path) -> None:
     bad = tmp_path / "latin1.toml"
     bad.write_bytes(b'[mission]\nrobot = "toto"\nname = "caf\xe9"\n')
     cases = {
-        bad: f"{bad}:3: not UTF-8 text (byte 0xe9)",
+        bad: f"{bad}:3: byte 0xe9 is not UTF-8; expected a UTF-8 text file",
         deep: f"{deep}: not valid TOML: nested too deeply",
         Path("/dev/zero"): "/dev/zero: larger than 1048576 bytes",
         tmp_path: f"{tmp_path}: cannot read: Is a directory",

@@ -15,6 +15,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from atlantis.text_files import TextFileProblem, read_text_file
+
 __all__ = [
     "MAX_FILE_BYTES",
     "is_table",
@@ -34,31 +36,10 @@ Failure = Callable[[str, int, int, str], Exception]
 def read_source(path: str | Path, fail: Failure) -> str:
     """The text of a file, read as at most :data:`MAX_FILE_BYTES` bytes of strict UTF-8;
     ``fail`` makes the error for a missing file, an oversized one or a bad byte."""
-    p = Path(path)
     try:
-        with p.open("rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)
-    except OSError as err:
-        raise fail("missing_file", 1, 1, f"cannot read: {err.strerror or err}") from err
-    if len(data) > MAX_FILE_BYTES:
-        raise fail(
-            "file_too_large",
-            1,
-            1,
-            f"larger than {MAX_FILE_BYTES} bytes; expected a text file",
-        )
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        before = data[: err.start]
-        line = before.count(b"\n") + 1
-        column = len(before) - (before.rfind(b"\n") + 1) + 1
-        raise fail(
-            "not_utf8",
-            line,
-            column,
-            f"byte 0x{data[err.start]:02x} is not UTF-8; expected a UTF-8 text file",
-        ) from None
+        return read_text_file(path, MAX_FILE_BYTES, "a text file")
+    except TextFileProblem as problem:
+        raise fail(problem.code, problem.line, problem.column, problem.message) from problem
 
 
 def toml_table(text: str, fail: Failure) -> dict[str, Any]:

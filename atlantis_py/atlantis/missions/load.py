@@ -19,6 +19,7 @@ from pydantic import BaseModel, ValidationError
 
 from atlantis.missions.errors import MissionFileError
 from atlantis.missions.spec import MissionFile, ScriptFile
+from atlantis.text_files import TextFileProblem, read_text_file
 
 __all__ = ["MAX_BYTES", "KeyLines", "load_mission_file", "load_script_file", "read_toml"]
 
@@ -34,19 +35,10 @@ _KEY = re.compile(r"^\s*([A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*')\s*(?:\.\s*[A-Za-z0-9
 def read_text(path: Path) -> str:
     """The file's text: at most :data:`MAX_BYTES`, UTF-8, or a :class:`MissionFileError`."""
     try:
-        with path.open("rb") as stream:
-            data = stream.read(MAX_BYTES + 1)
-    except OSError as err:
-        raise MissionFileError(str(path), f"cannot read: {err.strerror or err}") from None
-    if len(data) > MAX_BYTES:
-        raise MissionFileError(str(path), f"larger than {MAX_BYTES} bytes: is this a mission file?")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        line = data.count(b"\n", 0, err.start) + 1
-        raise MissionFileError(
-            str(path), f"not UTF-8 text (byte 0x{data[err.start]:02x})", line=line
-        ) from None
+        return read_text_file(path, MAX_BYTES, "a mission file")
+    except TextFileProblem as problem:
+        line = problem.line if problem.code == "not_utf8" else 0
+        raise MissionFileError(str(path), problem.message, line=line) from None
 
 
 def read_toml(path: Path) -> tuple[str, dict[str, Any]]:

@@ -44,6 +44,7 @@ from atlantis.sequencer.model import (
     WhenStep,
     Where,
 )
+from atlantis.text_files import TextFileProblem, read_text_file
 
 Node = sexp.Node
 
@@ -731,35 +732,12 @@ def read_schema_file(path: Path) -> str:
     """A schema file's text: at most :data:`MAX_SCHEMA_BYTES` bytes of strict UTF-8, else a
     SchemaError (``missing_file``, ``file_too_large``, ``not_utf8`` at the byte's line and
     column)."""
-    name = str(path)
     try:
-        with path.open("rb") as handle:
-            data = handle.read(MAX_SCHEMA_BYTES + 1)
-    except OSError as err:
+        return read_text_file(path, MAX_SCHEMA_BYTES, "a schema file")
+    except TextFileProblem as problem:
         raise SchemaError(
-            ErrorCode.MISSING_FILE, f"cannot read: {err.strerror or err}", name, 1, 1
-        ) from err
-    if len(data) > MAX_SCHEMA_BYTES:
-        raise SchemaError(
-            ErrorCode.FILE_TOO_LARGE,
-            f"larger than {MAX_SCHEMA_BYTES} bytes; expected a schema file",
-            name,
-            1,
-            1,
-        )
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        before = data[: err.start]
-        line = before.count(b"\n") + 1
-        column = len(before) - (before.rfind(b"\n") + 1) + 1
-        raise SchemaError(
-            ErrorCode.NOT_UTF8,
-            f"byte 0x{data[err.start]:02x} is not UTF-8; expected a UTF-8 text file",
-            name,
-            line,
-            column,
-        ) from None
+            ErrorCode(problem.code), problem.message, str(path), problem.line, problem.column
+        ) from problem
 
 
 def load(paths: Iterable[str | Path]) -> Library:
