@@ -37,8 +37,12 @@ from atlantis.deliberative.task_instance import TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_tasks
 
 
-def time_asp(instance: TaskInstance, limit: float) -> tuple[float, float | None, TaskPlan]:
-    """Seconds to the first plan and to the proven optimum (None if not proven in ``limit``)."""
+def time_asp(
+    instance: TaskInstance, limit: float
+) -> tuple[float, float | None, float | None, TaskPlan]:
+    """Seconds to the first plan, to clingo's optimum within the trip model, and to the
+    optimum proven for the problem (the exact search after clingo, ``plan_tasks``' default);
+    None where not proven within ``limit``."""
     first: list[float] = []
     began = time.perf_counter()
 
@@ -46,9 +50,17 @@ def time_asp(instance: TaskInstance, limit: float) -> tuple[float, float | None,
         if not first:
             first.append(time.perf_counter() - began)
 
-    plan = plan_tasks(instance, time_limit=limit, on_plan=found)
+    plan = plan_tasks(instance, time_limit=limit, on_plan=found, proof_nodes=0)
+    trip_model = time.perf_counter() - began
+    began = time.perf_counter()
+    proven = plan_tasks(instance, time_limit=limit, proof_nodes=None)
     total = time.perf_counter() - began
-    return first[0], (total if plan.optimal else None), plan
+    return (
+        first[0],
+        (trip_model if plan.model_optimal else None),
+        (total if proven.optimal else None),
+        proven,
+    )
 
 
 def check(count: int, max_counts: list[int]) -> int:
@@ -137,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     seeds = 1 if args.quick else args.seeds
 
     print(
-        f"{'orders':>6} {'seed':>4} {'ASP first':>10} {'ASP optimum':>12} {'baseline':>11} "
+        f"{'orders':>6} {'seed':>4} {'ASP first':>10} {'trip opt.':>10} {'ASP optimum':>12} "
+        f"{'baseline':>11} "
         f"{'ratio':>8} {'exhaustive':>11} {'estimated':>11}  {'ASP cost':>12} {'baseline cost':>13}"
     )
     rate: float | None = None  # exhaustive orderings a second at the largest size it finished
@@ -146,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     for n in sizes:
         for seed in range(1, seeds + 1):
             instance = generate_task_instance(orders=n, seed=seed)
-            first, optimum, plan = time_asp(instance, args.limit)
+            first, trip_optimum, optimum, plan = time_asp(instance, args.limit)
             firsts.setdefault(n, []).append(first)
             bounded = plan_by_orderings(instance, time_limit=args.baseline_limit, bound=True)
             base_text, base_cost, ratio_text = f"> {args.baseline_limit:.0f} s", "-", "-"
@@ -171,13 +184,16 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 estimate_text = f"~{expected:9.0f} s"
             opt_text = f"{optimum:10.3f} s" if optimum is not None else f"> {args.limit:.0f} s"
+            trip_text = f"{trip_optimum:.3f} s" if trip_optimum is not None else "-"
             print(
-                f"{n:>6} {seed:>4} {first * 1000:7.1f} ms {opt_text:>12} {base_text:>11} "
+                f"{n:>6} {seed:>4} {first * 1000:7.1f} ms {trip_text:>10} {opt_text:>12} "
+                f"{base_text:>11} "
                 f"{ratio_text:>8} {exhaustive_text:>11} {estimate_text:>11}  "
                 f"{' '.join(str(c) for c in plan.cost):>12} {base_cost:>13}",
                 flush=True,
             )
     print()
+    print("trip opt.: clingo's optimum within the trip model; ASP optimum: proven for the problem")
     print("baseline: branch and bound over orderings (measured); ratio = baseline / ASP optimum")
     print("estimated: orderings / the exhaustive walk's measured rate at the largest size it ran")
     for n in sizes:

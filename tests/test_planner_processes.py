@@ -4,6 +4,7 @@ planners run directly, stopping mid-search, failures for missing inputs, and mis
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -35,7 +36,8 @@ from atlantis.deliberative.planner_processes import (
     task_planner,
 )
 from atlantis.deliberative.task_generator import generate_task_instance
-from atlantis.deliberative.task_planner import parse_rocks, plan_tasks, rocks_term
+from atlantis.deliberative.task_instance import TaskInstance
+from atlantis.deliberative.task_planner import TaskPlan, parse_rocks, plan_tasks, rocks_term
 from atlantis.facts import FactBase
 from atlantis.missions import run_mission
 from atlantis.resources import data_root
@@ -110,6 +112,14 @@ INSTANCE = generate_task_instance(orders=6, seed=1)
 # ------------------------------------------------------------------------------ reading facts
 
 
+def _trip_model(instance: TaskInstance) -> TaskPlan:
+    """What the task-planner process posts: the trip model's plan without the exact search,
+    called optimal when clingo proved it optimal within the trip model (the process's own
+    claim; plan_tasks now says optimal only of an optimum proven for the problem)."""
+    plan = plan_tasks(instance, proof_nodes=0)
+    return dataclasses.replace(plan, optimal=plan.model_optimal)
+
+
 def test_an_instance_survives_the_round_trip_through_facts() -> None:
     for inst in (INSTANCE, generate_task_instance(orders=5, seed=3, martians=1)):
         back = task_instance_from_facts(database(task_instance_facts(inst)))
@@ -122,7 +132,7 @@ def test_rocks_are_one_symbol_and_read_back() -> None:
     assert rocks_term(()) == "none" and parse_rocks("none") == ()
     assert rocks_term((("o1", 2), ("o3", 1))) == "o1*2+o3*1"
     assert parse_rocks("o1*2+o3*1") == (("o1", 2), ("o3", 1))
-    db = database(plan_tasks(INSTANCE).facts())  # the database accepts every fact
+    db = database(_trip_model(INSTANCE).facts())  # the database accepts every fact
     assert db.query("(plan-optimal)") == [{}]
 
 
@@ -176,7 +186,7 @@ def test_the_task_process_posts_every_improving_plan_and_ends_with_the_optimum()
     *plans, last = progress.posts
     assert len(plans) > 1 and last.asserts == ("(plan-done)", "(plan-optimal)")
     assert all("(plan-next ?_ ?_ ?_)" in p.retracts for p in plans)
-    ref = plan_tasks(INSTANCE)
+    ref = _trip_model(INSTANCE)
     # The last improving model is the optimum: the same plan (and so cost) as plan_tasks.
     assert [*plans[-1].asserts, "(plan-optimal)"] == ref.facts()
     costs = [int(a.split()[2]) for p in plans for a in p.asserts if a.startswith("(plan-cost")]
@@ -236,7 +246,7 @@ def test_the_sequencer_acts_on_the_first_plan_while_the_planner_goes_on() -> Non
     seen_next = next(a for a in seen["asserts"] if a.startswith("(plan-next"))
     assert f"(heading-for {seen_next.split()[1]})" == heading[0].data["fact"]
     # Once optimal, the database holds exactly plan_tasks's plan.
-    ref_plan = plan_tasks(INSTANCE)
+    ref_plan = _trip_model(INSTANCE)
     assert plan_of(db) == ref_plan.facts()
     assert db.holds(f"(planned {ref_plan.next.place})") and db.holds("(busy-done)")
     text = said(seq)
@@ -334,7 +344,7 @@ def test_the_test_mission_plans_with_the_real_process(capsys: pytest.CaptureFixt
     assert a.jsonl() == b.jsonl() and a.transcript() == b.transcript()
     db = facts_of(a.sequencer)
     inst = task_instance_from_facts(db)
-    assert plan_of(db) == plan_tasks(inst).facts()
+    assert plan_of(db) == _trip_model(inst).facts()
     assert "Process TASK-PLANNER completed." in a.transcript()
     assert our_threads() == []
     assert mission_main([str(mission), "--no-cycles"]) == 0
@@ -365,7 +375,7 @@ def test_the_user_mission_runs_from_the_command_line() -> None:
     run = run_mission(_user_mission())
     assert run.succeeded
     db = facts_of(run.sequencer)
-    ref = plan_tasks(task_instance_from_facts(db))
+    ref = _trip_model(task_instance_from_facts(db))
     assert plan_of(db) == ref.facts()
 
 
@@ -391,7 +401,7 @@ def test_in_real_time_the_planner_gets_to_the_optimum_too() -> None:
                 break
     assert outcomes and outcomes[-1].final and outcomes[-1].succeeded
     assert outcomes[-2].asserts == ("(plan-done)", "(plan-optimal)")
-    assert [*outcomes[-3].asserts, "(plan-optimal)"] == plan_tasks(INSTANCE).facts()
+    assert [*outcomes[-3].asserts, "(plan-optimal)"] == _trip_model(INSTANCE).facts()
     assert our_threads() == []
 
 

@@ -58,10 +58,10 @@ __all__ = [
 ]
 
 
-DEFAULT_PROOF_NODES = 300_000
+DEFAULT_PROOF_NODES = 50_000
 """Steps the exact search (:mod:`atlantis.deliberative.task_search`) may expand to prove a plan
-optimal for the problem (about 10 s here): a count, not seconds, so that the same instance
-gets the same answer however loaded the machine is."""
+optimal for the problem (about 10 s here, at some 5,000 steps a second): a count, not seconds,
+so that the same instance gets the same answer however loaded the machine is."""
 
 DEFAULT_ARGUMENTS = ("--configuration=crafty",)
 """clingo's options for the task planner: its "crafty" configuration proved optimality at 12

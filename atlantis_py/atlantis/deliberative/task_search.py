@@ -117,6 +117,7 @@ class _Search:
         self.best_cost = bound
         self.best_steps: list[Step] | None = None
         self.seen: dict[tuple[object, ...], list[tuple[int, int]]] = {}
+        self.outlooks: dict[tuple[tuple[int, ...], ...], tuple[int, int]] = {}
 
     # ---------------------------------------------------------------------------- bounds
 
@@ -127,61 +128,52 @@ class _Search:
         if self.deadline is not None and self.nodes % 512 == 0 and self.clock() > self.deadline:
             raise _Stop
 
-    def most_more(
+    def outlook(
         self, need: tuple[int, ...], load: tuple[int, ...], stock: tuple[int, ...]
-    ) -> int:
-        """Rocks still deliverable at most: those aboard, and of each colour the rocks still
-        needed or the stock left, whichever is less."""
-        return sum(load) + sum(self.stock_left(need, stock).values())
-
-    def stock_left(self, need: tuple[int, ...], stock: tuple[int, ...]) -> dict[str, int]:
-        """Rocks of each colour still wanted and there to be collected."""
+    ) -> tuple[int, int]:
+        """What is still to come at best, cached by rocks and stock: the rocks still
+        deliverable at most (those aboard, and of each colour the rocks still wanted or the
+        stock left, whichever is less), and the least seconds the collects and deliveries of
+        all of them cost (without the way home). Where stock is short, which order gets the
+        rocks is open, so only rocks of colours in full supply count towards their sites."""
+        key = (need, load, stock)
+        known = self.outlooks.get(key)
+        if known is not None:
+            return known
         left: dict[str, int] = {}
         for c, n in zip(self.colour, need, strict=True):
             left[c] = left.get(c, 0) + n
         have: dict[str, int] = {}
-        for q, b, s in zip(self.quarries, self.bounded, stock, strict=True):
-            have[q.colour] = have.get(q.colour, 0) + (s if b else left[q.colour])
-        return {c: min(n, have.get(c, 0)) for c, n in left.items()}
-
-    def least_more(
-        self,
-        at: str,
-        need: tuple[int, ...],
-        load: tuple[int, ...],
-        stock: tuple[int, ...],
-        everything: bool,
-    ) -> int:
-        """Seconds still to spend at least: with ``everything``, every rock aboard must be
-        delivered and every rock still wanted and in stock collected; the way home in any
-        case. (Where stock is short, which order gets the rocks is open, so only rocks of
-        colours in full supply count towards their sites.)"""
+        for q, b, k in zip(self.quarries, self.bounded, stock, strict=True):
+            have[q.colour] = have.get(q.colour, 0) + (k if b else left[q.colour])
+        collectable = {c: min(n, have.get(c, 0)) for c, n in left.items()}
         storage = self.inst.storage
-        more = 0
-        if everything:
-            per_colour = self.stock_left(need, stock)
-            full = {
-                c
-                for c, n in per_colour.items()
-                if n == sum(k for g, k in enumerate(need) if self.colour[g] == c)
-            }
-            per_site: dict[str, int] = {}
-            for g in range(self.n):
-                n = load[g] + (need[g] if self.colour[g] in full else 0)
-                if self.dest[g] != HOME and n:
-                    per_site[self.dest[g]] = per_site.get(self.dest[g], 0) + n
-            for c, n in per_colour.items():
-                if n:
-                    more += -(-n // storage) * self.collect_price[c]
-            for s, n in per_site.items():
-                more += -(-n // storage) * self.site_price[s]
-        if more:
-            more += self.home_price  # the way home at the end, a step of its own
-        elif at == "start":
-            more += self.to_home[at]  # at home already, full, the refuel may be free
-        elif at != HOME:
-            more += self.to_home.get(at, 0) + self.inst.durations.refuel  # 0: from a martian
-        return more
+        work = 0
+        for c, n in collectable.items():
+            if n:
+                work += -(-n // storage) * self.collect_price[c]
+        per_site: dict[str, int] = {}
+        for g in range(self.n):
+            full = collectable[self.colour[g]] == left[self.colour[g]]
+            n = load[g] + (need[g] if full else 0)
+            if self.dest[g] != HOME and n:
+                per_site[self.dest[g]] = per_site.get(self.dest[g], 0) + n
+        for site, n in per_site.items():
+            work += -(-n // storage) * self.site_price[site]
+        result = (sum(load) + sum(collectable.values()), work)
+        self.outlooks[key] = result
+        return result
+
+    def least_more(self, at: str, work: int) -> int:
+        """Seconds still to spend at least, given the work still to do: it, and the way home
+        at the end, a step of its own."""
+        if work:
+            return work + self.home_price
+        if at == "start":
+            return self.to_home[at]  # at home already, full, the refuel may be free
+        if at != HOME:
+            return self.to_home.get(at, 0) + self.inst.durations.refuel  # 0: from a martian
+        return 0
 
     # ---------------------------------------------------------------------------- search
 
@@ -208,15 +200,14 @@ class _Search:
         d = inst.durations
         delivered = self.total0 - sum(need) - sum(load)
         if self.best_cost is not None:
-            most = delivered + self.most_more(need, load, stock)
+            most_more, work = self.outlook(need, load, stock)
+            most = delivered + most_more
             if -most > self.best_cost[0]:
                 return
-            everything = -most == self.best_cost[0]
-            if (
-                everything
-                and t - photo + self.least_more(at, need, load, stock, True) >= self.best_cost[1]
-            ):
-                return
+            # to draw level it must deliver all it can: then the time can be bounded too
+            if -most == self.best_cost[0]:
+                if t - photo + self.least_more(at, work) >= self.best_cost[1]:
+                    return
         key = (at, need, load, stock)
         if point is None and at != "start":
             frontier = self.seen.setdefault(key, [])
