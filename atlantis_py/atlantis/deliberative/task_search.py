@@ -133,9 +133,10 @@ class _Search:
     ) -> tuple[int, int]:
         """What is still to come at best, cached by rocks and stock: the rocks still
         deliverable at most (those aboard, and of each colour the rocks still wanted or the
-        stock left, whichever is less), and the least seconds the collects and deliveries of
-        all of them cost (without the way home). Where stock is short, which order gets the
-        rocks is open, so only rocks of colours in full supply count towards their sites."""
+        stock left, whichever is less), and the least seconds the collects, deliveries and
+        unloads at home of all of them cost (each home visit unloads a storage at most).
+        Where stock is short, which order gets the rocks is open, so only rocks of colours in
+        full supply count towards their destinations."""
         key = (need, load, stock)
         known = self.outlooks.get(key)
         if known is not None:
@@ -156,19 +157,23 @@ class _Search:
         for g in range(self.n):
             full = collectable[self.colour[g]] == left[self.colour[g]]
             n = load[g] + (need[g] if full else 0)
-            if self.dest[g] != HOME and n:
+            if n:
                 per_site[self.dest[g]] = per_site.get(self.dest[g], 0) + n
         for site, n in per_site.items():
-            work += -(-n // storage) * self.site_price[site]
+            if site != HOME:
+                work += -(-n // storage) * self.site_price[site]
+        if work:
+            # the unloads at home, the last of them the end of the plan
+            work += max(1, -(-per_site.get(HOME, 0) // storage)) * self.home_price
         result = (sum(load) + sum(collectable.values()), work)
         self.outlooks[key] = result
         return result
 
     def least_more(self, at: str, work: int) -> int:
-        """Seconds still to spend at least, given the work still to do: it, and the way home
-        at the end, a step of its own."""
+        """Seconds still to spend at least, given the work still to do (:meth:`outlook`),
+        which ends at home; with none, the way home from here."""
         if work:
-            return work + self.home_price
+            return work
         if at == "start":
             return self.to_home[at]  # at home already, full, the refuel may be free
         if at != HOME:
