@@ -4,17 +4,21 @@ area was marked as a corridor. The points at which the robot entered and exited 
 were recorded."
 
 Each update (one unit of work) reads the robot's pose estimate from its odometry sensors and
-the boulders vision has posted (``(boulder ?name ?x ?y ?radius)``), feeds them to one
-:class:`~atlantis.deliberative.corridors.CorridorRecorder` (kept across the process's starts:
-the robot remembers where it has been), and posts what it has recorded in the corridor
-planner's vocabulary (``planner_processes``): ``(corridor ?name ?left ?right ?entry-x ?entry-y
+the boulders vision has posted (``(boulder ?name ?x ?y ?radius)``), feeds them to a
+:class:`~atlantis.deliberative.corridors.CorridorRecorder`, and posts what it has recorded in
+the corridor planner's vocabulary (``planner_processes``): ``(corridor ?name ?left ?right ?entry-x ?entry-y
 ?exit-x ?exit-y)`` and ``(transition ?from ?from-end ?to ?to-end ?metres)``, each new or changed
-one once. The corridor planner, started for a return trip, reads them with the boulders and
+one once. Vision often sees a boulder only after the robot has passed it (the cameras look
+ahead), so the process keeps the robot's trail (a pose every ``trail_step`` metres, kept across
+the process's starts: the robot remembers where it has been) and, when the boulders have
+changed, replays it through a fresh recorder with what it now knows, at most once every
+``replay_period`` seconds. The corridor planner, started for a return trip, reads them with the boulders and
 posts ``(spin ?boulder ?direction)`` facts, which the navigator consumes.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -28,6 +32,40 @@ def _n(x: float) -> str:
     return repr(round(float(x), 3))
 
 
+class _Memory:
+    """What the recorder keeps across starts: the trail, the last replay, what it posted."""
+
+    def __init__(self, max_gap: float, band: float, trail_step: float, period: float) -> None:
+        self.max_gap = max_gap
+        self.band = band
+        self.trail_step = trail_step
+        self.period = period
+        self.trail: list[tuple[float, float]] = []
+        self.recorder = self.fresh()
+        self.boulders: tuple[Boulder, ...] = ()
+        self.replayed: tuple[Boulder, ...] = ()
+        self.replayed_at = -math.inf
+        self.posted: dict[str, str] = {}
+
+    def fresh(self) -> CorridorRecorder:
+        recorder = CorridorRecorder()
+        recorder.max_gap = self.max_gap
+        recorder.band = self.band
+        return recorder
+
+    def observe(self, now: float, here: tuple[float, float], boulders: tuple[Boulder, ...]) -> None:
+        """One pose and the boulders believed now."""
+        if not self.trail or math.dist(self.trail[-1], here) >= self.trail_step:
+            self.trail.append(here)
+            self.recorder.observe(here[0], here[1], boulders)
+        self.boulders = boulders
+        if boulders != self.replayed and now - self.replayed_at >= self.period:
+            self.recorder = self.fresh()
+            for i, (x, y) in enumerate(self.trail):
+                self.recorder.observe(x, y, boulders if i == 0 else ())
+            self.replayed, self.replayed_at = boulders, now
+
+
 class CorridorRecorderComputation:
     """One start of the recorder: an update per granted unit, never done."""
 
@@ -35,15 +73,13 @@ class CorridorRecorderComputation:
 
     def __init__(
         self,
-        recorder: CorridorRecorder,
-        posted: dict[str, str],
+        memory: _Memory,
         face: Any,
         pose: tuple[str, str],
         facts: Any,
         clock: Callable[[], float],
     ) -> None:
-        self.recorder = recorder
-        self.posted = posted
+        self.memory = memory
         self.face = face
         self.pose = pose
         self.facts = facts
@@ -59,15 +95,15 @@ class CorridorRecorderComputation:
         if units <= 0:
             return Progress(0, (), False)
         now = self.clock()
-        boulders = [
+        boulders = tuple(
             Boulder(str(r["b"]), float(str(r["x"])), float(str(r["y"])), float(str(r["r"])))
             for r in self.facts.query("(boulder ?b ?x ?y ?r)", now)
-        ]
+        )
         x, y = (float(self.face.sensor(s)) for s in self.pose)
-        self.recorder.observe(x, y, boulders)
+        self.memory.observe(now, (x, y), boulders)
         asserts: list[str] = []
         retracts: list[str] = []
-        found = self.recorder.map
+        found = self.memory.recorder.map
         for c in found.corridors:
             fact = (
                 f"(corridor {c.name} {c.left} {c.right} {_n(c.entry[0])} {_n(c.entry[1])} "
@@ -88,24 +124,28 @@ class CorridorRecorderComputation:
         return Progress(units, posts, False)
 
     def _post(self, pattern: str, fact: str, asserts: list[str], retracts: list[str]) -> None:
-        if self.posted.get(pattern) != fact:
-            self.posted[pattern] = fact
+        if self.memory.posted.get(pattern) != fact:
+            self.memory.posted[pattern] = fact
             retracts.append(pattern)
             asserts.append(fact)
 
     def cancel(self) -> None:
-        """Stop (the recorder keeps its corridors for the next start)."""
+        """Stop (the trail and the corridors stay for the next start)."""
         self.cancelled = True
+
+
+OPTIONS = ("pose", "max_gap", "band", "trail_step", "replay_period")
 
 
 def corridor_recorder_factory(
     face: Any, clock: Callable[[], float], options: Mapping[str, Any]
 ) -> Callable[[tuple[Any, ...], Any, float], CorridorRecorderComputation]:
-    """A process factory over one recorder. Options: ``pose`` (the x and y sensors, default
-    the odometry's), ``max_gap`` and ``band`` (:class:`CorridorRecorder`'s: metres between the
-    boulders' surfaces, and off their centre line; Robbie, 1.5 m wide, needs a wider gap than
-    the recorder's default). Raises ValueError naming an unknown option or a missing sensor."""
-    unknown = sorted(set(options) - {"pose", "max_gap", "band"})
+    """A process factory over one recorder's memory. Options: ``pose`` (the x and y sensors,
+    default the odometry's), ``max_gap`` and ``band`` (:class:`CorridorRecorder`'s: metres
+    between the boulders' surfaces, and off their centre line; Robbie, 1.5 m wide, needs a wider
+    gap than the recorder's default), ``trail_step`` (0.25 m) and ``replay_period`` (30 s).
+    Raises ValueError naming an unknown option or a missing sensor."""
+    unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
         raise ValueError(f"unknown corridor recorder options: {', '.join(unknown)}")
     pose_names = options.get("pose", ("_odo_x", "_odo_y"))
@@ -120,12 +160,15 @@ def corridor_recorder_factory(
                 f"the corridor recorder reads sensor {sensor!r}, which the robot does not "
                 f"have: {err}"
             ) from err
-    recorder = CorridorRecorder()
-    recorder.max_gap = float(options.get("max_gap", recorder.max_gap))
-    recorder.band = float(options.get("band", recorder.band))
-    posted: dict[str, str] = {}
+    defaults = CorridorRecorder()
+    memory = _Memory(
+        float(options.get("max_gap", defaults.max_gap)),
+        float(options.get("band", defaults.band)),
+        float(options.get("trail_step", 0.25)),
+        float(options.get("replay_period", 30.0)),
+    )
 
     def factory(args: tuple[Any, ...], facts: Any, now: float) -> CorridorRecorderComputation:
-        return CorridorRecorderComputation(recorder, posted, face, pose, facts, clock)
+        return CorridorRecorderComputation(memory, face, pose, facts, clock)
 
     return factory
