@@ -6,13 +6,15 @@ were recorded."
 Each update (one unit of work) reads the robot's pose estimate from its odometry sensors and
 the boulders vision has posted (``(boulder ?name ?x ?y ?radius)``), feeds them to a
 :class:`~atlantis.deliberative.corridors.CorridorRecorder`, and posts what it has recorded in
-the corridor planner's vocabulary (``planner_processes``): ``(corridor ?name ?left ?right ?entry-x ?entry-y
-?exit-x ?exit-y)`` and ``(transition ?from ?from-end ?to ?to-end ?metres)``, each new or changed
-one once. Vision often sees a boulder only after the robot has passed it (the cameras look
-ahead), so the process keeps the robot's trail (a pose every ``trail_step`` metres, kept across
-the process's starts: the robot remembers where it has been) and, when the boulders have
-changed, replays it through a fresh recorder with what it now knows, at most once every
-``replay_period`` seconds. The corridor planner, started for a return trip, reads them with the boulders and
+the corridor planner's vocabulary (``planner_processes``), each new or changed fact once:
+``(corridor ?name ?left ?right ?entry-x ?entry-y ?exit-x ?exit-y)`` and
+``(transition ?from ?from-end ?to ?to-end ?metres)``.
+
+Vision often sees a boulder only after the robot has passed it (the cameras look ahead), so the
+process keeps the robot's trail (a pose every ``trail_step`` metres, kept across the process's
+starts: the robot remembers where it has been) and, when the boulders have changed, replays it
+through a fresh recorder with what it now knows, at most once every ``replay_period`` seconds.
+The corridor planner, started for a return trip, reads the corridors with the boulders and
 posts ``(spin ?boulder ?direction)`` facts, which the navigator consumes.
 """
 
@@ -112,8 +114,7 @@ class CorridorRecorderComputation:
             self._post(f"(corridor {c.name} ?_ ?_ ?_ ?_ ?_ ?_)", fact, asserts, retracts)
         for t in found.transitions:
             fact = (
-                f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} "
-                f"{_n(t.distance)})"
+                f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} {_n(t.distance)})"
             )
             pattern = f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} ?_)"
             self._post(pattern, fact, asserts, retracts)
