@@ -82,12 +82,19 @@ def plain_unknown_ground_distances(instance: CorridorInstance) -> dict[tuple[str
 
 def best_of(repeat: int, run: object) -> float:
     """The fastest of ``repeat`` calls of ``run``, in seconds."""
+    return timed(repeat, run)[0]
+
+
+def timed(repeat: int, run: object) -> tuple[float, float]:
+    """The fastest of ``repeat`` calls of ``run``: its wall seconds and the CPU seconds this
+    process spent in it (on a machine others load, the wall time also counts their turns)."""
     assert callable(run)
-    best = math.inf
+    best = (math.inf, math.inf)
     for _ in range(repeat):
-        began = time.perf_counter()
+        began, cpu = time.perf_counter(), time.process_time()
         run()
-        best = min(best, time.perf_counter() - began)
+        took = (time.perf_counter() - began, time.process_time() - cpu)
+        best = min(best, took)
     return best
 
 
@@ -103,13 +110,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="25 and 50 boulders, one repeat")
     args = ap.parse_args(argv)
     sizes, repeat = ([25, 50], 1) if args.quick else (args.sizes, args.repeat)
-    print(f"{'boulders':>8} {'vertices':>8} {'(a) s':>9} {'(b) s':>9} {'b/a':>7}  agree")
+    print(
+        f"{'boulders':>8} {'vertices':>8} {'(a) s':>9} {'(a) cpu s':>9} {'(b) s':>9} {'b/a':>7}"
+        "  agree"
+    )
     times: list[tuple[int, float]] = []
     ok = True
     for boulders in sizes:
         instance = generate_corridor_instance(seed=1, boulders=boulders, corridors=args.corridors)
         fast = unknown_ground_distances(instance)
-        seconds = best_of(repeat, lambda: unknown_ground_distances(instance))  # noqa: B023
+        seconds, cpu = timed(repeat, lambda: unknown_ground_distances(instance))  # noqa: B023
         times.append((boulders, seconds))
         base, ratio, agree = "-", "-", "-"
         if boulders <= args.baseline_up_to:
@@ -122,7 +132,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             agree = "yes" if same else "NO"
             ok &= same
         vertices = len(route_points(instance)) + _SIDES * boulders
-        print(f"{boulders:>8} {vertices:>7}* {seconds:9.3f} {base:>9} {ratio:>7}  {agree}")
+        print(
+            f"{boulders:>8} {vertices:>7}* {seconds:9.3f} {cpu:9.3f} {base:>9} {ratio:>7}  {agree}"
+        )
     print("* before waypoints inside another boulder's clearance are dropped")
     for (b0, t0), (b1, t1) in itertools.pairwise(times):
         power = math.log(t1 / t0) / math.log(b1 / b0)

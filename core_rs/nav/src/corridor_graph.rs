@@ -9,7 +9,6 @@
 //! (about `V log V` a vertex instead of `V * B`). Dijkstra then runs from the route points only.
 //! The whole is about `V^2 log V` for `V` vertices, against the plain way's `V^2 B + V^3`.
 
-use std::cmp::Ordering;
 use std::f64::consts::PI;
 use std::fmt;
 use std::time::{Duration, Instant};
@@ -295,14 +294,15 @@ impl Graph {
                 .enumerate()
                 .map(|(v, &(x, y))| ((y - py).atan2(x - px), v)),
         );
-        by_direction.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(Ordering::Equal));
+        // Directions are finite (the inputs are), so the total order is the numeric one.
+        by_direction.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         around.clear();
         around.extend(by_direction.iter().map(|&(a, _)| a));
         around.extend(by_direction.iter().map(|&(a, _)| a + 2.0 * PI));
         for (b, rock) in self.rocks.iter().enumerate() {
             let need = self.needed[b];
             let (wx, wy) = (rock.x - px, rock.y - py);
-            let reach = wx.hypot(wy);
+            let reach = (wx * wx + wy * wy).sqrt();
             let (first, span) = if reach <= need {
                 (0, count)
             } else {
@@ -335,10 +335,11 @@ impl Graph {
                 } else {
                     0.0
                 };
-                let gap = (wx - t * dx).hypot(wy - t * dy);
+                // Squared lengths, so that no square root (or libm's slower hypot) is taken.
+                let (gx, gy) = (wx - t * dx, wy - t * dy);
                 let relaxed = self.inside[u * rocks + b] || self.inside[v * rocks + b];
                 let required = if relaxed { rock.radius } else { need };
-                if gap < required {
+                if gx * gx + gy * gy < required * required {
                     visible[v] = false;
                 }
             }
