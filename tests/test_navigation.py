@@ -275,19 +275,27 @@ def test_the_navigator_takes_the_corridor_planners_spins_and_steers_round() -> N
     ("sensor", "value", "ahead"),
     [("_drive_current", 0.8, True), ("_bump_front", 1.0, True), ("_bump_rear", 1.0, False)],
 )
-def test_a_touch_marks_the_place_on_its_side(sensor: str, value: float, ahead: bool) -> None:
-    from atlantis.navigation import Navigator
+@pytest.mark.parametrize("corners", [False, True])
+def test_a_touch_marks_the_place_on_its_side(
+    sensor: str, value: float, ahead: bool, corners: bool
+) -> None:
+    from atlantis.navigation import Navigator, NavigatorConfig
 
     face = Face()
-    nav = Navigator(face)
+    nav = Navigator(face, NavigatorConfig(corner_marks=corners))
     nav.start(0.0)
     nav.update(10.0, FactBase())
     face.sensors[sensor] = value
     out = nav.update(10.5, FactBase())
     assert out.manoeuvre == "held"
-    [mark] = [f for f in out.asserts if f.startswith("(impassable")]
-    x = float(mark.strip("()").split()[2])
-    assert (x > 1.5) if ahead else (x < -1.5)
+    marks = [f.strip("()").split() for f in out.asserts if f.startswith("(impassable")]
+    # Beyond the end that touched: the middle, and with corner marks both corners too (a
+    # bumper's arc does not say where along the end).
+    for _, _name, x, y, _r in marks:
+        assert (float(x) > 1.5) if ahead else (float(x) < -1.5)
+        assert abs(float(y)) <= 0.75 + 1e-9
+    spots = [-0.75, 0.0, 0.75] if corners else [0.0]
+    assert sorted(round(float(m[3]), 3) for m in marks) == spots
 
 
 def test_a_held_robot_marks_the_place_and_reports_it() -> None:
@@ -300,10 +308,65 @@ def test_a_held_robot_marks_the_place_and_reports_it() -> None:
     face.sensors["_drive_current"] = 0.8
     out = nav.update(10.5, FactBase())
     assert out.manoeuvre == "held"
-    [mark] = [f for f in out.asserts if f.startswith("(impassable")]
+    assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
+    marks = [f for f in out.asserts if f.startswith("(impassable")]
     # Just beyond the front of the 3 m footprint, heading east.
-    _, name, x, y, r = mark.strip("()").split()
+    _, name, x, y, r = marks[0].strip("()").split()
     assert name == "bump1" and float(x) > 1.5 + float(r) and abs(float(y)) < 1e-9
+    assert any(f.startswith("(nav-contact 1 held ") for f in out.asserts)
+
+
+def test_every_contact_is_reported_once_whatever_the_robot_is_doing() -> None:
+    from atlantis.navigation import Navigator
+
+    face = Face()
+    nav = Navigator(face)
+    nav.start(0.0)
+    nav.update(10.0, FactBase())
+    face.sensors["_bump_front"] = 1.0
+    assert nav.update(10.5, FactBase()).manoeuvre == "held"
+    # Until the primitive restarts, the verdict stands.
+    assert nav.update(11.0, FactBase()).manoeuvre == "held"
+    assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
+    # The restart: the bumper still touches (the contact already reported), and the wheels
+    # held against it are the same contact. The navigator backs away instead of failing.
+    face.channels["nav-status"] = 0.0
+    nav.start(11.5)
+    face.sensors["_drive_current"] = 0.8
+    out = nav.update(12.0, FactBase())
+    assert out.manoeuvre in ("back-up", "retrace") and "back-up" in face.enabled
+    assert face.channels["nav-status"] == Navigator.STATUS_MANOEUVRING
+    assert not any(f.startswith("(nav-contact") for f in out.asserts)
+    # Backing away, the rear bumper touches: a new contact, reported in the manoeuvre.
+    face.sensors.update({"_bump_front": 0.0, "_drive_current": 0.0, "_bump_rear": 1.0})
+    out = nav.update(12.5, FactBase())
+    assert out.manoeuvre == "held" and "back-up" not in face.enabled
+    assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
+    assert any(f.startswith("(nav-contact 2 rear ") for f in out.asserts)
+    # Restarted against what is behind, it never reverses into it.
+    face.channels["nav-status"] = 0.0
+    nav.start(13.0)
+    out = nav.update(13.5, FactBase())
+    assert out.manoeuvre == "forward" and "back-up" not in face.enabled
+
+
+@pytest.mark.parametrize(("pitch", "roll", "bearing"), [(0.0, 0.12, 90.0), (0.0, -0.12, -90.0)])
+def test_a_rock_is_marked_on_the_side_the_inclinometers_say(
+    pitch: float, roll: float, bearing: float
+) -> None:
+    from atlantis.navigation import Navigator
+
+    face = Face()
+    nav = Navigator(face)
+    nav.start(0.0)
+    nav.update(10.0, FactBase())
+    face.sensors.update({"_pitch": pitch, "_roll": roll})
+    out = nav.update(10.5, FactBase())
+    assert face.channels["nav-status"] == Navigator.STATUS_TILTED
+    [mark] = [f.strip("()").split() for f in out.asserts if f.startswith("(impassable")]
+    x, y = float(mark[2]), float(mark[3])
+    assert abs(math.degrees(math.atan2(y, x)) - bearing) < 1.0
+    assert abs(math.hypot(x, y) - nav.config.rock_reach) < 1e-6
 
 
 def test_the_builder_refuses_what_it_cannot_use() -> None:
@@ -321,3 +384,35 @@ def test_the_builder_refuses_what_it_cannot_use() -> None:
     with pytest.raises(ValueError, match="unknown navigator options: clearence"):
         navigator_builder(Context(Face(), clearence=1.0))
     assert callable(navigator_builder(Context(Face(), clearance=2.0)))
+
+
+def test_a_goal_under_a_mark_is_still_a_place_to_go() -> None:
+    from atlantis.navigation import Navigator
+    from atlantis.navigation.beliefs import Boulder
+
+    nav = Navigator(Face())
+    marks = [Boulder("bump1", 10.0, 0.3, 0.8, sensed=True)]
+    path = nav.plan_recovery((0.0, 0.0, 0.0), (10.0, 0.0), marks)
+    assert math.dist(path[-1], (10.0, 0.0)) < 0.5
+
+
+def test_marks_that_wall_the_robot_in_are_forgotten_but_the_newest() -> None:
+    from atlantis.navigation import Navigator
+    from atlantis.navigation.beliefs import Boulder
+    from atlantis.navigation.navigator import Update
+
+    nav = Navigator(Face())
+    # A ring of marks round the robot (the places it bumped into, approximately), the
+    # newest one ahead of it.
+    ring = [
+        Boulder(f"bump{k + 1}", 3.5 * math.cos(k * 0.35), 3.5 * math.sin(k * 0.35), 0.8, True)
+        for k in range(18)
+    ]
+    nav.marks = list(ring)
+    nav.mark_serial = nav.newest_marks = len(ring) - 1
+    out = Update()
+    nav._replan((0.0, 0.0, 0.0), (20.0, 0.0), nav.obstacles(FactBase()), out)
+    assert "(nav-forgot-marks 17)" in out.asserts
+    assert [m.name for m in nav.marks] == ["bump18"]
+    assert "(impassable bump1 ?x ?y ?r)" in out.retracts
+    assert nav.recovery is not None and any(a.startswith("(recovery-path") for a in out.asserts)

@@ -26,10 +26,13 @@ def believed_before(events: list[dict[str, Any]], t: float) -> list[tuple[float,
         if float(e["time"]) > t:
             break
         if e["event"] == "process-result" and e.get("process") == "vision":
-            latest = []
-            for fact in e.get("asserts", []):
-                _, _name, x, y, r = str(fact).strip("()").split()
-                latest.append((float(x), float(y), float(r)))
+            # Vision posts its views, (scanned ...), apart from its boulders.
+            boulders = [f for f in e.get("asserts", []) if str(f).startswith("(boulder ")]
+            if boulders or any(str(r).startswith("(boulder") for r in e.get("retracts", [])):
+                latest = []
+                for fact in boulders:
+                    _, _name, x, y, r = str(fact).strip("()").split()
+                    latest.append((float(x), float(y), float(r)))
     return latest
 
 
@@ -97,12 +100,34 @@ def test_robbie_crosses_the_clutter_without_touching_a_boulder_it_had_seen(cross
     truth = run.assembly.simulation.world
     true_x, true_y = truth.poses()[-1][1:3]
     assert math.hypot(true_x - 15.238, true_y - 8.931) < 3.0
+    assert run.metrics().undetected_collisions == 0
     events = list(run.events)
     assert any(e["event"] == "process-result" and e.get("process") == "vision" for e in events)
     for t, x, y in truth.contacts():
         for bx, by, r in believed_before(events, float(t)):
             # A contact is never with a boulder the robot believed in (0.5 m for the fit).
             assert math.hypot(x - bx, y - by) > r + 0.5, (t, x, y, bx, by, r)
+
+
+# Goals across the Mars world's clutter from the home base, on the default seed, besides the
+# shipped mission's blue quarry: each one a different way through the boulders.
+GOALS = {"north": (0.0, 18.0), "north-west": (-5.0, 18.0), "north-east": (5.0, 14.0)}
+
+
+@pytest.mark.parametrize("goal", sorted(GOALS))
+def test_robbie_reaches_other_goals_without_touching_a_boulder_it_had_seen(
+    tmp_path: Path, goal: str
+) -> None:
+    gx, gy = GOALS[goal]
+    run = run_mission(Mission.from_file(mission_file(tmp_path, "robbie-cross", [gx, gy])))
+    assert run.succeeded, run.transcript(cycles=False)[-2000:]
+    true_x, true_y = run.assembly.simulation.world.poses()[-1][1:3]
+    assert math.hypot(true_x - gx, true_y - gy) < 3.0
+    events = list(run.events)
+    for t, x, y in run.assembly.simulation.world.contacts():
+        for bx, by, r in believed_before(events, float(t)):
+            assert math.hypot(x - bx, y - by) > r + 0.5, (t, x, y, bx, by, r)
+    assert run.metrics().undetected_collisions == 0
 
 
 def test_the_same_seed_gives_the_same_transcript(crossing) -> None:  # type: ignore[no-untyped-def]

@@ -16,7 +16,9 @@ than goal A. Goal A was therefore temporarily abandoned in favor of goal C" (5.3
 for another only when the other's path is shorter by a margin (``switch_ratio`` and
 ``switch_margin``), so that two nearly equal goals do not make it dither. :class:`GoalProcess`
 runs it as a process that writes the goal the navigator reads (``goal-x``, ``goal-y``) and
-posts ``(goal-chosen g)``, ``(goal-reached g)`` and ``(goal-abandoned g for h)``.
+posts ``(goal-chosen g)``, ``(goal-reached g)`` and ``(goal-abandoned g for h)``, keeps
+``(current-goal g x y)`` for the goal being pursued (none between reaching one and choosing
+the next), and posts ``(all-goals-reached)`` when it is done.
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ __all__ = [
 
 Point = tuple[float, float]
 
+CURRENT_GOAL_QUERY = "(current-goal ?g ?x ?y)"
+
 
 @dataclass(frozen=True)
 class PlannerSettings:
@@ -63,12 +67,18 @@ def path_length(
     settings: PlannerSettings = PlannerSettings(),
 ) -> float:
     """The length of the grid planner's path from ``start`` to ``goal`` round the boulders
-    (x, y, radius), or infinity when it finds none."""
+    (x, y, radius), or infinity when it finds none. A boulder whose grown circle covers the
+    goal is left out: a goal under an approximate belief or mark is still a place to go."""
+    around = [
+        b
+        for b in boulders
+        if math.hypot(b[0] - goal[0], b[1] - goal[1]) >= b[2] + settings.clearance
+    ]
     try:
         path = grid_path(
             start,
             goal,
-            list(boulders),
+            around,
             bounds,
             cell=settings.cell,
             clearance=settings.clearance,
@@ -206,6 +216,9 @@ class GoalProcess:
         boulders: list[Boulder] = believed_boulders(self.facts)
         decision = self.selector.update(position, [(b.x, b.y, b.radius) for b in boulders])
         asserts: list[str] = []
+        # The current goal is its own post, after the decision's, so that a reader of the
+        # decisions sees them alone.
+        current: list[str] = []
         if decision.kind == "reached":
             asserts.append(f"(goal-reached {decision.goal})")
         elif decision.kind == "abandoned":
@@ -215,10 +228,17 @@ class GoalProcess:
             assert name is not None
             asserts.append(f"(goal-chosen {name})")
             gx, gy = self.selector.goals[name]
+            current.append(f"(current-goal {name} {gx:.3f} {gy:.3f})")
             self.face.set_parameter(self.goal_channels[0], gx)
             self.face.set_parameter(self.goal_channels[1], gy)
         done = not self.selector.pending()
-        posts = (Post(self.work, tuple(asserts)),) if asserts else ()
+        if done:
+            current.append("(all-goals-reached)")
+        posts: tuple[Post, ...] = ()
+        if asserts:
+            posts = (Post(self.work, tuple(asserts)),)
+        if current or decision.kind == "reached":
+            posts += (Post(self.work, tuple(current), (CURRENT_GOAL_QUERY,)),)
         return Progress(units, posts, done)
 
     def cancel(self) -> None:

@@ -91,6 +91,8 @@ class NavigatorConfig:
     stall_current: float = 0.1
     mark_radius: float = 0.8
     rock_reach: float = 0.8
+    corner_marks: bool = False
+    mark_on_stop: bool = True
     strategic_period: float = 20.0
     grid_cell: float = 0.25
     grid_border: float = 12.0
@@ -117,6 +119,12 @@ class _Manoeuvre:
 
 def _fmt(x: float) -> str:
     return f"{x:.3f}"
+
+
+def _covers(b: Boulder, point: tuple[float, float], clearance: float) -> bool:
+    """Whether a boulder, grown by ``clearance``, covers ``point``: a goal under a mark or a
+    fitted circle (both approximate) is still a place to go, so the planner leaves it out."""
+    return math.hypot(b.x - point[0], b.y - point[1]) < b.radius + clearance
 
 
 def side_of_path(path: list[tuple[float, float]], point: tuple[float, float]) -> Spin:
@@ -186,6 +194,9 @@ class Navigator:
         # may overwrite the verdict before the primitive reads it.
         self.reported = False
         self.contact_count = 0
+        self.mark_serial = 0
+        # Where the newest contact's marks begin in ``marks``.
+        self.newest_marks = 0
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -235,10 +246,11 @@ class Navigator:
         self.commit = None
 
     def stop(self) -> None:
-        """The process is stopped: end any manoeuvre, and if it was stopped because the wheels
-        are held, remember where."""
+        """The process is stopped: end any manoeuvre, and if it was stopped against something
+        or on a rock, mark what is ahead of it too (the way it was going is not clear)."""
         self._end_manoeuvre()
-        if self.stalled():
+        if self.config.mark_on_stop and self.stalled():
+            # Just beyond the end it was going toward (a rock's own mark is under the body).
             self._mark_collision(self.pose())
 
     def _mark_collision(self, pose: Pose, tilt_only: bool = False) -> None:
@@ -256,12 +268,30 @@ class Navigator:
             else:
                 backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
             # A boulder that holds the wheels is just beyond the footprint (so backing away
-            # from it is a clear motion).
-            reach = (c.length / 2 + c.mark_radius + 0.05) * (-1.0 if backwards else 1.0)
-            mx, my = x + reach * math.cos(h), y + reach * math.sin(h)
-        if any(math.hypot(m.x - mx, m.y - my) < c.mark_radius for m in self.marks):
+            # from it is a clear motion). A bumper's arc does not say where along the end it
+            # touched: with ``corner_marks`` the places beyond the corners are marked too.
+            sign = -1.0 if backwards else 1.0
+            cos_h, sin_h = math.cos(h), math.sin(h)
+            end = c.length / 2 + c.mark_radius + 0.05
+            spots = [(end, 0.0)]
+            if c.corner_marks:
+                spots += [(end, c.width / 2), (end, -c.width / 2)]
+            for along, across in spots:
+                mx = x + sign * along * cos_h - across * sin_h
+                my = y + sign * along * sin_h + across * cos_h
+                self._add_mark(mx, my)
             return
-        name = f"bump{len(self.marks) + 1}"
+        self._add_mark(mx, my)
+
+    def _add_mark(self, mx: float, my: float) -> None:
+        c = self.config
+        # A place already marked (a mark's radius away, half of it with the corners marked)
+        # is not marked again.
+        near = c.mark_radius / 2 if c.corner_marks else c.mark_radius
+        if any(math.hypot(m.x - mx, m.y - my) < near for m in self.marks):
+            return
+        self.mark_serial += 1
+        name = f"bump{self.mark_serial}"
         self.marks.append(Boulder(name, mx, my, c.mark_radius, sensed=True))
         logger.info("collision sensed: %s at (%.2f, %.2f)", name, mx, my)
 
@@ -279,6 +309,7 @@ class Navigator:
     def _report_contact(self, now: float, pose: Pose, fresh: frozenset[str], out: Update) -> None:
         """A contact sensor has come on: mark the place, stop, and fail the primitive."""
         c = self.config
+        self.newest_marks = len(self.marks)
         self._mark_collision(pose, tilt_only=fresh == {"tilted"})
         self._end_manoeuvre()
         self.commit = None
@@ -368,13 +399,14 @@ class Navigator:
             max(xs) + c.grid_border,
             max(ys) + c.grid_border,
         )
+        clearance = c.width / 2 + 0.25
         return grid_path(
             (pose[0], pose[1]),
             goal,
-            [(b.x, b.y, b.radius) for b in boulders],
+            [(b.x, b.y, b.radius) for b in boulders if not _covers(b, goal, clearance)],
             bounds,
             cell=c.grid_cell,
-            clearance=c.width / 2 + 0.25,
+            clearance=clearance,
             margin=0.8,
             start_escape=c.length / 2 + c.mark_radius + 0.5,
         )
@@ -432,7 +464,16 @@ class Navigator:
                 return out
             self.commit = None
         kind, value, _checked = self._tactical(nat, pose)
-        if kind == "forward" and sensed and sensed != {"rear"}:
+        if "rear" in sensed and "front" in sensed:
+            # Touching ahead and behind: no move that does not push into one of them (and a
+            # contact that goes on cannot be told from a new one), so the primitive fails with
+            # blocked and the robot stays.
+            kind = "pinned"
+        elif "rear" in sensed:
+            # Against something behind: never push into it (a contact that goes on cannot be
+            # told from a new one); away from it is forward.
+            kind = "forward"
+        elif sensed and kind in ("forward", "blocked"):
             # Still against what it met (or on the rock): the way ahead is not open whatever
             # the map says, and HALT holds a tilted robot; back away first.
             kind = "retrace"
@@ -458,7 +499,7 @@ class Navigator:
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
             self.manoeuvre = _Manoeuvre("skid-turn", began=now, until_time=now + legs * leg_time)
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
-        elif sensed and sensed != {"rear"}:
+        elif kind == "retrace":
             # Held or tilted with no checked way out: back up along the way it came, the one
             # thing the robot can always do (5.3), and look again from there.
             self.face.set_parameter("back-curvature", 0.0)
@@ -470,6 +511,9 @@ class Navigator:
             out.manoeuvre = "retrace"
             out.asserts.append(f"(nav-manoeuvre retrace 1.500 {_fmt(now)})")
             self.replan = True
+        elif kind == "pinned":
+            out.asserts.append(f"(nav-pinned {_fmt(now)})")
+            self.face.set_parameter(c.status_parameter, self.STATUS_BLOCKED)
         else:
             # Nothing the tactical planner tried is clear: ask the grid planner for a way.
             out.asserts.append(f"(nav-blocked {_fmt(now)})")
@@ -533,9 +577,24 @@ class Navigator:
         try:
             path = self.plan_recovery(pose, goal, boulders)
         except NavigationError as err:
-            out.asserts.append(f'(nav-no-path "{err}")')
-            self.face.set_parameter(self.config.status_parameter, self.STATUS_BLOCKED)
-            self.recovery = None
+            older = self.marks[: self.newest_marks]
+            if not older:
+                out.asserts.append(f'(nav-no-path "{err}")')
+                self.face.set_parameter(self.config.status_parameter, self.STATUS_BLOCKED)
+                self.recovery = None
+                return
+            # The marks are approximate (a circle where a bumper or the inclinometers said),
+            # and enough of them wall the robot in where the boulders leave a way: the older
+            # ones are forgotten, the newest contact's kept, and the planner asked again.
+            forgotten = {m.name for m in older}
+            for name in sorted(forgotten):
+                out.retracts.append(f"(impassable {name} ?x ?y ?r)")
+            out.asserts.append(f"(nav-forgot-marks {len(forgotten)})")
+            self.marks = self.marks[self.newest_marks :]
+            self.posted_marks = max(0, self.posted_marks - len(older))
+            self.newest_marks = 0
+            kept = [b for b in boulders if b.name not in forgotten]
+            self._replan(pose, goal, kept, out)
             return
         self.recovery = path
         self.recovery_goal = goal
