@@ -100,3 +100,23 @@ def test_the_module_examples_hold() -> None:
 
     result = doctest.testmod(task_search)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_ctrl_c_stops_the_search_and_keeps_the_best_plan_so_far() -> None:
+    inst = generate_task_instance(orders=5, seed=1)
+    known = plan_tasks(inst, proof_nodes=0)
+    calls = [0]
+
+    def clock() -> float:
+        # The search reads the clock at the start, every 512 steps and at the end; the
+        # third read is a Ctrl-C.
+        calls[0] += 1
+        if calls[0] == 3:
+            raise KeyboardInterrupt
+        return 0.0
+
+    found = exact_search(inst, known=known, time_limit=1e9, clock=clock)
+    assert found.interrupted and not found.complete
+    if found.plan is not None:
+        assert_valid_plan(inst, found.plan)
+        assert found.cost is not None and found.cost < known.cost

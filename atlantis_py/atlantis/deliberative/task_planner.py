@@ -633,6 +633,8 @@ def prove_optimal(
         return plan
     known = plan if not check_plan(instance, plan) else None
     found = exact_search(instance, known=known, time_limit=remaining, node_limit=proof_nodes)
+    if found.interrupted and plan.statistics is not None:
+        plan = replace(plan, statistics=replace(plan.statistics, stopped="interrupted"))
     if found.plan is None:
         return replace(plan, optimal=found.complete)
     assert found.cost is not None

@@ -40,13 +40,15 @@ Step = tuple[
 @dataclass(frozen=True)
 class SearchResult:
     """The best plan found (None if none beat ``known``), its cost, whether the search ran to
-    the end (then that cost is the optimum, or ``known``'s is), and the steps it expanded."""
+    the end (then that cost is the optimum, or ``known``'s is), the steps it expanded, and
+    whether Ctrl-C stopped it."""
 
     plan: TaskPlan | None
     cost: tuple[int, int] | None
     complete: bool
     nodes: int
     seconds: float
+    interrupted: bool = False
 
 
 class _Stop(Exception):
@@ -361,14 +363,20 @@ def exact_search(
     deadline = None if time_limit is None else began + time_limit
     search = _Search(instance, bound, deadline, node_limit, clock)
     complete = True
+    interrupted = False
     try:
         search.run()
     except _Stop:
         complete = False
+    except KeyboardInterrupt:
+        # Ctrl-C: the best plan so far is kept, as clingo's search keeps its own
+        complete = False
+        interrupted = True
     return SearchResult(
         search.plan(),
-        search.best_cost,
+        search.best_cost if search.best_steps is not None else None,
         complete,
         search.nodes,
         clock() - began,
+        interrupted,
     )
