@@ -194,6 +194,8 @@ class Navigator:
         # may overwrite the verdict before the primitive reads it.
         self.reported = False
         self.contact_count = 0
+        # Both bumpers touch and it has been said (until neither does).
+        self.pinned = False
         self.mark_serial = 0
         # Where the newest contact's marks begin in ``marks``.
         self.newest_marks = 0
@@ -424,6 +426,8 @@ class Navigator:
             # The wheels held against what a bumper already touches: the same contact.
             fresh = frozenset()
         self.contacts = sensed
+        if not sensed & {"front", "rear"}:
+            self.pinned = False
         if self.reported:
             # The contact is reported; the primitive ends at its next poll.
             out.manoeuvre = "held"
@@ -465,10 +469,10 @@ class Navigator:
             self.commit = None
         kind, value, _checked = self._tactical(nat, pose)
         if "rear" in sensed and "front" in sensed:
-            # Touching ahead and behind: no move that does not push into one of them (and a
-            # contact that goes on cannot be told from a new one), so the primitive fails with
-            # blocked and the robot stays.
-            kind = "pinned"
+            # Touching ahead and behind: no move that does not push into one of them. Said once
+            # (the primitive fails with blocked); then it drives on along the gradient, the
+            # way it was going (the rear bumper is mostly the later touch, backing away).
+            kind = "forward" if self.pinned else "pinned"
         elif "rear" in sensed:
             # Against something behind: never push into it (a contact that goes on cannot be
             # told from a new one); away from it is forward.
@@ -512,6 +516,7 @@ class Navigator:
             out.asserts.append(f"(nav-manoeuvre retrace 1.500 {_fmt(now)})")
             self.replan = True
         elif kind == "pinned":
+            self.pinned = True
             out.asserts.append(f"(nav-pinned {_fmt(now)})")
             self.face.set_parameter(c.status_parameter, self.STATUS_BLOCKED)
         else:
