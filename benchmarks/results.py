@@ -44,6 +44,14 @@ class Experiment:
     #: The robot finds its way by touch (bump sensors, under ALFA alone): its contacts are
     #: sensing, not failures, so "undetected collisions" does not apply to it.
     touch: bool = False
+    #: Missions swept on fewer seeds than ``--seeds`` (an eight-hour mission takes minutes of
+    #: wall time a seed), as (mission, seeds) pairs, and why: the table says so.
+    seeds: tuple[tuple[str, str], ...] = ()
+    seeds_why: str = ""
+
+    def seeds_of(self, mission: str, default: str) -> str:
+        """The seeds ``mission``'s sweep uses."""
+        return dict(self.seeds).get(mission, default)
 
 
 EXPERIMENTS = (
@@ -104,15 +112,23 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/plan_rocks"),
         "no mission yet",
-        "the eight-hour mission (collecting, refuelling, photographing)",
+        "photographing as planned stops (martians are photographed as they come within reach; "
+        "the planner does not send the robot after them); orders arriving during the run (the "
+        "situation process's order feed exists, the mission gives the appendix's orders at the "
+        "start)",
+        seeds=(("robbie/rocks_and_martians", "1-4"),),
+        seeds_why="an eight-hour run takes several minutes of wall time on the shared machine; "
+        "the issue's claim is over 1-20",
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
         "5.4.4",
         "remembering corridors makes return trips prefer known routes",
         (),
-        "no mission yet: the corridor planner exists (`atlantis plan corridor`), no mission "
-        "drives it",
+        "partly: `robbie/corridors` fetches a blue rock round a central obstacle with the "
+        "corridor recorder running and plans the way home with the corridor planner, but on its "
+        "seed the navigator takes the open way out, so no corridor is recorded; it is not swept "
+        "until the remembered-corridor return is shown",
     ),
 )
 
@@ -238,38 +254,46 @@ def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
         *claims(seeds, results),
     ]
     for e in EXPERIMENTS:
-        lines += [f"## {e.title} (thesis {e.section})", "", f"**Thesis:** {e.thesis}.", ""]
-        entries = existing(e)
-        if not entries:
-            lines += [f"**Ours:** {e.absent}.", ""]
-            continue
-        lines.append("**Ours:**")
-        lines.append("")
-        for m in dict.fromkeys(split(m)[0] for m in entries):
-            lines.append(f"- `{m}`: {describe(m)}.")
-        if e.gap:
-            lines.append(f"- Not built yet: {e.gap}.")
-        if e.touch:
-            lines.append(
-                "- Tooth finds walls, toys and obstacles by touch (its five bump sensors) "
-                "under ALFA alone: its contacts are sensing, not failures, and no layer above "
-                'ALFA reports them, so the collision columns count touches and "undetected" '
-                "does not apply."
-            )
-        lines.append("")
-        lines.append("| mission | " + " | ".join(h for h, _ in COLUMNS) + " | command |")
-        lines.append("|---" * (len(COLUMNS) + 2) + "|")
-        for m in entries:
-            r = results[m]
-            cells = " | ".join(r[k] for _, k in COLUMNS)
-            mission, backend = split(m)
-            shown = f"`{mission}`" + (f" ({backend})" if backend else "")
-            option = f" --backend {backend}" if backend else ""
-            command = f"`atlantis sweep {mission} --seeds {seeds}{option}`"
-            lines.append(f"| {shown} | {cells} | {command} |")
-        errors = [f"`{m}`: {results[m]['errors']}" for m in entries if "errors" in results[m]]
-        lines += ["", *(f"Errors: {x}" for x in errors), ""] if errors else [""]
+        lines += section(e, seeds, results)
     return "\n".join(lines).rstrip() + "\n"
+
+
+def section(e: Experiment, seeds: str, results: dict[str, dict[str, str]]) -> list[str]:
+    """The lines of one experiment's section of docs/results.md."""
+    lines = [f"## {e.title} (thesis {e.section})", "", f"**Thesis:** {e.thesis}.", ""]
+    entries = existing(e)
+    if not entries:
+        return [*lines, f"**Ours:** {e.absent}.", ""]
+    lines.append("**Ours:**")
+    lines.append("")
+    for m in dict.fromkeys(split(m)[0] for m in entries):
+        lines.append(f"- `{m}`: {describe(m)}.")
+    if e.gap:
+        lines.append(f"- Not built yet: {e.gap}.")
+    if e.touch:
+        lines.append(
+            "- Tooth finds walls, toys and obstacles by touch (its five bump sensors) "
+            "under ALFA alone: its contacts are sensing, not failures, and no layer above "
+            'ALFA reports them, so the collision columns count touches and "undetected" '
+            "does not apply."
+        )
+    lines.append("")
+    lines.append("| mission | " + " | ".join(h for h, _ in COLUMNS) + " | command |")
+    lines.append("|---" * (len(COLUMNS) + 2) + "|")
+    for m in entries:
+        r = results[m]
+        cells = " | ".join(r[k] for _, k in COLUMNS)
+        mission, backend = split(m)
+        shown = f"`{mission}`" + (f" ({backend})" if backend else "")
+        option = f" --backend {backend}" if backend else ""
+        command = f"`atlantis sweep {mission} --seeds {e.seeds_of(m, seeds)}{option}`"
+        lines.append(f"| {shown} | {cells} | {command} |")
+    errors = [f"`{m}`: {results[m]['errors']}" for m in entries if "errors" in results[m]]
+    lines += ["", *(f"Errors: {x}" for x in errors), ""] if errors else [""]
+    for m, few in e.seeds:
+        if m in entries:
+            lines += [f"`{m}` on seeds {few} only: {e.seeds_why}.", ""]
+    return lines
 
 
 def main() -> int:
@@ -282,8 +306,8 @@ def main() -> int:
         "--reuse", action="store_true", help="use the summaries already in --out (text changes)"
     )
     args = ap.parse_args()
-    missions = sorted({m for e in EXPERIMENTS for m in existing(e)})
-    results = {m: summarise(sweep(m, args.seeds, args.out, args.reuse)) for m in missions}
+    seeds_of = {m: e.seeds_of(m, args.seeds) for e in EXPERIMENTS for m in existing(e)}
+    results = {m: summarise(sweep(m, seeds_of[m], args.out, args.reuse)) for m in sorted(seeds_of)}
     text = render(args.seeds, results)
     if args.check:
         same = DOC.exists() and DOC.read_text() == text

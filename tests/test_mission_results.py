@@ -17,7 +17,10 @@ ROOT = Path(__file__).resolve().parent.parent
 SEEDS = (1, 2, 3)
 #: Missions too long for three seeds in the suite (a crossing of the Mars world is about 25 s
 #: of wall time): one seed here; docs/results.md has all 20, and says where a claim fails.
-SEEDS_OF = {"robbie/navigate": (1,)}
+SEEDS_OF = {"robbie/navigate": (1,), "robbie/rocks_and_martians": (1, 2)}
+#: Missions whose whole run is too long for the suite: their first simulated seconds here (the
+#: eight-hour rocks and martians: its first half hour, a trip out with its contacts).
+UNTIL_OF = {"robbie/rocks_and_martians": 1800.0}
 
 
 def _results_script() -> ModuleType:
@@ -40,7 +43,7 @@ def test_what_must_hold(mission: str) -> None:
     outages = 0
     for seed in SEEDS_OF.get(mission, SEEDS):
         name, backend = RESULTS.split(mission)
-        run = run_mission(name, seed=seed, backend=backend)
+        run = run_mission(name, seed=seed, backend=backend, until=UNTIL_OF.get(mission))
         metrics = run.metrics()
         # A run may fail (Toto's position fix does, on some seeds), but never silently: a
         # run that did not succeed has its failure reported at the top level, or stopped at
@@ -64,7 +67,8 @@ def test_the_document_lists_every_experiment_and_its_commands() -> None:
         for m in RESULTS.existing(e):
             mission, backend = RESULTS.split(m)
             option = f" --backend {backend}" if backend else ""
-            assert f"`atlantis sweep {mission} --seeds 1-20{option}`" in text
+            seeds = e.seeds_of(m, "1-20")
+            assert f"`atlantis sweep {mission} --seeds {seeds}{option}`" in text
         if not RESULTS.existing(e):
             assert e.absent in text
 
