@@ -23,7 +23,7 @@ PROGRAMS = sorted(EXAMPLES.glob("*.alfa"))
 # The last line each Python example prints (they are deterministic: same seed, same line).
 SCRIPT_LAST_LINE = {
     "scripted_mission": "Toto drove 1.58 m in 14.0 s: 2 tasks done, 0 failed, 0 collisions",
-    "planner_experiment": "shortest plan: storage 8, 1819 s",
+    "planner_experiment": "shortest plan: storage 8, 4935 s",
     "property_test": "the guard held on every trace",
 }
 SCRIPTS = sorted(EXAMPLES.glob("*.py"))

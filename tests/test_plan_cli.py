@@ -133,8 +133,10 @@ def test_generate_is_reproducible_and_plannable(
     assert a.read_bytes() == b.read_bytes()
     assert "--orders 6 --seed 9" in a.read_text("utf-8").splitlines()[0]
     status, out, _ = run(capsys, "plan", "task", str(a), "-q")
-    # 18 rocks: the trip model's optimum, not proven for the problem within the node limit
-    assert status == 0 and "(optimal within the trip model" in out
+    # 18 rocks: the exact search beats the trip model's optimum but cannot prove its plan within
+    # the node limit, so it claims no optimum
+    first = out.splitlines()[0]
+    assert status == 0 and first.startswith("plan: 18 of 18") and first.endswith("(best so far)")
     status, out, _ = run(capsys, "plan", "generate", "corridor", "--seed", "4")
     assert status == 0 and "[[boulder]]" in out
     c = tmp_path / "c.toml"
@@ -212,3 +214,22 @@ def test_a_time_limit_that_runs_out_before_any_plan_says_what_it_stopped(
     assert status == 1
     assert "the time limit of 0.5 s" in err
     assert "generating the candidate trips" in err or "grounding" in err
+
+
+def test_plan_task_proof_nodes_sets_the_exact_searchs_budget(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from atlantis.deliberative.task_planner import DEFAULT_PROOF_NODES
+
+    path = str(INSTANCES / "task_5_orders.toml")
+    status, out, _ = run(capsys, "plan", "task", path, "--json", "-q", "--proof-nodes", "0")
+    assert status == 0
+    quick = json.loads(out)
+    # No proof asked for: the trip model's plan, never called optimal for the problem.
+    assert quick == {**quick, "optimal": False, "violations": []}
+    assert tuple(quick["cost"]) == plan_tasks(load_task_instance(path), proof_nodes=0).cost
+    status, out, _ = run(capsys, "plan", "task", "--help")
+    helptext = " ".join(out.split())
+    assert f"default {DEFAULT_PROOF_NODES}," in helptext
+    status, _, err = run(capsys, "plan", "task", path, "--proof-nodes", "-1")
+    assert status == 2 and "expected a number >= 0" in err

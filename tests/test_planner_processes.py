@@ -4,7 +4,6 @@ planners run directly, stopping mid-search, failures for missing inputs, and mis
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import re
@@ -102,7 +101,7 @@ def said(seq: Sequencer) -> str:
 
 def plan_of(db: Any) -> list[str]:
     """The plan facts in the database, in the order the planner posted them."""
-    keep = ("(plan-next ", "(plan-cost ", "(plan-step ", "(plan-optimal)")
+    keep = ("(plan-next ", "(plan-cost ", "(plan-step ", "(plan-optimal)", "(plan-model-optimal)")
     return [f for f in db.facts() if f.startswith(keep)]
 
 
@@ -114,10 +113,9 @@ INSTANCE = generate_task_instance(orders=6, seed=1)
 
 def _trip_model(instance: TaskInstance) -> TaskPlan:
     """What the task-planner process posts: the trip model's plan without the exact search,
-    called optimal when clingo proved it optimal within the trip model (the process's own
-    claim; plan_tasks now says optimal only of an optimum proven for the problem)."""
-    plan = plan_tasks(instance, proof_nodes=0)
-    return dataclasses.replace(plan, optimal=plan.model_optimal)
+    with clingo's proof within the trip model (``model_optimal``), never a claim of ``optimal``
+    for the problem."""
+    return plan_tasks(instance, proof_nodes=0)
 
 
 def test_an_instance_survives_the_round_trip_through_facts() -> None:
@@ -133,7 +131,8 @@ def test_rocks_are_one_symbol_and_read_back() -> None:
     assert rocks_term((("o1", 2), ("o3", 1))) == "o1*2+o3*1"
     assert parse_rocks("o1*2+o3*1") == (("o1", 2), ("o3", 1))
     db = database(_trip_model(INSTANCE).facts())  # the database accepts every fact
-    assert db.query("(plan-optimal)") == [{}]
+    assert db.query("(plan-model-optimal)") == [{}]
+    assert db.query("(plan-optimal)") == []
 
 
 @pytest.mark.parametrize(
@@ -184,11 +183,11 @@ def test_the_task_process_posts_every_improving_plan_and_ends_with_the_optimum()
     progress = comp.advance(None)
     assert progress.done and progress.failure is None
     *plans, last = progress.posts
-    assert len(plans) > 1 and last.asserts == ("(plan-done)", "(plan-optimal)")
+    assert len(plans) > 1 and last.asserts == ("(plan-done)", "(plan-model-optimal)")
     assert all("(plan-next ?_ ?_ ?_)" in p.retracts for p in plans)
     ref = _trip_model(INSTANCE)
     # The last improving model is the optimum: the same plan (and so cost) as plan_tasks.
-    assert [*plans[-1].asserts, "(plan-optimal)"] == ref.facts()
+    assert [*plans[-1].asserts, "(plan-model-optimal)"] == ref.facts()
     costs = [int(a.split()[2]) for p in plans for a in p.asserts if a.startswith("(plan-cost")]
     assert costs[-1] == ref.duration
 
@@ -400,8 +399,8 @@ def test_in_real_time_the_planner_gets_to_the_optimum_too() -> None:
             if o.final:
                 break
     assert outcomes and outcomes[-1].final and outcomes[-1].succeeded
-    assert outcomes[-2].asserts == ("(plan-done)", "(plan-optimal)")
-    assert [*outcomes[-3].asserts, "(plan-optimal)"] == _trip_model(INSTANCE).facts()
+    assert outcomes[-2].asserts == ("(plan-done)", "(plan-model-optimal)")
+    assert [*outcomes[-3].asserts, "(plan-model-optimal)"] == _trip_model(INSTANCE).facts()
     assert our_threads() == []
 
 

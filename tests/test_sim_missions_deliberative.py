@@ -86,7 +86,7 @@ def test_a_plan_next_is_reported(look: tuple[MissionRun, float]) -> None:
     assert "Robbie's next stop: " in text
     assert re.search(r"posted \(plan-next \S+ \S+ \S+\)", text)
     assert run.sequencer.facts.query("(next-stop ?p ?a ?r)")
-    assert run.sequencer.facts.query("(plan-optimal)")
+    assert run.sequencer.facts.query("(plan-model-optimal)")
 
 
 def test_the_processes_are_stopped_and_no_thread_is_left(look: tuple[MissionRun, float]) -> None:

@@ -84,6 +84,7 @@ def _plan_task(args: argparse.Namespace) -> int:
     from atlantis.deliberative.plan_checker import check_plan
     from atlantis.deliberative.task_instance import load_task_instance
     from atlantis.deliberative.task_planner import (
+        DEFAULT_PROOF_NODES,
         TaskPlan,
         encoding_vocabulary,
         plan_tasks,
@@ -119,6 +120,7 @@ def _plan_task(args: argparse.Namespace) -> int:
                 encoding=args.encoding,
                 time_limit=args.time_limit,
                 on_plan=found,
+                proof_nodes=DEFAULT_PROOF_NODES if args.proof_nodes is None else args.proof_nodes,
             )
             summary = _stop_note(plan.statistics.stopped if plan.statistics else None)
     except PlannerError as err:
@@ -350,6 +352,15 @@ def add_plan_commands(commands: Any) -> None:
         help=(
             "stop after S wall-clock seconds (candidate trips, grounding and search together) "
             "and print the best plan so far"
+        ),
+    )
+    task.add_argument(
+        "--proof-nodes",
+        type=_count,
+        metavar="N",
+        help=(
+            "steps the exact search may take to prove the plan optimal for the problem "
+            "(default 50000, about ten seconds; 0: no proof, the trip model's plan only)"
         ),
     )
     task.add_argument("--stats", action="store_true", help="print clingo's statistics")

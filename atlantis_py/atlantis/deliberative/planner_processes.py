@@ -35,8 +35,11 @@ It posts, for every improving model, after retracting the previous plan's facts:
 - ``(plan-cost ?delivered ?seconds ?photo-value)``;
 - ``(plan-step ?trip ?stop ?place ?action ?rocks ?arrive)`` for every stop of the plan;
 
-and at the end of a search that was not stopped ``(plan-done)``, with ``(plan-optimal)`` when
-clingo proved the last plan optimal. ``?rocks`` is one symbol, since facts are flat: ``none``,
+and at the end of a search that was not stopped ``(plan-done)``, with ``(plan-model-optimal)``
+when clingo proved the last plan optimal within the trip model: a proof for ``task.lp``'s
+narrower model, not for the problem, so this process never posts ``(plan-optimal)``, which
+:func:`~atlantis.deliberative.task_planner.plan_tasks` keeps for the exact search's proof.
+``?rocks`` is one symbol, since facts are flat: ``none``,
 or ``order*count`` terms joined by ``+`` (``o1*2+o3*1``: two rocks of o1 and one of o3);
 :func:`atlantis.deliberative.task_planner.parse_rocks` reads it back.
 
@@ -134,6 +137,7 @@ TASK_OUTPUT = (
     "(plan-cost ?_ ?_ ?_)",
     "(plan-step ?_ ?_ ?_ ?_ ?_ ?_)",
     "(plan-optimal)",
+    "(plan-model-optimal)",
     "(plan-done)",
 )
 """Retract patterns of everything the task planner posts: each new plan replaces the last."""
@@ -529,7 +533,8 @@ def task_planner(args: tuple[Value, ...], facts: FactSource, now: float) -> Clin
         plan = decode(problem, model.symbols(shown=True))
         return plan.facts(), TASK_OUTPUT
 
-    return ClingoComputation(ctl, on_model, _final("(plan-done)", "(plan-optimal)"), limit=limit)
+    final = _final("(plan-done)", "(plan-model-optimal)")
+    return ClingoComputation(ctl, on_model, final, limit=limit)
 
 
 def next_stop_facts(instance: TaskInstance, plan: TaskPlan, now: float) -> list[str]:

@@ -156,8 +156,9 @@ class TaskPlan:
     def facts(self) -> list[str]:
         """The plan as facts for the sequencer's database: ``(plan-next place action rocks)``,
         ``(plan-cost delivered seconds photo-value)``, one ``(plan-step trip stop place action
-        rocks arrival)`` a stop, and ``(plan-optimal)`` once proven; rocks as
-        :func:`rocks_term` writes them."""
+        rocks arrival)`` a stop, ``(plan-optimal)`` once proven for the problem and
+        ``(plan-model-optimal)`` once proven within the trip model; rocks as :func:`rocks_term`
+        writes them."""
         nxt = self.next
         out = [
             f"(plan-next {nxt.place} {nxt.action} {rocks_term(nxt.rocks)})",
@@ -170,6 +171,8 @@ class TaskPlan:
                 )
         if self.optimal:
             out.append("(plan-optimal)")
+        if self.model_optimal:
+            out.append("(plan-model-optimal)")
         return out
 
 
