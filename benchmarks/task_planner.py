@@ -134,7 +134,11 @@ def main(argv: list[str] | None = None) -> int:
         default=60.0,
         help="run the exhaustive walk only where it should finish within this, seconds (60)",
     )
-    ap.add_argument("--quick", action="store_true", help="sizes 5 and 8, one seed, for CI")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="sizes 5 and 8, one seed, every limit 10 s: the proof column then reads '> 10 s'",
+    )
     ap.add_argument(
         "--check",
         type=int,
@@ -147,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
         return check(args.check, [2, 3])
     sizes = [5, 8] if args.quick else args.sizes
     seeds = 1 if args.quick else args.seeds
+    if args.quick:
+        args.limit = args.baseline_limit = args.exhaustive_limit = 10.0
 
     print(
         f"{'orders':>6} {'seed':>4} {'ASP first':>10} {'trip opt.':>10} {'ASP optimum':>12} "
