@@ -48,14 +48,16 @@ def test_no_data_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Pat
 def test_a_planner_runs_from_any_folder(tmp_path: Path) -> None:
     instance = CHECKOUT / "planners" / "asp" / "instances" / "task_5_orders.toml"
     done = subprocess.run(
-        [sys.executable, "-m", "atlantis", "plan", "task", str(instance), "-q"],
+        [sys.executable, "-m", "atlantis", "plan", "task", str(instance), "-q", "--proof-nodes=0"],
         cwd=tmp_path,
         capture_output=True,
         text=True,
         check=False,
     )
     assert done.returncode == 0, done.stderr
-    assert "(optimal)" in done.stdout
+    # The encoding and the shipped data were found: a plan, within the trip model's proof.
+    assert done.stdout.startswith("plan: 11 of 15 rocks delivered")
+    assert "(optimal within the trip model" in done.stdout and "next: go to " in done.stdout
 
 
 @pytest.mark.parametrize(
