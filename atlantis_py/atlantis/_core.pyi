@@ -441,7 +441,6 @@ def vision_fit_boulder(
     max_radius: float,
     iterations: int = 40,
 ) -> tuple[float, float, float]: ...
-
 def assign_spins(
     pose: _Pose3,
     goal: tuple[float, float],
