@@ -204,6 +204,13 @@ def test_no_import_runs_between_the_sequencer_and_the_deliberative_layer() -> No
     # Nothing below the missions layer builds missions (the old entry point is a program).
     below = _imports(PACKAGE / "sequencer") - {"atlantis.cli_mission"}
     assert not any(m.startswith("atlantis.missions") for m in below | deliberative)
+    # Navigation is a deciding layer too: it shares only what lies beneath (atlantis.engines,
+    # atlantis.vocabulary), never the other deciding layers, and they never import it.
+    navigation = {m for m in _imports(PACKAGE / "navigation") if m.startswith("atlantis.")}
+    deciding = ("atlantis.deliberative", "atlantis.sequencer")
+    assert not any(m.startswith(deciding) for m in navigation)
+    assert not any(m.startswith("atlantis.navigation") for m in sequencer | deliberative)
+    assert not any(m.startswith("atlantis.missions") for m in navigation)
 
 
 POSTER = """

@@ -28,48 +28,14 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
+# The engine protocol lives beneath the deciding layers; it is re-exported here, where the
+# deliberative layer's users have always found it.
+from atlantis.engines import Computation as Computation
+from atlantis.engines import Post as Post
+from atlantis.engines import Progress as Progress
 from atlantis.vocabulary import Value
-
-
-@dataclass(frozen=True)
-class Post:
-    """A result: facts to assert and retract patterns, found after ``work`` units in total."""
-
-    work: int
-    asserts: tuple[str, ...] = ()
-    retracts: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class Progress:
-    """What one :meth:`Computation.advance` did: the units it used, what it found, whether the
-    computation has ended and, if it failed, why."""
-
-    work: int
-    posts: tuple[Post, ...]
-    done: bool
-    failure: str | None = None
-
-
-@runtime_checkable
-class Computation(Protocol):
-    """An engine: advanced by budgets of work units, resumable, cancellable.
-
-    ``advance`` must use at most ``budget`` units and exactly ``budget`` unless the computation
-    ends first, so that results depend on the total work only. ``cancel`` may be called from any
-    thread, also while ``advance`` runs in another one (it makes that call return), and after the
-    end (then it does nothing); it releases every thread the computation holds.
-    """
-
-    unit: str
-
-    def advance(self, budget: int | None) -> Progress:
-        """Do at most ``budget`` units of work (None: until the end), then return."""
-
-    def cancel(self) -> None:
-        """Stop for good and release threads and engines."""
 
 
 @dataclass(frozen=True, init=False)

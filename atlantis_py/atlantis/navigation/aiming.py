@@ -23,8 +23,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
+from atlantis.engines import Post, Progress
 from atlantis.navigation.beliefs import FactsLike
-from atlantis.navigation.process import Post, Progress
 
 __all__ = [
     "SCANNED_QUERY",
@@ -234,7 +234,7 @@ class CameraAimer:
 
 
 class AimerComputation:
-    """The aimer as a deliberative process (the layer's engine protocol, by shape): an update
+    """The aimer as a deliberative process (an engine of atlantis.engines): an update
     per granted unit, never done; the sequencer stops it."""
 
     unit = "updates"

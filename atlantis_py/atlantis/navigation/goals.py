@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from atlantis._core import NavigationError, grid_path
+from atlantis.engines import Post, Progress
 from atlantis.navigation.beliefs import Boulder, FactsLike, believed_boulders
-from atlantis.navigation.process import Post, Progress
 
 __all__ = [
     "Decision",
@@ -179,7 +179,7 @@ class GoalFace(Protocol):
 
 
 class GoalProcess:
-    """The goal choice as a deliberative process (the engine protocol, by shape): each unit of
+    """The goal choice as a deliberative process (an engine of atlantis.engines): each unit of
     work granted judges the goals once with the boulders believed now, and writes the chosen
     goal to the goal channels. It is done when every goal is visited."""
 

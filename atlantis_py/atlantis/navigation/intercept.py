@@ -19,8 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
+from atlantis.engines import Post, Progress
 from atlantis.navigation.beliefs import FactsLike
-from atlantis.navigation.process import Post, Progress
 
 __all__ = [
     "CAMERA_PATTERN",
@@ -204,7 +204,7 @@ CAMERA_PATTERN = "(camera-on ?_)"
 
 
 class InterceptorComputation:
-    """The interceptor as a deliberative process (the engine protocol, by shape): an update
+    """The interceptor as a deliberative process (an engine of atlantis.engines): an update
     per granted unit; done once a photograph is taken. It posts ``(camera-on ?martian)``
     while it aims the head at a martian and retracts it when it stops."""
 

@@ -1,9 +1,9 @@
 """The navigator as a deliberative process (5.4.3: "the NaT gradient algorithm" and the tactical
 planner "run at regular intervals in the deliberative layer").
 
-The process is an engine in the deliberative layer's sense, written against its protocol by
-shape only (``unit``, ``advance(budget)``, ``cancel()``, results with ``work``, ``posts``,
-``done``, ``failure``), since navigation does not import the deliberative layer. Its unit is an
+The process is an engine of :mod:`atlantis.engines`, the protocol beneath both deciding layers
+(``unit``, ``advance(budget)``, ``cancel()``, results with ``work``, ``posts``, ``done``,
+``failure``), so navigation need not import the deliberative layer. Its unit is an
 *update*: each unit of work granted recomputes the gradient once, so with ``seconds_per_unit``
 equal to the sequencer's cycle the gradient follows the goal every cycle, as the thesis's
 periodic updates did. Work granted beyond one update in a call is idle time (the robot's
@@ -13,32 +13,13 @@ computer waits for the next period), so the results depend on the total work onl
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
+from atlantis.engines import Post, Progress
 from atlantis.navigation.beliefs import FactsLike
 from atlantis.navigation.navigator import Navigator
 
-__all__ = ["NavigatorComputation", "Post", "Progress", "navigator_factory"]
-
-
-@dataclass(frozen=True)
-class Post:
-    """Facts found after ``work`` units in total (the deliberative layer's ``Post``)."""
-
-    work: int
-    asserts: tuple[str, ...] = ()
-    retracts: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class Progress:
-    """What one advance did (the deliberative layer's ``Progress``)."""
-
-    work: int
-    posts: tuple[Post, ...]
-    done: bool
-    failure: str | None = None
+__all__ = ["NavigatorComputation", "navigator_factory"]
 
 
 class NavigatorComputation:
