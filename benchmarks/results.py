@@ -93,24 +93,31 @@ EXPERIMENTS = (
         "Robbie, Experiment 1: the Arroyo, three goals",
         "5.4.1",
         "replans on the fly when a goal turns out to be blocked",
-        (),
-        "no mission yet: the arroyo world exists, no mission drives Robbie through it",
+        ("robbie/arroyo",),
+        "no mission yet",
+        "coming back to A: after B and C the run gets within about 8 m of A and no further",
+        seeds=(("robbie/arroyo", "1-4"),),
+        seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
+        "the shared machine",
     ),
     Experiment(
         "Simulated Robbie, Experiment 2: complex navigation",
         "5.4.2",
         "three goals in a 50 x 40 m cluttered world; abandons a blocked goal for another; "
         "backs up out of tight spots",
-        ("robbie/navigate", "robbie/look_and_plan"),
+        ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "a mission with three goals to choose among",
+        "never touching a boulder vision had seen: on some seeds Robbie grazes boulders whose "
+        "fitted circles are too small; on seed 1 of `mars_goals` no goal turns out blocked",
+        seeds=(("robbie/mars_goals", "1-4"),),
+        seeds_why="a run takes up to 7,200 simulated seconds with three goals",
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",
         "5.4.3",
         "20+ runs, 30+ hours, 30+ km: orders filled, fuel kept, martians photographed; one "
         "fuel outage in over twenty hours",
-        ("robbie/rocks_and_martians", "robbie/plan_rocks"),
+        ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
         "photographing as planned stops (martians are photographed as they come within reach; "
         "the planner does not send the robot after them); orders arriving during the run (the "

@@ -17,10 +17,17 @@ ROOT = Path(__file__).resolve().parent.parent
 SEEDS = (1, 2, 3)
 #: Missions too long for three seeds in the suite (a crossing of the Mars world is about 25 s
 #: of wall time): one seed here; docs/results.md has all 20, and says where a claim fails.
-SEEDS_OF = {"robbie/navigate": (1,), "robbie/rocks_and_martians": (1, 2)}
+SEEDS_OF = {
+    "robbie/navigate": (1,),
+    "robbie/rocks_and_martians": (1, 2),
+    "robbie/arroyo": (1,),
+    "robbie/mars_goals": (1,),
+    "robbie/intercept": (1,),
+}
 #: Missions whose whole run is too long for the suite: their first simulated seconds here (the
-#: eight-hour rocks and martians: its first half hour, a trip out with its contacts).
-UNTIL_OF = {"robbie/rocks_and_martians": 1800.0}
+#: eight-hour rocks and martians: its first half hour, a trip out with its contacts; the Arroyo:
+#: B, A dropped for C, and C, as tests/test_robbie_missions.py runs it).
+UNTIL_OF = {"robbie/rocks_and_martians": 1800.0, "robbie/arroyo": 3300.0}
 
 
 def _results_script() -> ModuleType:
