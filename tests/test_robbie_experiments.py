@@ -270,7 +270,7 @@ def test_every_contact_is_reported_as_a_failure(
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the navigator (atlantis/navigation, NAV's) grazes boulder b1, seen since 124 s, at "
+    reason="the navigator (atlantis/navigation) grazes boulder b1, seen since 124 s, at "
     "1,776 s on the default seed: its robustness is issue 12's open work",
 )
 def test_no_contact_is_with_a_boulder_it_had_seen(
