@@ -7,9 +7,9 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
 
 import pytest
+from vision_events import believed_before
 
 from atlantis.missions import Mission, run_mission
 
@@ -17,23 +17,6 @@ ROOT = Path(__file__).resolve().parents[1]
 ROBBIE = ROOT / "robots" / "robbie"
 MISSION = ROBBIE / "missions" / "navigate.toml"
 SCHEMA = ROBBIE / "schemas" / "navigate.schema"
-
-
-def believed_before(events: list[dict[str, Any]], t: float) -> list[tuple[float, float, float]]:
-    """The boulders vision had posted by time t (the last post before it: it reposts all)."""
-    latest: list[tuple[float, float, float]] = []
-    for e in events:
-        if float(e["time"]) > t:
-            break
-        if e["event"] == "process-result" and e.get("process") == "vision":
-            # Vision posts its views, (scanned ...), apart from its boulders.
-            boulders = [f for f in e.get("asserts", []) if str(f).startswith("(boulder ")]
-            if boulders or any(str(r).startswith("(boulder") for r in e.get("retracts", [])):
-                latest = []
-                for fact in boulders:
-                    _, _name, x, y, r = str(fact).strip("()").split()
-                    latest.append((float(x), float(y), float(r)))
-    return latest
 
 
 def mission_file(

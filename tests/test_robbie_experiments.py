@@ -11,6 +11,7 @@ import math
 from typing import Any
 
 import pytest
+from vision_events import believed_before
 
 from atlantis.deliberative.situation import SituationComputation, situation_factory
 from atlantis.facts import FactBase
@@ -211,22 +212,6 @@ def test_unknown_options_and_missing_sensors_are_refused() -> None:
 
 
 # ------------------------------------------------------------------ the mission on the simulator
-
-
-def believed_before(events: list[dict[str, Any]], t: float) -> list[tuple[float, float, float]]:
-    """The boulders vision had posted by time t (each post is the whole set)."""
-    latest: list[tuple[float, float, float]] = []
-    for e in events:
-        if float(e["time"]) > t:
-            break
-        if e["event"] == "process-result" and e.get("process") == "vision":
-            boulders = [str(f) for f in e.get("asserts", []) if str(f).startswith("(boulder ")]
-            if boulders or any(str(r).startswith("(boulder") for r in e.get("retracts", [])):
-                latest = []
-                for fact in boulders:
-                    _, _name, x, y, r = fact.strip("()").split()
-                    latest.append((float(x), float(y), float(r)))
-    return latest
 
 
 @pytest.fixture(scope="module")
