@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-__all__ = ["Computation", "Post", "Progress"]
+__all__ = ["Computation", "Post", "Progress", "UpdateComputation"]
 
 
 @dataclass(frozen=True)
@@ -51,3 +51,35 @@ class Computation(Protocol):
 
     def cancel(self) -> None:
         """Stop for good and release threads and engines."""
+
+
+class UpdateComputation:
+    """An engine whose unit is one *update* of a periodic process (the navigator, the camera
+    aimer, the goal choice, the situation): a call granted at least one unit makes one update
+    and counts every unit granted, the rest being the robot's computer waiting for the next
+    period, so the results depend on the total work only. Subclasses write :meth:`update`."""
+
+    unit = "updates"
+
+    def __init__(self) -> None:
+        self.work = 0
+        self.cancelled = False
+
+    def advance(self, budget: int | None) -> Progress:
+        """One update when at least one unit is granted; the rest of the budget is idle."""
+        if self.cancelled:
+            return Progress(0, (), True, "cancelled")
+        units = 1 if budget is None else budget
+        if units <= 0:
+            return Progress(0, (), False)
+        self.work += units
+        posts, done = self.update()
+        return Progress(units, posts, done)
+
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update: what it posts (found after :attr:`work` units) and whether it ended."""
+        raise NotImplementedError
+
+    def cancel(self) -> None:
+        """Stop for good."""
+        self.cancelled = True

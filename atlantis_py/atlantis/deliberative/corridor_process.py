@@ -25,7 +25,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from atlantis.deliberative.corridors import Boulder, CorridorRecorder
-from atlantis.deliberative.process import Post, Progress
+from atlantis.deliberative.process import Post
+from atlantis.engines import UpdateComputation
 
 __all__ = ["CorridorRecorderComputation", "corridor_recorder_factory"]
 
@@ -68,10 +69,8 @@ class _Memory:
             self.replayed, self.replayed_at = boulders, now
 
 
-class CorridorRecorderComputation:
+class CorridorRecorderComputation(UpdateComputation):
     """One start of the recorder: an update per granted unit, never done."""
-
-    unit = "updates"
 
     def __init__(
         self,
@@ -86,16 +85,10 @@ class CorridorRecorderComputation:
         self.pose = pose
         self.facts = facts
         self.clock = clock
-        self.work = 0
-        self.cancelled = False
+        super().__init__()
 
-    def advance(self, budget: int | None) -> Progress:
-        """One update when at least one unit is granted; the rest of the budget is idle."""
-        if self.cancelled:
-            return Progress(0, (), True, "cancelled")
-        units = 1 if budget is None else budget
-        if units <= 0:
-            return Progress(0, (), False)
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
         now = self.clock()
         boulders = tuple(
             Boulder(str(r["b"]), float(str(r["x"])), float(str(r["y"])), float(str(r["r"])))
@@ -118,11 +111,10 @@ class CorridorRecorderComputation:
             )
             pattern = f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} ?_)"
             self._post(pattern, fact, asserts, retracts)
-        self.work += units
         posts: tuple[Post, ...] = ()
         if asserts:
             posts = (Post(self.work, tuple(asserts), tuple(retracts)),)
-        return Progress(units, posts, False)
+        return posts, False
 
     def _post(self, pattern: str, fact: str, asserts: list[str], retracts: list[str]) -> None:
         if self.memory.posted.get(pattern) != fact:

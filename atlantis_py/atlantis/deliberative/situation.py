@@ -37,7 +37,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from atlantis.deliberative.process import Post, Progress
+from atlantis.deliberative.process import Post
+from atlantis.engines import UpdateComputation
 
 __all__ = ["Situation", "SituationComputation", "SituationConfig", "situation_factory"]
 
@@ -424,31 +425,22 @@ class Situation:
                 self._raise(plan["made"], "fuel-low", str(math.floor(late)), asserts)
 
 
-class SituationComputation:
+class SituationComputation(UpdateComputation):
     """One start of the situation process: an update per granted unit, never done."""
-
-    unit = "updates"
 
     def __init__(self, situation: Situation, facts: Any, clock: Callable[[], float]) -> None:
         self.situation = situation
         self.facts = facts
         self.clock = clock
-        self.work = 0
-        self.cancelled = False
+        super().__init__()
 
-    def advance(self, budget: int | None) -> Progress:
-        """One update when at least one unit is granted; the rest of the budget is idle."""
-        if self.cancelled:
-            return Progress(0, (), True, "cancelled")
-        units = 1 if budget is None else budget
-        if units <= 0:
-            return Progress(0, (), False)
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
         asserts, retracts = self.situation.update(self.clock(), self.facts)
-        self.work += units
         posts: tuple[Post, ...] = ()
         if asserts or retracts:
             posts = (Post(self.work, tuple(asserts), tuple(retracts)),)
-        return Progress(units, posts, False)
+        return posts, False
 
     def cancel(self) -> None:
         """Stop (the situation keeps what it knows for the next start)."""

@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
-from atlantis.engines import Post, Progress
+from atlantis.engines import Post, UpdateComputation
 from atlantis.navigation.beliefs import FactsLike
 
 __all__ = [
@@ -233,29 +233,19 @@ class CameraAimer:
         return pan
 
 
-class AimerComputation:
+class AimerComputation(UpdateComputation):
     """The aimer as a deliberative process (an engine of atlantis.engines): an update
     per granted unit, never done; the sequencer stops it."""
-
-    unit = "updates"
 
     def __init__(self, aimer: CameraAimer, facts: FactsLike) -> None:
         self.aimer = aimer
         self.facts = facts
-        self.work = 0
-        self.cancelled = False
+        super().__init__()
 
-    def advance(self, budget: int | None) -> Progress:
-        """One update when at least one unit is granted; the rest of the budget is idle."""
-        if self.cancelled:
-            return Progress(0, (), True, "cancelled")
-        units = 1 if budget is None else budget
-        if units <= 0:
-            return Progress(0, (), False)
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
         self.aimer.update(self.facts)
-        self.work += units
-        posts: tuple[Post, ...] = ()
-        return Progress(units, posts, False)
+        return (), False
 
     def cancel(self) -> None:
         """Stop aiming (the head stays where it was last put)."""

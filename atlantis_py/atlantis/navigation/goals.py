@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from atlantis._core import NavigationError, grid_path
-from atlantis.engines import Post, Progress
+from atlantis.engines import Post, UpdateComputation
 from atlantis.navigation.beliefs import Boulder, FactsLike, believed_boulders
 
 __all__ = [
@@ -178,12 +178,10 @@ class GoalFace(Protocol):
         """Set a parameter channel (the goal the navigator reads)."""
 
 
-class GoalProcess:
+class GoalProcess(UpdateComputation):
     """The goal choice as a deliberative process (an engine of atlantis.engines): each unit of
     work granted judges the goals once with the boulders believed now, and writes the chosen
     goal to the goal channels. It is done when every goal is visited."""
-
-    unit = "updates"
 
     def __init__(
         self,
@@ -198,17 +196,10 @@ class GoalProcess:
         self.facts = facts
         self.pose_sensors = pose_sensors
         self.goal_channels = goal_channels
-        self.work = 0
-        self.cancelled = False
+        super().__init__()
 
-    def advance(self, budget: int | None) -> Progress:
-        """One judgement when at least one unit is granted."""
-        if self.cancelled:
-            return Progress(0, (), True, "cancelled")
-        units = 1 if budget is None else budget
-        if units <= 0:
-            return Progress(0, (), False)
-        self.work += units
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
         position = (
             float(self.face.sensor(self.pose_sensors[0])),
             float(self.face.sensor(self.pose_sensors[1])),
@@ -239,7 +230,7 @@ class GoalProcess:
             posts = (Post(self.work, tuple(asserts)),)
         if current or decision.kind == "reached":
             posts += (Post(self.work, tuple(current), (CURRENT_GOAL_QUERY,)),)
-        return Progress(units, posts, done)
+        return posts, done
 
     def cancel(self) -> None:
         """Stop choosing (the goal channels keep the last goal)."""

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
-from atlantis.engines import Post, Progress
+from atlantis.engines import Post, UpdateComputation
 from atlantis.navigation.beliefs import FactsLike
 
 __all__ = [
@@ -203,29 +203,20 @@ class Interceptor:
 CAMERA_PATTERN = "(camera-on ?_)"
 
 
-class InterceptorComputation:
+class InterceptorComputation(UpdateComputation):
     """The interceptor as a deliberative process (an engine of atlantis.engines): an update
     per granted unit; done once a photograph is taken. It posts ``(camera-on ?martian)``
     while it aims the head at a martian and retracts it when it stops."""
 
-    unit = "updates"
-
     def __init__(self, interceptor: Interceptor, clock: Callable[[], float]) -> None:
         self.interceptor = interceptor
         self.clock = clock
-        self.work = 0
-        self.cancelled = False
+        super().__init__()
         self._holding: str | None = None
 
-    def advance(self, budget: int | None) -> Progress:
-        """One update when at least one unit is granted."""
-        if self.cancelled:
-            return Progress(0, (), True, "cancelled")
-        units = 1 if budget is None else budget
-        if units <= 0:
-            return Progress(0, (), False)
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
         facts = self.interceptor.update(self.clock())
-        self.work += units
         retracts: tuple[str, ...] = ()
         holding = self.interceptor.aiming_at
         if holding != self._holding:
@@ -234,7 +225,7 @@ class InterceptorComputation:
                 facts = [f"(camera-on {holding})", *facts]
             self._holding = holding
         posts = (Post(self.work, tuple(facts), retracts),) if facts or retracts else ()
-        return Progress(units, posts, False)
+        return posts, False
 
     def cancel(self) -> None:
         """Stop chasing."""

@@ -15,40 +15,31 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from atlantis.engines import Post, Progress
+from atlantis.engines import Post, UpdateComputation
 from atlantis.navigation.beliefs import FactsLike
 from atlantis.navigation.navigator import Navigator
 
 __all__ = ["NavigatorComputation", "navigator_factory"]
 
 
-class NavigatorComputation:
+class NavigatorComputation(UpdateComputation):
     """One start of the navigation process: an update per granted unit, never done (the
     sequencer stops it when the navigation primitive ends)."""
-
-    unit = "updates"
 
     def __init__(self, navigator: Navigator, facts: FactsLike, clock: Callable[[], float]) -> None:
         self.navigator = navigator
         self.facts = facts
         self.clock = clock
-        self.work = 0
-        self.cancelled = False
+        super().__init__()
         navigator.start(clock())
 
-    def advance(self, budget: int | None) -> Progress:
-        """One update when at least one unit is granted; the rest of the budget is idle."""
-        if self.cancelled:
-            return Progress(0, (), True, "cancelled")
-        units = 1 if budget is None else budget
-        if units <= 0:
-            return Progress(0, (), False)
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
         update = self.navigator.update(self.clock(), self.facts)
-        self.work += units
         posts: tuple[Post, ...] = ()
         if update.asserts or update.retracts:
             posts = (Post(self.work, tuple(update.asserts), tuple(update.retracts)),)
-        return Progress(units, posts, False)
+        return posts, False
 
     def cancel(self) -> None:
         """Stop: the navigator ends its manoeuvre (and notes a collision if the wheels are
