@@ -210,6 +210,7 @@ def candidate_trips(
         if n > 0 and instance.order(o).destination != HOME
     )
     first_origins = sorted({origin for origin, _, _ in routes} - {HOME})
+    stock = {q.name: q.rocks for q in instance.quarries}
     trips: list[Trip] = []
     tried = 0
     for kind, origins, room, fuel in (
@@ -243,7 +244,7 @@ def candidate_trips(
                 if route is None or route.fuel_needed > fuel:
                     continue
                 trip = Trip(kind, tuple((k, q, n) for (k, q), n in loads), route)
-                if any(instance.quarry(q).rocks < n for q, n in trip.quarry_use().items()):
+                if any(stock[q] < n for q, n in trip.quarry_use().items()):
                     continue
                 key = _variant_key(trip, binding)
                 if key not in best or trip.cost < best[key].cost:

@@ -147,16 +147,19 @@ def leg_times(instance: TaskInstance) -> Callable[[str, str], int]:
     """Travel seconds between named places, a martian's name standing for where the robot meets
     it (over unknown ground: the navigation layer has no estimate for a moving target)."""
     places = instance.places
+    named = list(places)
+    # Computed once: the route search asks for these legs hundreds of thousands of times.
+    table = {(a, b): instance.travel_time(a, b) for a in named for b in named}
     for m in instance.martians:
         meet = instance.meeting(m.name)
         if meet is not None:
-            places[m.name] = meet[1]
-    martians = {m.name for m in instance.martians}
+            for b in named:
+                seconds = instance.seconds_between(meet[1], places[b])
+                table[m.name, b] = table[b, m.name] = seconds
+            table[m.name, m.name] = 0
 
     def travel(a: str, b: str) -> int:
-        if a in martians or b in martians:
-            return instance.seconds_between(places[a], places[b])
-        return instance.travel_time(a, b)
+        return table[a, b]
 
     return travel
 
