@@ -747,10 +747,13 @@ def _situation_key(instance: TaskInstance) -> tuple[object, ...]:
 class IncrementalTaskPlanner:
     """The task planner for replanning as multi-shot solving (``planners/asp/task_replan.lp``):
     the home trips are generated and grounded once; a replan after the robot moved or a martian
-    moved grounds only the new situation's first trips, and one after a quarry ran short or the
-    fuel fell only reassigns external atoms. A change to the orders, the rocks aboard, the places or
-    the storage (or a quarry gaining rocks) builds the planner afresh (``regrounds`` counts it).
-    Its optimum is :func:`plan_tasks`'s on the same instance."""
+    moved grounds only the new situation's first trips (every one a full tank allows, so that
+    fuel only switches them on and off), and one after a quarry ran short or the fuel fell only
+    reassigns external atoms; a situation seen before is switched back on, and at home with a
+    full tank the situation of a lower tank is ground with the world. A change to the orders,
+    the rocks aboard, the places or the storage (or a quarry gaining rocks) builds the planner
+    afresh (``regrounds`` counts it). Its optimum is :func:`plan_tasks`'s on the same
+    instance."""
 
     instance: TaskInstance
     arguments: Sequence[str] = DEFAULT_ARGUMENTS
@@ -766,9 +769,11 @@ class IncrementalTaskPlanner:
         self._home = list(world.trips)
         self._world = _world_key(instance)
         self._stock = {q.name: q.rocks for q in instance.quarries}
+        # every situation ground so far (its part's number and first trips), and the current
+        self._parts: dict[tuple[object, ...], tuple[int, list[Trip]]] = {}
+        self._part = 0
         self._first: list[Trip] = []
         self._situation: tuple[object, ...] | None = None
-        self._fuel = -1
         size = {k.name: len(k.parts) for k in world.classes}
         lines = [f"storage({instance.storage})."]
         lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
@@ -784,44 +789,65 @@ class IncrementalTaskPlanner:
         self._ctl.add("base", [], "\n".join(lines))
         self._ctl.ground([("base", [])])
         self.instance = instance
+        if at_home_full(instance) and instance.fuel_capacity > 0:
+            # A tank found lower than full at home is the replan to expect there: its first
+            # trips are ground now, so that replan grounds nothing.
+            self._ground_situation(replace(instance, fuel=instance.fuel_capacity - 1))
 
-    def _situate(self, instance: TaskInstance) -> None:
-        """Ground the first trips of a new situation as part ``situation(k)`` and switch the
-        previous one off."""
-        firsts = candidate_trips(instance, kinds=("first",), every_colour_binding=True).trips
-        k = self.situations + 1
+    def _ground_situation(self, instance: TaskInstance) -> tuple[int, list[Trip]]:
+        """Ground a situation's first trips as part ``situation(g)``, every first trip a full
+        tank allows (the fuel there is switches them on, :meth:`_set_fuel`), switched off."""
+        firsts = list(
+            candidate_trips(
+                instance,
+                kinds=("first",),
+                every_colour_binding=True,
+                first_fuel=instance.fuel_capacity,
+            ).trips
+        )
+        g = len(self._parts) + 1
         aboard = sum(instance.aboard.values())
         kept = _kept_load(instance)
-        lines = [f"fkept_aboard({k},{kept})."]
+        lines = [f"fkept_aboard({g},{kept})."]
         for i, t in enumerate(firsts, 1):
-            name = f"f{k}_{i}"
-            lines.append(f"ftrip({k},{name},first,{t.route.duration},{t.load}).")
-            lines += [f"fcarries({k},{name},{c},{n})." for c, n in sorted(t.class_use().items())]
-            lines += [f"ftakes({k},{name},{q},{n})." for q, n in sorted(t.quarry_use().items())]
+            name = f"f{g}_{i}"
+            lines.append(f"ftrip({g},{name},first,{t.route.duration},{t.load}).")
+            lines += [f"fcarries({g},{name},{c},{n})." for c, n in sorted(t.class_use().items())]
+            lines += [f"ftakes({g},{name},{q},{n})." for q, n in sorted(t.quarry_use().items())]
             if t.route.photo_value:
-                lines.append(f"fphoto({k},{name},{t.route.origin},{t.route.photo_value}).")
+                lines.append(f"fphoto({g},{name},{t.route.origin},{t.route.photo_value}).")
             if aboard:
                 if _keeps_aboard(instance, t):
-                    lines.append(f"fkeeps({k},{name}).")
+                    lines.append(f"fkeeps({g},{name}).")
                     if aboard - kept:
-                        lines.append(f"fdelivers_aboard({k},{name},{aboard - kept}).")
+                        lines.append(f"fdelivers_aboard({g},{name},{aboard - kept}).")
                 else:
-                    lines.append(f"fdelivers_aboard({k},{name},{aboard}).")
-        self._ctl.add(f"facts_{k}", [], "\n".join(lines))
-        self._ctl.ground([(f"facts_{k}", []), ("situation", [clingo.Number(k)])])
-        if self.situations:
-            self._ctl.release_external(clingo.Function("now", [clingo.Number(self.situations)]))
-        self._ctl.assign_external(clingo.Function("now", [clingo.Number(k)]), True)
-        self.situations = k
-        self._first = list(firsts)
-        self._situation = _situation_key(instance)
-        self._fuel = instance.fuel
+                    lines.append(f"fdelivers_aboard({g},{name},{aboard}).")
+        self._ctl.add(f"facts_{g}", [], "\n".join(lines))
+        self._ctl.ground([(f"facts_{g}", []), ("situation", [clingo.Number(g)])])
+        self._ctl.assign_external(clingo.Function("now", [clingo.Number(g)]), False)
+        self._parts[_situation_key(instance)] = (g, firsts)
+        return g, firsts
+
+    def _situate(self, instance: TaskInstance) -> None:
+        """Switch to the situation's part, grounding it first if it is new, and the
+        previous one off."""
+        key = _situation_key(instance)
+        found = self._parts.get(key)
+        g, firsts = found if found is not None else self._ground_situation(instance)
+        if self._part:
+            self._ctl.assign_external(clingo.Function("now", [clingo.Number(self._part)]), False)
+        self._ctl.assign_external(clingo.Function("now", [clingo.Number(g)]), True)
+        self.situations += 1
+        self._part = g
+        self._first = firsts
+        self._situation = key
 
     def _set_fuel(self, instance: TaskInstance) -> None:
         """Switch on the current situation's first trips that the fuel there is covers."""
-        k = clingo.Number(self.situations)
+        k = clingo.Number(self._part)
         for i, t in enumerate(self._first, 1):
-            atom = clingo.Function("usable", [k, clingo.Function(f"f{self.situations}_{i}")])
+            atom = clingo.Function("usable", [k, clingo.Function(f"f{self._part}_{i}")])
             self._ctl.assign_external(atom, t.route.fuel_needed <= instance.fuel)
 
     def _set_stock(self, instance: TaskInstance) -> None:
@@ -848,11 +874,11 @@ class IncrementalTaskPlanner:
             self._build(instance)
             self.regrounds += 1
         self.instance = instance
-        if _situation_key(instance) != self._situation or instance.fuel > self._fuel:
+        if _situation_key(instance) != self._situation:
             self._situate(instance)
         self._set_stock(instance)
         self._set_fuel(instance)
-        k = self.situations
+        k = self._part
 
         def decoded(symbols: Sequence[clingo.Symbol]) -> TaskPlan:
             first = [

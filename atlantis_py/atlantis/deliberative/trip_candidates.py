@@ -184,12 +184,15 @@ def candidate_trips(
     deadline: Deadline | None = None,
     kinds: tuple[str, ...] = ("first", "home"),
     every_colour_binding: bool = False,
+    first_fuel: int | None = None,
 ) -> TripSet:
     """Every trip a plan may use: first trips from the start (and by way of each martian it can
     catch), home trips from the base, within fuel, storage and quarry stock. ``deadline`` stops
     the enumeration when its time is up; more than :data:`MAX_LOADS` loads is refused.
     ``kinds`` limits the trips to first or home ones; ``every_colour_binding`` keeps every
-    choice of quarries, as if any could run short (for replanning after stock drops)."""
+    choice of quarries, as if any could run short (for replanning after stock drops);
+    ``first_fuel`` is the fuel first trips must fit (the instance's by default; replanning
+    keeps every first trip a full tank allows, and the fuel there is switches them on)."""
     deadline = deadline or Deadline(None)
     parts = order_parts(instance)
     classes = part_classes(parts)
@@ -211,10 +214,11 @@ def candidate_trips(
     )
     first_origins = sorted({origin for origin, _, _ in routes} - {HOME})
     stock = {q.name: q.rocks for q in instance.quarries}
+    fuel_first = instance.fuel if first_fuel is None else first_fuel
     trips: list[Trip] = []
     tried = 0
     for kind, origins, room, fuel in (
-        ("first", first_origins, instance.storage - aboard, instance.fuel),
+        ("first", first_origins, instance.storage - aboard, fuel_first),
         ("home", [HOME], instance.storage, instance.fuel_capacity),
     ):
         if kind not in kinds:
@@ -253,7 +257,7 @@ def candidate_trips(
     if aboard and aboard_sites and "first" in kinds:
         # The first trip that only goes home keeps the rocks aboard for sites.
         home_only = routes.get((FIRST, frozenset(), frozenset()))
-        if home_only is not None and home_only.fuel_needed <= instance.fuel:
+        if home_only is not None and home_only.fuel_needed <= fuel_first:
             trips.append(Trip("first", (), home_only))
     kept = _undominated(trips, binding)
     return TripSet(tuple(classes), tuple(kept))

@@ -8,8 +8,9 @@
 % once for every new situation of the robot (where it is, its fuel, the martians), with its
 % first trips as ftrip/5, fcarries/4, ftakes/4, fphoto/4, fkeeps/2, fdelivers_aboard/3 and
 % fkept_aboard/2, all carrying the situation's number K; only the current one is switched on
-% through the external now(K), so the earlier situations' rules fall silent. Fuel lower than
-% when the situation was grounded only switches first trips off (the external usable(K,T)).
+% through the external now(K), so the other situations' rules fall silent (one seen before is
+% switched on again). Its first trips are every one a full tank allows; the fuel there is
+% switches them on and off (the external usable(K,T)), so fuel never grounds anything.
 %
 % Output: first(K,T) the first trip of situation K; times(T,N) home trip T made N times.
 
