@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Protocol
 
 from atlantis.engines import Post, UpdateComputation
@@ -132,7 +132,10 @@ class Interceptor:
         chased last is kept unless another is nearer by more than ``switch_margin``, so that
         two martians at about the same distance do not swing the goal between them."""
         if self.config.target is not None:
-            return self.config.target if self.config.target in self.tracks else None
+            wanted = self.config.target
+            # A planner names a martian in its own alphabet (martian_1 for martian-1).
+            found = [n for n in sorted(self.tracks) if wanted in (n, n.replace("-", "_"))]
+            return found[0] if found else None
         best: tuple[float, str] | None = None
         for name, t in sorted(self.tracks.items()):
             d = math.dist(here, self.predict(t, now))
@@ -244,6 +247,14 @@ class InterceptorFactory:
     def __call__(
         self, args: tuple[Any, ...], facts: FactsLike, now: float
     ) -> InterceptorComputation:
+        if args:
+            # ``(start-process interceptor ?martian)``: a new chase of that martian (a task
+            # planner's photograph stop), keeping the tracks.
+            it = self.interceptor
+            it.config = replace(it.config, target=str(args[0]))
+            it.photographed = []
+            it._aimed = False
+            it._chasing = None
         return InterceptorComputation(self.interceptor, self.clock)
 
 
