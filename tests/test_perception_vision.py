@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from atlantis import alfa, sim
 from atlantis.deliberative.vision import (
     BOULDER_PATTERN,
+    MARGIN_PATTERN,
     SCANNED_PATTERN,
     BoulderMapper,
     Frame,
@@ -144,9 +145,16 @@ def test_the_process_retracts_a_phantom_boulder_fact_after_a_rescan() -> None:
         lambda: next(source, None), mapper=lambda: BoulderMapper(min_points=1, min_frames=1)
     )
     posted = [(p.asserts, p.retracts) for p in factory((), None, 0.0).advance(100_000).posts]
-    boulder_posts = [a for a, r in posted if BOULDER_PATTERN in r]
+    boulder_posts = [
+        tuple(f for f in a if f.startswith("(boulder ")) for a, r in posted if BOULDER_PATTERN in r
+    ]
     assert len(boulder_posts) == 2
     assert len(boulder_posts[0]) == 2 and len(boulder_posts[1]) == 1
+    # Each boulder's margin is posted beside it, and retracted with it.
+    margins = [a for a, r in posted if MARGIN_PATTERN in r]
+    assert [[f.split()[1] for f in m if f.startswith("(boulder-margin ")] for m in margins] == [
+        [f.split()[1] for f in b] for b in boulder_posts
+    ]
     names = [{fact.split()[1] for fact in facts} for facts in boulder_posts]
     assert names[1] < names[0], "the phantom's fact is retracted, the boulder's stays"
     # Each frame with a pan says where the cameras looked, replacing the last.

@@ -91,6 +91,9 @@ def test_the_fast_mapper_reports_what_the_plain_one_does(
         for g, w in zip(got, want, strict=True):
             assert agree(g.x, w.x) and agree(g.y, w.y) and agree(g.radius, w.radius), (g, w)
         assert fast.belief() == plain.belief()
+        margins, expected = fast.margins(), plain.margins()
+        assert margins.keys() == expected.keys()
+        assert all(abs(margins[n] - expected[n]) <= 1e-5 for n in margins), (margins, expected)
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)

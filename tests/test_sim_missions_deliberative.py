@@ -74,7 +74,9 @@ def test_boulders_are_reported_once_each_and_are_real(look: tuple[MissionRun, fl
     ]
     # Besides boulders it posts where the cameras looked, for the camera aiming.
     assert posted and all(
-        a.startswith(("(boulder b", "(scanned ")) for e in posted for a in e["asserts"]
+        a.startswith(("(boulder b", "(boulder-margin b", "(scanned "))
+        for e in posted
+        for a in e["asserts"]
     )
     assert any(a.startswith("(boulder b") for e in posted for a in e["asserts"])
     assert run.sequencer.facts.query("(boulder ?b ?x ?y ?r)")

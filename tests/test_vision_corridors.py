@@ -384,9 +384,11 @@ def test_the_process_posts_boulders_at_times_given_by_its_work() -> None:
     assert stats.posts
     for at, post in stats.posts:
         assert at == pytest.approx(post.work * SECONDS_PER_POINT)
-        assert post.retracts == (vision.BOULDER_PATTERN,)
+        assert post.retracts == (vision.BOULDER_PATTERN, vision.MARGIN_PATTERN)
     assert [facts_ for _, facts_ in first.posted] == [p.asserts for _, p in stats.posts]
-    assert [f.split()[1] for f in first.posted[-1][1]] == ["b1", "b2"]
+    # Each boulder, then each boulder's margin.
+    assert [f.split()[1] for f in first.posted[-1][1]] == ["b1", "b2", "b1", "b2"]
+    assert [f.split()[0] for f in first.posted[-1][1]][2:] == ["(boulder-margin"] * 2
     # The fact database holds one set of boulders, the last, as the corridor planner reads it.
     assert [b.name for b in first.boulders] == ["b1", "b2"]
     for b, (cx, cy, r) in zip(sorted(first.boulders, key=lambda b: -b.y), scene, strict=True):

@@ -18,7 +18,9 @@ of the others. Names are kept from call to call, so the same boulder keeps its n
 
 :func:`vision_process` runs a mapper as a deliberative process (a generator in a
 :class:`~atlantis.deliberative.process.GeneratorComputation`, unit "points") that reads frames
-from a source it is given and posts ``(boulder ?name ?x ?y ?radius)`` facts. See the section
+from a source it is given and posts ``(boulder ?name ?x ?y ?radius)`` facts, each with its
+``(boulder-margin ?name ?metres)``: the fit sees only the near side, so it may be too small,
+and the margin says by how much at most (95 % of frames in the tests). See the section
 "Vision processing" of ``docs/deliberative.md``.
 """
 
@@ -41,6 +43,7 @@ from atlantis.vocabulary import Value
 
 __all__ = [
     "BOULDER_PATTERN",
+    "MARGIN_PATTERN",
     "SCANNED_PATTERN",
     "BoulderMapper",
     "Frame",
@@ -49,12 +52,15 @@ __all__ = [
     "Kernel",
     "RobotFrameSource",
     "boulder_facts",
+    "boulder_margin",
     "fit_circle",
     "grid_clusters",
     "vision_process",
 ]
 
 Pose = tuple[float, float, float]
+# A boulder's fit: its circle (x, y, radius) and its margin, metres.
+_Fitted = tuple[float, float, float, float]
 FloatArray = npt.NDArray[np.float64]
 
 Kernel = Literal["rust", "numpy"]
@@ -69,6 +75,11 @@ BOULDER_PATTERN = "(boulder ?_ ?_ ?_ ?_)"
 #: believed it was, the direction the head looked (world frame, rad) and when. Only the latest
 #: is kept; the navigator's camera aiming (``atlantis.navigation.aiming``) records each one.
 SCANNED_PATTERN = "(scanned ?_ ?_ ?_ ?_)"
+
+#: The retract pattern of the margins the vision process posts beside its boulders,
+#: ``(boulder-margin name m)``: how far (m) beyond its circle the boulder may reach
+#: (:func:`boulder_margin`; docs/deliberative.md, "The margin").
+MARGIN_PATTERN = "(boulder-margin ?_ ?_)"
 
 
 @dataclass(frozen=True)
@@ -391,6 +402,10 @@ class BoulderMapper:
       of boulders) is not one boulder: it is cut into pieces at ``piece`` grid lines fixed in
       the world, and each piece becomes a boulder of its own, so a wall is a chain of boulders
       along it and the navigator keeps out of all of it.
+    - ``column``: the angle (rad) between two of a frame's columns (Robbie: 30 degrees over 48).
+      A point within a column of its frame's edge (when the pan is known) may belong to a
+      boulder that goes on out of view; with the spacing it sets each boulder's *margin*
+      (:meth:`margins`, :func:`boulder_margin`): how far beyond its circle it may reach.
     - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
       functions of this module): the same clusters and, to rounding, the same fits.
     """
@@ -414,6 +429,7 @@ class BoulderMapper:
     piece: float = 1.5
     refit: float = 0.5
     fit_points: int = 1024
+    column: float = math.radians(30.0 / 48)
     kernel: Kernel = "rust"
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
@@ -426,17 +442,23 @@ class BoulderMapper:
     _seq: npt.NDArray[np.int64] = field(
         default_factory=lambda: np.empty(0, dtype=np.int64), repr=False
     )
+    # Whether each point came from a column at the edge of its frame's view: the boulder may
+    # go on beyond it, so its silhouette there is not its edge.
+    _edge: npt.NDArray[np.bool_] = field(
+        default_factory=lambda: np.empty(0, dtype=bool), repr=False
+    )
     _arrived: int = field(default=0, repr=False)
     _frames: int = field(default=0, repr=False)
     _forgotten: int = field(default=0, repr=False)
     _named: dict[str, Boulder] = field(default_factory=dict, repr=False)
     _belief: dict[str, int] = field(default_factory=dict, repr=False)
+    _margins: dict[str, float] = field(default_factory=dict, repr=False)
     _next: int = field(default=1, repr=False)
     # The last call's fits: (the cluster's centroid, its points then, its newest point then,
     # the fit). A boulder out of view keeps its points, and one in view changes by a frame's
     # worth at a time, so the fit of the cluster at (about) the same place is reused until
     # ``refit`` of its points are new or gone.
-    _fits: list[tuple[float, float, int, int, tuple[float, float, float] | None]] = field(
+    _fits: list[tuple[float, float, int, int, _Fitted | None]] = field(
         default_factory=list, repr=False, compare=False
     )
 
@@ -480,6 +502,11 @@ class BoulderMapper:
         """Points forgotten so far because a later frame saw their place empty."""
         return self._forgotten
 
+    def margins(self) -> dict[str, float]:
+        """Each boulder of the last :meth:`boulders` call with its margin (m): how far beyond
+        its circle it may reach (:func:`boulder_margin`)."""
+        return dict(self._margins)
+
     def belief(self) -> dict[str, int]:
         """Each boulder of the last :meth:`boulders` call with its belief: the distinct frames
         among its points."""
@@ -518,6 +545,13 @@ class BoulderMapper:
             sigma = np.maximum(self.noise * rng[keep], 0.01)
             self._sigma = np.concatenate([self._sigma, sigma])
             self._frame = np.concatenate([self._frame, np.full(n, frame_id, dtype=np.int64)])
+            if pan is None:
+                edge = np.zeros(n, dtype=bool)
+            else:
+                bearing = np.arctan2(local[:, 1], local[:, 0]) - float(pan)
+                bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+                edge = np.abs(bearing) >= self.fov / 2 - self.column
+            self._edge = np.concatenate([self._edge, edge])
             seq = np.arange(self._arrived, self._arrived + n, dtype=np.int64)
             self._seq = np.concatenate([self._seq, seq])
             self._arrived += n
@@ -562,6 +596,7 @@ class BoulderMapper:
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
         self._xy, self._view = self._xy[mask], self._view[mask]
         self._sigma, self._frame, self._seq = self._sigma[mask], self._frame[mask], self._seq[mask]
+        self._edge = self._edge[mask]
 
     def _bound(self) -> None:
         """Hold the state to its bound: the best ``cluster_points`` points of each cluster, and
@@ -608,8 +643,8 @@ class BoulderMapper:
             self._named, self._belief = {}, {}
             return []
         xy, view, sigma, seq = self._xy, self._view, self._sigma, self._seq
-        found: list[tuple[int, float, float, float, int]] = []
-        fits: list[tuple[float, float, int, int, tuple[float, float, float] | None]] = []
+        found: list[tuple[int, float, float, float, float, int]] = []
+        fits: list[tuple[float, float, int, int, _Fitted | None]] = []
         unused = list(range(len(self._fits)))
         for members, belief, _ in self._groups():
             if len(members) < self.min_points:
@@ -629,7 +664,8 @@ class BoulderMapper:
                         break
                 if entry is None:
                     chosen = self._choose(part, self.fit_points)
-                    fitted = self._fit(xy[chosen], view[chosen], sigma[chosen])
+                    circle = self._fit(xy[chosen], view[chosen], sigma[chosen])
+                    fitted = None if circle is None else (*circle, self._margin(part, circle))
                     entry = (cx, cy, len(part), int(ids.max()), fitted)
                 fits.append(entry)
                 fit = entry[4]
@@ -639,6 +675,19 @@ class BoulderMapper:
         # Earliest point first: the order of first sighting, which fixes the fresh names.
         found.sort()
         return self._name(found)
+
+    def _margin(self, part: npt.NDArray[np.int64], circle: tuple[float, float, float]) -> float:
+        """How far (m) beyond ``circle`` the boulder of the points ``part`` may reach, as
+        :func:`boulder_margin` reckons it from them."""
+        return boulder_margin(
+            self._xy[part],
+            self._view[part],
+            self._sigma[part],
+            self._edge[part],
+            self._frame[part],
+            circle,
+            column=self.column,
+        )
 
     def _pieces(
         self, xy: FloatArray, view: FloatArray, sigma: FloatArray, members: npt.NDArray[np.int64]
@@ -706,11 +755,12 @@ class BoulderMapper:
             return cx, cy, r
         return fit(inliers)
 
-    def _name(self, found: list[tuple[int, float, float, float, int]]) -> list[Boulder]:
+    def _name(self, found: list[tuple[int, float, float, float, float, int]]) -> list[Boulder]:
         taken: set[str] = set()
         named: dict[str, Boulder] = {}
         belief: dict[str, int] = {}
-        for _, x, y, r, frames in found:
+        margins: dict[str, float] = {}
+        for _, x, y, r, margin, frames in found:
             best: tuple[float, str] | None = None
             for old in self._named.values():
                 if old.name in taken:
@@ -726,10 +776,60 @@ class BoulderMapper:
             taken.add(name)
             named[name] = Boulder(name, x, y, r)
             belief[name] = frames
+            margins[name] = margin
         # Boulders not seen this time are forgotten for naming only after a call without them.
         self._named = named
         self._belief = belief
+        self._margins = margins
         return sorted(named.values(), key=lambda b: int(b.name[len(self.prefix) :]))
+
+
+def boulder_margin(
+    xy: FloatArray,
+    view: FloatArray,
+    sigma: FloatArray,
+    edge: npt.NDArray[np.bool_],
+    frame: npt.NDArray[np.int64],
+    circle: tuple[float, float, float],
+    *,
+    column: float,
+    sigmas: float = 2.0,
+    share: float = 99.0,
+) -> float:
+    """How far (m) beyond the fitted ``circle`` the boulder its points show may reach: what
+    the fit leaves out, so that the circle grown by it holds the boulder's near side.
+
+    Three parts, each from what the cameras saw (never the world):
+
+    - *evidence outside*: each point's ray is exact in direction and its range good to
+      ``sigmas`` times its ``sigma``, so the boulder holds a point at least
+      ``hypot(offset of the ray from the centre, |range - centre's depth on it| - sigmas*sigma)``
+      from the centre; the ``share`` percentile of those distances beyond the radius;
+    - *the column's gap*: the silhouette ends somewhere between the last ray that met the
+      boulder and the next, which missed: one ``column`` (rad) at the nearest range it was seen;
+    - *cut by the field of view*: when no frame saw at least three of the points with none of
+      them in a column at the edge of its view (``edge``), the boulder may go on out of view,
+      and the silhouette, hence the radius, is a lower bound only: the margin is then the radius
+      again. Once a frame has taken in the whole silhouette, this part is gone.
+    """
+    cx, cy, r = circle
+    sight = xy - view
+    rho = np.hypot(sight[:, 0], sight[:, 1])
+    u = sight / np.maximum(rho, 1e-9)[:, None]
+    d = np.array([cx, cy]) - view
+    depth = d[:, 0] * u[:, 0] + d[:, 1] * u[:, 1]
+    off = d[:, 0] * u[:, 1] - d[:, 1] * u[:, 0]
+    gap = np.maximum(np.abs(rho - depth) - sigmas * sigma, 0.0)
+    outside = max(float(np.percentile(np.hypot(off, gap), share)) - r, 0.0)
+    columns = column * float(rho.min())
+    _, which = np.unique(frame, return_inverse=True)
+    seen = np.bincount(which)
+    cut = np.bincount(which, weights=edge.astype(np.float64))
+    whole = bool(np.any((seen >= 3) & (cut == 0)))
+    # The near side's depth is about the mean of the ranges: its error, the nearest sigma over
+    # the square root of the points.
+    depth_error = sigmas * float(sigma.min()) / math.sqrt(len(sigma))
+    return outside + columns + depth_error + (0.0 if whole else r)
 
 
 def _span(values: FloatArray) -> float:
@@ -774,12 +874,22 @@ def _num(v: float, digits: int = 3) -> str:
     return "0" if text in ("-0", "") else text
 
 
-def boulder_facts(boulders: Sequence[Boulder], digits: int = 3) -> list[str]:
-    """``(boulder ?name ?x ?y ?radius)`` facts, metres rounded to ``digits`` decimals."""
-    return [
+def boulder_facts(
+    boulders: Sequence[Boulder], digits: int = 3, margins: dict[str, float] | None = None
+) -> list[str]:
+    """``(boulder ?name ?x ?y ?radius)`` facts, metres rounded to ``digits`` decimals, and
+    after them, when ``margins`` are given, ``(boulder-margin ?name ?m)`` for each boulder."""
+    out = [
         f"(boulder {b.name} {_num(b.x, digits)} {_num(b.y, digits)} {_num(b.radius, digits)})"
         for b in boulders
     ]
+    if margins is not None:
+        out += [
+            f"(boulder-margin {b.name} {_num(margins[b.name], digits)})"
+            for b in boulders
+            if b.name in margins
+        ]
+    return out
 
 
 class FrameQueue:
@@ -865,8 +975,9 @@ def vision_process(
     The process never ends (the sequencer stops it). It takes frames from ``source`` and adds
     each to its mapper: the work is the frame's points plus ``frame_units`` (a frame with no
     points still takes time); when the boulders then differ from the ones last posted, it posts
-    them all, ``(boulder ?name ?x ?y ?radius)``, retracting every earlier boulder fact
-    (:data:`BOULDER_PATTERN`): a boulder whose place was rescanned empty is so retracted. A
+    them all, ``(boulder ?name ?x ?y ?radius)`` and ``(boulder-margin ?name ?metres)``,
+    retracting every earlier boulder and margin fact (:data:`BOULDER_PATTERN`,
+    :data:`MARGIN_PATTERN`): a boulder whose place was rescanned empty is so retracted. A
     frame with a known pan also posts where it looked, ``(scanned x y direction time)``,
     replacing the last (:data:`SCANNED_PATTERN`). When the source has no frame it waits
     ``wait_units`` units and asks again, so waiting costs simulated time but never blocks.
@@ -890,9 +1001,10 @@ def vision_process(
                 x, y, h = frame.pose
                 view = f"(scanned {_num(x)} {_num(y)} {_num(h + frame.pan)} {_num(frame.time)})"
                 yield Found([view], [SCANNED_PATTERN])
-            facts = tuple(boulder_facts(m.boulders()))
+            found = m.boulders()
+            facts = tuple(boulder_facts(found, margins=m.margins()))
             if facts != posted:
-                yield Found(facts, [BOULDER_PATTERN])
+                yield Found(facts, [BOULDER_PATTERN, MARGIN_PATTERN])
                 posted = facts
 
     def factory(args: tuple[Value, ...], facts: Any, now: float) -> GeneratorComputation:

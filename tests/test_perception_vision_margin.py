@@ -1,0 +1,114 @@
+"""The boulder margin (atlantis.deliberative.vision.boulder_margin): a fitted circle grown by its
+margin holds the true boulder's near side in at least 95 % of frames, over random boulders and
+viewpoints seen as Robbie's stereo model sees them (48 columns of 4 points over 30 degrees, 5 cm
+per metre of range noise, myopia, cut by the field of view's edges); the test alone knows the
+true circle. A boulder cut by the edge of the view keeps a margin of its radius again until a
+frame takes it in whole."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from atlantis.deliberative.vision import BoulderMapper
+
+FOV, COLUMNS, ROWS = math.radians(30.0), 48, 4
+
+
+def stereo(
+    pose: tuple[float, float, float], boulder: tuple[float, float, float], rng: np.random.Generator
+) -> np.ndarray:
+    """A frame of one boulder as core_rs/sim's stereo model makes it (no phantoms)."""
+    x, y, h = pose
+    cx, cy, r = boulder
+    a = -FOV / 2 + FOV * (np.arange(COLUMNS) + 0.5) / COLUMNS
+    ux, uy = np.cos(h + a), np.sin(h + a)
+    dx, dy = cx - x, cy - y
+    along = dx * ux + dy * uy
+    off2 = dx * dx + dy * dy - along * along
+    hit = (along > 0) & (off2 < r * r)
+    best = np.where(hit, along - np.sqrt(np.maximum(r * r - off2, 0.0)), np.inf)
+    seen = np.isfinite(best) & (best >= 2.0) & (best <= 20.0)
+    true = np.repeat(best[seen], ROWS)
+    angle = np.repeat(a[seen], ROWS)
+    rho = true + rng.normal(0.0, 0.05 * true)
+    kept = rng.random(len(rho)) >= np.minimum(0.04 * true, 1.0)
+    rho, angle = rho[kept], angle[kept]
+    return np.column_stack([rho * np.cos(angle), rho * np.sin(angle), np.full(len(rho), 0.5)])
+
+
+def near_side_outside(
+    boulder: tuple[float, float, float], robot: tuple[float, float], circle: tuple[float, ...]
+) -> float:
+    """How far (m) the true boulder's side facing the robot reaches beyond ``circle``."""
+    cx, cy, r = boulder
+    a = np.linspace(0.0, 2 * math.pi, 360, endpoint=False)
+    ox, oy = cx + r * np.cos(a), cy + r * np.sin(a)
+    facing = np.cos(a) * (robot[0] - ox) + np.sin(a) * (robot[1] - oy) > 0
+    return float((np.hypot(ox[facing] - circle[0], oy[facing] - circle[1]) - circle[2]).max())
+
+
+def scenes(seed: int, n: int) -> list[tuple[float, float, float, float, float, int]]:
+    """``n`` random scenes: radius, range, bearing from the start, the robot's step between
+    frames (x, y) and the noise's seed. Drawn from one seed so that the 95 % is over the
+    distribution, not over a list a search picked to be hard."""
+    rng = np.random.default_rng(seed)
+    return [
+        (
+            float(rng.uniform(0.2, 1.5)),
+            float(rng.uniform(4.0, 14.0)),
+            float(rng.uniform(-math.pi, math.pi)),
+            float(rng.uniform(-0.6, 0.6)),
+            float(rng.uniform(-0.6, 0.6)),
+            int(rng.integers(2**31)),
+        )
+        for _ in range(n)
+    ]
+
+
+@settings(max_examples=4, deadline=None, derandomize=True)
+@given(st.integers(0, 2**31 - 1))
+def test_a_circle_and_its_margin_hold_the_near_side_in_95_percent_of_frames(seed: int) -> None:
+    held = bare = frames = 0
+    for radius, distance, bearing, sx, sy, noise in scenes(seed, 60):
+        rng = np.random.default_rng(noise)
+        boulder = (distance * math.cos(bearing), distance * math.sin(bearing), radius)
+        mapper = BoulderMapper()
+        for k in range(4):
+            x, y = k * sx, k * sy
+            # The head looks about at the boulder, up to 12.6 degrees off: often cut by an edge.
+            h = math.atan2(boulder[1] - y, boulder[0] - x) + float(rng.uniform(-0.22, 0.22))
+            mapper.add_frame(stereo((x, y, h), boulder, rng), (x, y, h), 0.0)
+            found = mapper.boulders()
+            if not found:
+                continue
+            b = min(found, key=lambda b: math.hypot(b.x - boulder[0], b.y - boulder[1]))
+            margin = mapper.margins()[b.name]
+            assert margin >= 0.0
+            outside = near_side_outside(boulder, (x, y), (b.x, b.y, b.radius))
+            frames += 1
+            held += outside <= margin
+            bare += outside <= 0.0
+    assert frames >= 120
+    assert held >= 0.95 * frames, (held, frames)
+    # The margin is needed: the bare circles hold the near side far less often.
+    assert bare < 0.5 * frames
+
+
+def test_a_boulder_cut_by_the_view_keeps_its_radius_as_margin_until_seen_whole() -> None:
+    rng = np.random.default_rng(3)
+    boulder = (6.0, 0.0, 1.0)
+    mapper = BoulderMapper()
+    # Heading 13 degrees off: the boulder (9.6 degrees half-width) runs past the view's edge.
+    for _ in range(2):
+        pose = (0.0, 0.0, math.radians(13.0))
+        mapper.add_frame(stereo(pose, boulder, rng), pose, 0.0)
+    (b,) = mapper.boulders()
+    assert mapper.margins()[b.name] >= b.radius
+    pose = (0.0, 0.0, 0.0)
+    mapper.add_frame(stereo(pose, boulder, rng), pose, 0.0)
+    (b,) = mapper.boulders()
+    assert mapper.margins()[b.name] < b.radius
