@@ -17,6 +17,13 @@ Two measurements, each beside a plain baseline in the same run:
     estimate from the true pose at the end (the simulator's world face, read by the benchmark
     alone), and kiss-icp's time per scan.
 
+(3) Fitted boulders against the truth (the world face, read by the benchmark alone): the
+    radius error, and how far the true boulder's side facing the robot reaches beyond the fitted
+    circle, alone and grown by its margin (``BoulderMapper.margins``): over random boulders
+    seen by Robbie's stereo model (always), and over every boulder vision posts in
+    robbie/navigate runs (``--truth 1-4``, the seeds; ``--until`` seconds each), the true
+    obstacle put into the robot's believed frame through its odometry error.
+
 Printed: ms per frame (the median of repeated batches; for the mapper also its CPU time, which
 other processes on a shared machine stretch less than the wall time), metres of drift.
 ``--quick`` runs fewer repetitions (for CI).
@@ -29,6 +36,7 @@ import math
 import statistics
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -204,12 +212,182 @@ def drift_benchmark(seconds: float) -> None:
     print(f"  dead reckoning           {wheels:6.3f} m   {wheels / scanned:6.1f}x the drift")
 
 
+def synthetic_truth(trials: int, seed: int) -> None:
+    """(3), random boulders: four frames each from moving viewpoints, the head up to 12.6
+    degrees off the boulder (so often cut by the view's edge), 48 columns of 4 points."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for _ in range(trials):
+        r = rng.uniform(0.2, 1.5)
+        distance, bearing = rng.uniform(4.0, 14.0), rng.uniform(-math.pi, math.pi)
+        truth = (distance * math.cos(bearing), distance * math.sin(bearing), r)
+        step = rng.uniform(-0.6, 0.6, 2)
+        mapper = BoulderMapper()
+        for k in range(4):
+            x, y = k * step[0], k * step[1]
+            h = math.atan2(truth[1] - y, truth[0] - x) + rng.uniform(-0.22, 0.22)
+            frame = one_boulder_frame((x, y, h), truth, rng)
+            mapper.add_frame(frame, (x, y, h), 0.0)
+            found = mapper.boulders()
+            if found:
+                b = min(found, key=lambda b: math.hypot(b.x - truth[0], b.y - truth[1]))
+                outside = _near_side_outside(_circle_outline(truth), (x, y), (b.x, b.y, b.radius))
+                rows.append((b.radius - r, outside, mapper.margins()[b.name]))
+    _truth_report(f"{len(rows)} frames of {trials} random boulders", np.array(rows))
+
+
+def one_boulder_frame(
+    pose: tuple[float, float, float], boulder: tuple[float, float, float], rng: np.random.Generator
+) -> np.ndarray:
+    """One boulder as core_rs/sim's stereo model sees it: 48 columns, 4 points up each, 5 %
+    range noise per metre, myopia 4 % per metre, 2-20 m."""
+    x, y, h = pose
+    cx, cy, r = boulder
+    a = -FOV / 2 + FOV * (np.arange(48) + 0.5) / 48
+    ux, uy = np.cos(h + a), np.sin(h + a)
+    along = (cx - x) * ux + (cy - y) * uy
+    off2 = (cx - x) ** 2 + (cy - y) ** 2 - along**2
+    best = np.where(
+        (along > 0) & (off2 < r * r), along - np.sqrt(np.maximum(r * r - off2, 0)), np.inf
+    )
+    seen = np.isfinite(best) & (best >= 2.0) & (best <= 20.0)
+    true = np.repeat(best[seen], 4)
+    angle = np.repeat(a[seen], 4)
+    rho = true + rng.normal(0.0, 0.05 * true)
+    kept = rng.random(len(rho)) >= np.minimum(0.04 * true, 1.0)
+    rho, angle = rho[kept], angle[kept]
+    return np.column_stack([rho * np.cos(angle), rho * np.sin(angle), np.full(len(rho), 0.5)])
+
+
+def _circle_outline(c: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    a = np.linspace(0.0, 2 * math.pi, 360, endpoint=False)
+    normals = np.column_stack([np.cos(a), np.sin(a)])
+    return np.asarray(c[:2]) + c[2] * normals, normals
+
+
+def _polygon_outline(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    area = np.sum(
+        vertices[:, 0] * np.roll(vertices[:, 1], -1) - np.roll(vertices[:, 0], -1) * vertices[:, 1]
+    )
+    points, normals = [], []
+    for a, b in zip(vertices, np.roll(vertices, -1, axis=0), strict=True):
+        k = max(int(math.dist(a, b) / 0.02), 1)
+        t = (np.arange(k) + 0.5) / k
+        points.append(a + t[:, None] * (b - a))
+        e = b - a
+        normals.append(np.tile(np.array([e[1], -e[0]]) * (1.0 if area > 0 else -1.0), (k, 1)))
+    return np.vstack(points), np.vstack(normals)
+
+
+def _near_side_outside(
+    outline: tuple[np.ndarray, np.ndarray],
+    robot: tuple[float, float],
+    circle: tuple[float, float, float],
+) -> float:
+    """How far (m) the part of ``outline`` facing ``robot`` reaches beyond ``circle``."""
+    points, normals = outline
+    facing = np.einsum("ij,ij->i", normals, np.asarray(robot) - points) > 0
+    near = points[facing] if facing.any() else points
+    return float((np.hypot(near[:, 0] - circle[0], near[:, 1] - circle[1]) - circle[2]).max())
+
+
+def _truth_report(what: str, rows: np.ndarray) -> None:
+    def pct(a: np.ndarray) -> str:
+        return " ".join(f"{v:+.2f}" for v in np.percentile(a, [5, 25, 50, 75, 95]))
+
+    radius, outside, margin = rows[:, 0], rows[:, 1], rows[:, 2]
+    print(what)
+    if np.isfinite(radius).any():
+        r = radius[np.isfinite(radius)]
+        print(f"  radius - true radius (m): mean {r.mean():+.3f}; 5/25/50/75/95 %: {pct(r)}")
+    print(f"  true near side beyond the circle (m): 5/25/50/75/95 %: {pct(outside)}")
+    print(
+        f"  near side inside: the circle alone {np.mean(outside <= 0):6.1%}, grown by its"
+        f" margin {np.mean(outside <= margin):6.1%} (margin mean {margin.mean():.2f} m, median"
+        f" {np.median(margin):.2f} m)"
+    )
+
+
+def mission_truth(seeds: range, until: float) -> None:
+    """(3), in robbie/navigate: every boulder post against the true circle or small polygon
+    (at most 3 m across: larger ones are cut into wall pieces) nearest its centre."""
+    from atlantis.missions import run_mission
+
+    rows = []
+    for seed in seeds:
+        track: list[tuple[float, ...]] = []
+
+        def record(run: object, track: list[tuple[float, ...]] = track) -> None:
+            sim = run.assembly.simulation  # type: ignore[attr-defined]
+            face = sim.robot
+            believed = (face.sensor("_odo_x"), face.sensor("_odo_y"), face.sensor("_odo_heading"))
+            track.append((sim.time, *sim.world.pose(), *believed))
+
+        run = run_mission("robbie/navigate", seed=seed, until=until, on_cycle=record)
+        spec = tomllib.loads(
+            (
+                Path(data_root()) / "sim/worlds" / f"{run.mission.spec.mission.world}.toml"
+            ).read_text()
+        )
+        obstacles: list[
+            tuple[tuple[float, float, float] | None, tuple[np.ndarray, np.ndarray]]
+        ] = []
+        for c in spec.get("circle", []):
+            circle = (*c["center"], c["radius"])
+            obstacles.append((circle, _circle_outline(circle)))
+        for p in spec.get("polygon", []):
+            v = np.asarray(p["points"], dtype=float)
+            if np.ptp(v, axis=0).max() <= 3.0:
+                obstacles.append((None, _polygon_outline(v)))
+        poses = np.array(track)
+        for e in run.events:
+            if e["event"] != "process-result" or e.get("process") != "vision":
+                continue
+            asserts = [str(f) for f in e.get("asserts", [])]
+            margins = {
+                f.split()[1]: float(f.strip("()").split()[2])
+                for f in asserts
+                if f.startswith("(boulder-margin ")
+            }
+            k = min(int(np.searchsorted(poses[:, 0], e["time"])), len(poses) - 1)
+            tx, ty, th, bx, by, bh = poses[k, 1:]
+            for fact in (f for f in asserts if f.startswith("(boulder ")):
+                _, name, *xyr = fact.strip("()").split()
+                x, y, r = (float(v) for v in xyr)
+                # From the believed frame into the world through the odometry's error.
+                lx = math.cos(bh) * (x - bx) + math.sin(bh) * (y - by)
+                ly = -math.sin(bh) * (x - bx) + math.cos(bh) * (y - by)
+                x = tx + math.cos(th) * lx - math.sin(th) * ly
+                y = ty + math.sin(th) * lx + math.cos(th) * ly
+                gaps = [float(np.hypot(*(o[1][0] - (x, y)).T).min()) for o in obstacles]
+                j = int(np.argmin(gaps))
+                if gaps[j] > r + 1.0:
+                    continue  # a phantom or a piece of a wall
+                circle, outline = obstacles[j]
+                error = r - circle[2] if circle is not None else math.nan
+                outside = _near_side_outside(outline, (tx, ty), (x, y, r))
+                rows.append((error, outside, margins.get(name, 0.0)))
+    _truth_report(
+        f"{len(rows)} boulder posts in robbie/navigate,"
+        f" seeds {seeds.start}-{seeds.stop - 1}, to {until:.0f} s",
+        np.array(rows),
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (CI)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--truth", metavar="A-B", help="also compare with the truth over robbie/navigate seeds A-B"
+    )
+    parser.add_argument("--until", type=float, default=1500.0, help="seconds of each --truth run")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
+    synthetic_truth(60 if args.quick else 300, args.seed)
+    if args.truth:
+        first, _, last = args.truth.partition("-")
+        mission_truth(range(int(first), int(last or first) + 1), args.until)
     frame_benchmark(rng, 5 if args.quick else 30)
     frame_benchmark(rng, 5 if args.quick else 30, columns=48, rows=4)  # Robbie's own frames
     drift_benchmark(600.0)  # a shorter drive shows kiss-icp's start-up error, not its drift
