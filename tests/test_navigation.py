@@ -334,7 +334,7 @@ def test_every_contact_is_reported_once_whatever_the_robot_is_doing() -> None:
     nav.start(11.5)
     face.sensors["_drive_current"] = 0.8
     out = nav.update(12.0, FactBase())
-    assert out.manoeuvre in ("back-up", "retrace") and "back-up" in face.enabled
+    assert out.manoeuvre in ("back-up", "retrace", "retreat") and "back-up" in face.enabled
     assert face.channels["nav-status"] == Navigator.STATUS_MANOEUVRING
     assert not any(f.startswith("(nav-contact") for f in out.asserts)
     # Backing away, the rear bumper touches: a new contact, reported in the manoeuvre.

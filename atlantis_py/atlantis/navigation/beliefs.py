@@ -1,6 +1,7 @@
 """What the navigator believes, read from the fact database: boulders that vision posts,
 areas the robot marked impassable after bumping into them, and spin constraints (the corridor
-planner's ``(spin b dir)``). Nothing here reads the world face."""
+planner's ``(spin b dir)``), and how much larger than its circle vision says a boulder may be
+(``(boulder-margin b metres)``, when vision posts it). Nothing here reads the world face."""
 
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ from typing import Any, Literal, Protocol
 __all__ = [
     "BOULDER_QUERY",
     "IMPASSABLE_QUERY",
+    "MARGIN_QUERY",
     "SPIN_QUERY",
     "Boulder",
     "FactsLike",
     "Spin",
     "believed_boulders",
+    "boulder_margins",
     "given_spins",
     "spin_name",
     "spin_sign",
@@ -27,6 +30,7 @@ Spin = Literal["clockwise", "counterclockwise"]
 BOULDER_QUERY = "(boulder ?name ?x ?y ?radius)"
 IMPASSABLE_QUERY = "(impassable ?name ?x ?y ?radius)"
 SPIN_QUERY = "(spin ?name ?direction)"
+MARGIN_QUERY = "(boulder-margin ?name ?metres)"
 
 
 class FactsLike(Protocol):
@@ -63,6 +67,18 @@ def believed_boulders(facts: FactsLike) -> list[Boulder]:
                 name = str(s["name"])
                 out[name] = Boulder(name, float(s["x"]), float(s["y"]), r, sensed)
     return [out[k] for k in sorted(out)]
+
+
+def boulder_margins(facts: FactsLike) -> dict[str, float]:
+    """How much larger than its fitted circle each boulder may be, by name, from vision's
+    ``(boulder-margin b metres)`` (a fit to the side the cameras saw is biased small); a
+    boulder without one has none."""
+    margins: dict[str, float] = {}
+    for s in _solutions(facts, MARGIN_QUERY):
+        metres = float(s["metres"])
+        if metres > 0.0:
+            margins[str(s["name"])] = metres
+    return margins
 
 
 def given_spins(facts: FactsLike) -> dict[str, Spin]:

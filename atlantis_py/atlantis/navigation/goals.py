@@ -18,7 +18,10 @@ for another only when the other's path is shorter by a margin (``switch_ratio`` 
 runs it as a process that writes the goal the navigator reads (``goal-x``, ``goal-y``) and
 posts ``(goal-chosen g)``, ``(goal-reached g)`` and ``(goal-abandoned g for h)``, keeps
 ``(current-goal g x y)`` for the goal being pursued (none between reaching one and choosing
-the next), and posts ``(all-goals-reached)`` when it is done.
+the next), and posts ``(all-goals-reached)`` when it is done. When the navigator reports the
+goal it is driving to blocked (``(nav-goal-blocked x y t)``: no progress toward it for a long
+while), the goal is set aside (``(goal-blocked g)``) for the easiest of the others, and
+becomes a candidate again once another goal is reached.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ __all__ = [
 Point = tuple[float, float]
 
 CURRENT_GOAL_QUERY = "(current-goal ?g ?x ?y)"
+BLOCKED_QUERY = "(nav-goal-blocked ?x ?y ?t)"
 
 
 @dataclass(frozen=True)
@@ -117,7 +121,8 @@ def easiest_goal(
 @dataclass(frozen=True)
 class Decision:
     """What one update decided: ``kind`` is ``chosen``, ``reached``, ``abandoned`` (for
-    ``other``), ``kept`` or ``none`` (no goal reachable, or none left)."""
+    ``other``), ``blocked`` (set aside for ``other``), ``kept`` or ``none`` (no goal
+    reachable, or none left)."""
 
     kind: str
     goal: str | None
@@ -137,10 +142,31 @@ class GoalSelector:
     current: str | None = None
     visited: list[str] = field(default_factory=list)
     abandoned: list[tuple[str, str]] = field(default_factory=list)
+    blocked: list[str] = field(default_factory=list)
 
     def pending(self) -> dict[str, Point]:
         """The goals not visited yet."""
         return {n: p for n, p in self.goals.items() if n not in self.visited}
+
+    def candidates(self) -> dict[str, Point]:
+        """The goals not visited yet and not set aside as blocked (all of them again when
+        every one left is blocked: there is nothing else to try)."""
+        pending = self.pending()
+        open_goals = {n: p for n, p in pending.items() if n not in self.blocked}
+        return open_goals or pending
+
+    def block(
+        self, name: str, position: Point, boulders: Sequence[tuple[float, float, float]]
+    ) -> Decision:
+        """The navigator found no way to goal ``name``: set it aside and choose the easiest
+        of the others (it comes back to ``name`` once another goal is reached)."""
+        if name not in self.blocked:
+            self.blocked.append(name)
+        if self.current == name:
+            self.current = None
+        best, costs = easiest_goal(position, self.candidates(), boulders, self.settings)
+        self.current = best
+        return Decision("blocked", name, best, costs)
 
     def update(self, position: Point, boulders: Sequence[tuple[float, float, float]]) -> Decision:
         """Judge the goals again from ``position`` with what the robot now believes."""
@@ -148,8 +174,10 @@ class GoalSelector:
             reached = self.current
             self.visited.append(reached)
             self.current = None
+            # From here the goals set aside may be reachable again.
+            self.blocked.clear()
             return Decision("reached", reached)
-        pending = self.pending()
+        pending = self.candidates()
         if not pending:
             return Decision("none", None)
         best, costs = easiest_goal(position, pending, boulders, self.settings)
@@ -196,7 +224,26 @@ class GoalProcess(UpdateComputation):
         self.facts = facts
         self.pose_sensors = pose_sensors
         self.goal_channels = goal_channels
+        # The time of the navigator's last goal-blocked report acted on.
+        self.blocked_at = -math.inf
         super().__init__()
+
+    def _blocked_report(self) -> bool:
+        """Whether the navigator has newly reported the current goal blocked."""
+        name = self.selector.current
+        if name is None:
+            return False
+        gx, gy = self.selector.goals[name]
+        newest = -math.inf
+        for row in self.facts.query(BLOCKED_QUERY):
+            s = {str(k).lstrip("?"): v for k, v in dict(row).items()}
+            x, y, t = float(s["x"]), float(s["y"]), float(s["t"])
+            if abs(x - gx) < 1e-3 and abs(y - gy) < 1e-3:
+                newest = max(newest, t)
+        if newest > self.blocked_at:
+            self.blocked_at = newest
+            return True
+        return False
 
     def update(self) -> tuple[tuple[Post, ...], bool]:
         """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
@@ -205,7 +252,12 @@ class GoalProcess(UpdateComputation):
             float(self.face.sensor(self.pose_sensors[1])),
         )
         boulders: list[Boulder] = believed_boulders(self.facts)
-        decision = self.selector.update(position, [(b.x, b.y, b.radius) for b in boulders])
+        circles = [(b.x, b.y, b.radius) for b in boulders]
+        pursued = self.selector.current
+        if pursued is not None and self._blocked_report():
+            decision = self.selector.block(pursued, position, circles)
+        else:
+            decision = self.selector.update(position, circles)
         asserts: list[str] = []
         # The current goal is its own post, after the decision's, so that a reader of the
         # decisions sees them alone.
@@ -214,7 +266,11 @@ class GoalProcess(UpdateComputation):
             asserts.append(f"(goal-reached {decision.goal})")
         elif decision.kind == "abandoned":
             asserts.append(f"(goal-abandoned {decision.goal} for {decision.other})")
-        if decision.kind in ("chosen", "abandoned"):
+        elif decision.kind == "blocked":
+            asserts.append(f"(goal-blocked {decision.goal})")
+        if decision.kind in ("chosen", "abandoned") or (
+            decision.kind == "blocked" and self.selector.current is not None
+        ):
             name = self.selector.current
             assert name is not None
             asserts.append(f"(goal-chosen {name})")

@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
@@ -30,6 +30,7 @@ from atlantis.navigation.beliefs import (
     FactsLike,
     Spin,
     believed_boulders,
+    boulder_margins,
     given_spins,
     spin_name,
     spin_sign,
@@ -64,7 +65,18 @@ class RobotControl(Protocol):
 @dataclass(frozen=True)
 class NavigatorConfig:
     """The robot, the channels it is driven through, and the planners' settings. The defaults
-    are Robbie's (robots/robbie/robot.toml and alfa/drive.alfa)."""
+    are Robbie's (robots/robbie/robot.toml and alfa/drive.alfa).
+
+    No progress: when the distance to the goal has not fallen by ``progress_distance`` in
+    ``progress_time`` seconds of navigating, the navigator plans a grid recovery path; after
+    twice that it forgets its older marks; after three times it reports the goal blocked.
+    Vision's ``(boulder-margin b m)`` grows a boulder by m, at most ``max_margin`` in the
+    gradient and the grid planner and at most ``check_margin`` in the tactical planner's
+    check.
+    A contact within ``known_touch`` of a believed boulder grows that belief by
+    ``touch_growth`` (up to ``max_growth``), and after a contact ahead the robot first backs
+    ``retreat`` metres the way it came. A contact that lasts is reported again every
+    ``contact_repeat`` seconds (0: once)."""
 
     length: float = 3.0
     width: float = 1.5
@@ -97,6 +109,15 @@ class NavigatorConfig:
     grid_cell: float = 0.25
     grid_border: float = 12.0
     forced_spins: bool = False
+    progress_distance: float = 1.0
+    progress_time: float = 300.0
+    max_margin: float = 0.0
+    check_margin: float = 0.0
+    known_touch: float = 0.5
+    touch_growth: float = 0.3
+    max_growth: float = 0.9
+    retreat: float = 1.5
+    contact_repeat: float = 4.0
 
 
 @dataclass
@@ -115,6 +136,12 @@ class _Manoeuvre:
     until_distance: float = 0.0
     until_time: float = 0.0
     start: tuple[float, float] = (0.0, 0.0)
+    # Checked by the tactical planner together with the forward path after it.
+    checked: bool = False
+
+
+#: How many poses of the way it came the navigator keeps (a quarter metre apart).
+TRAIL_POINTS = 12
 
 
 def _fmt(x: float) -> str:
@@ -178,6 +205,7 @@ class Navigator:
         self.posted_marks = 0
         self.recovery: list[tuple[float, float]] | None = None
         self.recovery_goal: tuple[float, float] | None = None
+        self.said_no_path = False
         self.manoeuvre: _Manoeuvre | None = None
         self.last_strategic = -math.inf
         self.last_map: list[tuple[float, float, float]] = []
@@ -194,11 +222,27 @@ class Navigator:
         # may overwrite the verdict before the primitive reads it.
         self.reported = False
         self.contact_count = 0
+        # When the last contact was reported: one that lasts is reported again.
+        self.reported_at = -math.inf
         # Both bumpers touch and it has been said (until neither does).
         self.pinned = False
         self.mark_serial = 0
         # Where the newest contact's marks begin in ``marks``.
         self.newest_marks = 0
+        # Progress toward the goal: the distance to it when it last fell by
+        # ``progress_distance``, the seconds navigated since, and how far it has escalated.
+        self.progress_goal: tuple[float, float] | None = None
+        self.progress_best = math.inf
+        self.progress_seconds = 0.0
+        self.progress_stage = 0
+        self.last_update: float | None = None
+        # Believed boulders the robot touched anyway: vision's circle was too small (it sees
+        # one side of a boulder), so each is kept out of by this much more, by name.
+        self.growth: dict[str, float] = {}
+        # Poses driven forward since the last manoeuvre (newest last): the way it came.
+        self.trail: list[Pose] = []
+        # After a contact ahead, the first move of the next start is to back away along it.
+        self.retreat_curvature: float | None = None
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -255,7 +299,7 @@ class Navigator:
             # Just beyond the end it was going toward (a rock's own mark is under the body).
             self._mark_collision(self.pose())
 
-    def _mark_collision(self, pose: Pose, tilt_only: bool = False) -> None:
+    def _mark_collision(self, pose: Pose, tilt_only: bool = False, contact: bool = False) -> None:
         c = self.config
         x, y, h = pose
         bearing = self._rock_bearing() if tilt_only else None
@@ -265,10 +309,7 @@ class Navigator:
             mx = x + c.rock_reach * math.cos(h + bearing)
             my = y + c.rock_reach * math.sin(h + bearing)
         else:
-            if self._bumped(c.rear_bumper) != self._bumped(c.front_bumper):
-                backwards = self._bumped(c.rear_bumper)
-            else:
-                backwards = self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
+            backwards = self._touching_backwards()
             # A boulder that holds the wheels is just beyond the footprint (so backing away
             # from it is a clear motion). A bumper's arc does not say where along the end it
             # touched: with ``corner_marks`` the places beyond the corners are marked too.
@@ -276,26 +317,81 @@ class Navigator:
             cos_h, sin_h = math.cos(h), math.sin(h)
             end = c.length / 2 + c.mark_radius + 0.05
             spots = [(end, 0.0)]
-            if c.corner_marks:
+            centre = (x + sign * end * cos_h, y + sign * end * sin_h)
+            again = contact and any(
+                math.hypot(m.x - centre[0], m.y - centre[1]) < c.mark_radius for m in self.marks
+            )
+            if c.corner_marks or again:
+                # A new contact where it touched before: the mark ahead did not cover what it
+                # meets, which is off to a corner (a bumper does not say where along the end).
                 spots += [(end, c.width / 2), (end, -c.width / 2)]
             for along, across in spots:
                 mx = x + sign * along * cos_h - across * sin_h
                 my = y + sign * along * sin_h + across * cos_h
-                self._add_mark(mx, my)
+                self._add_mark(mx, my, c.mark_radius / 2 if len(spots) > 1 else c.mark_radius)
             return
-        self._add_mark(mx, my)
+        self._add_mark(mx, my, c.mark_radius / 2 if c.corner_marks else c.mark_radius)
 
-    def _add_mark(self, mx: float, my: float) -> None:
+    def _add_mark(self, mx: float, my: float, near: float) -> None:
         c = self.config
-        # A place already marked (a mark's radius away, half of it with the corners marked)
-        # is not marked again.
-        near = c.mark_radius / 2 if c.corner_marks else c.mark_radius
+        # A place already marked (``near``: a mark's radius away, half of it where the
+        # corners are marked) is not marked again.
         if any(math.hypot(m.x - mx, m.y - my) < near for m in self.marks):
             return
         self.mark_serial += 1
         name = f"bump{self.mark_serial}"
         self.marks.append(Boulder(name, mx, my, c.mark_radius, sensed=True))
         logger.info("collision sensed: %s at (%.2f, %.2f)", name, mx, my)
+
+    def _touching_backwards(self) -> bool:
+        """Whether the contact is at the rear: the rear bumper alone, or the wheels held while
+        backing up."""
+        c = self.config
+        if self._bumped(c.rear_bumper) != self._bumped(c.front_bumper):
+            return self._bumped(c.rear_bumper)
+        return self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
+
+    def _touched_beliefs(self, pose: Pose, facts: FactsLike, backwards: bool) -> list[Boulder]:
+        """The boulders vision reported (marks aside) that lie within ``known_touch`` of the
+        end of the footprint that touched: a contact there says the circle is too small."""
+        c = self.config
+        x, y, h = pose
+        cos_h, sin_h = math.cos(h), math.sin(h)
+        out = []
+        for b in believed_boulders(facts):
+            if b.sensed:
+                continue
+            along = cos_h * (b.x - x) + sin_h * (b.y - y)
+            across = -sin_h * (b.x - x) + cos_h * (b.y - y)
+            if backwards:
+                along = -along
+            if along < 0.0:
+                continue
+            ex = max(along - c.length / 2, 0.0)
+            ey = max(abs(across) - c.width / 2, 0.0)
+            radius = b.radius + self.growth.get(b.name, 0.0)
+            if math.hypot(ex, ey) - radius < c.known_touch:
+                out.append(b)
+        return out
+
+    def _trail_curvature(self, pose: Pose) -> float:
+        """The curvature of the last ``retreat`` metres driven forward, so that backing along
+        it retraces the way the robot came (straight when it has no trail)."""
+        c = self.config
+        points = [*self.trail, pose]
+        travelled = 0.0
+        first = len(points) - 1
+        while first > 0 and travelled < c.retreat:
+            a, b = points[first - 1], points[first]
+            travelled += math.hypot(b[0] - a[0], b[1] - a[1])
+            first -= 1
+        if travelled < 0.25:
+            return 0.0
+        turned = math.atan2(
+            math.sin(pose[2] - points[first][2]), math.cos(pose[2] - points[first][2])
+        )
+        limit = 1.0 / c.min_turn_radius
+        return max(-limit, min(limit, turned / travelled))
 
     def _rock_bearing(self) -> float | None:
         """Which way (from the heading) the rock under the robot lies, from pitch and roll
@@ -308,16 +404,34 @@ class Navigator:
             return None
         return math.atan2(math.tan(roll) * c.width, math.tan(pitch) * c.length)
 
-    def _report_contact(self, now: float, pose: Pose, fresh: frozenset[str], out: Update) -> None:
-        """A contact sensor has come on: mark the place, stop, and fail the primitive."""
+    def _report_contact(
+        self,
+        now: float,
+        pose: Pose,
+        fresh: frozenset[str],
+        facts: FactsLike,
+        out: Update,
+        lasting: bool = False,
+    ) -> None:
+        """A contact sensor has come on: mark the place, grow a believed boulder it touched,
+        stop, and fail the primitive (the next start backs away the way it came)."""
         c = self.config
+        tilt_only = fresh == {"tilted"}
+        backwards = self._touching_backwards()
+        if not tilt_only and not lasting:
+            for b in self._touched_beliefs(pose, facts, backwards):
+                grown = min(self.growth.get(b.name, 0.0) + c.touch_growth, c.max_growth)
+                self.growth[b.name] = grown
+                out.asserts.append(f"(nav-grown {b.name} {_fmt(grown)})")
+        self.retreat_curvature = None if tilt_only or backwards else self._trail_curvature(pose)
         self.newest_marks = len(self.marks)
-        self._mark_collision(pose, tilt_only=fresh == {"tilted"})
+        self._mark_collision(pose, tilt_only=tilt_only, contact=True)
         self._end_manoeuvre()
         self.commit = None
         self.reported = True
         self.replan = True
         self.contact_count += 1
+        self.reported_at = now
         status = self.STATUS_TILTED if fresh == {"tilted"} else self.STATUS_COLLISION
         self.face.set_parameter(c.status_parameter, status)
         for m in self.marks[self.posted_marks :]:
@@ -339,9 +453,20 @@ class Navigator:
 
     # ------------------------------------------------------------------ one update
 
-    def obstacles(self, facts: FactsLike) -> list[Boulder]:
-        """What the robot keeps out of: believed boulders and its own impassable marks."""
-        seen = {b.name: b for b in believed_boulders(facts)}
+    def obstacles(self, facts: FactsLike, max_margin: float | None = None) -> list[Boulder]:
+        """What the robot keeps out of: believed boulders (each grown by vision's margin for
+        it, if vision gives one, at most ``max_margin``, and by what touching it showed) and
+        its own impassable marks."""
+        c = self.config
+        cap = c.max_margin if max_margin is None else max_margin
+        margins = boulder_margins(facts) if cap > 0.0 else {}
+        seen = {}
+        for b in believed_boulders(facts):
+            # Vision's margin is an upper bound (as large as the radius again while a boulder
+            # runs out of the view): kept out of up to the cap, or no gap stays open.
+            margin = min(margins.get(b.name, 0.0), cap)
+            extra = 0.0 if b.sensed else margin + self.growth.get(b.name, 0.0)
+            seen[b.name] = b if extra <= 0.0 else replace(b, radius=b.radius + extra)
         for m in self.marks:
             seen.setdefault(m.name, m)
         return [seen[k] for k in sorted(seen)]
@@ -420,6 +545,10 @@ class Navigator:
         out = Update()
         pose = self.pose()
         goal = self.goal()
+        # Seconds navigated since the last update (a gap while the process was stopped, say
+        # between two goals, is not navigating).
+        elapsed = 0.0 if self.last_update is None else min(max(now - self.last_update, 0.0), 1.0)
+        self.last_update = now
         sensed = self.sensed()
         fresh = sensed - self.contacts
         if fresh == {"held"} and sensed & {"front", "rear"}:
@@ -433,13 +562,25 @@ class Navigator:
             out.manoeuvre = "held"
             return out
         if fresh:
-            self._report_contact(now, pose, fresh, out)
+            self._report_contact(now, pose, fresh, facts, out)
+            return out
+        touching = sensed - {"tilted"}
+        if touching and c.contact_repeat > 0.0 and now - self.reported_at >= c.contact_repeat:
+            # Still touching: the bumpers and the drive current are read twice a second, and
+            # a touch that breaks and comes back between two readings is a new contact to
+            # the world; a contact that lasts is reported again, so none goes unreported.
+            self._report_contact(now, pose, touching, facts, out, lasting=True)
+            return out
+        if self._no_progress(now, elapsed, pose, goal, out):
             return out
         for m in self.marks[self.posted_marks :]:
             out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
         self.posted_marks = len(self.marks)
         boulders = self.obstacles(facts)
-        circles = [(b.x, b.y, b.radius) for b in boulders]
+        in_check = (
+            boulders if c.check_margin == c.max_margin else self.obstacles(facts, c.check_margin)
+        )
+        circles = [(b.x, b.y, b.radius) for b in in_check]
         if circles != self.last_map:
             self.map.replace(circles)
             self.last_map = circles
@@ -454,11 +595,25 @@ class Navigator:
         # A manoeuvre under way runs to its end before the next plan.
         if self.manoeuvre is not None:
             if self._manoeuvre_done(now, pose):
+                was_checked = self.manoeuvre.checked
                 self._end_manoeuvre()
-                self.commit = (pose[0], pose[1], c.horizon / 2)
+                # Only a motion the tactical planner checked with the path after it may be
+                # followed unchecked; after a retreat or a retrace it plans again from here.
+                self.commit = (pose[0], pose[1], c.horizon / 2) if was_checked else None
+                self.replan = self.replan or not was_checked
             else:
                 out.manoeuvre = self.manoeuvre.kind
                 return out
+        if self.retreat_curvature is not None:
+            if "rear" not in sensed:
+                self._retreat(now, pose, out)
+                return out
+            self.retreat_curvature = None
+        if (
+            not self.trail
+            or math.hypot(pose[0] - self.trail[-1][0], pose[1] - self.trail[-1][1]) >= 0.25
+        ):
+            self.trail = [*self.trail[-(TRAIL_POINTS - 1) :], pose]
         dx, dy, _hemmed = nat.gradient(pose[0], pose[1], pose[2])
         heading = math.atan2(dy, dx)
         self.face.set_parameter(c.heading_parameter, heading)
@@ -490,8 +645,9 @@ class Navigator:
             self.face.enable("back-up")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
             self.manoeuvre = _Manoeuvre(
-                "back-up", began=now, until_distance=value, start=(pose[0], pose[1])
+                "back-up", began=now, until_distance=value, start=(pose[0], pose[1]), checked=True
             )
+            self.trail = []
             out.asserts.append(f"(nav-manoeuvre back-up {_fmt(value)} {_fmt(now)})")
         elif kind == "skid-turn":
             turn, legs, _ = self.tactical.shuffle(nat, pose, 16)
@@ -501,7 +657,10 @@ class Navigator:
             self.face.set_parameter("skid-leg-time", leg_time)
             self.face.enable("skid-turn")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-            self.manoeuvre = _Manoeuvre("skid-turn", began=now, until_time=now + legs * leg_time)
+            self.manoeuvre = _Manoeuvre(
+                "skid-turn", began=now, until_time=now + legs * leg_time, checked=True
+            )
+            self.trail = []
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
         elif kind == "retrace":
             # Held or tilted with no checked way out: back up along the way it came, the one
@@ -512,6 +671,7 @@ class Navigator:
             self.manoeuvre = _Manoeuvre(
                 "back-up", began=now, until_distance=1.5, start=(pose[0], pose[1])
             )
+            self.trail = []
             out.manoeuvre = "retrace"
             out.asserts.append(f"(nav-manoeuvre retrace 1.500 {_fmt(now)})")
             self.replan = True
@@ -524,6 +684,81 @@ class Navigator:
             out.asserts.append(f"(nav-blocked {_fmt(now)})")
             self.replan = True
         return out
+
+    def _retreat(self, now: float, pose: Pose, out: Update) -> None:
+        """Back away from the contact along the way it came (5.3: "the only thing the robot
+        can do is to back up along its previous path"): the arc it drove forward, reversed,
+        before any turn (an arc at full lock swings the front corner into what it touched)."""
+        c = self.config
+        curvature = self.retreat_curvature or 0.0
+        self.retreat_curvature = None
+        self.face.set_parameter("back-curvature", curvature)
+        self.face.enable("back-up")
+        self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
+        self.manoeuvre = _Manoeuvre(
+            "back-up", began=now, until_distance=c.retreat, start=(pose[0], pose[1])
+        )
+        self.trail = []
+        out.manoeuvre = "retreat"
+        out.asserts.append(f"(nav-manoeuvre retreat {_fmt(c.retreat)} {_fmt(now)})")
+
+    def _no_progress(
+        self, now: float, elapsed: float, pose: Pose, goal: tuple[float, float], out: Update
+    ) -> bool:
+        """Watch the progress to the goal, and escalate when there is none: after
+        ``progress_time`` seconds without the distance falling by ``progress_distance``, a
+        grid recovery path over everything known; after twice that, the older marks are
+        forgotten and the path planned again; after three times, the goal is reported
+        blocked (``nav-status`` 1, ``(nav-goal-blocked x y t)``), which fails the primitive
+        so that the mission can choose another goal or plan again. True when it reported."""
+        c = self.config
+        distance = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+        if self.progress_goal != goal or distance <= self.progress_best - c.progress_distance:
+            self.progress_goal = goal
+            self.progress_best = distance
+            self.progress_seconds = 0.0
+            self.progress_stage = 0
+            return False
+        self.progress_seconds += elapsed
+        stage = int(self.progress_seconds // c.progress_time)
+        if stage <= self.progress_stage:
+            return False
+        self.progress_stage = stage
+        out.asserts.append(
+            f"(nav-no-progress {stage} {_fmt(self.progress_best)} {_fmt(distance)} {_fmt(now)})"
+        )
+        if stage == 1:
+            self.replan = True
+            return False
+        if stage == 2:
+            self._forget_older_marks(out)
+            self.replan = True
+            return False
+        # The goal is blocked, as far as the robot can tell: say so once, and give the next
+        # start as long again before saying it again.
+        self.progress_seconds = 0.0
+        self.progress_stage = 0
+        self._end_manoeuvre()
+        self.commit = None
+        self.reported = True
+        self.replan = True
+        self.face.set_parameter(c.status_parameter, self.STATUS_BLOCKED)
+        out.asserts.append(f"(nav-goal-blocked {_fmt(goal[0])} {_fmt(goal[1])} {_fmt(now)})")
+        out.manoeuvre = "held"
+        return True
+
+    def _forget_older_marks(self, out: Update) -> None:
+        """Forget every mark but the newest contact's (they are approximate, and enough of
+        them wall the robot in where the boulders leave a way), retracting their facts."""
+        older = self.marks[: self.newest_marks]
+        if not older:
+            return
+        for m in older:
+            out.retracts.append(f"(impassable {m.name} ?x ?y ?r)")
+        out.asserts.append(f"(nav-forgot-marks {len(older)})")
+        self.marks = self.marks[self.newest_marks :]
+        self.posted_marks = max(0, self.posted_marks - len(older))
+        self.newest_marks = 0
 
     def _tactical(self, nat: NatField, pose: Pose) -> tuple[str, float, list[Pose]]:
         """The tactical planner's choice, each candidate checked against the FCL map before it
@@ -584,25 +819,25 @@ class Navigator:
         except NavigationError as err:
             older = self.marks[: self.newest_marks]
             if not older:
-                out.asserts.append(f'(nav-no-path "{err}")')
-                self.face.set_parameter(self.config.status_parameter, self.STATUS_BLOCKED)
+                # No way round what it believes: it follows the goal's gradient, and the
+                # progress watch reports the goal blocked if that leads nowhere (failing at
+                # once made every restart fail again, a failure every few seconds for hours).
+                if self.recovery is not None or not self.said_no_path:
+                    out.asserts.append(f'(nav-no-path "{err}")')
+                self.said_no_path = True
                 self.recovery = None
                 return
             # The marks are approximate (a circle where a bumper or the inclinometers said),
             # and enough of them wall the robot in where the boulders leave a way: the older
             # ones are forgotten, the newest contact's kept, and the planner asked again.
             forgotten = {m.name for m in older}
-            for name in sorted(forgotten):
-                out.retracts.append(f"(impassable {name} ?x ?y ?r)")
-            out.asserts.append(f"(nav-forgot-marks {len(forgotten)})")
-            self.marks = self.marks[self.newest_marks :]
-            self.posted_marks = max(0, self.posted_marks - len(older))
-            self.newest_marks = 0
+            self._forget_older_marks(out)
             kept = [b for b in boulders if b.name not in forgotten]
             self._replan(pose, goal, kept, out)
             return
         self.recovery = path
         self.recovery_goal = goal
+        self.said_no_path = False
         # The path says which way round each boulder it passes: the spins follow it, so that
         # the gradient does not lead round the other side (the corridor planner's are kept).
         for b in boulders:

@@ -1,0 +1,266 @@
+"""The navigator never boxes itself in and keeps clear of boulders it has touched
+(atlantis/navigation/navigator.py, goals.py): no progress to the goal escalates to a recovery
+path, then forgetting the older marks, then the goal reported blocked, which the goal choice
+sets aside; a contact with a believed boulder grows that belief; after a contact ahead the
+robot backs away the way it came before it turns. Small scenes on a face of dicts."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from test_navigation import Face
+
+from atlantis.facts import FactBase
+from atlantis.navigation import Navigator, NavigatorConfig
+from atlantis.navigation.beliefs import Boulder
+from atlantis.navigation.goals import GoalProcess, GoalSelector
+
+
+def drive_in_place(nav: Navigator, db: FactBase, start: float, end: float) -> list[str]:
+    """Update every half second from ``start`` to ``end`` with the robot not moving; every
+    fact the navigator posted."""
+    posted: list[str] = []
+    t = start
+    while t <= end + 1e-9:
+        posted += nav.update(t, db).asserts
+        t += 0.5
+    return posted
+
+
+def test_no_progress_escalates_to_a_recovery_path_then_forgetting_then_blocked() -> None:
+    face = Face()
+    nav = Navigator(face)
+    nav.marks = [Boulder("bump1", -5.0, 5.0, 0.8, True), Boulder("bump2", -5.0, -5.0, 0.8, True)]
+    nav.newest_marks = 1
+    db = FactBase()
+    nav.start(0.0)
+    posted = drive_in_place(nav, db, 0.5, 299.0)
+    assert not any(f.startswith("(nav-no-progress") for f in posted)
+    posted = drive_in_place(nav, db, 299.5, 301.0)
+    assert any(f.startswith("(nav-no-progress 1 ") for f in posted)
+    assert any(f.startswith("(recovery-path ") for f in posted)
+    posted = drive_in_place(nav, db, 301.5, 601.0)
+    assert any(f.startswith("(nav-no-progress 2 ") for f in posted)
+    assert "(nav-forgot-marks 1)" in posted and [m.name for m in nav.marks] == ["bump2"]
+    assert face.channels.get("nav-status", 0.0) != Navigator.STATUS_BLOCKED
+    posted = drive_in_place(nav, db, 601.5, 901.0)
+    assert "(nav-goal-blocked 20.000 0.000 900.500)" in posted
+    assert face.channels["nav-status"] == Navigator.STATUS_BLOCKED
+    # The verdict stands until the primitive restarts; then as long again before the next.
+    assert nav.update(901.5, db).manoeuvre == "held"
+    face.channels["nav-status"] = 0.0
+    nav.start(902.0)
+    posted = drive_in_place(nav, db, 902.0, 1700.0)
+    assert not any(f.startswith("(nav-goal-blocked") for f in posted)
+
+
+def test_progress_to_the_goal_or_a_new_goal_is_not_blocked() -> None:
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(progress_time=60.0))
+    db = FactBase()
+    nav.start(0.0)
+    posted: list[str] = []
+    # A metre nearer every 50 s: slow, but progress.
+    for k in range(1, 600):
+        face.sensors["_odo_x"] = k * 0.02
+        posted += nav.update(k * 0.5, db).asserts
+    assert not any(f.startswith("(nav-no-progress") for f in posted)
+    # Standing still, but the goal changes before the time is up: a new goal, a new count.
+    for k in range(600, 1200):
+        if k % 100 == 0:
+            face.channels["goal-y"] = float(k)
+        posted += nav.update(k * 0.5, db).asserts
+    assert not any(f.startswith("(nav-no-progress") for f in posted)
+
+
+def test_time_with_the_process_stopped_is_not_counted() -> None:
+    nav = Navigator(Face(), NavigatorConfig(progress_time=60.0))
+    db = FactBase()
+    nav.start(0.0)
+    posted = drive_in_place(nav, db, 0.5, 50.0)
+    # An hour with the navigator stopped (the robot at a quarry, say), then ten seconds more.
+    nav.stop()
+    nav.start(3650.0)
+    posted += drive_in_place(nav, db, 3650.0, 3659.0)
+    assert not any(f.startswith("(nav-no-progress") for f in posted)
+    assert any(f.startswith("(nav-no-progress 1 ") for f in drive_in_place(nav, db, 3659.5, 3662))
+
+
+def test_a_blocked_goal_is_set_aside_for_another_and_tried_again_later() -> None:
+    goals = {"A": (20.0, 0.0), "B": (0.0, 10.0), "C": (-20.0, 0.0)}
+    selector = GoalSelector(goals)
+    assert selector.update((0.0, 0.0), []).goal == "B"
+    assert selector.update((0.0, 9.0), []).kind == "reached"
+    first = selector.update((0.0, 9.0), [])
+    assert first.kind == "chosen"
+    other = "C" if first.goal == "A" else "A"
+    decision = selector.block(str(first.goal), (0.0, 9.0), [])
+    assert (decision.kind, decision.goal, decision.other) == ("blocked", first.goal, other)
+    # Kept aside however easy it looks, until another goal is reached.
+    assert selector.update((0.0, 9.0), []).goal == other
+    target = goals[other]
+    assert selector.update(target, []).kind == "reached"
+    assert selector.update(target, []).goal == first.goal
+    # Every goal left blocked: nothing else to try, so it tries the blocked one again.
+    selector.block(str(first.goal), target, [])
+    assert selector.current == first.goal
+
+
+class GoalFace:
+    def __init__(self) -> None:
+        self.sensors = {"_odo_x": 0.0, "_odo_y": 0.0}
+        self.channels: dict[str, float] = {}
+
+    def sensor(self, interface: str) -> float:
+        return self.sensors[interface]
+
+    def set_parameter(self, name: str, value: float) -> None:
+        self.channels[name] = value
+
+
+def test_the_goal_process_reads_the_navigators_report() -> None:
+    face = GoalFace()
+    db = FactBase()
+    process = GoalProcess(GoalSelector({"A": (20.0, 0.0), "C": (-25.0, 0.0)}), face, db)
+    posts, _ = process.update()
+    assert "(goal-chosen A)" in posts[0].asserts and face.channels["goal-x"] == 20.0
+    # A report for a place that is not the current goal changes nothing.
+    db.assert_fact("(nav-goal-blocked -25.000 0.000 10.000)", time=10.0, lifetime=None)
+    posts, _ = process.update()
+    assert not posts and process.selector.current == "A"
+    db.assert_fact("(nav-goal-blocked 20.000 0.000 900.500)", time=900.5, lifetime=None)
+    posts, _ = process.update()
+    assert posts[0].asserts == ("(goal-blocked A)", "(goal-chosen C)")
+    assert face.channels["goal-x"] == -25.0
+    # The same report is acted on once.
+    posts, _ = process.update()
+    assert not posts and process.selector.current == "C"
+
+
+def test_touching_a_believed_boulder_grows_it_and_the_robot_backs_the_way_it_came() -> None:
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    # A boulder just off the robot's front right corner, its circle fitted too small.
+    db.assert_fact("(boulder b1 2.0 -0.9 0.3)", time=0.0, lifetime=None)
+    db.assert_fact("(boulder b2 -6.0 4.0 0.5)", time=0.0, lifetime=None)
+    nav.start(0.0)
+    # It came along an arc to the left, of 6 m radius, to the origin, heading east.
+    k = 1.0 / 6.0
+    t = 0.0
+    for s in [x * 0.25 for x in range(-12, 1)]:
+        heading = s * k
+        face.sensors.update(
+            {
+                "_odo_x": math.sin(heading) / k,
+                "_odo_y": (1.0 - math.cos(heading)) / k,
+                "_odo_heading": heading,
+            }
+        )
+        t += 0.5
+        nav.update(t, db)
+    face.sensors.update({"_odo_x": 0.0, "_odo_y": 0.0, "_odo_heading": 0.0})
+    face.sensors["_bump_front"] = 1.0
+    out = nav.update(t + 0.5, db)
+    assert "(nav-grown b1 0.300)" in out.asserts
+    assert not any("b2" in f for f in out.asserts)
+    grown = {b.name: b.radius for b in nav.obstacles(db)}
+    assert grown["b1"] == pytest.approx(0.6) and grown["b2"] == pytest.approx(0.5)
+    # The restart: it backs away along the arc it drove, not at full lock toward the
+    # gradient, and plans again before it goes forward (no unchecked commitment).
+    face.channels["nav-status"] = 0.0
+    face.sensors["_bump_front"] = 0.0
+    nav.start(t + 1.0)
+    out = nav.update(t + 1.5, db)
+    assert out.manoeuvre == "retreat" and "back-up" in face.enabled
+    assert face.channels["back-curvature"] == pytest.approx(k, rel=0.05)
+    face.sensors["_odo_x"] = -1.6
+    out = nav.update(t + 60.0, db)
+    assert "back-up" not in face.enabled and nav.commit is None
+    # Touched again, the belief grows again, up to its bound.
+    for _ in range(5):
+        face.sensors.update({"_odo_x": 0.0, "_bump_front": 1.0})
+        nav.update(t + 61.0, db)
+        face.sensors["_bump_front"] = 0.0
+        nav.start(t + 62.0)
+        nav.update(t + 62.5, db)
+    assert nav.growth["b1"] == pytest.approx(nav.config.max_growth)
+
+
+def test_vision_margin_for_a_boulder_is_kept_out_of_up_to_its_cap() -> None:
+    db = FactBase()
+    db.assert_fact("(boulder b1 5.0 0.0 0.4)", time=0.0, lifetime=None)
+    db.assert_fact("(boulder-margin b1 0.25)", time=0.0, lifetime=None)
+    db.assert_fact("(boulder b2 9.0 0.0 1.0)", time=0.0, lifetime=None)
+    db.assert_fact("(boulder-margin b2 2.0)", time=0.0, lifetime=None)
+    radii = {b.name: b.radius for b in Navigator(Face()).obstacles(db)}
+    # By default the margin is not used (measured: it closes the gaps Robbie drives through).
+    assert radii == {"b1": pytest.approx(0.4), "b2": pytest.approx(1.0)}
+    nav = Navigator(Face(), NavigatorConfig(max_margin=0.5, check_margin=0.3))
+    radii = {b.name: b.radius for b in nav.obstacles(db)}
+    assert radii == {"b1": pytest.approx(0.65), "b2": pytest.approx(1.5)}
+    nav.start(0.0)
+    nav.update(0.5, db)
+    # The tactical planner's map holds them grown by the check's own cap.
+    assert sorted(r for _, _, r in nav.last_map) == [pytest.approx(0.65), pytest.approx(1.3)]
+
+
+def test_touching_the_same_place_again_marks_the_corners() -> None:
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    face.sensors["_bump_front"] = 1.0
+    first = nav.update(1.0, db)
+    assert len([f for f in first.asserts if f.startswith("(impassable")]) == 1
+    face.sensors["_bump_front"] = 0.0
+    nav.start(2.0)
+    nav.update(2.5, db)
+    face.sensors["_bump_front"] = 1.0
+    again = nav.update(3.0, db)
+    marks = [f.strip("()").split() for f in again.asserts if f.startswith("(impassable")]
+    # The middle is marked already: what it meets is off to a corner.
+    assert sorted(round(float(m[3]), 3) for m in marks) == [-0.75, 0.75]
+
+
+def test_a_contact_that_lasts_is_reported_again() -> None:
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    face.sensors["_bump_rear"] = 1.0
+    assert any(f.startswith("(nav-contact 1 rear") for f in nav.update(1.0, db).asserts)
+    face.channels["nav-status"] = 0.0
+    nav.start(1.5)
+    # Driving on, away from it, it still touches: not a new contact for 4 s...
+    for t in (2.0, 2.5, 3.0, 4.5):
+        assert not any(f.startswith("(nav-contact") for f in nav.update(t, db).asserts)
+    # ...then reported again (a touch that broke and came back between two readings is a
+    # new contact to the world).
+    out = nav.update(5.0, db)
+    assert any(f.startswith("(nav-contact 2 rear") for f in out.asserts)
+    assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
+    once = Navigator(Face(_bump_rear=1.0), NavigatorConfig(contact_repeat=0.0))
+    once.start(0.0)
+    posted = drive_in_place(once, db, 0.5, 30.0)
+    assert len([f for f in posted if f.startswith("(nav-contact")]) == 1
+
+
+def test_no_way_round_what_it_believes_does_not_fail_every_start() -> None:
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    # A wall of believed boulders across the way, from far south to far north.
+    for k in range(-30, 31):
+        db.assert_fact(f"(boulder w{k + 30} 10.0 {k * 0.8:.1f} 0.6)", time=0.0, lifetime=None)
+    nav.marks = [Boulder("bump1", 2.0, 0.0, 0.8, True)]
+    posted: list[str] = []
+    for start in (0.0, 10.0, 20.0):
+        nav.start(start)
+        posted += drive_in_place(nav, db, start + 0.5, start + 5.0)
+        assert face.channels.get("nav-status", 0.0) != Navigator.STATUS_BLOCKED
+    # Said once; the robot follows the gradient, and the progress watch has the last word.
+    assert len([f for f in posted if f.startswith("(nav-no-path")]) == 1
