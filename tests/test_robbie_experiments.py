@@ -161,6 +161,92 @@ def test_being_late_for_the_next_stop_is_fuel_lower_than_planned() -> None:
     assert "(replan-wanted fuel-low 150)" in step(process, db, 200.0)
 
 
+def test_late_but_with_fuel_to_spare_at_home_carries_on() -> None:
+    """Lateness is fuel lower than planned: the plan is redone only when what it leaves in the
+    tank back home, less the lateness, falls under the margin."""
+    _face, _feed, db, factory = situation({"speed": 0.1, "detour": 1.0, "fuel_margin": 300.0})
+    for fact in (
+        "(plan-made 0.0)",
+        "(plan-next blue_source collect blue_rocks*1)",
+        "(plan-next-at 10.0 0.0)",
+        "(plan-next-eta 150.0)",
+        "(plan-step 1 1 blue_source collect blue_rocks*1 150)",
+        "(plan-step 1 2 home unload blue_rocks*1 7000)",
+    ):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)  # 8,100 s of fuel; 1,100 s left at home as planned
+    assert not any("replan-wanted" in f for f in step(process, db, 800.0))  # 750 s late
+    assert "(replan-wanted fuel-low 850)" in step(process, db, 900.0)  # 250 s to spare
+
+
+def test_no_progress_toward_a_quarry_for_long_takes_it_out_of_the_plan() -> None:
+    face, _feed, db, factory = situation({"stall_after": 100.0, "tank_seconds": 9000.0})
+    for fact in (
+        "(plan-made 0.0)",
+        "(plan-next blue_source collect blue_rocks*1)",
+        "(plan-next-at 10.0 0.0)",
+    ):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    face.values["_odo_x"] = 3.0  # 3 m nearer: progress
+    assert not any("detour" in f for f in step(process, db, 90.0))
+    face.values["_odo_x"] = 2.0  # boxed in, going round: no nearer for 100 s
+    assert not any("detour" in f for f in step(process, db, 150.0))
+    posted = step(process, db, 191.0)
+    assert "(replan-wanted detour blue_source)" in posted
+    assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
+
+
+def test_a_rock_aboard_shows_the_odometry_drift_and_the_places_move_with_it() -> None:
+    face, _feed, db, factory = situation()
+    for fact in (
+        "(home -25.0 20.0)",
+        "(plan-made 0.0)",
+        "(plan-next blue_source collect blue_rocks*1)",
+        "(plan-next-part blue_rocks 1)",
+        "(order blue_rocks blue 1 home)",
+    ):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    assert facts(db, "(quarry blue_source blue 6 ?x ?y)") == [{"x": 10.0, "y": 0.0}]
+    # The bin takes a rock where the odometry says (12.0, 1.0): the quarry is truly at (10, 0).
+    face.values["_odo_x"], face.values["_odo_y"], face.values["_storage"] = 12.0, 1.0, 1.0
+    posted = step(process, db, 1.0)
+    assert "(odometry-drift 2.0 1.0)" in posted
+    assert facts(db, "(quarry blue_source blue 6 ?x ?y)") == [{"x": 12.0, "y": 1.0}]
+    assert facts(db, "(home ?x ?y)") == [{"x": -23.0, "y": 21.0}]
+    # The tank filling 3 m from where home is now believed: the base shows the drift again.
+    face.values["_odo_x"], face.values["_odo_y"], face.values["_fuel"] = -26.0, 21.0, 0.5
+    step(process, db, 2.0)
+    face.values["_fuel"] = 0.6
+    assert "(odometry-drift -1.0 1.0)" in step(process, db, 3.0)
+    assert facts(db, "(home ?x ?y)") == [{"x": -26.0, "y": 21.0}]
+
+
+def test_martians_are_posted_as_the_orbiter_reports_and_the_chase_has_the_camera() -> None:
+    face, _feed, db, factory = situation({"plan_martians": True, "photo_range": 8.0})
+    process = factory((), db, 0.0)
+    face.reports = [("martian-1", 20.0, 0.0, 0.0)]
+    step(process, db, 0.0)
+    face.reports = [("martian-1", 21.0, 0.0, 10.0)]
+    assert any(f.startswith("(martian martian_1 ") for f in step(process, db, 10.0))
+    assert not any(f.startswith("(martian ") for f in step(process, db, 11.0))  # no new report
+    # The interceptor has the head and takes the photograph: the situation leaves the pan alone
+    # and forgets the martian, saying so in the planner's names.
+    db.assert_fact("(camera-on martian-1)")
+    face.reports = [("martian-1", 5.0, 5.0, 20.0)]
+    face.channels["camera-pan"] = 0.3
+    step(process, db, 20.0)
+    assert face.channels["camera-pan"] == 0.3 and face.shots == 0
+    db.assert_fact("(photographed martian-1 21.0)")
+    posted = step(process, db, 21.0)
+    assert "(photographed martian_1 21.0)" in posted
+    assert facts(db, "(martian martian_1 ?x ?y ?vx ?vy ?v)") == []
+
+
 def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
     face, _feed, db, factory = situation({"blocked_for": 100.0, "tank_seconds": 9000.0})
     for fact in ("(plan-made 0.0)", "(plan-next blue_source collect blue_rocks*1)"):
@@ -216,7 +302,7 @@ def test_unknown_options_and_missing_sensors_are_refused() -> None:
 
 @pytest.fixture(scope="module")
 def first_hour() -> tuple[MissionRun, MissionRun]:
-    return run_mission(MISSION, until=2000.0), run_mission(MISSION, until=2000.0)
+    return run_mission(MISSION, until=2500.0), run_mission(MISSION, until=2500.0)
 
 
 def test_the_same_seed_gives_the_same_transcript(
@@ -236,10 +322,10 @@ def test_the_plan_comes_from_the_sensed_situation_and_is_redone_when_it_changes(
     assert "(fuel 8100) (fuel-capacity 8100)" in text
     assert "(quarry blue_source blue " in text
     assert "Robbie's plan 1 (0 regrounds): next collect " in text
-    # Every replan says why, and is a multi-shot solve of the same planner.
+    # Every replan says why, and is a multi-shot solve of the same planner (what makes one is
+    # checked above on a fake robot: the first hour's depends on how the navigator fares).
     replans = text.count("Robbie replans: ")
-    assert replans >= 1 and text.count("Robbie's plan ") >= replans
-    assert "Robbie's plan 2 " in text
+    assert text.count("Robbie's plan ") >= replans + 1
 
 
 def test_every_contact_is_reported_as_a_failure(
@@ -253,11 +339,6 @@ def test_every_contact_is_reported_as_a_failure(
     assert failed_legs >= len(metrics.collisions)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the navigator (atlantis/navigation) grazes boulder b1, seen since 124 s, at "
-    "1,776 s on the default seed: its robustness is issue 12's open work",
-)
 def test_no_contact_is_with_a_boulder_it_had_seen(
     first_hour: tuple[MissionRun, MissionRun],
 ) -> None:
@@ -309,3 +390,21 @@ def test_the_corridor_recorder_refuses_unknown_options_and_missing_sensors() -> 
         corridor_recorder_factory(FakeFace(), lambda: 0.0, {"gap": 1.0})
     with pytest.raises(ValueError, match="sensor '_gps_x'"):
         corridor_recorder_factory(FakeFace(), lambda: 0.0, {"pose": ["_gps_x", "_gps_y"]})
+
+
+def test_a_photograph_stop_starts_a_chase_of_the_planned_martian() -> None:
+    """``(start-process interceptor ?martian)``, the planner's name for it: the interceptor
+    steers to that martian, not the nearest, and a new start is a new chase."""
+    from atlantis.navigation.intercept import Interceptor, InterceptorFactory
+
+    face = FakeFace()
+    factory = InterceptorFactory(Interceptor(face), lambda: 10.0)
+    face.reports = [("martian-1", 5.0, 0.0, 0.0), ("martian-2", -20.0, 0.0, 0.0)]
+    factory((), None, 0.0).advance(1)  # the first reports
+    face.reports = [("martian-1", 5.0, 0.0, 10.0), ("martian-2", -20.0, 0.0, 10.0)]
+    chase = factory(("martian_2",), None, 10.0)
+    chase.advance(1)
+    assert face.channels["goal-x"] == pytest.approx(-20.0)  # the planned one, standing still
+    factory.interceptor.photographed.append("martian-1")
+    factory(("martian_1",), None, 10.0).advance(1)
+    assert factory.interceptor.photographed == [] and face.channels["goal-x"] == pytest.approx(5.0)

@@ -49,6 +49,8 @@ class _Memory:
         self.replayed: tuple[Boulder, ...] = ()
         self.replayed_at = -math.inf
         self.posted: dict[str, str] = {}
+        self.generation: int | None = None
+        self.read: tuple[Boulder, ...] = ()
 
     def fresh(self) -> CorridorRecorder:
         recorder = CorridorRecorder()
@@ -90,10 +92,16 @@ class CorridorRecorderComputation(UpdateComputation):
     def update(self) -> tuple[tuple[Post, ...], bool]:
         """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
         now = self.clock()
-        boulders = tuple(
-            Boulder(str(r["b"]), float(str(r["x"])), float(str(r["y"])), float(str(r["r"])))
-            for r in self.facts.query("(boulder ?b ?x ?y ?r)", now)
-        )
+        # Vision posts its boulders a frame at a time (every 20 s of Robbie's): they are read
+        # again only when the fact base has changed.
+        generation = getattr(self.facts, "generation", None)
+        if generation is None or generation != self.memory.generation:
+            self.memory.generation = generation
+            self.memory.read = tuple(
+                Boulder(str(r["b"]), float(str(r["x"])), float(str(r["y"])), float(str(r["r"])))
+                for r in self.facts.query("(boulder ?b ?x ?y ?r)", now)
+            )
+        boulders = self.memory.read
         x, y = (float(self.face.sensor(s)) for s in self.pose)
         self.memory.observe(now, (x, y), boulders)
         asserts: list[str] = []

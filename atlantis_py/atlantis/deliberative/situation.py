@@ -58,7 +58,19 @@ class SituationConfig:
     navigator says it finds no way (1); ``blocked_for``: seconds a place the navigator found no
     way to is kept out of the plan (5.3.6: a goal whose route is blocked is abandoned for
     another, and returned to later); ``pose_step`` and ``fuel_step``: how far the robot moves
-    and its fuel falls before they are posted again."""
+    and its fuel falls before they are posted again; ``fuel_margin``: seconds of fuel the plan
+    must still leave when the robot is back home at the end of its trip, however late it runs
+    (below it the plan is called short of fuel, and the robot replans, often to go home first;
+    never for less than ``late_floor`` seconds late);
+    ``stall_after`` and ``stall_progress``: seconds on the way to a stop without getting that
+    many metres nearer, a detour so long that the stop is taken out of the plan as a blocked
+    one is; ``drift_fix``: whether the places' positions are posted in the odometry's frame,
+    corrected each time the bin shows where a quarry truly is; ``camera_pattern``: a fact
+    another process holds while it has the camera (the interceptor's), when the situation
+    leaves the head alone; ``martian_period`` and ``check_period``: seconds between two looks
+    at the martians (the orbiter reports every 30 s) and between two checks of the plan
+    against the situation (late, stalled, blocked), 0 for every update, where the robot's
+    pose, fuel and bin are read."""
 
     pose: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
     fuel_sensor: str = "_fuel"
@@ -80,6 +92,14 @@ class SituationConfig:
     blocked_for: float = 1200.0
     pose_step: float = 0.1
     fuel_step: float = 10.0
+    fuel_margin: float = 600.0
+    late_floor: float = 120.0
+    stall_after: float = 900.0
+    stall_progress: float = 2.0
+    drift_fix: bool = True
+    camera_pattern: str = "(camera-on ?_)"
+    martian_period: float = 0.0
+    check_period: float = 0.0
 
 
 @dataclass
@@ -135,6 +155,25 @@ class Situation:
         self.blocked: dict[str, float] = {}  # place -> when the navigator found no way to it
         self.posted_at: Point | None = None
         self.plan_cache: tuple[tuple[object, ...], dict[str, Any]] | None = None
+        # Where the odometry is off from the truth, as the last landmark showed it (a quarry
+        # whose bin took a rock, the home base whose pump filled the tank): the places are
+        # posted where the odometry will find them.
+        self.drift: Point = (0.0, 0.0)
+        self.home: Point | None = None  # the home base, as the mission told it (true frame)
+        self.quarry_rows: dict[str, tuple[str, int, float, float]] = {}
+        self.last_gauge: float | None = None
+        # The plan being followed: its key, the fuel when it was first seen, and the progress
+        # toward its next stop (the nearest the robot came, and when).
+        self.followed: tuple[object, ...] | None = None
+        self.plan_fuel = 0.0
+        self.nearest = math.inf
+        self.nearest_at = 0.0
+        self.martians_seen: float | None = None
+        self.places_changed = False
+        self.martians_at = -math.inf
+        self.last_checked: dict[str, Any] | None = None
+        self.plan_generation: int | None = None
+        self.checked_at = -math.inf
 
     # ------------------------------------------------------------------ one update
 
@@ -174,12 +213,24 @@ class Situation:
         held = round(values[c.storage_sensor])
         put("(rocks-held ?_)", f"(rocks-held {held})")
         self._orders(now, facts, asserts)
-        self._quarries(now, asserts, retracts)
+        if self.home is None:
+            rows = facts.query("(home ?x ?y)", now)
+            if rows:
+                self.home = (float(str(rows[0]["x"])), float(str(rows[0]["y"])))
         plan = self._plan(facts, now)
+        self._landmarks(here, gauge, held, plan, asserts, retracts)
+        self._quarries(now)
+        if self.places_changed:
+            self._post_places(asserts, retracts)
         self._bin(held, now, facts, plan, asserts, retracts)
-        self._martians(now, here, plan, asserts, retracts)
-        self._triggers(now, here, fuel, plan, asserts)
-        self._blocked(now, plan, asserts, retracts)
+        if now - self.martians_at >= c.martian_period - 1e-9:
+            self.martians_at = now
+            self._martians(now, here, plan, facts, asserts, retracts)
+        if now - self.checked_at >= c.check_period - 1e-9 or plan is not self.last_checked:
+            self.checked_at, self.last_checked = now, plan
+            self._triggers(now, here, fuel, plan, asserts)
+            self._blocked(now, plan, asserts, retracts)
+            self._stalled(now, here, plan, asserts)
         self.started = True
         return asserts, retracts
 
@@ -198,7 +249,7 @@ class Situation:
             if self.started:
                 asserts.append(f"(replan-wanted order-arrived {name})")
 
-    def _quarries(self, now: float, asserts: list[str], retracts: list[str]) -> None:
+    def _quarries(self, now: float) -> None:
         if self.quarry_feed is None:
             return
         report = self.quarry_feed.report(now)
@@ -206,19 +257,76 @@ class Situation:
             return
         self.quarry_report = report[0]
         for name, colour, rocks, x, y in report[1]:
-            q = _name(name)
-            fact = f"(quarry {q} {_name(colour)} {int(rocks)} {_num(x)} {_num(y)})"
+            self.quarry_rows[_name(name)] = (_name(colour), int(rocks), float(x), float(y))
+        self.places_changed = True
+
+    def _post_places(self, asserts: list[str], retracts: list[str]) -> None:
+        """The quarries and the home base where the odometry will find them (their true places
+        moved by the drift the last landmark showed)."""
+        self.places_changed = False
+        dx, dy = self.drift
+        for q, (colour, rocks, x, y) in sorted(self.quarry_rows.items()):
+            fact = f"(quarry {q} {colour} {rocks} {_num(x + dx)} {_num(y + dy)})"
             if self.quarry_facts.get(q) != fact:
                 retracts.append(f"(quarry {q} ?_ ?_ ?_ ?_)")
                 asserts.append(fact)
                 self.quarry_facts[q] = fact
+        if self.home is not None and self.drift != (0.0, 0.0):
+            fact = f"(home {_num(self.home[0] + dx)} {_num(self.home[1] + dy)})"
+            if self.posted.get("(home ?_ ?_)") != fact:
+                retracts.append("(home ?_ ?_)")
+                asserts.append(fact)
+                self.posted["(home ?_ ?_)"] = fact
+
+    # ------------------------------------------------------------------ landmarks
+
+    def _landmarks(
+        self,
+        here: Point,
+        gauge: float,
+        held: int,
+        plan: dict[str, Any] | None,
+        asserts: list[str],
+        retracts: list[str],
+    ) -> None:
+        """Odometry drifts (metres over hours), and the bin works only at a quarry's true place,
+        the pump only inside the home base. So a rock coming aboard at the planned quarry says
+        where the odometry puts that quarry (within the bin's metre), and the tank filling
+        where the odometry puts the home base far from where it was believed says the same of
+        home (within its radius): the drift is taken from the latest of them."""
+        c = self.config
+        filling = self.last_gauge is not None and gauge > self.last_gauge + 1e-6
+        self.last_gauge = gauge
+        if not c.drift_fix:
+            return
+        found: Point | None = None
+        slack = 0.5
+        if held > self.held and plan is not None and plan["action"] == "collect":
+            row = self.quarry_rows.get(str(plan["place"]))
+            if row is not None:
+                found = (here[0] - row[2], here[1] - row[3])
+        elif filling and self.home is not None:
+            believed = (self.home[0] + self.drift[0], self.home[1] + self.drift[1])
+            if math.dist(here, believed) > 2.0:
+                found = (here[0] - self.home[0], here[1] - self.home[1])
+        if found is not None and math.dist(found, self.drift) > slack:
+            self.drift = (round(found[0], 3), round(found[1], 3))
+            asserts.append(f"(odometry-drift {_num(self.drift[0])} {_num(self.drift[1])})")
+            retracts.append("(odometry-drift ?_ ?_)")
+            self.places_changed = True
 
     # ------------------------------------------------------------------ the plan's next stop
 
     def _plan(self, facts: Any, now: float) -> dict[str, Any] | None:
-        """The plan's next stop, read once a plan (its facts are posted together)."""
+        """The plan's next stop, read once a plan (its facts are posted together), and asked
+        again only when the fact base has changed since."""
+        generation = getattr(facts, "generation", None)
+        if generation is not None and generation == self.plan_generation:
+            return self.plan_cache[1] if self.plan_cache is not None else None
+        self.plan_generation = generation
         found = facts.query("(and (plan-made ?t) (plan-next ?place ?action ?rocks))", now)
         if not found:
+            self.plan_cache = None
             return None
         key = (found[0]["t"], found[0]["place"], found[0]["action"], found[0]["rocks"])
         if self.plan_cache is not None and self.plan_cache[0] == key:
@@ -236,6 +344,11 @@ class Situation:
         plan["eta"] = float(eta[0]["t"]) if eta else None
         parts = facts.query("(plan-next-part ?order ?rocks)", now)
         plan["parts"] = sorted((str(p["order"]), int(str(p["rocks"]))) for p in parts)
+        # When the plan is back home at the end of the trip under way (seconds after it was
+        # made): what its fuel margin is measured at.
+        steps = facts.query("(plan-step ?trip ?stop home ?action ?rocks ?arrive)", now)
+        first = [float(str(r["arrive"])) for r in steps if str(r["trip"]) == "1"]
+        plan["home_after"] = min(first) if first else None
         self.plan_cache = (key, plan)
         return plan
 
@@ -296,6 +409,7 @@ class Situation:
         now: float,
         here: Point,
         plan: dict[str, Any] | None,
+        facts: Any,
         asserts: list[str],
         retracts: list[str],
     ) -> None:
@@ -310,15 +424,30 @@ class Situation:
                 continue
             if c.plan_martians and old.reports >= 2 and name not in self.photographed:
                 off = math.dist(old.at(seen), (x, y))
-                if off > c.martian_turn and plan is not None:
+                # Only a chase is spoilt by a turn; other plans read the martians afresh
+                # when they are redone.
+                if off > c.martian_turn and plan is not None and plan["place"] == name:
                     self._raise(plan["made"], "martian-turned", name, asserts)
             dt = seen - old.seen
             self.tracks[name] = _Track(
                 x, y, seen, (x - old.x) / dt, (y - old.y) / dt, old.reports + 1
             )
+        newest = max((t.seen for t in self.tracks.values()), default=None)
         if c.plan_martians:
+            # Another process's photographs (the interceptor's, on a photograph stop).
+            for row in facts.query("(photographed ?m ?t)", now):
+                name = _name(str(row["m"]))
+                if name not in self.photographed:
+                    self.photographed.add(name)
+                    if name != str(row["m"]):  # said again in the planner's names
+                        asserts.append(f"(photographed {name} {row['t']})")
+                    retracts.append(f"(martian {name} ?_ ?_ ?_ ?_ ?_)")
+                    self.posted.pop(f"(martian {name} ?_ ?_ ?_ ?_ ?_)", None)
+        if c.plan_martians and newest != self.martians_seen:
+            # Posted when the orbiter reports (each change makes the sequencer test its
+            # conditions afresh), where the track puts each martian then.
+            self.martians_seen = newest
             for name, t in sorted(self.tracks.items()):
-                pattern = f"(martian {name} ?_ ?_ ?_ ?_ ?_)"
                 if name in self.photographed or t.reports < 2:
                     continue
                 x, y = t.at(now)
@@ -326,8 +455,14 @@ class Situation:
                     f"(martian {name} {_num(x)} {_num(y)} {_num(t.vx)} {_num(t.vy)} "
                     f"{c.photo_value})"
                 )
-                retracts.append(pattern)
-                asserts.append(fact)
+                put = f"(martian {name} ?_ ?_ ?_ ?_ ?_)"
+                if self.posted.get(put) != fact:
+                    retracts.append(put)
+                    asserts.append(fact)
+                    self.posted[put] = fact
+        if facts.query(c.camera_pattern, now):
+            self.aimed = None  # the head is another process's for now
+            return
         self._photograph(now, here, asserts, retracts)
 
     def _photograph(self, now: float, here: Point, asserts: list[str], retracts: list[str]) -> None:
@@ -358,6 +493,7 @@ class Situation:
                     self.photographed.add(name)
                     asserts.append(f"(photographed {name} {_num(now)})")
                     retracts.append(f"(martian {name} ?_ ?_ ?_ ?_ ?_)")
+                    self.posted.pop(f"(martian {name} ?_ ?_ ?_ ?_ ?_)", None)
         self.face.set_parameter(c.pan_parameter, best[2])
         self.aimed = best[1]
 
@@ -377,7 +513,7 @@ class Situation:
                 status = float(read(c.status_channel))
             except Exception:
                 status = None
-        if status == 1.0 and plan is not None and plan["place"] != "home":
+        if status == 1.0 and plan is not None and plan["action"] in ("collect", "deliver"):
             place = str(plan["place"])
             if place not in self.blocked:
                 self.blocked[place] = now
@@ -418,11 +554,55 @@ class Situation:
                 rocks = int(fact.split()[3])
                 if rocks < wanted:
                     self._raise(plan["made"], "quarry-short", q, asserts)
+        key = (plan["made"], plan["place"], plan["action"])
+        if key != self.followed:
+            self.followed = key
+            self.plan_fuel = fuel
+            self.nearest = math.inf
+            self.nearest_at = now
         if plan["at"] is not None and plan["eta"] is not None:
             left = math.dist(here, plan["at"]) * c.detour / c.speed
             late = now + left - plan["eta"]
-            if late > c.late_margin and math.dist(here, plan["at"]) > 3.0:
+            if math.dist(here, plan["at"]) <= 3.0 or late <= 0.0:
+                return
+            if plan["home_after"] is not None:
+                # Late is only fuel lower than planned: the plan needs redoing when what it
+                # leaves in the tank at home, less the lateness, falls below the margin (or
+                # below half of itself, for a plan that keeps less than the margin).
+                planned = self.plan_fuel - plan["home_after"]
+                floor = min(c.fuel_margin, planned / 2.0)
+                short = late > c.late_floor and planned - late < floor
+            else:
+                short = late > c.late_margin
+            if short:
                 self._raise(plan["made"], "fuel-low", str(math.floor(late)), asserts)
+
+    def _stalled(
+        self, now: float, here: Point, plan: dict[str, Any] | None, asserts: list[str]
+    ) -> None:
+        """A detour so long that the stop seems out of reach from here (the navigator boxed in,
+        or going round and round): no nearer by ``stall_progress`` metres in ``stall_after``
+        seconds. A quarry or site is then taken out of the plan as a blocked way is; the way
+        home has no other, so it is only said."""
+        c = self.config
+        if plan is None or plan["at"] is None:
+            return
+        d = math.dist(here, plan["at"])
+        if d < self.nearest - c.stall_progress:
+            self.nearest, self.nearest_at = d, now
+            return
+        if d <= 3.0 or now - self.nearest_at < c.stall_after:
+            return
+        place = str(plan["place"])
+        self.nearest, self.nearest_at = d, now  # once a stall, then watch again
+        if plan["action"] not in ("collect", "deliver"):
+            asserts.append(f"(detour home {_num(now)})")
+            return
+        if place not in self.blocked:
+            self.blocked[place] = now
+            asserts.append(f"(way-blocked {place} {_num(now)})")
+            asserts.append(f"(travel start {place} {math.ceil(c.tank_seconds) * 10})")
+            self._raise(plan["made"], "detour", place, asserts)
 
 
 class SituationComputation(UpdateComputation):
