@@ -119,10 +119,9 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "photographing as planned stops (martians are photographed as they come within reach; "
-        "the planner does not send the robot after them); orders arriving during the run (the "
-        "situation process's order feed exists, the mission gives the appendix's orders at the "
-        "start)",
+        "orders arriving during the run (the situation process's order feed exists, the "
+        "mission gives the appendix's orders at the start); the orders completed within the "
+        "eight hours on every seed (the navigator boxes itself in for long spells on some)",
         seeds=(("robbie/rocks_and_martians", "1-4"),),
         seeds_why="an eight-hour run takes several minutes of wall time on the shared machine; "
         "the issue's claim is over 1-20",
