@@ -285,7 +285,8 @@ def _ray_fit(
             lam *= 4.0
             if lam > 1e9:
                 break
-        if lam > 1e9 or float(np.abs(step).max()) < 1e-9:
+        # A step under a micrometre: converged for every use (facts are posted in mm).
+        if lam > 1e9 or float(np.abs(step).max()) < 1e-6:
             break
     if not np.all(np.isfinite(p)):
         return None
@@ -453,6 +454,10 @@ class BoulderMapper:
     _named: dict[str, Boulder] = field(default_factory=dict, repr=False)
     _belief: dict[str, int] = field(default_factory=dict, repr=False)
     _margins: dict[str, float] = field(default_factory=dict, repr=False)
+    # The clusters of the points as they are now, or None once they have changed.
+    _grouped: list[tuple[npt.NDArray[np.int64], int, int]] | None = field(
+        default=None, repr=False, compare=False
+    )
     _next: int = field(default=1, repr=False)
     # The last call's fits: (the cluster's centroid, its points then, its newest point then,
     # the fit). A boulder out of view keeps its points, and one in view changes by a frame's
@@ -477,14 +482,19 @@ class BoulderMapper:
             raise ValueError(f"kernel must be 'rust' or 'numpy', not {self.kernel!r}")
 
     def _groups(self) -> list[tuple[npt.NDArray[np.int64], int, int]]:
-        """The kept points' clusters, each with its distinct frames and its newest frame."""
+        """The kept points' clusters, each with its distinct frames and its newest frame (kept
+        until the points change: the bound and the boulders of one frame share them)."""
+        if self._grouped is not None:
+            return self._grouped
         if self.kernel == "rust":
             groups, seen, newest = _core.vision_clusters_seen(self._xy, self._frame, self.cell)
-            return list(zip(groups, seen, newest, strict=True))
+            self._grouped = list(zip(groups, seen, newest, strict=True))
+            return self._grouped
         out = []
         for members in grid_clusters(self._xy, self.cell):
             frames = self._frame[members]
             out.append((members, len(np.unique(frames)), int(frames.max())))
+        self._grouped = out
         return out
 
     @property
@@ -539,6 +549,7 @@ class BoulderMapper:
         )
         n = len(world)
         if n:
+            self._grouped = None
             self._xy = np.concatenate([self._xy, world])
             self._view = np.concatenate([self._view, np.tile([x, y], (n, 1))])
             # A floor on sigma keeps a point right at the cameras from taking all the weight.
@@ -594,6 +605,7 @@ class BoulderMapper:
             self._keep(~gone)
 
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
+        self._grouped = None
         self._xy, self._view = self._xy[mask], self._view[mask]
         self._sigma, self._frame, self._seq = self._sigma[mask], self._frame[mask], self._seq[mask]
         self._edge = self._edge[mask]
@@ -813,18 +825,26 @@ def boulder_margin(
       again. Once a frame has taken in the whole silhouette, this part is gone.
     """
     cx, cy, r = circle
-    sight = xy - view
-    rho = np.hypot(sight[:, 0], sight[:, 1])
-    u = sight / np.maximum(rho, 1e-9)[:, None]
-    d = np.array([cx, cy]) - view
-    depth = d[:, 0] * u[:, 0] + d[:, 1] * u[:, 1]
-    off = d[:, 0] * u[:, 1] - d[:, 1] * u[:, 0]
+    sx, sy = xy[:, 0] - view[:, 0], xy[:, 1] - view[:, 1]
+    rho = np.sqrt(sx * sx + sy * sy)
+    inv = 1.0 / np.maximum(rho, 1e-9)
+    dx, dy = cx - view[:, 0], cy - view[:, 1]
+    depth = (dx * sx + dy * sy) * inv
+    off = (dx * sy - dy * sx) * inv
     gap = np.maximum(np.abs(rho - depth) - sigmas * sigma, 0.0)
-    outside = max(float(np.percentile(np.hypot(off, gap), share)) - r, 0.0)
+    reach = np.sqrt(off * off + gap * gap)
+    # The percentile as NumPy's default (linear) computes it, from a partial sort.
+    h = (len(reach) - 1) * share / 100.0
+    low = math.floor(h)
+    high = min(low + 1, len(reach) - 1)
+    part = np.partition(reach, (low, high))
+    at = float(part[low] + (part[high] - part[low]) * (h - low))
+    outside = max(at - r, 0.0)
     columns = column * float(rho.min())
-    _, which = np.unique(frame, return_inverse=True)
-    seen = np.bincount(which)
-    cut = np.bincount(which, weights=edge.astype(np.float64))
+    # A frame saw it whole when it gave three points or more, none at an edge of its view.
+    base = int(frame.min())
+    seen = np.bincount(frame - base)
+    cut = np.bincount(frame - base, weights=edge)
     whole = bool(np.any((seen >= 3) & (cut == 0)))
     # The near side's depth is about the mean of the ranges: its error, the nearest sigma over
     # the square root of the points.

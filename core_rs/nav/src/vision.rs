@@ -762,7 +762,8 @@ fn ray_fit(
                 break;
             }
         }
-        if lam > 1e9 || step.amax() < 1e-9 {
+        // A step under a micrometre: the fit has converged for every use (facts are in mm).
+        if lam > 1e9 || step.amax() < 1e-6 {
             break;
         }
     }
