@@ -234,13 +234,14 @@ def test_a_contact_that_lasts_is_reported_again() -> None:
     face.sensors["_bump_rear"] = 1.0
     assert any(f.startswith("(nav-contact 1 rear") for f in nav.update(1.0, db).asserts)
     face.channels["nav-status"] = 0.0
-    nav.start(1.5)
-    # Driving on, away from it, it still touches: not a new contact for 4 s...
-    for t in (2.0, 2.5, 3.0, 4.5):
+    # The restart takes seconds; the robot then has 4 s to move away from it, still
+    # touching, before it is reported again...
+    nav.start(6.0)
+    for t in (6.5, 7.0, 8.0, 9.5):
         assert not any(f.startswith("(nav-contact") for f in nav.update(t, db).asserts)
-    # ...then reported again (a touch that broke and came back between two readings is a
-    # new contact to the world).
-    out = nav.update(5.0, db)
+    # ...(a touch that broke and came back between two readings is a new contact to the
+    # world).
+    out = nav.update(10.0, db)
     assert any(f.startswith("(nav-contact 2 rear") for f in out.asserts)
     assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
     once = Navigator(Face(_bump_rear=1.0), NavigatorConfig(contact_repeat=0.0))

@@ -287,6 +287,9 @@ class Navigator:
         failed)."""
         self.manoeuvre = None
         self.started_at = now
+        # A contact that lasts is reported again only after the robot has had as long to
+        # move away from it (the restart itself takes seconds).
+        self.reported_at = max(self.reported_at, now)
         self.replan = bool(self.marks)
         self.reported = False
         self.commit = None
