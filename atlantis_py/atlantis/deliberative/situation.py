@@ -39,6 +39,7 @@ from typing import Any
 
 from atlantis.deliberative.process import Post
 from atlantis.engines import UpdateComputation
+from atlantis.martian_tracks import MartianTrack
 
 __all__ = ["Situation", "SituationComputation", "SituationConfig", "situation_factory"]
 
@@ -102,19 +103,6 @@ class SituationConfig:
     check_period: float = 0.0
 
 
-@dataclass
-class _Track:
-    x: float
-    y: float
-    seen: float
-    vx: float = 0.0
-    vy: float = 0.0
-    reports: int = 1
-
-    def at(self, t: float) -> Point:
-        return (self.x + self.vx * (t - self.seen), self.y + self.vy * (t - self.seen))
-
-
 _NAMES: dict[str, str] = {}
 
 
@@ -138,7 +126,7 @@ class Situation:
         self.face = face
         self.config = config
         self.quarry_feed = feeds.get(config.quarry_feed)
-        self.tracks: dict[str, _Track] = {}
+        self.tracks: dict[str, MartianTrack] = {}
         self.photographed: set[str] = set()
         self.held = 0
         self.aboard: dict[str, int] = {}
@@ -173,6 +161,10 @@ class Situation:
         self.martians_at = -math.inf
         self.last_checked: dict[str, Any] | None = None
         self.plan_generation: int | None = None
+        self.posted_fuel: int | None = None
+        self.posted_held: int | None = None
+        self.seen_generation: int | None = None
+        self.camera_taken = False
         self.checked_at = -math.inf
 
     # ------------------------------------------------------------------ one update
@@ -208,10 +200,17 @@ class Situation:
         gauge = values[c.fuel_sensor]
         fuel = min(usable, max(0.0, (gauge - c.reserve) * c.tank_seconds))
         step = c.fuel_step
-        put("(fuel ?_)", f"(fuel {math.floor(math.floor(fuel / step) * step)})")
-        put("(fuel-capacity ?_)", f"(fuel-capacity {math.floor(usable)})")
+        # Formatted only when the posted value would change (most updates change nothing).
+        stepped = math.floor(math.floor(fuel / step) * step)
+        if stepped != self.posted_fuel:
+            self.posted_fuel = stepped
+            put("(fuel ?_)", f"(fuel {stepped})")
+        if not self.started:
+            put("(fuel-capacity ?_)", f"(fuel-capacity {math.floor(usable)})")
         held = round(values[c.storage_sensor])
-        put("(rocks-held ?_)", f"(rocks-held {held})")
+        if held != self.posted_held:
+            self.posted_held = held
+            put("(rocks-held ?_)", f"(rocks-held {held})")
         self._orders(now, facts, asserts)
         if self.home is None:
             rows = facts.query("(home ?x ?y)", now)
@@ -418,7 +417,7 @@ class Situation:
             name = _name(raw)
             old = self.tracks.get(name)
             if old is None:
-                self.tracks[name] = _Track(x, y, seen)
+                self.tracks[name] = MartianTrack(x, y, seen)
                 continue
             if seen <= old.seen:
                 continue
@@ -428,12 +427,12 @@ class Situation:
                 # when they are redone.
                 if off > c.martian_turn and plan is not None and plan["place"] == name:
                     self._raise(plan["made"], "martian-turned", name, asserts)
-            dt = seen - old.seen
-            self.tracks[name] = _Track(
-                x, y, seen, (x - old.x) / dt, (y - old.y) / dt, old.reports + 1
-            )
+            self.tracks[name] = old.then(x, y, seen)
         newest = max((t.seen for t in self.tracks.values()), default=None)
-        if c.plan_martians:
+        generation = getattr(facts, "generation", None)
+        changed = generation is None or generation != self.seen_generation
+        self.seen_generation = generation
+        if c.plan_martians and changed:
             # Another process's photographs (the interceptor's, on a photograph stop).
             for row in facts.query("(photographed ?m ?t)", now):
                 name = _name(str(row["m"]))
@@ -460,7 +459,9 @@ class Situation:
                     retracts.append(put)
                     asserts.append(fact)
                     self.posted[put] = fact
-        if facts.query(c.camera_pattern, now):
+        if changed:
+            self.camera_taken = bool(facts.query(c.camera_pattern, now))
+        if self.camera_taken:
             self.aimed = None  # the head is another process's for now
             return
         self._photograph(now, here, asserts, retracts)
@@ -471,15 +472,17 @@ class Situation:
         c = self.config
         heading = self.values[c.pose[2]]
         best: tuple[float, str, float] | None = None
+        lo, hi = c.pan_limits
         for name, t in sorted(self.tracks.items()):
             if name in self.photographed:
                 continue
             at = t.at(now)
             d = math.dist(here, at)
+            if d > c.photo_range:
+                continue
             bearing = math.atan2(at[1] - here[1], at[0] - here[0]) - heading
             pan = math.atan2(math.sin(bearing), math.cos(bearing))
-            lo, hi = c.pan_limits
-            if d <= c.photo_range and lo <= pan <= hi and (best is None or d < best[0]):
+            if lo <= pan <= hi and (best is None or d < best[0]):
                 best = (d, name, pan)
         if best is None:
             if self.aimed is not None:

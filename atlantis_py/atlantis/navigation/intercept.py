@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any, Protocol
 
 from atlantis.engines import Post, UpdateComputation
+from atlantis.martian_tracks import MartianTrack
 from atlantis.navigation.beliefs import FactsLike
 
 __all__ = [
@@ -96,21 +97,12 @@ class InterceptConfig:
 
 
 @dataclass
-class _Track:
-    x: float
-    y: float
-    seen: float
-    vx: float = 0.0
-    vy: float = 0.0
-
-
-@dataclass
 class Interceptor:
     """One chase; ``photographed`` names what the camera caught, ``attempts`` counts shots."""
 
     face: InterceptFace
     config: InterceptConfig = InterceptConfig()
-    tracks: dict[str, _Track] = field(default_factory=dict)
+    tracks: dict[str, MartianTrack] = field(default_factory=dict)
     photographed: list[str] = field(default_factory=list)
     attempts: int = 0
     # The martian the head is turned to, None while the camera aimer may have it.
@@ -121,11 +113,7 @@ class Interceptor:
     def _observe(self) -> None:
         for name, x, y, seen in self.face.martians():
             old = self.tracks.get(name)
-            if old is None:
-                self.tracks[name] = _Track(x, y, seen)
-            elif seen > old.seen:
-                dt = seen - old.seen
-                self.tracks[name] = _Track(x, y, seen, (x - old.x) / dt, (y - old.y) / dt)
+            self.tracks[name] = MartianTrack(x, y, seen) if old is None else old.then(x, y, seen)
 
     def target(self, here: Point, now: float) -> str | None:
         """The martian chased: the configured one, else the one predicted nearest; the one
@@ -151,10 +139,9 @@ class Interceptor:
         return best[1]
 
     @staticmethod
-    def predict(track: _Track, now: float) -> Point:
+    def predict(track: MartianTrack, now: float) -> Point:
         """Where the track says the martian is now (the report is late)."""
-        age = now - track.seen
-        return (track.x + track.vx * age, track.y + track.vy * age)
+        return track.at(now)
 
     def update(self, now: float) -> list[str]:
         """One period: read the feed, steer, aim, shoot. Returns the facts to post."""
