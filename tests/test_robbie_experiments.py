@@ -408,3 +408,17 @@ def test_a_photograph_stop_starts_a_chase_of_the_planned_martian() -> None:
     factory.interceptor.photographed.append("martian-1")
     factory(("martian_1",), None, 10.0).advance(1)
     assert factory.interceptor.photographed == [] and face.channels["goal-x"] == pytest.approx(5.0)
+
+
+def test_the_martians_are_looked_at_at_their_own_rate() -> None:
+    """``martian_period``: the orbiter reports every 30 s, so the situation need not look at
+    the martians every update; the pose, fuel and bin it still reads every time."""
+    face, _feed, db, factory = situation({"plan_martians": True, "martian_period": 2.0})
+    process = factory((), db, 0.0)
+    face.reports = [("martian-1", 20.0, 0.0, 0.0)]
+    step(process, db, 0.0)
+    face.reports = [("martian-1", 21.0, 0.0, 1.0)]
+    face.values["_storage"] = 1.0
+    posted = step(process, db, 1.0)
+    assert "(rocks-held 1)" in posted and not any(f.startswith("(martian ") for f in posted)
+    assert any(f.startswith("(martian martian_1 ") for f in step(process, db, 2.0))
