@@ -265,3 +265,23 @@ def test_no_way_round_what_it_believes_does_not_fail_every_start() -> None:
         assert face.channels.get("nav-status", 0.0) != Navigator.STATUS_BLOCKED
     # Said once; the robot follows the gradient, and the progress watch has the last word.
     assert len([f for f in posted if f.startswith("(nav-no-path")]) == 1
+
+
+def test_touched_behind_it_drives_on_before_it_may_back_up() -> None:
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    # A boulder ahead that the tactical planner would back away from.
+    db.assert_fact("(boulder b1 3.2 0.0 0.5)", time=0.0, lifetime=None)
+    nav.start(0.0)
+    face.sensors["_bump_rear"] = 1.0
+    assert any(f.startswith("(nav-contact 1 rear") for f in nav.update(0.5, db).asserts)
+    face.channels["nav-status"] = 0.0
+    face.sensors["_bump_rear"] = 0.0
+    nav.start(1.0)
+    kinds = []
+    for k in range(1, 20):
+        face.sensors["_odo_x"] = 0.05 * k
+        kinds.append(nav.update(1.0 + 0.5 * k, db).manoeuvre)
+    # Forward first, along the gradient (round b1), never straight back into what it touched.
+    assert kinds[0] == "forward" and "back-up" not in kinds[:10]

@@ -243,6 +243,7 @@ class Navigator:
         self.trail: list[Pose] = []
         # After a contact ahead, the first move of the next start is to back away along it.
         self.retreat_curvature: float | None = None
+        self.forward_first = False
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -427,6 +428,9 @@ class Navigator:
                 self.growth[b.name] = grown
                 out.asserts.append(f"(nav-grown {b.name} {_fmt(grown)})")
         self.retreat_curvature = None if tilt_only or backwards else self._trail_curvature(pose)
+        # Touched behind: away from it is forward, and the next start does not back up
+        # before it has driven on a little.
+        self.forward_first = backwards and not tilt_only
         self.newest_marks = len(self.marks)
         self._mark_collision(pose, tilt_only=tilt_only, contact=True)
         self._end_manoeuvre()
@@ -612,6 +616,11 @@ class Navigator:
                 self._retreat(now, pose, out)
                 return out
             self.retreat_curvature = None
+        if self.forward_first:
+            # Along the gradient for ``retreat`` metres before the tactical planner may choose
+            # to back up (it would back into what it has just touched).
+            self.forward_first = False
+            self.commit = (pose[0], pose[1], c.retreat)
         if (
             not self.trail
             or math.hypot(pose[0] - self.trail[-1][0], pose[1] - self.trail[-1][1]) >= 0.25
@@ -622,7 +631,8 @@ class Navigator:
         self.face.set_parameter(c.heading_parameter, heading)
         if self.commit is not None:
             cx, cy, distance = self.commit
-            if math.hypot(pose[0] - cx, pose[1] - cy) < distance and not self.stalled():
+            # Driving on is away from what touches behind; anything else ends the commitment.
+            if math.hypot(pose[0] - cx, pose[1] - cy) < distance and not sensed - {"rear"}:
                 return out
             self.commit = None
         kind, value, _checked = self._tactical(nat, pose)
