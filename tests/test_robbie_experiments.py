@@ -178,6 +178,12 @@ def test_late_but_with_fuel_to_spare_at_home_carries_on() -> None:
     step(process, db, 0.0)  # 8,100 s of fuel; 1,100 s left at home as planned
     assert not any("replan-wanted" in f for f in step(process, db, 800.0))  # 750 s late
     assert "(replan-wanted fuel-low 850)" in step(process, db, 900.0)  # 250 s to spare
+    # On the way home, however late, there is nothing better to do.
+    db.retract("(plan-next ?_ ?_ ?_)")
+    db.assert_fact("(plan-next home unload blue_rocks*1)")
+    db.retract("(plan-made ?_)")
+    db.assert_fact("(plan-made 1.0)")
+    assert not any("replan-wanted" in f for f in step(process, db, 2000.0))
 
 
 def test_no_progress_toward_a_quarry_for_long_takes_it_out_of_the_plan() -> None:

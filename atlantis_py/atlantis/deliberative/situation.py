@@ -566,8 +566,8 @@ class Situation:
         if plan["at"] is not None and plan["eta"] is not None:
             left = math.dist(here, plan["at"]) * c.detour / c.speed
             late = now + left - plan["eta"]
-            if math.dist(here, plan["at"]) <= 3.0 or late <= 0.0:
-                return
+            if math.dist(here, plan["at"]) <= 3.0 or late <= 0.0 or plan["place"] == "home":
+                return  # on the way home, where the tank fills, there is nothing to replan
             if plan["home_after"] is not None:
                 # Late is only fuel lower than planned: the plan needs redoing when what it
                 # leaves in the tank at home, less the lateness, falls below the margin (or
