@@ -254,9 +254,9 @@ def test_no_way_round_what_it_believes_does_not_fail_every_start() -> None:
     face = Face()
     nav = Navigator(face)
     db = FactBase()
-    # A wall of believed boulders across the way, from far south to far north.
-    for k in range(-30, 31):
-        db.assert_fact(f"(boulder w{k + 30} 10.0 {k * 0.8:.1f} 0.6)", time=0.0, lifetime=None)
+    # A wall of believed boulders across the way, beyond the wider grid's box both ways.
+    for k in range(-75, 76):
+        db.assert_fact(f"(boulder w{k + 75} 10.0 {k * 0.8:.1f} 0.6)", time=0.0, lifetime=None)
     nav.marks = [Boulder("bump1", 2.0, 0.0, 0.8, True)]
     posted: list[str] = []
     for start in (0.0, 10.0, 20.0):
@@ -285,3 +285,20 @@ def test_touched_behind_it_drives_on_before_it_may_back_up() -> None:
         kinds.append(nav.update(1.0 + 0.5 * k, db).manoeuvre)
     # Forward first, along the gradient (round b1), never straight back into what it touched.
     assert kinds[0] == "forward" and "back-up" not in kinds[:10]
+
+
+def test_the_way_round_a_long_wall_is_found_on_a_wider_grid() -> None:
+    nav = Navigator(Face())
+    db = FactBase()
+    # A wall from y = -30 to y = 14 across the way to (20, 0): its end lies outside the box
+    # round the robot and the goal grown by the grid border (12 m), but the way round it is
+    # there. Followed, the way left is measured along the path, not straight to the goal.
+    for k in range(56):
+        db.assert_fact(f"(boulder w{k} 10.0 {-30.0 + k * 0.8:.1f} 0.6)", time=0.0, lifetime=None)
+    path = nav.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), nav.obstacles(db))
+    assert max(y for _, y in path) > 14.0 and math.dist(path[-1], (20.0, 0.0)) < 0.5
+    nav.recovery, nav.recovery_goal = path, (20.0, 0.0)
+    along = nav._distance_to_go((0.0, 0.0, 0.0), (20.0, 0.0))
+    assert along > 2 * 16.0 and along == pytest.approx(
+        sum(math.dist(a, b) for a, b in zip([(0.0, 0.0), *path], path, strict=False)), abs=0.5
+    )

@@ -236,6 +236,9 @@ class Navigator:
         self.progress_seconds = 0.0
         self.progress_stage = 0
         self.last_update: float | None = None
+        # Each recovery path planned (or dropped) changes how the way left is measured.
+        self.path_serial = 0
+        self.progress_path = 0
         # Believed boulders the robot touched anyway: vision's circle was too small (it sees
         # one side of a boulder), so each is kept out of by this much more, by name.
         self.growth: dict[str, float] = {}
@@ -523,27 +526,32 @@ class Navigator:
     def plan_recovery(
         self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder]
     ) -> list[tuple[float, float]]:
-        """A grid path from the robot to the goal around everything it knows (5.3.3)."""
+        """A grid path from the robot to the goal around everything it knows (5.3.3): on the
+        box round the two ``grid_border`` wider, and if nothing connects them there, on one
+        three times as wide (the way round a long wall, the Arroyo's gully, may lie outside
+        the first box)."""
         c = self.config
         xs = (pose[0], goal[0])
         ys = (pose[1], goal[1])
-        bounds = (
-            min(xs) - c.grid_border,
-            min(ys) - c.grid_border,
-            max(xs) + c.grid_border,
-            max(ys) + c.grid_border,
-        )
         clearance = c.width / 2 + 0.25
-        return grid_path(
-            (pose[0], pose[1]),
-            goal,
-            [(b.x, b.y, b.radius) for b in boulders if not _covers(b, goal, clearance)],
-            bounds,
-            cell=c.grid_cell,
-            clearance=clearance,
-            margin=0.8,
-            start_escape=c.length / 2 + c.mark_radius + 0.5,
-        )
+        obstacles = [(b.x, b.y, b.radius) for b in boulders if not _covers(b, goal, clearance)]
+        for border in (c.grid_border, 3.0 * c.grid_border):
+            bounds = (min(xs) - border, min(ys) - border, max(xs) + border, max(ys) + border)
+            try:
+                return grid_path(
+                    (pose[0], pose[1]),
+                    goal,
+                    obstacles,
+                    bounds,
+                    cell=c.grid_cell,
+                    clearance=clearance,
+                    margin=0.8,
+                    start_escape=c.length / 2 + c.mark_radius + 0.5,
+                )
+            except NavigationError:
+                if border != c.grid_border:
+                    raise
+        raise AssertionError("unreachable")  # pragma: no cover
 
     def update(self, now: float, facts: FactsLike) -> Update:
         """One period of the navigation activity: the gradient, the tactical check, the
@@ -725,7 +733,12 @@ class Navigator:
         blocked (``nav-status`` 1, ``(nav-goal-blocked x y t)``), which fails the primitive
         so that the mission can choose another goal or plan again. True when it reported."""
         c = self.config
-        distance = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+        distance = self._distance_to_go(pose, goal)
+        if self.progress_path != self.path_serial:
+            # A new recovery path measures the way left along it: progress is measured anew
+            # (the seconds without progress go on).
+            self.progress_path = self.path_serial
+            self.progress_best = distance
         if self.progress_goal != goal or distance <= self.progress_best - c.progress_distance:
             self.progress_goal = goal
             self.progress_best = distance
@@ -759,6 +772,33 @@ class Navigator:
         out.asserts.append(f"(nav-goal-blocked {_fmt(goal[0])} {_fmt(goal[1])} {_fmt(now)})")
         out.manoeuvre = "held"
         return True
+
+    def _distance_to_go(self, pose: Pose, goal: tuple[float, float]) -> float:
+        """How far the robot has left to go: along the recovery path from its nearest point
+        when it follows one (round a wall the straight distance grows before it falls), else
+        straight to the goal."""
+        path = self.recovery if self.recovery_goal == goal else None
+        if not path:
+            return math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+        points = [*path, goal] if math.dist(path[-1], goal) > 1e-6 else list(path)
+        best = (math.inf, 0, (pose[0], pose[1]))
+        for i, ((ax, ay), (bx, by)) in enumerate(itertools.pairwise(points)):
+            dx, dy = bx - ax, by - ay
+            length2 = dx * dx + dy * dy
+            t = 0.0
+            if length2 > 0.0:
+                t = max(0.0, min(1.0, ((pose[0] - ax) * dx + (pose[1] - ay) * dy) / length2))
+            near = (ax + t * dx, ay + t * dy)
+            d = math.hypot(pose[0] - near[0], pose[1] - near[1])
+            if d < best[0]:
+                best = (d, i, near)
+        if not math.isfinite(best[0]):
+            return math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+        d, i, near = best
+        rest = math.dist(near, points[i + 1]) + sum(
+            math.dist(a, b) for a, b in itertools.pairwise(points[i + 1 :])
+        )
+        return d + rest
 
     def _forget_older_marks(self, out: Update) -> None:
         """Forget every mark but the newest contact's (they are approximate, and enough of
@@ -838,6 +878,8 @@ class Navigator:
                 if self.recovery is not None or not self.said_no_path:
                     out.asserts.append(f'(nav-no-path "{err}")')
                 self.said_no_path = True
+                if self.recovery is not None:
+                    self.path_serial += 1
                 self.recovery = None
                 return
             # The marks are approximate (a circle where a bumper or the inclinometers said),
@@ -851,6 +893,7 @@ class Navigator:
         self.recovery = path
         self.recovery_goal = goal
         self.said_no_path = False
+        self.path_serial += 1
         # The path says which way round each boulder it passes: the spins follow it, so that
         # the gradient does not lead round the other side (the corridor planner's are kept).
         for b in boulders:
