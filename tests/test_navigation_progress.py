@@ -302,3 +302,19 @@ def test_the_way_round_a_long_wall_is_found_on_a_wider_grid() -> None:
     assert along > 2 * 16.0 and along == pytest.approx(
         sum(math.dist(a, b) for a, b in zip([(0.0, 0.0), *path], path, strict=False)), abs=0.5
     )
+
+
+def test_following_a_detour_it_is_given_as_much_longer_before_no_progress() -> None:
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    for k in range(56):
+        db.assert_fact(f"(boulder w{k} 10.0 {-30.0 + k * 0.8:.1f} 0.6)", time=0.0, lifetime=None)
+    nav.start(0.0)
+    nav.replan = True
+    posted = drive_in_place(nav, db, 0.5, 299.0 * 2)
+    assert nav.recovery is not None and nav.detour > 2.0
+    # The way round the wall is more than twice the straight line: no stage before 600 s.
+    assert not any(f.startswith("(nav-no-progress") for f in posted)
+    later = drive_in_place(nav, db, 598.5, 300.0 * nav.detour + 1.0)
+    assert any(f.startswith("(nav-no-progress 1 ") for f in later)

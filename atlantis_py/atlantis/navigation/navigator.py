@@ -239,6 +239,7 @@ class Navigator:
         # Each recovery path planned (or dropped) changes how the way left is measured.
         self.path_serial = 0
         self.progress_path = 0
+        self.detour = 1.0
         # Believed boulders the robot touched anyway: vision's circle was too small (it sees
         # one side of a boulder), so each is kept out of by this much more, by name.
         self.growth: dict[str, float] = {}
@@ -733,12 +734,16 @@ class Navigator:
         blocked (``nav-status`` 1, ``(nav-goal-blocked x y t)``), which fails the primitive
         so that the mission can choose another goal or plan again. True when it reported."""
         c = self.config
-        distance = self._distance_to_go(pose, goal)
+        distance = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
         if self.progress_path != self.path_serial:
-            # A new recovery path measures the way left along it: progress is measured anew
-            # (the seconds without progress go on).
+            # Round a wall the straight distance grows before it falls: while the robot
+            # follows a recovery path, each stage allows as much longer as the path is than
+            # the straight line (up to three times) when it was planned. (Measuring the way
+            # left along the paths instead let every replan, a metre shorter or longer, pass
+            # for progress.)
             self.progress_path = self.path_serial
-            self.progress_best = distance
+            along = self._distance_to_go(pose, goal)
+            self.detour = min(max(along / max(distance, 1e-6), 1.0), 3.0)
         if self.progress_goal != goal or distance <= self.progress_best - c.progress_distance:
             self.progress_goal = goal
             self.progress_best = distance
@@ -746,7 +751,8 @@ class Navigator:
             self.progress_stage = 0
             return False
         self.progress_seconds += elapsed
-        stage = int(self.progress_seconds // c.progress_time)
+        detour = self.detour if self.recovery is not None and self.recovery_goal == goal else 1.0
+        stage = int(self.progress_seconds // (c.progress_time * detour))
         if stage <= self.progress_stage:
             return False
         self.progress_stage = stage
