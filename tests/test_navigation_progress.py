@@ -142,8 +142,6 @@ def test_touching_a_believed_boulder_grows_it_and_the_robot_backs_the_way_it_cam
     face = Face()
     nav = Navigator(face)
     db = FactBase()
-    # A boulder just off the robot's front right corner, its circle fitted too small.
-    db.assert_fact("(boulder b1 2.0 -0.9 0.3)", time=0.0, lifetime=None)
     db.assert_fact("(boulder b2 -6.0 4.0 0.5)", time=0.0, lifetime=None)
     nav.start(0.0)
     # It came along an arc to the left, of 6 m radius, to the origin, heading east.
@@ -161,6 +159,9 @@ def test_touching_a_believed_boulder_grows_it_and_the_robot_backs_the_way_it_cam
         t += 0.5
         nav.update(t, db)
     face.sensors.update({"_odo_x": 0.0, "_odo_y": 0.0, "_odo_heading": 0.0})
+    # Vision has just reported a boulder ahead, its circle fitted too small: 0.4 m short of
+    # the footprint, which touches it.
+    db.assert_fact("(boulder b1 2.2 -0.3 0.3)", time=t, lifetime=None)
     face.sensors["_bump_front"] = 1.0
     out = nav.update(t + 0.5, db)
     assert "(nav-grown b1 0.300)" in out.asserts
@@ -178,14 +179,17 @@ def test_touching_a_believed_boulder_grows_it_and_the_robot_backs_the_way_it_cam
     face.sensors["_odo_x"] = -1.6
     out = nav.update(t + 60.0, db)
     assert "back-up" not in face.enabled and nav.commit is None
-    # Touched again, the belief grows again, up to its bound.
-    for _ in range(5):
+    # Touched again there, the belief grows again, but never past the footprint: the robot
+    # is where it is, so the boulder reaches it and no further.
+    posted = []
+    for k in range(5):
         face.sensors.update({"_odo_x": 0.0, "_bump_front": 1.0})
-        nav.update(t + 61.0, db)
+        posted += nav.update(t + 61.0 + 10 * k, db).asserts
         face.sensors["_bump_front"] = 0.0
-        nav.start(t + 62.0)
-        nav.update(t + 62.5, db)
-    assert nav.growth["b1"] == pytest.approx(nav.config.max_growth)
+        nav.start(t + 62.0 + 10 * k)
+        nav.update(t + 62.5 + 10 * k, db)
+    assert nav.growth["b1"] == pytest.approx(0.4)
+    assert [f for f in posted if f.startswith("(nav-grown")] == ["(nav-grown b1 0.400)"]
 
 
 def test_vision_margin_for_a_boulder_is_kept_out_of_up_to_its_cap() -> None:

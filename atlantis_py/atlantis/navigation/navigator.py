@@ -359,9 +359,12 @@ class Navigator:
             return self._bumped(c.rear_bumper)
         return self.manoeuvre is not None and self.manoeuvre.kind == "back-up"
 
-    def _touched_beliefs(self, pose: Pose, facts: FactsLike, backwards: bool) -> list[Boulder]:
+    def _touched_beliefs(
+        self, pose: Pose, facts: FactsLike, backwards: bool
+    ) -> list[tuple[Boulder, float]]:
         """The boulders vision reported (marks aside) that lie within ``known_touch`` of the
-        end of the footprint that touched: a contact there says the circle is too small."""
+        end of the footprint that touched, each with its centre's distance from the
+        footprint: a contact there says the circle is too small."""
         c = self.config
         x, y, h = pose
         cos_h, sin_h = math.cos(h), math.sin(h)
@@ -378,8 +381,9 @@ class Navigator:
             ex = max(along - c.length / 2, 0.0)
             ey = max(abs(across) - c.width / 2, 0.0)
             radius = b.radius + self.growth.get(b.name, 0.0)
-            if math.hypot(ex, ey) - radius < c.known_touch:
-                out.append(b)
+            reach = math.hypot(ex, ey)
+            if reach - radius < c.known_touch:
+                out.append((b, reach))
         return out
 
     def _trail_curvature(self, pose: Pose) -> float:
@@ -427,8 +431,13 @@ class Navigator:
         tilt_only = fresh == {"tilted"}
         backwards = self._touching_backwards()
         if not tilt_only and not lasting:
-            for b in self._touched_beliefs(pose, facts, backwards):
-                grown = min(self.growth.get(b.name, 0.0) + c.touch_growth, c.max_growth)
+            for b, reach in self._touched_beliefs(pose, facts, backwards):
+                # The touch says the boulder reaches the footprint, and no further (the robot
+                # is where it is): grown past that, the robot would be inside its own belief.
+                before = self.growth.get(b.name, 0.0)
+                grown = min(before + c.touch_growth, c.max_growth, reach - b.radius)
+                if grown <= before:
+                    continue
                 self.growth[b.name] = grown
                 out.asserts.append(f"(nav-grown {b.name} {_fmt(grown)})")
         self.retreat_curvature = None if tilt_only or backwards else self._trail_curvature(pose)
