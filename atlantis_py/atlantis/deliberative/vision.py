@@ -587,7 +587,14 @@ class BoulderMapper:
         # A bin is judged by itself and its neighbours: a column lost to myopia at a boulder's
         # edge must not make the boulder's edge look empty.
         guard = np.minimum(np.minimum(nearest[:-2], nearest[1:-1]), nearest[2:])
+        # Only points nearer than the farthest a frame can clear (an empty column's clear range,
+        # or its farthest hit) can be forgotten: a long run keeps thousands of points out of
+        # that reach, and they are left alone without the trigonometry.
+        finite = nearest[np.isfinite(nearest)]
+        reach = max(self.clear_range, float(finite.max()) if len(finite) else 0.0)
         dx, dy = self._xy[:, 0] - x, self._xy[:, 1] - y
+        near = np.flatnonzero((np.abs(dx) <= reach) & (np.abs(dy) <= reach))
+        dx, dy, own = dx[near], dy[near], self._sigma[near]
         rho = np.hypot(dx, dy)
         rel = (np.arctan2(dy, dx) - direction + math.pi) % (2 * math.pi) - math.pi
         half = self.fov / 2 - width / 2
@@ -596,12 +603,14 @@ class BoulderMapper:
         hit = guard[kb]
         # Three sigmas of the two errors together (the point's own and the new hit's).
         seen = np.where(np.isfinite(hit), hit, 0.0)
-        both = 3.0 * np.hypot(self._sigma, self.noise * seen)
-        empty_column = ~np.isfinite(hit) & (rho + 3.0 * self._sigma <= self.clear_range)
+        both = 3.0 * np.hypot(own, self.noise * seen)
+        empty_column = ~np.isfinite(hit) & (rho + 3.0 * own <= self.clear_range)
         in_front = np.isfinite(hit) & (rho + both < hit)
-        gone = in_view & (empty_column | in_front)
-        if gone.any():
-            self._forgotten += int(gone.sum())
+        gone_near = in_view & (empty_column | in_front)
+        if gone_near.any():
+            gone = np.zeros(len(self._xy), dtype=bool)
+            gone[near[gone_near]] = True
+            self._forgotten += int(gone_near.sum())
             self._keep(~gone)
 
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
@@ -657,7 +666,14 @@ class BoulderMapper:
         xy, view, sigma, seq = self._xy, self._view, self._sigma, self._seq
         found: list[tuple[int, float, float, float, float, int]] = []
         fits: list[tuple[float, float, int, int, _Fitted | None]] = []
-        unused = list(range(len(self._fits)))
+        # The last call's fits by where they were, so that finding a cluster's old fit looks at
+        # the few fits nearby (a long run keeps hundreds of boulders) and not at every one.
+        reach = 2 * self.cell
+        old_fits: dict[tuple[int, int], list[int]] = {}
+        for k, old in enumerate(self._fits):
+            key = (math.floor(old[0] / reach), math.floor(old[1] / reach))
+            old_fits.setdefault(key, []).append(k)
+        unused = set(range(len(self._fits)))
         for members, belief, _ in self._groups():
             if len(members) < self.min_points:
                 continue
@@ -665,14 +681,25 @@ class BoulderMapper:
                 continue
             for part in self._pieces(xy, view, sigma, members):
                 ids = seq[part]
-                cx, cy = (float(v) for v in xy[part].mean(axis=0))
+                # As np.mean computes it (a sum, then a division), without its overhead.
+                total = xy[part].sum(axis=0)
+                cx, cy = float(total[0]) / len(part), float(total[1]) / len(part)
                 entry = None
-                for k in unused:
+                ci, cj = math.floor(cx / reach), math.floor(cy / reach)
+                nearby = sorted(
+                    k
+                    for di in (-1, 0, 1)
+                    for dj in (-1, 0, 1)
+                    for k in old_fits.get((ci + di, cj + dj), ())
+                    if k in unused
+                )
+                # The first unused fit, in the last call's order, that is near and still fits.
+                for k in nearby:
                     old = self._fits[k]
-                    near = math.hypot(old[0] - cx, old[1] - cy) <= 2 * self.cell
+                    near = math.hypot(old[0] - cx, old[1] - cy) <= reach
                     if near and self._still_fits(ids, old[2], old[3]):
                         entry = old
-                        unused.remove(k)
+                        unused.discard(k)
                         break
                 if entry is None:
                     chosen = self._choose(part, self.fit_points)
@@ -772,9 +799,31 @@ class BoulderMapper:
         named: dict[str, Boulder] = {}
         belief: dict[str, int] = {}
         margins: dict[str, float] = {}
+        # The last call's boulders on a grid as wide as the farthest a match reaches, so that
+        # each boulder looks only at the old ones round it.
+        span = self.match + max((b.radius for b in self._named.values()), default=0.0) + 1e-9
+        grid: dict[tuple[int, int], list[Boulder]] = {}
+        for old in self._named.values():
+            grid.setdefault((math.floor(old.x / span), math.floor(old.y / span)), []).append(old)
+        # Most boulders of a long run are out of view and come back exactly where they were:
+        # an old boulder at the very same place is the nearest there can be (ties to the
+        # smallest name, as the search below breaks them).
+        same: dict[tuple[float, float], list[Boulder]] = {}
+        for old in self._named.values():
+            if self.match + old.radius >= 0.0:
+                same.setdefault((old.x, old.y), []).append(old)
         for _, x, y, r, margin, frames in found:
             best: tuple[float, str] | None = None
-            for old in self._named.values():
+            here = [b.name for b in same.get((x, y), ()) if b.name not in taken]
+            if here:
+                best = (0.0, min(here))
+            ci, cj = math.floor(x / span), math.floor(y / span)
+            around = (
+                []
+                if here
+                else [grid.get((ci + di, cj + dj), []) for di in (-1, 0, 1) for dj in (-1, 0, 1)]
+            )
+            for old in (b for cell in around for b in cell):
                 if old.name in taken:
                     continue
                 d = math.hypot(x - old.x, y - old.y)
