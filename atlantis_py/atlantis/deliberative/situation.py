@@ -12,7 +12,11 @@ the order feed of the options, arriving at their times. Each update (one unit of
 - ``(robot-at ?x ?y)``, ``(fuel ?seconds)`` (seconds of driving above the control layer's
   reserve, where drive.alfa halts the robot), ``(fuel-capacity ?seconds)``,
   ``(rocks-held ?n)``, ``(quarry ?name ?colour ?rocks ?x ?y)``, and, with ``plan_martians``,
-  ``(martian ?name ?x ?y ?vx ?vy ?value)`` for each martian not yet photographed;
+  ``(martian ?name ?x ?y ?vx ?vy ?value)`` for each martian not yet photographed, as each
+  report of the orbiter arrives;
+- the odometry's drift, ``(odometry-drift ?dx ?dy)``, when a landmark shows it (a rock aboard
+  at the planned quarry, the tank filling where the home base was not believed to be): the
+  quarries and ``(home ?x ?y)`` are then posted moved by it, where the odometry finds them;
 - the bookkeeping of the bin: rocks that arrive in it at a quarry are credited to the planned
   stop's orders (``(plan-next-part ?order ?rocks)``) as ``(aboard ?order ?n)``; when it empties
   at the home base each order aboard is delivered, ``(delivered ?order ?n ?time)``, its
@@ -22,9 +26,13 @@ the order feed of the options, arriving at their times. Each update (one unit of
 - ``(replan-wanted ?reason ?what)`` when the situation has changed under the current plan
   (``(plan-made ?time)``): an order arrived (``order-arrived``), the next quarry holds fewer
   rocks than the stop wants (``quarry-short``), a martian's report is far from where its track
-  put it, so it turned (``martian-turned``), or the robot will reach the next stop later, so
-  with less fuel, than the plan expected (``fuel-low``, the seconds late). Each reason is
-  raised once a plan; the sequencer decides when to replan.
+  put it while the plan chases it, so it turned (``martian-turned``), the navigator finds no
+  way to the stop (``blocked``) or the robot has come no nearer it for ``stall_after``
+  seconds (``detour``; on the way home only ``(detour home ?time)`` is said), each with
+  ``(way-blocked ?place ?time)`` and a travel estimate beyond any tank for a while, or the
+  robot is so late for the next stop that the fuel the plan leaves at home falls under the
+  margin (``fuel-low``, the seconds late; never on the way home). Each reason is raised once a
+  plan; the sequencer decides when to replan.
 
 It never reads the world face; everything it knows arrives through the robot face and the
 feeds the mission declares.
