@@ -101,6 +101,34 @@ impl FitParams {
     }
 }
 
+/// A hasher for grid cells: two `i64`s mixed by multiply-rotate, much cheaper than the
+/// default SipHash for the flood fill's many lookups (the keys are not chosen by anyone
+/// hostile, so its resistance to collision attacks is not needed).
+#[derive(Default, Clone, Copy)]
+struct CellHasher(u64);
+
+impl std::hash::Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_i64(&mut self, value: i64) {
+        self.write_u64(value as u64);
+    }
+
+    fn write_u64(&mut self, value: u64) {
+        self.0 = (self.0.rotate_left(5) ^ value).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+type CellMap = HashMap<(i64, i64), usize, std::hash::BuildHasherDefault<CellHasher>>;
+
 /// The points of each 8-connected group of occupied `cell`-metre grid cells, as ascending
 /// indices into `xy`, the groups in the order of their first cells (cells sorted by column,
 /// then row).
@@ -115,10 +143,22 @@ pub fn clusters(xy: &[[f64; 2]], cell: f64) -> Result<Vec<Vec<usize>>, VisionErr
         .iter()
         .map(|p| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64))
         .collect();
-    let mut keys = cells.clone();
-    keys.sort_unstable();
-    keys.dedup();
-    let index: HashMap<(i64, i64), usize> = keys.iter().enumerate().map(|(k, &c)| (c, k)).collect();
+    // The points in the order of their cells: the distinct cells, sorted, and each point's
+    // cell's place among them, without a lookup a point.
+    let mut order: Vec<usize> = (0..cells.len()).collect();
+    order.sort_unstable_by_key(|&p| cells[p]);
+    let mut keys: Vec<(i64, i64)> = Vec::new();
+    let mut key_of = vec![0usize; cells.len()];
+    for &p in &order {
+        if keys.last() != Some(&cells[p]) {
+            keys.push(cells[p]);
+        }
+        key_of[p] = keys.len() - 1;
+    }
+    let mut index = CellMap::with_capacity_and_hasher(keys.len(), Default::default());
+    for (k, &c) in keys.iter().enumerate() {
+        index.insert(c, k);
+    }
     let mut label = vec![usize::MAX; keys.len()];
     let mut groups = 0;
     let mut todo = Vec::new();
@@ -144,11 +184,8 @@ pub fn clusters(xy: &[[f64; 2]], cell: f64) -> Result<Vec<Vec<usize>>, VisionErr
         groups += 1;
     }
     let mut out = vec![Vec::new(); groups];
-    for (p, c) in cells.iter().enumerate() {
-        // Every point's cell is a key, so the index always answers.
-        if let Some(&k) = index.get(c) {
-            out[label[k]].push(p);
-        }
+    for (p, &k) in key_of.iter().enumerate() {
+        out[label[k]].push(p);
     }
     Ok(out)
 }
@@ -182,7 +219,11 @@ pub fn clusters_seen(
         .into_iter()
         .map(|members| {
             let mut seen: Vec<i64> = members.iter().map(|&i| frame[i]).collect();
-            seen.sort_unstable();
+            // The mapper keeps its points in the order they came, so a cluster's frames
+            // usually run in order already: then no sort is needed to count them.
+            if !seen.windows(2).all(|w| w[0] <= w[1]) {
+                seen.sort_unstable();
+            }
             seen.dedup();
             let newest = seen.last().copied().unwrap_or(i64::MIN);
             Cluster {
