@@ -140,7 +140,7 @@ class Situation:
         self.aboard: dict[str, int] = {}
         self.credited: dict[str, int] = {}  # rocks credited to each part of the current stop
         self.stop_key: tuple[object, ...] | None = None
-        self.raised: set[tuple[float, str, str]] = set()
+        self.raised: set[tuple[float, str] | tuple[float, str, str]] = set()
         self.posted: dict[str, str] = {}  # retract pattern -> the fact last posted under it
         self.quarry_facts: dict[str, str] = {}
         self.quarry_report: float | None = None
@@ -171,6 +171,8 @@ class Situation:
         self.plan_generation: int | None = None
         self.posted_fuel: int | None = None
         self.posted_held: int | None = None
+        self.set_out: tuple[float, float | None] = (0.0, None)
+        self.measured: set[str] = set()  # places given a measured travel estimate
         self.seen_generation: int | None = None
         self.camera_taken = False
         self.checked_at = -math.inf
@@ -235,7 +237,7 @@ class Situation:
             self._martians(now, here, plan, facts, asserts, retracts)
         if now - self.checked_at >= c.check_period - 1e-9 or plan is not self.last_checked:
             self.checked_at, self.last_checked = now, plan
-            self._triggers(now, here, fuel, plan, asserts)
+            self._triggers(now, here, fuel, plan, asserts, retracts)
             self._blocked(now, plan, asserts, retracts)
             self._stalled(now, here, plan, asserts)
         self.started = True
@@ -553,6 +555,7 @@ class Situation:
         fuel: float,
         plan: dict[str, Any] | None,
         asserts: list[str],
+        retracts: list[str],
     ) -> None:
         if plan is None:
             return
@@ -571,6 +574,10 @@ class Situation:
             self.plan_fuel = fuel
             self.nearest = math.inf
             self.nearest_at = now
+            self.set_out = (now, math.dist(here, plan["at"]) if plan["at"] is not None else None)
+            for place in sorted(self.measured - set(self.blocked)):
+                retracts.append(f"(travel start {place} ?_)")  # used by the plan just made
+            self.measured = set()
         if plan["at"] is not None and plan["eta"] is not None:
             left = math.dist(here, plan["at"]) * c.detour / c.speed
             late = now + left - plan["eta"]
@@ -585,8 +592,35 @@ class Situation:
                 short = late > c.late_floor and planned - late < floor
             else:
                 short = late > c.late_margin
-            if short:
+            if short and (plan["made"], "fuel-low") not in self.raised:
+                self.raised.add((plan["made"], "fuel-low"))  # once a plan
                 self._raise(plan["made"], "fuel-low", str(math.floor(late)), asserts)
+                self._measured_travel(now, here, plan, asserts, retracts)
+
+    def _measured_travel(
+        self,
+        now: float,
+        here: Point,
+        plan: dict[str, Any],
+        asserts: list[str],
+        retracts: list[str],
+    ) -> None:
+        """The replan a lateness asks for gets the travel estimate the robot measured: the rest
+        of the way at the speed it has made good toward the stop since the plan was made, not
+        the planner's straight line times its detour factor, which was too hopeful."""
+        c = self.config
+        place = str(plan["place"])
+        began, start = self.set_out
+        if start is None or place in self.blocked or plan["action"] not in ("collect", "deliver"):
+            return
+        left = math.dist(here, plan["at"])
+        made_good = (start - left) / max(now - began, 1.0)
+        hopeful = left * c.detour / c.speed
+        seconds = left / made_good if made_good > 0.0 else math.inf
+        estimate = math.ceil(min(max(seconds, hopeful), c.tank_seconds * 10))
+        retracts.append(f"(travel start {place} ?_)")
+        asserts.append(f"(travel start {place} {estimate})")
+        self.measured.add(place)
 
     def _stalled(
         self, now: float, here: Point, plan: dict[str, Any] | None, asserts: list[str]
