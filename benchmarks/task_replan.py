@@ -7,15 +7,16 @@ moves or the fuel is lower than expected. ``IncrementalTaskPlanner``
 the new situation's first trips (fuel, position, martians) or reassigns external atoms (a
 quarry's stock). This benchmark generates instances with 10 orders (the Mars world, as
 ``benchmarks/task_planner.py``), plans each once incrementally, then, for each kind of change,
-measures in one run the time to the first plan and to the proven optimum of
+measures in one run the time to the first plan and to clingo's optimum within the trip model
+of
 
-- a solve from scratch of the changed instance (``plan_tasks``: candidate trips, facts,
-  grounding, solving), and
+- a solve from scratch of the changed instance (``plan_tasks`` without the exact search's
+  proof, as a replan runs: candidate trips, facts, grounding, solving), and
 - a replan of the changed instance by the incremental planner that planned the original,
 
 and checks that, where both prove an optimum within --limit, it is the same. Goal: the replan's
-first plan at least 5x sooner. An arriving order changes the world the home trips are made of,
-so it is replanned by building anew (a full grounding) and is shown for that.
+first plan at least 5x sooner for every kind. An arriving order changes the world the home
+trips are made of, so it is replanned by building anew (a full grounding) and is shown for that.
 """
 
 from __future__ import annotations
@@ -77,13 +78,15 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(args.repeats):
                 planner = IncrementalTaskPlanner(inst)
                 planner.replan(time_limit=limit)
+                # like with like: the trip model from scratch, as the replan runs it (neither
+                # runs the exact search's proof for the problem)
                 s_first, s_total, fresh = timed(
-                    lambda f, c=changed: plan_tasks(c, time_limit=limit, on_plan=f)
+                    lambda f, c=changed: plan_tasks(c, time_limit=limit, on_plan=f, proof_nodes=0)
                 )
                 r_first, r_total, plan = timed(
                     lambda f, c=changed, p=planner: p.replan(c, time_limit=limit, on_plan=f)
                 )
-                both = plan.optimal and fresh.optimal
+                both = plan.model_optimal and fresh.model_optimal
                 if both and plan.cost != fresh.cost:
                     print(f"seed {seed}, {change}: replan {plan.cost} != scratch {fresh.cost}")
                     return 1
@@ -92,19 +95,29 @@ def main(argv: list[str] | None = None) -> int:
                     (
                         s_first,
                         r_first,
-                        s_total if fresh.optimal else nan,
-                        r_total if plan.optimal else nan,
+                        s_total if fresh.model_optimal else nan,
+                        r_total if plan.model_optimal else nan,
                     )
                 )
     print(
         f"{args.orders} orders, seeds 1-{args.seeds}, {args.repeats} repeats; medians, ms "
         f"(nan: an optimum not proven within {args.limit:g} s)"
     )
-    print("| change | scratch first | replan first | speed-up | scratch optimum | replan optimum |")
+    print(
+        "| change | scratch first | replan first | speed-up (goal 5x) | scratch optimum | "
+        "replan optimum |"
+    )
     print("|---|---|---|---|---|---|")
     for change, values in rows.items():
         sf, rf, so, ro = (statistics.median(v[i] for v in values) * 1000 for i in range(4))
-        print(f"| {change} | {sf:.1f} | {rf:.1f} | {sf / rf:.1f}x | {so:.1f} | {ro:.1f} |")
+        # the ratio of medians, and the least of the runs' own ratios (each measured side by
+        # side, so under the same load)
+        least = min(v[0] / v[1] for v in values)
+        met = "met" if sf / rf >= 5 else "not met"
+        print(
+            f"| {change} | {sf:.1f} | {rf:.1f} | {sf / rf:.1f}x (least {least:.1f}x), {met} | "
+            f"{so:.1f} | {ro:.1f} |"
+        )
     return 0
 
 

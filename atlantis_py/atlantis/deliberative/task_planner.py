@@ -34,8 +34,21 @@ from atlantis.deliberative.asp import (
     solve,
 )
 from atlantis.deliberative.task_instance import HOME, TaskInstance
-from atlantis.deliberative.trip_candidates import Part, PartClass, Trip, TripSet, candidate_trips
-from atlantis.deliberative.trip_routes import FIRST, at_home_full, leg_times
+from atlantis.deliberative.trip_candidates import (
+    Part,
+    PartClass,
+    Trip,
+    TripSet,
+    candidate_trips,
+    first_loads,
+)
+from atlantis.deliberative.trip_routes import (
+    FIRST,
+    TripRoute,
+    at_home_full,
+    leg_times,
+    trip_routes,
+)
 
 __all__ = [
     "DEFAULT_ARGUMENTS",
@@ -719,6 +732,10 @@ def _with_model(
 # ------------------------------------------------------------------------ multi-shot replanning
 
 
+_NO_ROUTE = TripRoute(FIRST, frozenset(), frozenset(), (), 0, 0)
+"""A stand-in route for loads whose route is not known yet (by way of a martian)."""
+
+
 def _world_key(instance: TaskInstance) -> tuple[object, ...]:
     """What the ground home trips depend on: everything but where the robot is, its fuel, the
     martians and how many rocks the quarries have left."""
@@ -738,9 +755,10 @@ def _world_key(instance: TaskInstance) -> tuple[object, ...]:
 
 
 def _situation_key(instance: TaskInstance) -> tuple[object, ...]:
-    """What the first trips depend on besides the world and the fuel (a trip's route and the
-    fuel it needs do not depend on the fuel there is, so lower fuel only rules trips out)."""
-    return (instance.position, instance.martians, at_home_full(instance))
+    """What the first trips straight from the robot depend on besides the world and the fuel
+    (a trip's route and the fuel it needs do not depend on the fuel there is, so lower fuel
+    only rules trips out); trips by way of a martian are parts of their own."""
+    return (instance.position, at_home_full(instance))
 
 
 @dataclass
@@ -774,6 +792,9 @@ class IncrementalTaskPlanner:
         self._part = 0
         self._first: list[Trip] = []
         self._situation: tuple[object, ...] | None = None
+        self._assigned: dict[clingo.Symbol, bool] = {}
+        self._literals: dict[clingo.Symbol, int] = {}
+        self._usable: dict[int, list[clingo.Symbol]] = {}
         size = {k.name: len(k.parts) for k in world.classes}
         lines = [f"storage({instance.storage})."]
         lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
@@ -784,22 +805,95 @@ class IncrementalTaskPlanner:
             lines += [f"carries(h{i},{k},{n})." for k, n in sorted(uses.items())]
             lines += [f"takes(h{i},{q},{n})." for q, n in sorted(t.quarry_use().items())]
             lines.append(f"most(h{i},{min(size[k] // n for k, n in uses.items())}).")
+        lines += self._via_facts(instance)
         self._ctl = clingo.Control([*self.arguments], logger=lambda _code, _message: None)
         self._ctl.load(str(encoding_path("task_replan")))
         self._ctl.add("base", [], "\n".join(lines))
         self._ctl.ground([("base", [])])
         self.instance = instance
-        if at_home_full(instance) and instance.fuel_capacity > 0:
-            # A tank found lower than full at home is the replan to expect there: its first
-            # trips are ground now, so that replan grounds nothing.
-            self._ground_situation(replace(instance, fuel=instance.fuel_capacity - 1))
+
+    def _via_facts(self, instance: TaskInstance) -> list[str]:
+        """The loads of first trips by way of a martian, whatever the martian (vtrip/2 ...),
+        and the martian slots; a route set's number names its quarries and sites."""
+        self._via = first_loads(instance)
+        self._route_sets: dict[tuple[frozenset[str], frozenset[str]], int] = {}
+        self._slots = max(1, len(instance.martians))
+        self._martian_parts: dict[tuple[object, ...], tuple[int, dict[int, TripRoute]]] = {}
+        self._martian_routes: dict[int, dict[int, TripRoute]] = {}
+        self._routes_now: dict[int, dict[int, TripRoute]] = {}
+        self._via_route: list[int] = []
+        self._on: list[tuple[int, int, str]] = []  # (part, slot, martian) switched on
+        aboard_sites = frozenset(
+            instance.order(o).destination
+            for o, n in instance.aboard.items()
+            if n > 0 and instance.order(o).destination != HOME
+        )
+        aboard = sum(instance.aboard.values())
+        lines = [f"vslot(1..{self._slots})."]
+        if aboard:
+            lines.append(f"vdelivers_aboard({aboard}).")
+        for i, loads in enumerate(self._via, 1):
+            quarries = frozenset(q for _, q, _ in loads)
+            sites = aboard_sites | {k.destination for k, _, _ in loads if k.destination != HOME}
+            r = self._route_sets.setdefault((quarries, frozenset(sites)), len(self._route_sets))
+            self._via_route.append(r)
+            trip = Trip("first", loads, _NO_ROUTE)
+            lines.append(f"vtrip(v{i},{trip.load}).")
+            lines.append(f"vroute(v{i},r{r}).")
+            lines += [f"vcarries(v{i},{c},{n})." for c, n in sorted(trip.class_use().items())]
+            lines += [f"vtakes(v{i},{q},{n})." for q, n in sorted(trip.quarry_use().items())]
+        return lines
+
+    def _set_martians(self, instance: TaskInstance) -> None:
+        """Switch on a part for each martian where it is now (ground afresh if it moved, or
+        the fuel changed), in its slot of the current situation; the others off."""
+        wanted: list[tuple[int, int, str]] = []
+        for j, m in enumerate(instance.martians[: self._slots], 1):
+            key = (self._part, j, m, instance.fuel, instance.position)
+            found = self._martian_parts.get(key)
+            if found is None:
+                found = self._ground_martian(instance, j, m.name)
+                self._martian_parts[key] = found
+            if found[1]:
+                wanted.append((found[0], j, m.name))
+        for p, j, _ in self._on:
+            self._assign(clingo.Function("mon", [clingo.Number(p)]), False)
+            slot = clingo.Function("slot", [clingo.Number(self._part), clingo.Number(j)])
+            self._assign(slot, False)
+        for j in range(1, self._slots + 1):
+            slot = clingo.Function("slot", [clingo.Number(self._part), clingo.Number(j)])
+            self._assign(slot, any(j == w[1] for w in wanted))
+        for p, _, _ in wanted:
+            self._assign(clingo.Function("mon", [clingo.Number(p)]), True)
+        self._on = wanted
+        self._routes_now = {j: self._martian_routes[p] for p, j, _ in wanted}
+
+    def _ground_martian(
+        self, instance: TaskInstance, slot: int, martian: str
+    ) -> tuple[int, dict[int, TripRoute]]:
+        """Part ``martian(p,k,slot)``: the route sets by way of the martian that the fuel
+        covers, and what each costs (seconds less the photograph's worth)."""
+        p = len(self._martian_parts) + 1
+        routes: dict[int, TripRoute] = {}
+        if instance.meeting(martian) is not None:
+            for route in trip_routes(instance, origins=frozenset({martian})):
+                r = self._route_sets.get((route.quarries, route.sites))
+                if r is not None and route.fuel_needed <= instance.fuel:
+                    routes[r] = route
+        lines = [f"mroute({p},r{r},{t.duration - t.photo_value})." for r, t in routes.items()]
+        self._ctl.add(f"mfacts_{p}", [], "\n".join(lines))
+        number = [clingo.Number(p), clingo.Number(self._part), clingo.Number(slot)]
+        self._ctl.ground([(f"mfacts_{p}", []), ("martian", number)])
+        self._assign(clingo.Function("mon", [clingo.Number(p)]), False)
+        self._martian_routes[p] = routes
+        return p, routes
 
     def _ground_situation(self, instance: TaskInstance) -> tuple[int, list[Trip]]:
         """Ground a situation's first trips as part ``situation(g)``, every first trip a full
         tank allows (the fuel there is switches them on, :meth:`_set_fuel`), switched off."""
         firsts = list(
             candidate_trips(
-                instance,
+                replace(instance, martians=()),  # trips by way of martians: part martian
                 kinds=("first",),
                 every_colour_binding=True,
                 first_fuel=instance.fuel_capacity,
@@ -825,7 +919,14 @@ class IncrementalTaskPlanner:
                     lines.append(f"fdelivers_aboard({g},{name},{aboard}).")
         self._ctl.add(f"facts_{g}", [], "\n".join(lines))
         self._ctl.ground([(f"facts_{g}", []), ("situation", [clingo.Number(g)])])
-        self._ctl.assign_external(clingo.Function("now", [clingo.Number(g)]), False)
+        self._assign(clingo.Function("now", [clingo.Number(g)]), False)
+        self._usable[g] = [
+            clingo.Function("usable", [clingo.Number(g), clingo.Function(f"f{g}_{i}")])
+            for i in range(1, len(firsts) + 1)
+        ]
+        for atom in self._usable[g]:
+            # as a full tank finds them, so that a replan assigns only what its fuel changes
+            self._assign(atom, True)
         self._parts[_situation_key(instance)] = (g, firsts)
         return g, firsts
 
@@ -836,25 +937,41 @@ class IncrementalTaskPlanner:
         found = self._parts.get(key)
         g, firsts = found if found is not None else self._ground_situation(instance)
         if self._part:
-            self._ctl.assign_external(clingo.Function("now", [clingo.Number(self._part)]), False)
-        self._ctl.assign_external(clingo.Function("now", [clingo.Number(g)]), True)
+            self._assign(clingo.Function("now", [clingo.Number(self._part)]), False)
+        self._assign(clingo.Function("now", [clingo.Number(g)]), True)
         self.situations += 1
         self._part = g
         self._first = firsts
         self._situation = key
 
+    def _assign(self, atom: clingo.Symbol, value: bool) -> None:
+        """Set an external atom, only where it changes (each assignment costs clingo a
+        look-up, and a replan after one changed fact should pay for that fact alone)."""
+        if self._assigned.get(atom) != value:
+            literal = self._literal(atom)
+            if literal:  # 0: not ground (clingo simplified it away), nothing to assign
+                self._ctl.assign_external(literal, value)
+            self._assigned[atom] = value
+
+    def _literal(self, atom: clingo.Symbol) -> int:
+        """The external's program literal, looked up once: clingo's look-up by symbol costs
+        more than the assignment itself."""
+        literal = self._literals.get(atom)
+        if literal is None:
+            found = self._ctl.symbolic_atoms[atom]
+            literal = self._literals[atom] = found.literal if found is not None else 0
+        return literal
+
     def _set_fuel(self, instance: TaskInstance) -> None:
         """Switch on the current situation's first trips that the fuel there is covers."""
-        k = clingo.Number(self._part)
-        for i, t in enumerate(self._first, 1):
-            atom = clingo.Function("usable", [k, clingo.Function(f"f{self._part}_{i}")])
-            self._ctl.assign_external(atom, t.route.fuel_needed <= instance.fuel)
+        for atom, t in zip(self._usable[self._part], self._first, strict=True):
+            self._assign(atom, t.route.fuel_needed <= instance.fuel)
 
     def _set_stock(self, instance: TaskInstance) -> None:
         for q in instance.quarries:
             for r in range(self._stock[q.name] + 1):
                 atom = clingo.Function("stock", [clingo.Function(q.name), clingo.Number(r)])
-                self._ctl.assign_external(atom, r == q.rocks)
+                self._assign(atom, r == q.rocks)
 
     def replan(
         self,
@@ -870,7 +987,8 @@ class IncrementalTaskPlanner:
         replan stays quick)."""
         instance = instance or self.instance
         gains = any(q.rocks > self._stock.get(q.name, -1) for q in instance.quarries)
-        if _world_key(instance) != self._world or gains:
+        crowded = len(instance.martians) > self._slots  # more martians than slots ground
+        if _world_key(instance) != self._world or gains or crowded:
             self._build(instance)
             self.regrounds += 1
         self.instance = instance
@@ -878,6 +996,7 @@ class IncrementalTaskPlanner:
             self._situate(instance)
         self._set_stock(instance)
         self._set_fuel(instance)
+        self._set_martians(instance)
         k = self._part
 
         def decoded(symbols: Sequence[clingo.Symbol]) -> TaskPlan:
@@ -886,6 +1005,11 @@ class IncrementalTaskPlanner:
                 for s in symbols
                 if s.name == "first" and s.arguments[0].number == k
             ]
+            for s in symbols:
+                if s.name == "via" and s.arguments[0].number == k:
+                    i = int(s.arguments[2].name[1:]) - 1
+                    route = self._routes_now[s.arguments[1].number][self._via_route[i]]
+                    first.append(Trip("first", self._via[i], route))
             if len(first) != 1:
                 raise PlannerError("the replanning answer names no single first trip")
             homes: list[Trip] = []
@@ -909,4 +1033,9 @@ class IncrementalTaskPlanner:
             )
         plan = _with_model(decoded(best.symbols), best, result.statistics)
         plan = replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+        lower = replace(instance, fuel=instance.fuel_capacity - 1)
+        if at_home_full(instance) and _situation_key(lower) not in self._parts:
+            # A tank found lower than full at home is the replan to expect there: its first
+            # trips are ground now, after this plan, so that replan grounds nothing.
+            self._ground_situation(lower)
         return prove_optimal(instance, plan, None, proof_nodes, on_plan)

@@ -34,6 +34,7 @@ __all__ = [
     "Trip",
     "TripSet",
     "candidate_trips",
+    "first_loads",
     "order_parts",
 ]
 
@@ -177,6 +178,30 @@ def _loads(items: list[Item], room: int, start: int = 0) -> Iterator[tuple[tuple
             for rest in _loads(items, room - n * k.count, i + 1):
                 if n + sum(m for (kk, _), m in rest if kk is k) <= len(k.parts):
                     yield ((items[i], n), *rest)
+
+
+def first_loads(instance: TaskInstance) -> list[tuple[tuple[PartClass, str, int], ...]]:
+    """Every way to load a first trip (the room left by the rocks aboard), as ``Trip.loads``,
+    the empty way first, whatever the route: the loads a trip by way of a martian may carry
+    wherever the martian is (replanning grounds them once). Stock is left to the planner;
+    more than :data:`MAX_LOADS` is refused."""
+    classes = part_classes(order_parts(instance))
+    items = [
+        (k, q.name)
+        for k in classes
+        for q in instance.quarries
+        if q.colour == k.colour and q.rocks >= k.count
+    ]
+    out: list[tuple[tuple[PartClass, str, int], ...]] = []
+    for loads in _loads(items, instance.storage - sum(instance.aboard.values())):
+        if len(out) >= MAX_LOADS:
+            raise PlannerError(
+                f"{instance.name}: more than {MAX_LOADS} ways to load a trip; the instance is "
+                "too large for the candidate trips",
+                code="instance_too_large",
+            )
+        out.append(tuple((k, q, n) for (k, q), n in loads))
+    return out
 
 
 def candidate_trips(

@@ -83,11 +83,15 @@ def _origins(instance: TaskInstance) -> list[tuple[str, int, str, int]]:
     return out
 
 
-def trip_routes(instance: TaskInstance, deadline: Deadline | None = None) -> list[TripRoute]:
+def trip_routes(
+    instance: TaskInstance,
+    deadline: Deadline | None = None,
+    origins: frozenset[str] | None = None,
+) -> list[TripRoute]:
     """Every trip worth considering, with its quickest route: from the start, from each martian
-    intercept and from home, over every subset of the relevant quarries and sites. More than
-    :data:`MAX_QUARRIES` quarries or :data:`MAX_SITES` sites is refused; ``deadline`` stops the
-    search when its time is up."""
+    intercept and from home, over every subset of the relevant quarries and sites (``origins``:
+    from those origins only). More than :data:`MAX_QUARRIES` quarries or :data:`MAX_SITES`
+    sites is refused; ``deadline`` stops the search when its time is up."""
     quarries, sites = relevant_places(instance)
     if len(quarries) > MAX_QUARRIES or len(sites) > MAX_SITES:
         raise PlannerError(
@@ -106,6 +110,8 @@ def trip_routes(instance: TaskInstance, deadline: Deadline | None = None) -> lis
             site_orders[frozenset(subset)] = list(itertools.permutations(subset))
     routes: list[TripRoute] = []
     for origin, spent, place, value in _origins(instance):
+        if origins is not None and origin not in origins:
+            continue
         # Held-Karp over the quarries: best[(mask, last)] = (elapsed, path).
         best: dict[tuple[int, int], tuple[int, tuple[str, ...]]] = {}
         for i, q in enumerate(quarries):
