@@ -534,18 +534,23 @@ class Navigator:
         )
 
     def plan_recovery(
-        self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder]
+        self,
+        pose: Pose,
+        goal: tuple[float, float],
+        boulders: list[Boulder],
+        wide: bool = True,
     ) -> list[tuple[float, float]]:
         """A grid path from the robot to the goal around everything it knows (5.3.3): on the
-        box round the two ``grid_border`` wider, and if nothing connects them there, on one
-        three times as wide (the way round a long wall, the Arroyo's gully, may lie outside
-        the first box)."""
+        box round the two ``grid_border`` wider, and if nothing connects them there (and
+        ``wide``), on one three times as wide (the way round a long wall, the Arroyo's gully,
+        may lie outside the first box)."""
         c = self.config
         xs = (pose[0], goal[0])
         ys = (pose[1], goal[1])
         clearance = c.width / 2 + 0.25
         obstacles = [(b.x, b.y, b.radius) for b in boulders if not _covers(b, goal, clearance)]
-        for border in (c.grid_border, 3.0 * c.grid_border):
+        borders = (c.grid_border, 3.0 * c.grid_border) if wide else (c.grid_border,)
+        for border in borders:
             bounds = (min(xs) - border, min(ys) - border, max(xs) + border, max(ys) + border)
             try:
                 return grid_path(
@@ -559,7 +564,7 @@ class Navigator:
                     start_escape=c.length / 2 + c.mark_radius + 0.5,
                 )
             except NavigationError:
-                if border != c.grid_border:
+                if border == borders[-1]:
                     raise
         raise AssertionError("unreachable")  # pragma: no cover
 
@@ -882,10 +887,12 @@ class Navigator:
     def _replan(
         self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder], out: Update
     ) -> None:
+        older = self.marks[: self.newest_marks]
         try:
-            path = self.plan_recovery(pose, goal, boulders)
+            # The wider grid only once no older mark is left to forget: forgetting opens the
+            # near way more often than a long way round does.
+            path = self.plan_recovery(pose, goal, boulders, wide=not older)
         except NavigationError as err:
-            older = self.marks[: self.newest_marks]
             if not older:
                 # No way round what it believes: it follows the goal's gradient, and the
                 # progress watch reports the goal blocked if that leads nowhere (failing at
