@@ -9,7 +9,11 @@ martians) every plan the planner calls optimal costs what the reference's optimu
 
 from __future__ import annotations
 
+import time
+
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from atlantis.deliberative.asp import PlannerError
 from atlantis.deliberative.baseline import plan_by_orderings
@@ -18,7 +22,7 @@ from atlantis.deliberative.reference import reference_optimum
 from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
 from atlantis.deliberative.task_instance import load_task_instance
 from atlantis.deliberative.task_planner import plan_tasks
-from atlantis.deliberative.task_search import exact_search
+from atlantis.deliberative.task_search import _Search, exact_search
 from atlantis.resources import resolve
 
 
@@ -120,3 +124,30 @@ def test_ctrl_c_stops_the_search_and_keeps_the_best_plan_so_far() -> None:
     if found.plan is not None:
         assert_valid_plan(inst, found.plan)
         assert found.cost is not None and found.cost < known.cost
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 100_000), st.sampled_from([2, 3]))
+def test_the_bounds_never_cut_the_reference_optimum(seed: int, max_count: int) -> None:
+    # At the search's root: the rocks bound is at least the optimum's rocks, and where the
+    # optimum delivers all of them, the time bound (the larger of the work's prices and the
+    # radial bound) is at most its time, from the start or from the martian it photographs.
+    inst = generate_small_instance(seed, max_count)
+    try:
+        best = reference_optimum(inst, node_limit=300_000)
+    except PlannerError:  # too large for the reference, or no plan at all
+        return
+    search = _Search(inst, None, None, None, time.perf_counter)
+    most, work, radial = search.outlook(search.need0, search.load0, search.stock0)
+    assert most >= best.delivered
+    if most > best.delivered:
+        return
+    origin = best.plan.trips[0].origin
+    if best.plan.photo_value == 0:
+        assert search.least_more("start", work, radial) <= best.cost[1]
+    else:
+        meet = inst.meeting(origin)
+        assert meet is not None
+        done = meet[0] + inst.durations.photograph
+        bound = done - best.plan.photo_value + search.least_more(origin, work, radial, meet[1])
+        assert bound <= best.cost[1]

@@ -7,9 +7,12 @@ unload and refuel at home, a photograph only first), depth first, from the best 
 trip model's): a branch is cut when it cannot beat that plan, by rocks (the rocks aboard plus
 what the quarries and orders still allow) or, when it must deliver all of those to draw level,
 by time (every remaining collect, delivery and the way home costs at least its action and the
-quickest way into its place). A situation reached no sooner and with no more fuel than before,
-with the same rocks and stock, is cut too. Only dominated choices are never tried: a delivery
-hands over every rock aboard for its site and an unload at home every rock for home.
+quickest way into its place; or, by the radial bound, every trip home brings a storage of rocks
+for home at most, and a trip that collects a rock travels at least the round trip to its
+colour's nearest quarry; the larger of the two). A situation reached no sooner and with no
+more fuel than before, with the same rocks and stock, is cut too. Only dominated choices are
+never tried: a delivery hands over every rock aboard for its site and an unload at home every
+rock for home.
 
 It is written apart from :mod:`atlantis.deliberative.reference` (a dynamic programme over the
 situations at home), which the tests compare it with.
@@ -115,11 +118,27 @@ class _Search:
         }
         self.site_price = {s: d.deliver + self.into[s] for s in self.sites}
         self.home_price = d.refuel + self.into[HOME]
+        # The radial bound's prices: seconds of travel at least of a trip from home that
+        # collects a rock of a colour, over the shortest ways between places (the travel
+        # times given need not obey the triangle inequality).
+        ways = dict(self.travel)
+        for k in places:
+            for a in places:
+                for b in places:
+                    if ways[a, k] + ways[k, b] < ways[a, b]:
+                        ways[a, b] = ways[a, k] + ways[k, b]
+        self.round_trip = {
+            c: min(ways[HOME, q.name] + ways[q.name, HOME] for q in self.quarries if q.colour == c)
+            for c in {q.colour for q in self.quarries}
+        }
+        self.way_home = {a: ways[a, HOME] for a in places}
         self.total0 = sum(self.need0) + sum(self.load0)
         self.best_cost = bound
         self.best_steps: list[Step] | None = None
         self.seen: dict[tuple[object, ...], list[tuple[int, int]]] = {}
-        self.outlooks: dict[tuple[tuple[int, ...], ...], tuple[int, int]] = {}
+        self.outlooks: dict[
+            tuple[tuple[int, ...], ...], tuple[int, int, tuple[tuple[int, ...], int, int]]
+        ] = {}
 
     # ---------------------------------------------------------------------------- bounds
 
@@ -132,11 +151,12 @@ class _Search:
 
     def outlook(
         self, need: tuple[int, ...], load: tuple[int, ...], stock: tuple[int, ...]
-    ) -> tuple[int, int]:
+    ) -> tuple[int, int, tuple[tuple[int, ...], int, int]]:
         """What is still to come at best, cached by rocks and stock: the rocks still
         deliverable at most (those aboard, and of each colour the rocks still wanted or the
         stock left, whichever is less), and the least seconds the collects, deliveries and
-        unloads at home of all of them cost (each home visit unloads a storage at most).
+        unloads at home of all of them cost (each home visit unloads a storage at most), and
+        the radial bound's parts (:meth:`radial`).
         Where stock is short, which order gets the rocks is open, so only rocks of colours in
         full supply count towards their destinations."""
         key = (need, load, stock)
@@ -167,13 +187,72 @@ class _Search:
         if work:
             # the unloads at home, the last of them the end of the plan
             work += max(1, -(-per_site.get(HOME, 0) // storage)) * self.home_price
-        result = (sum(load) + sum(collectable.values()), work)
+        radial = self.radial(need, load, collectable, left, per_site)
+        result = (sum(load) + sum(collectable.values()), work, radial)
         self.outlooks[key] = result
         return result
 
-    def least_more(self, at: str, work: int) -> int:
+    def radial(
+        self,
+        need: tuple[int, ...],
+        load: tuple[int, ...],
+        collectable: Mapping[str, int],
+        left: Mapping[str, int],
+        per_site: Mapping[str, int],
+    ) -> tuple[tuple[int, ...], int, int]:
+        """The radial bound's parts for rocks still to collect for home (of colours in full
+        supply, which must all come home to draw level): every trip home unloads a storage
+        at most, and a trip from home that collects a rock of a colour travels at least that
+        colour's round trip. So the rocks' round trips, largest first, cut into storages,
+        cost at least the first of each storage (the trip under way, if any, takes the first
+        ones for the way home it drives anyway). Returns the round trips sorted, the room the
+        trip under way has for them, and the seconds of actions still to come at least
+        (collects and deliveries, a storage each)."""
+        d = self.inst.durations
+        storage = self.inst.storage
+        trips: list[int] = []
+        for g in self.home_groups:
+            c = self.colour[g]
+            if need[g] and collectable[c] == left[c]:
+                trips += [self.round_trip[c]] * need[g]
+        trips.sort(reverse=True)
+        aboard_home = sum(load[g] for g in self.home_groups)
+        actions = sum(-(-n // storage) for n in collectable.values() if n) * d.collect
+        actions += sum(-(-n // storage) for s, n in per_site.items() if s != HOME) * d.deliver
+        return tuple(trips), storage - aboard_home, actions
+
+    def least_more(
+        self,
+        at: str,
+        work: int,
+        radial: tuple[tuple[int, ...], int, int] = ((), 0, 0),
+        point: tuple[float, float] | None = None,
+    ) -> int:
         """Seconds still to spend at least, given the work still to do (:meth:`outlook`),
-        which ends at home; with none, the way home from here."""
+        which ends at home; with none, the way home from here. The larger of two bounds: the
+        work's prices, and the radial bound (:meth:`radial`)."""
+        trips, room, actions = radial
+        if trips:
+            d = self.inst.durations
+            if point is not None:  # met a martian: straight lines from there
+                places = self.inst.places
+                home_leg = min(
+                    self.inst.seconds_between(point, places[a]) + self.way_home[a]
+                    for a in self.way_home
+                )
+                under_way = True
+            elif at == HOME or (at == "start" and self.to_home[at] == 0):
+                under_way, home_leg = False, 0  # no trip under way: every rock starts one
+            else:
+                under_way, home_leg = True, self.way_home[at]
+            rest = trips[max(0, room) :] if under_way else trips
+            storage = self.inst.storage
+            starts = rest[::storage]
+            bound = home_leg + sum(starts) + actions
+            bound += (len(starts) + under_way) * d.refuel
+            if under_way and at == "start" and home_leg == 0:
+                bound -= d.refuel  # at home already: its refuel may be free
+            return max(work, bound)
         if work:
             return work
         if at == "start":
@@ -207,13 +286,13 @@ class _Search:
         d = inst.durations
         delivered = self.total0 - sum(need) - sum(load)
         if self.best_cost is not None:
-            most_more, work = self.outlook(need, load, stock)
+            most_more, work, radial = self.outlook(need, load, stock)
             most = delivered + most_more
             if -most > self.best_cost[0]:
                 return
             # to draw level it must deliver all it can: then the time can be bounded too
             if -most == self.best_cost[0]:
-                if t - photo + self.least_more(at, work) >= self.best_cost[1]:
+                if t - photo + self.least_more(at, work, radial, point) >= self.best_cost[1]:
                     return
         key = (at, need, load, stock)
         if point is None and at != "start":
