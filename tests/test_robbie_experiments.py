@@ -455,3 +455,16 @@ def test_the_martians_are_looked_at_at_their_own_rate() -> None:
     posted = step(process, db, 1.0)
     assert "(rocks-held 1)" in posted and not any(f.startswith("(martian ") for f in posted)
     assert any(f.startswith("(martian martian_1 ") for f in step(process, db, 2.0))
+
+
+def test_a_martian_by_the_world_edge_is_not_planned_for() -> None:
+    """It would bounce off the edge before a chase could meet it, where a robot 1.5 m wide
+    cannot reach: only martians well inside the bounds the robot is told are posted."""
+    options = {"plan_martians": True, "bounds": [-28.0, -23.0, 28.0, 23.0], "speed": 0.1}
+    face, _feed, db, factory = situation(options)
+    process = factory((), db, 0.0)
+    face.reports = [("martian-1", 0.0, 5.0, 0.0), ("martian-2", -26.0, -10.0, 0.0)]
+    step(process, db, 0.0)
+    face.reports = [("martian-1", 0.0, 5.0, 10.0), ("martian-2", -26.5, -10.0, 10.0)]
+    step(process, db, 10.0)
+    assert [str(r["m"]) for r in facts(db, "(martian ?m ?x ?y ?vx ?vy ?v)")] == ["martian_1"]

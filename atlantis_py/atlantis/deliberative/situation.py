@@ -79,7 +79,9 @@ class SituationConfig:
     leaves the head alone; ``martian_period`` and ``check_period``: seconds between two looks
     at the martians (the orbiter reports every 30 s) and between two checks of the plan
     against the situation (late, stalled, blocked), 0 for every update, where the robot's
-    pose, fuel and bin are read."""
+    pose, fuel and bin are read; ``bounds`` (x0, y0, x1, y1) and ``edge_margin``: the world's
+    edges as the robot is told them, and how far inside them a martian must be, now and when
+    the robot could reach it, to be planned for."""
 
     pose: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
     fuel_sensor: str = "_fuel"
@@ -109,6 +111,8 @@ class SituationConfig:
     camera_pattern: str = "(camera-on ?_)"
     martian_period: float = 0.0
     check_period: float = 0.0
+    bounds: tuple[float, float, float, float] | None = None
+    edge_margin: float = 4.0
 
 
 _NAMES: dict[str, str] = {}
@@ -460,11 +464,15 @@ class Situation:
                 if name in self.photographed or t.reports < 2:
                     continue
                 x, y = t.at(now)
+                put = f"(martian {name} ?_ ?_ ?_ ?_ ?_)"
+                if not self._chaseable(t, now, here):
+                    if self.posted.pop(put, None) is not None:
+                        retracts.append(put)
+                    continue
                 fact = (
                     f"(martian {name} {_num(x)} {_num(y)} {_num(t.vx)} {_num(t.vy)} "
                     f"{c.photo_value})"
                 )
-                put = f"(martian {name} ?_ ?_ ?_ ?_ ?_)"
                 if self.posted.get(put) != fact:
                     retracts.append(put)
                     asserts.append(fact)
@@ -475,6 +483,20 @@ class Situation:
             self.aimed = None  # the head is another process's for now
             return
         self._photograph(now, here, asserts, retracts)
+
+    def _chaseable(self, track: MartianTrack, now: float, here: Point) -> bool:
+        """Whether a chase could meet the martian: where it is now, and where its track puts it
+        by the time the robot could have driven there, both ``edge_margin`` inside the world's
+        ``bounds`` (martians bounce off the edges, where their tracks no longer hold, and a
+        robot 1.5 m wide cannot reach the wall)."""
+        c = self.config
+        if c.bounds is None:
+            return True
+        x0, y0, x1, y1 = c.bounds
+        m = c.edge_margin
+        now_at = track.at(now)
+        later = track.at(now + math.dist(here, now_at) / c.speed)
+        return all(x0 + m <= x <= x1 - m and y0 + m <= y <= y1 - m for x, y in (now_at, later))
 
     def _photograph(self, now: float, here: Point, asserts: list[str], retracts: list[str]) -> None:
         """Aim at the nearest martian within reach, and shoot once the head has turned (the
