@@ -229,11 +229,16 @@ def sweep_benchmark(rng: np.random.Generator, calls: int, batches: int) -> None:
         expected = numpy_check(a)
         assert fmap.collides(p) == expected == per_object(p)
     it = iter(range(10**12))
+    cpu_began = time.process_time()
     t_fcl = per_call(lambda: fmap.collides(paths[next(it) % 32]), calls, batches)
+    cpu_fcl = (time.process_time() - cpu_began) / (calls * batches) * 1e6
     t_loop = per_call(lambda: per_object(paths[next(it) % 32]), calls, batches)
     t_np = per_call(lambda: numpy_check(arrays[next(it) % 32]), calls, batches)
     print("swept path, 10 poses against 500 boulders (32 paths, half clear, answers agree)")
-    print(f"  BoulderMap.collides (python-fcl) {t_fcl:8.2f} µs   (goal <= 50 µs)")
+    print(
+        f"  BoulderMap.collides (python-fcl) {t_fcl:8.2f} µs   (goal <= 50 µs; CPU time"
+        f" {cpu_fcl:.2f} µs, which a load on the machine stretches less)"
+    )
     print(
         f"  per-object loop (python-fcl)     {t_loop:8.2f} µs   {t_loop / t_fcl:6.1f}x the manager"
     )
