@@ -322,3 +322,29 @@ def test_following_a_detour_it_is_given_as_much_longer_before_no_progress() -> N
     assert not any(f.startswith("(nav-no-progress") for f in posted)
     later = drive_in_place(nav, db, 598.5, 300.0 * nav.detour + 1.0)
     assert any(f.startswith("(nav-no-progress 1 ") for f in later)
+
+
+def test_with_no_checked_motion_it_backs_the_way_it_came_instead_of_driving_on() -> None:
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    nav.start(0.0)
+    # It drove 2 m east along y = 0 with nothing in sight...
+    for k in range(9):
+        face.sensors["_odo_x"] = -2.0 + 0.25 * k
+        nav.update(0.5 * (k + 1), db)
+    # ...and now vision shows boulders ahead and close on both sides: no checked motion.
+    for name, x, y in (("f", 2.4, 0.0), ("l", 0.6, 1.55), ("r", 0.6, -1.55)):
+        db.assert_fact(f"(boulder {name} {x} {y} 0.6)", time=5.0, lifetime=None)
+    db.assert_fact("(boulder l2 -0.6 1.55 0.6)", time=5.0, lifetime=None)
+    db.assert_fact("(boulder r2 -0.6 -1.55 0.6)", time=5.0, lifetime=None)
+    out = nav.update(5.0, db)
+    assert any(f.startswith("(nav-blocked ") for f in out.asserts)
+    assert out.manoeuvre == "retreat" and "back-up" in face.enabled
+    assert face.channels["back-curvature"] == pytest.approx(0.0)
+    off = Navigator(Face(), NavigatorConfig(blocked_retreat=False))
+    off.start(0.0)
+    for k in range(9):
+        off.face.sensors["_odo_x"] = -2.0 + 0.25 * k  # type: ignore[attr-defined]
+        off.update(0.5 * (k + 1), db if k == 8 else FactBase())
+    assert "back-up" not in off.face.enabled  # type: ignore[attr-defined]

@@ -76,7 +76,8 @@ class NavigatorConfig:
     A contact within ``known_touch`` of a believed boulder grows that belief by
     ``touch_growth`` (up to ``max_growth``), and after a contact ahead the robot first backs
     ``retreat`` metres the way it came. A contact that lasts is reported again every
-    ``contact_repeat`` seconds (0: once)."""
+    ``contact_repeat`` seconds (0: once). With ``blocked_retreat``, when no motion the
+    tactical planner tries is clear, the robot backs along the way it came."""
 
     length: float = 3.0
     width: float = 1.5
@@ -118,6 +119,7 @@ class NavigatorConfig:
     max_growth: float = 0.9
     retreat: float = 1.5
     contact_repeat: float = 4.0
+    blocked_retreat: bool = True
 
 
 @dataclass
@@ -716,10 +718,19 @@ class Navigator:
             out.asserts.append(f"(nav-pinned {_fmt(now)})")
             self.face.set_parameter(c.status_parameter, self.STATUS_BLOCKED)
         else:
-            # Nothing the tactical planner tried is clear: ask the grid planner for a way.
+            # Nothing the tactical planner tried is clear: ask the grid planner for a way, and
+            # meanwhile back along the way it came (clear: the robot has just been there)
+            # rather than drive on into what the check found (once it has come a metre).
             out.asserts.append(f"(nav-blocked {_fmt(now)})")
             self.replan = True
+            if c.blocked_retreat and self._trail_length() >= 1.0:
+                self.retreat_curvature = self._trail_curvature(pose)
+                self._retreat(now, pose, out)
         return out
+
+    def _trail_length(self) -> float:
+        """How far the robot has driven forward since the last manoeuvre (as kept)."""
+        return sum(math.dist(a[:2], b[:2]) for a, b in itertools.pairwise(self.trail))
 
     def _retreat(self, now: float, pose: Pose, out: Update) -> None:
         """Back away from the contact along the way it came (5.3: "the only thing the robot
