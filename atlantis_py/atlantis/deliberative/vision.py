@@ -637,7 +637,8 @@ class BoulderMapper:
     def _still_fits(self, ids: npt.NDArray[np.int64], count: int, newest: int) -> bool:
         """Whether a cluster whose fit saw ``count`` points up to arrival ``newest`` has
         changed by less than ``refit`` since: new points and points gone together."""
-        new = int((ids > newest).sum())
+        # The arrivals ascend: those after ``newest`` are the tail past its sorted place.
+        new = len(ids) - int(np.searchsorted(ids, newest, side="right"))
         gone = count - (len(ids) - new)
         return new + max(gone, 0) <= self.refit * max(count, 1)
 
@@ -674,42 +675,53 @@ class BoulderMapper:
             key = (math.floor(old[0] / reach), math.floor(old[1] / reach))
             old_fits.setdefault(key, []).append(k)
         unused = set(range(len(self._fits)))
+        pieces: list[tuple[npt.NDArray[np.int64], int]] = []
         for members, belief, _ in self._groups():
             if len(members) < self.min_points:
                 continue
             if belief < self.min_frames:
                 continue
-            for part in self._pieces(xy, view, sigma, members):
-                ids = seq[part]
-                # As np.mean computes it (a sum, then a division), without its overhead.
-                total = xy[part].sum(axis=0)
-                cx, cy = float(total[0]) / len(part), float(total[1]) / len(part)
-                entry = None
-                ci, cj = math.floor(cx / reach), math.floor(cy / reach)
-                nearby = sorted(
-                    k
-                    for di in (-1, 0, 1)
-                    for dj in (-1, 0, 1)
-                    for k in old_fits.get((ci + di, cj + dj), ())
-                    if k in unused
-                )
-                # The first unused fit, in the last call's order, that is near and still fits.
-                for k in nearby:
-                    old = self._fits[k]
-                    near = math.hypot(old[0] - cx, old[1] - cy) <= reach
-                    if near and self._still_fits(ids, old[2], old[3]):
-                        entry = old
-                        unused.discard(k)
-                        break
-                if entry is None:
-                    chosen = self._choose(part, self.fit_points)
-                    circle = self._fit(xy[chosen], view[chosen], sigma[chosen])
-                    fitted = None if circle is None else (*circle, self._margin(part, circle))
-                    entry = (cx, cy, len(part), int(ids.max()), fitted)
-                fits.append(entry)
-                fit = entry[4]
-                if fit is not None:
-                    found.append((int(ids.min()), *fit, belief))
+            pieces += [(part, belief) for part in self._pieces(xy, view, sigma, members)]
+        if pieces:
+            # Each piece's centroid and its first and last arrival, all pieces at once (a long
+            # run has hundreds): the arrivals of a piece ascend, as its indices do.
+            sizes = np.array([len(part) for part, _ in pieces], dtype=np.int64)
+            starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            flat = np.concatenate([part for part, _ in pieces])
+            arrivals = seq[flat]
+            totals = np.add.reduceat(xy[flat], starts, axis=0)
+            firsts = np.minimum.reduceat(arrivals, starts)
+            lasts = np.maximum.reduceat(arrivals, starts)
+        for p, (part, belief) in enumerate(pieces):
+            size = int(sizes[p])
+            ids = arrivals[starts[p] : starts[p] + size]
+            cx, cy = float(totals[p, 0]) / size, float(totals[p, 1]) / size
+            entry = None
+            ci, cj = math.floor(cx / reach), math.floor(cy / reach)
+            nearby = sorted(
+                k
+                for di in (-1, 0, 1)
+                for dj in (-1, 0, 1)
+                for k in old_fits.get((ci + di, cj + dj), ())
+                if k in unused
+            )
+            # The first unused fit, in the last call's order, that is near and still fits.
+            for k in nearby:
+                old = self._fits[k]
+                near = math.hypot(old[0] - cx, old[1] - cy) <= reach
+                if near and self._still_fits(ids, old[2], old[3]):
+                    entry = old
+                    unused.discard(k)
+                    break
+            if entry is None:
+                chosen = self._choose(part, self.fit_points)
+                circle = self._fit(xy[chosen], view[chosen], sigma[chosen])
+                fitted = None if circle is None else (*circle, self._margin(part, circle))
+                entry = (cx, cy, size, int(lasts[p]), fitted)
+            fits.append(entry)
+            fit = entry[4]
+            if fit is not None:
+                found.append((int(firsts[p]), *fit, belief))
         self._fits = fits
         # Earliest point first: the order of first sighting, which fixes the fresh names.
         found.sort()
