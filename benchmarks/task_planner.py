@@ -35,6 +35,7 @@ from atlantis.deliberative.reference import ReferenceTooLarge, reference_optimum
 from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
 from atlantis.deliberative.task_instance import TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_tasks
+from atlantis.deliberative.task_search import exact_search
 
 
 def time_asp(
@@ -114,6 +115,62 @@ def check(count: int, max_counts: list[int]) -> int:
     return 1 if wrong else 0
 
 
+def proof(sizes: list[int], seeds: int, limit: float) -> int:
+    """Print, per instance, how long the exact search takes to a proof with the radial bound
+    and without it (the plain search), and the ratio where both finished."""
+    print(f"{'orders':>6} {'seed':>4} {'radial':>22} {'plain':>22} {'ratio':>8}  cost")
+    ratios: dict[int, list[float]] = {}
+    for n in sizes:
+        for seed in range(1, seeds + 1):
+            instance = generate_task_instance(orders=n, seed=seed)
+            known = plan_tasks(instance, time_limit=limit, proof_nodes=0)
+            cells = []
+            runs = []
+            for radial in (True, False):
+                found = exact_search(instance, known=known, time_limit=limit, radial_bound=radial)
+                runs.append(found)
+                state = f"{found.seconds:7.2f} s" if found.complete else f"> {limit:.0f} s"
+                cells.append(f"{state} {found.nodes:>9} st.")
+            fast, plain = runs
+            ratio = "-"
+            if fast.complete and plain.complete:
+                ratios.setdefault(n, []).append(plain.seconds / max(fast.seconds, 1e-9))
+                ratio = f"{plain.seconds / max(fast.seconds, 1e-9):6.1f}x"
+            elif fast.complete:
+                ratio = f"> {limit / max(fast.seconds, 1e-9):.1f}x"
+            cost = fast.cost or known.cost
+            print(f"{n:>6} {seed:>4} {cells[0]:>22} {cells[1]:>22} {ratio:>8}  {cost}", flush=True)
+    print("both searches are the Python one (task_search.exact_search, radial_bound True/False)")
+    for n, values in ratios.items():
+        print(f"{n:>2} orders: plain / radial median {statistics.median(values):.1f}x")
+    return 0
+
+
+def first_plans(sizes: list[int], seeds: int) -> int:
+    """Print the median time to the first plan per instance (five runs each)."""
+    for n in sizes:
+        for seed in range(1, seeds + 1):
+            instance = generate_task_instance(orders=n, seed=seed)
+            times = []
+            for _ in range(5):
+                seen: list[float] = []
+                began = time.perf_counter()
+
+                def found(_: TaskPlan, seen: list[float] = seen, began: float = began) -> None:
+                    if not seen:
+                        seen.append(time.perf_counter() - began)
+
+                plan_tasks(instance, time_limit=10, on_plan=found, proof_nodes=0)
+                times.append(seen[0])
+            median = statistics.median(times) * 1000
+            print(
+                f"{n:>2} orders, seed {seed}: first plan median {median:.1f} ms "
+                f"(least {min(times) * 1000:.1f} ms)",
+                flush=True,
+            )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Measure and print the table; exit status 0."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -146,9 +203,26 @@ def main(argv: list[str] | None = None) -> int:
         help="instead: plan N random small instances (generate_small_instance) per size of "
         "order, 1-2 and 1-3 rocks, and count how many proven optima equal the reference's",
     )
+    ap.add_argument(
+        "--proof",
+        action="store_true",
+        help="instead: for each size and seed, the seconds and steps the exact search takes to "
+        "prove the optimum from the trip model's plan, with the radial bound and without it "
+        "(the plain depth-first branch and bound), both in Python, within --limit each",
+    )
+    ap.add_argument(
+        "--first",
+        action="store_true",
+        help="instead: only the time to the first plan, for each size and seed (five repeats, "
+        "the median)",
+    )
     args = ap.parse_args(argv)
     if args.check:
         return check(args.check, [2, 3])
+    if args.proof:
+        return proof(args.sizes, args.seeds, args.limit)
+    if args.first:
+        return first_plans(args.sizes, args.seeds)
     sizes = [5, 8] if args.quick else args.sizes
     seeds = 1 if args.quick else args.seeds
     if args.quick:

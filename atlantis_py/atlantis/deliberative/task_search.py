@@ -68,6 +68,7 @@ class _Search:
         clock: Callable[[], float],
     ) -> None:
         self.inst = inst
+        self.radial_bound = True
         self.deadline = deadline
         self.node_limit = node_limit
         self.clock = clock
@@ -232,7 +233,7 @@ class _Search:
         which ends at home; with none, the way home from here. The larger of two bounds: the
         work's prices, and the radial bound (:meth:`radial`)."""
         trips, room, actions = radial
-        if trips:
+        if trips and self.radial_bound:
             d = self.inst.durations
             if point is not None:  # met a martian: straight lines from there
                 places = self.inst.places
@@ -432,17 +433,20 @@ def exact_search(
     time_limit: float | None = None,
     node_limit: int | None = None,
     clock: Callable[[], float] = time.perf_counter,
+    radial_bound: bool = True,
 ) -> SearchResult:
     """The optimal plan for the problem as documented, by branch and bound from ``known`` (a
     valid plan, whose cost is the first bound). ``plan`` is None when nothing beats ``known``:
     then, if ``complete``, ``known`` is optimal. Stopped by ``time_limit`` or ``node_limit``,
-    the result is the best found, with ``complete`` False."""
+    the result is the best found, with ``complete`` False. ``radial_bound=False`` leaves the
+    radial bound out: the plain search the benchmarks compare with."""
     began = clock()
     bound = None
     if known is not None:
         bound = (-known.delivered, known.duration - known.photo_value)
     deadline = None if time_limit is None else began + time_limit
     search = _Search(instance, bound, deadline, node_limit, clock)
+    search.radial_bound = radial_bound
     complete = True
     interrupted = False
     try:
