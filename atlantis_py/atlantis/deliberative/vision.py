@@ -615,9 +615,11 @@ class BoulderMapper:
 
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
         self._grouped = None
-        self._xy, self._view = self._xy[mask], self._view[mask]
-        self._sigma, self._frame, self._seq = self._sigma[mask], self._frame[mask], self._seq[mask]
-        self._edge = self._edge[mask]
+        # The kept indices once, not the mask's nonzero entries again for each of six arrays.
+        kept = np.flatnonzero(mask)
+        self._xy, self._view = self._xy[kept], self._view[kept]
+        self._sigma, self._frame, self._seq = self._sigma[kept], self._frame[kept], self._seq[kept]
+        self._edge = self._edge[kept]
 
     def _bound(self) -> None:
         """Hold the state to its bound: the best ``cluster_points`` points of each cluster, and
