@@ -53,6 +53,7 @@ from atlantis.deliberative.trip_routes import (
 __all__ = [
     "DEFAULT_ARGUMENTS",
     "DEFAULT_PROOF_NODES",
+    "REPLAN_ARGUMENTS",
     "IncrementalTaskPlanner",
     "PlanStop",
     "PlannedTrip",
@@ -75,6 +76,11 @@ DEFAULT_PROOF_NODES = 50_000
 """Steps the exact search (:mod:`atlantis.deliberative.task_search`) may expand to prove a plan
 optimal for the problem (about 10 s here, at some 5,000 steps a second): a count, not seconds,
 so that the same instance gets the same answer however loaded the machine is."""
+
+REPLAN_ARGUMENTS = ("--configuration=frumpy",)
+"""clingo's options for replanning: after a changed fact, clingo's "frumpy" configuration
+reached its first model in 11 ms where "crafty" took 19 (medians over nine replans at 10
+orders, same run), and a replan is judged by its first plan."""
 
 DEFAULT_ARGUMENTS = ("--configuration=crafty",)
 """clingo's options for the task planner: its "crafty" configuration proved optimality at 12
@@ -774,7 +780,7 @@ class IncrementalTaskPlanner:
     instance."""
 
     instance: TaskInstance
-    arguments: Sequence[str] = DEFAULT_ARGUMENTS
+    arguments: Sequence[str] = REPLAN_ARGUMENTS
     regrounds: int = 0
     situations: int = 0
 
