@@ -326,7 +326,7 @@ def test_following_a_detour_it_is_given_as_much_longer_before_no_progress() -> N
 
 def test_with_no_checked_motion_it_backs_the_way_it_came_instead_of_driving_on() -> None:
     face = Face()
-    nav = Navigator(face)
+    nav = Navigator(face, NavigatorConfig(blocked_retreat=True))
     db = FactBase()
     nav.start(0.0)
     # It drove 2 m east along y = 0 with nothing in sight...
@@ -342,7 +342,7 @@ def test_with_no_checked_motion_it_backs_the_way_it_came_instead_of_driving_on()
     assert any(f.startswith("(nav-blocked ") for f in out.asserts)
     assert out.manoeuvre == "retreat" and "back-up" in face.enabled
     assert face.channels["back-curvature"] == pytest.approx(0.0)
-    off = Navigator(Face(), NavigatorConfig(blocked_retreat=False))
+    off = Navigator(Face())
     off.start(0.0)
     for k in range(9):
         off.face.sensors["_odo_x"] = -2.0 + 0.25 * k  # type: ignore[attr-defined]

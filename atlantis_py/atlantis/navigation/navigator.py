@@ -76,8 +76,10 @@ class NavigatorConfig:
     A contact within ``known_touch`` of a believed boulder grows that belief by
     ``touch_growth`` (up to ``max_growth``), and after a contact ahead the robot first backs
     ``retreat`` metres the way it came. A contact that lasts is reported again every
-    ``contact_repeat`` seconds (0: once). With ``blocked_retreat``, when no motion the
-    tactical planner tries is clear, the robot backs along the way it came."""
+    ``contact_repeat`` seconds (0: once). With ``blocked_retreat`` (off by default: on
+    ``robbie/navigate`` it made the dithering worse), when no motion the tactical planner
+    tries is clear, the robot backs along the way it came instead of following the gradient
+    unchecked."""
 
     length: float = 3.0
     width: float = 1.5
@@ -119,7 +121,7 @@ class NavigatorConfig:
     max_growth: float = 0.9
     retreat: float = 1.5
     contact_repeat: float = 4.0
-    blocked_retreat: bool = True
+    blocked_retreat: bool = False
 
 
 @dataclass
