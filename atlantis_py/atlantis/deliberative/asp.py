@@ -392,8 +392,10 @@ def solve(
     ctl: clingo.Control,
     time_limit: float | None = None,
     on_model: Callable[[AspModel], None] | None = None,
+    assumptions: Sequence[int] = (),
 ) -> SolveResult:
-    """Solve, keeping every model clingo reports (each better than the last when optimising).
+    """Solve, keeping every model clingo reports (each better than the last when optimising),
+    under ``assumptions`` (program literals, negative for false) if any.
 
     ``time_limit`` (wall-clock seconds, for experiments) stops the search; the best model so far
     is kept and the result says ``unknown`` or ``satisfiable`` rather than ``optimum``. Ctrl-C
@@ -423,7 +425,10 @@ def solve(
         return True
 
     stopped: str | None = None
-    with _ctrl_c_as_a_flag() as pressed, ctl.solve(on_model=model_found, async_=True) as handle:
+    with (
+        _ctrl_c_as_a_flag() as pressed,
+        ctl.solve(on_model=model_found, async_=True, assumptions=list(assumptions)) as handle,
+    ):
         # Wait in slices so that Ctrl-C and the time limit are noticed between them; then stop
         # clingo and keep the best model so far.
         while not handle.wait(_WAIT_SLICE):

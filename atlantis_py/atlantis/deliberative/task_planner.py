@@ -951,13 +951,30 @@ class IncrementalTaskPlanner:
         self._situation = key
 
     def _assign(self, atom: clingo.Symbol, value: bool) -> None:
-        """Set an external atom, only where it changes (each assignment costs clingo a
-        look-up, and a replan after one changed fact should pay for that fact alone)."""
-        if self._assigned.get(atom) != value:
+        """Set an external atom for the next solve. It is freed once and then given as an
+        assumption of every solve: assigning an external makes clingo prepare the program
+        again at the next solve (some 10 ms at 10 orders), an assumption does not."""
+        if atom not in self._assigned:
             literal = self._literal(atom)
             if literal:  # 0: not ground (clingo simplified it away), nothing to assign
-                self._ctl.assign_external(literal, value)
-            self._assigned[atom] = value
+                self._ctl.assign_external(literal, None)
+        self._assigned[atom] = value
+
+    def _prepare(self) -> None:
+        """Have clingo prepare the program after a grounding, ahead of the next replan: a
+        solve under contradictory assumptions (an external true and false) does only that."""
+        literal = self._literal(clingo.Function("now", [clingo.Number(self._part)]))
+        if literal:
+            self._ctl.solve(assumptions=[literal, -literal])
+
+    def _assumptions(self) -> list[int]:
+        """Every freed external as its literal, negated where false."""
+        out = []
+        for atom, value in self._assigned.items():
+            literal = self._literals[atom]
+            if literal:
+                out.append(literal if value else -literal)
+        return out
 
     def _literal(self, atom: clingo.Symbol) -> int:
         """The external's program literal, looked up once: clingo's look-up by symbol costs
@@ -1028,7 +1045,12 @@ class IncrementalTaskPlanner:
             if on_plan is not None:
                 on_plan(_with_model(decoded(model.symbols), model))
 
-        result = solve(self._ctl, time_limit=time_limit, on_model=improved if on_plan else None)
+        result = solve(
+            self._ctl,
+            time_limit=time_limit,
+            on_model=improved if on_plan else None,
+            assumptions=self._assumptions(),
+        )
         best = result.best
         if best is None:
             raise PlannerError(
@@ -1044,4 +1066,5 @@ class IncrementalTaskPlanner:
             # A tank found lower than full at home is the replan to expect there: its first
             # trips are ground now, after this plan, so that replan grounds nothing.
             self._ground_situation(lower)
+            self._prepare()
         return prove_optimal(instance, plan, None, proof_nodes, on_plan)
