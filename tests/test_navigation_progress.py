@@ -231,7 +231,7 @@ def test_touching_the_same_place_again_marks_the_corners() -> None:
 
 def test_a_contact_that_lasts_is_reported_again() -> None:
     face = Face()
-    nav = Navigator(face)
+    nav = Navigator(face, NavigatorConfig(contact_repeat=4.0))
     db = FactBase()
     nav.start(0.0)
     nav.update(0.5, db)
@@ -248,7 +248,7 @@ def test_a_contact_that_lasts_is_reported_again() -> None:
     out = nav.update(10.0, db)
     assert any(f.startswith("(nav-contact 2 rear") for f in out.asserts)
     assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
-    once = Navigator(Face(_bump_rear=1.0), NavigatorConfig(contact_repeat=0.0))
+    once = Navigator(Face(_bump_rear=1.0))
     once.start(0.0)
     posted = drive_in_place(once, db, 0.5, 30.0)
     assert len([f for f in posted if f.startswith("(nav-contact")]) == 1

@@ -76,7 +76,10 @@ class NavigatorConfig:
     A contact within ``known_touch`` of a believed boulder grows that belief by
     ``touch_growth`` (up to ``max_growth``), and after a contact ahead the robot first backs
     ``retreat`` metres the way it came. A contact that lasts is reported again every
-    ``contact_repeat`` seconds (0: once). With ``blocked_retreat`` (off by default: on
+    ``contact_repeat`` seconds after each restart (0, the default: once; the missions on
+    the Mars world and the Arroyo set 4 s, but where a schema waits long before it restarts
+    the primitive, as rocks and martians does, reporting again kept the robot from backing
+    free). With ``blocked_retreat`` (off by default: on
     ``robbie/navigate`` it made the dithering worse), when no motion the tactical planner
     tries is clear, the robot backs along the way it came instead of following the gradient
     unchecked."""
@@ -120,7 +123,7 @@ class NavigatorConfig:
     touch_growth: float = 0.3
     max_growth: float = 0.9
     retreat: float = 1.5
-    contact_repeat: float = 4.0
+    contact_repeat: float = 0.0
     blocked_retreat: bool = False
 
 
