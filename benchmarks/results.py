@@ -95,7 +95,10 @@ EXPERIMENTS = (
         "replans on the fly when a goal turns out to be blocked",
         ("robbie/arroyo",),
         "no mission yet",
-        "coming back to A: after B and C the run gets within about 8 m of A and no further",
+        "all three goals before the tank runs dry at 9,000 s: every seed reaches B and drops "
+        "a goal for another, seeds 1 and 4 then reach A and seeds 2 and 3 reach C, none both "
+        "(the thousands of failures are the navigation primitive's out-of-fuel report, "
+        "every 2.5 s from the fuel gauge's low mark on)",
         seeds=(("robbie/arroyo", "1-4"),),
         seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
         "the shared machine",
@@ -107,8 +110,9 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen: on some seeds Robbie grazes boulders whose "
-        "fitted circles are too small; on seed 1 of `mars_goals` no goal turns out blocked",
+        "never touching a boulder vision had seen: on `navigate` 9 contacts over seeds 1-20 are "
+        "within 0.5 m of a circle vision had fitted (the odometry's heading drifts, so vision's "
+        "places and the robot's disagree); on seed 1 of `mars_goals` no goal turns out blocked",
         seeds=(("robbie/mars_goals", "1-4"),),
         seeds_why="a run takes up to 7,200 simulated seconds with three goals",
     ),
@@ -130,11 +134,12 @@ EXPERIMENTS = (
         "Simulated Robbie, Experiment 4: corridors",
         "5.4.4",
         "remembering corridors makes return trips prefer known routes",
-        (),
-        "partly: `robbie/corridors` fetches a blue rock round a central obstacle with the "
-        "corridor recorder running and plans the way home with the corridor planner, but on its "
-        "seed the navigator takes the open way out, so no corridor is recorded; it is not swept "
-        "until the remembered-corridor return is shown",
+        ("robbie/corridors",),
+        "no mission yet",
+        "figure 5.4-9's comparison: on this world a run without the corridor memory also goes "
+        "home through the gap, so the memory is not shown to matter",
+        seeds=(("robbie/corridors", "1-4"),),
+        seeds_why="a run takes about a minute of wall time on the shared machine",
     ),
 )
 
