@@ -14,6 +14,7 @@ __all__ = [
     "IMPASSABLE_QUERY",
     "MARGIN_QUERY",
     "SPIN_QUERY",
+    "BeliefReader",
     "Boulder",
     "FactsLike",
     "Spin",
@@ -89,6 +90,47 @@ def given_spins(facts: FactsLike) -> dict[str, Spin]:
         if d in ("clockwise", "counterclockwise"):
             spins[str(s["name"])] = "clockwise" if d == "clockwise" else "counterclockwise"
     return spins
+
+
+class BeliefReader:
+    """The beliefs above, read again only when the fact base has changed (its ``generation``):
+    the navigator asks for them twice a second and they change only when vision posts or a
+    mark is made, so most reads would rebuild the same hundred boulders. A fact base that
+    does not count its changes is read every time."""
+
+    def __init__(self) -> None:
+        self._source: FactsLike | None = None
+        self._generation: int | None = None
+        self._boulders: list[Boulder] | None = None
+        self._margins: dict[str, float] | None = None
+        self._spins: dict[str, Spin] | None = None
+
+    def _current(self, facts: FactsLike) -> None:
+        generation = getattr(facts, "generation", None)
+        if generation is None or facts is not self._source or generation != self._generation:
+            self._source, self._generation = facts, generation
+            self._boulders = self._margins = self._spins = None
+
+    def boulders(self, facts: FactsLike) -> list[Boulder]:
+        """``believed_boulders(facts)``."""
+        self._current(facts)
+        if self._boulders is None:
+            self._boulders = believed_boulders(facts)
+        return list(self._boulders)
+
+    def margins(self, facts: FactsLike) -> dict[str, float]:
+        """``boulder_margins(facts)``."""
+        self._current(facts)
+        if self._margins is None:
+            self._margins = boulder_margins(facts)
+        return dict(self._margins)
+
+    def spins(self, facts: FactsLike) -> dict[str, Spin]:
+        """``given_spins(facts)``."""
+        self._current(facts)
+        if self._spins is None:
+            self._spins = given_spins(facts)
+        return dict(self._spins)
 
 
 def spin_sign(spin: Spin) -> int:

@@ -26,12 +26,10 @@ from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
 from atlantis.navigation.beliefs import (
+    BeliefReader,
     Boulder,
     FactsLike,
     Spin,
-    believed_boulders,
-    boulder_margins,
-    given_spins,
     spin_name,
     spin_sign,
 )
@@ -210,6 +208,7 @@ class Navigator:
         self.spins: dict[str, Spin] = {}
         self.marks: list[Boulder] = []
         self.posted_marks = 0
+        self.beliefs = BeliefReader()
         self.recovery: list[tuple[float, float]] | None = None
         self.recovery_goal: tuple[float, float] | None = None
         self.said_no_path = False
@@ -376,7 +375,7 @@ class Navigator:
         x, y, h = pose
         cos_h, sin_h = math.cos(h), math.sin(h)
         out = []
-        for b in believed_boulders(facts):
+        for b in self.beliefs.boulders(facts):
             if b.sensed:
                 continue
             along = cos_h * (b.x - x) + sin_h * (b.y - y)
@@ -486,9 +485,9 @@ class Navigator:
         its own impassable marks."""
         c = self.config
         cap = c.max_margin if max_margin is None else max_margin
-        margins = boulder_margins(facts) if cap > 0.0 else {}
+        margins = self.beliefs.margins(facts) if cap > 0.0 else {}
         seen = {}
-        for b in believed_boulders(facts):
+        for b in self.beliefs.boulders(facts):
             # Vision's margin is an upper bound (as large as the radius again while a boulder
             # runs out of the view): kept out of up to the cap, or no gap stays open.
             margin = min(margins.get(b.name, 0.0), cap)
@@ -503,7 +502,7 @@ class Navigator:
     ) -> NatField:
         """The NaT field: the goal (or the recovery path) with every boulder and its spin."""
         c = self.config
-        given = given_spins(facts)
+        given = self.beliefs.spins(facts)
         fresh = [b for b in boulders if b.name not in self.spins and b.name not in given]
         if fresh:
             from atlantis._core import assign_spins
@@ -944,7 +943,7 @@ class Navigator:
     ) -> None:
         """The strategic planner's spin changes, applied to the spins the navigator chose
         (the corridor planner's constraints are kept)."""
-        given = given_spins(facts)
+        given = self.beliefs.spins(facts)
         for index, sign, length in suggest_spins(nat, pose):
             b = boulders[index]
             if b.name in given:
