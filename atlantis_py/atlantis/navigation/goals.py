@@ -34,7 +34,7 @@ from typing import Any, Protocol
 
 from atlantis._core import NavigationError, grid_path
 from atlantis.engines import Post, UpdateComputation
-from atlantis.navigation.beliefs import Boulder, FactsLike, believed_boulders
+from atlantis.navigation.beliefs import BeliefReader, Boulder, FactsLike
 
 __all__ = [
     "Decision",
@@ -222,6 +222,7 @@ class GoalProcess(UpdateComputation):
         self.selector = selector
         self.face = face
         self.facts = facts
+        self.beliefs = BeliefReader()
         self.pose_sensors = pose_sensors
         self.goal_channels = goal_channels
         # The time of the navigator's last goal-blocked report acted on.
@@ -251,7 +252,7 @@ class GoalProcess(UpdateComputation):
             float(self.face.sensor(self.pose_sensors[0])),
             float(self.face.sensor(self.pose_sensors[1])),
         )
-        boulders: list[Boulder] = believed_boulders(self.facts)
+        boulders: list[Boulder] = self.beliefs.boulders(self.facts)
         circles = [(b.x, b.y, b.radius) for b in boulders]
         pursued = self.selector.current
         if pursued is not None and self._blocked_report():
