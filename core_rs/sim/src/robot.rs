@@ -238,6 +238,9 @@ pub enum Sensor {
     /// Dead reckoning: x, y, heading.
     Odometry {
         interfaces: BTreeMap<String, String>,
+        /// Where the heading comes from: the wheels' turn, or the robot's gyro.
+        #[serde(default)]
+        heading_from: HeadingSource,
     },
     /// Drive motor current.
     DriveCurrent {
@@ -360,13 +363,25 @@ impl Sensor {
             | Storage { interface, .. }
             | Grasp { interface }
             | BreakBeam { interface } => vec![("value".into(), interface.clone())],
-            Odometry { interfaces } => interfaces
+            Odometry { interfaces, .. } => interfaces
                 .iter()
                 .map(|(k, v)| (k.clone(), v.clone()))
                 .collect(),
             Stereo { .. } | Scanner { .. } | Orbiter { .. } => vec![],
         }
     }
+}
+
+/// What dead reckoning turns its heading by.
+#[derive(Deserialize, Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum HeadingSource {
+    /// The turn the drive was commanded: blind to a wheel that curls and to a body turned by a
+    /// contact.
+    #[default]
+    Wheels,
+    /// The robot's gyro, with its drift: Robbie's "inertial gyro fixes the heading" (5.3).
+    Gyro,
 }
 
 /// Tooth's gripper: actuator interfaces for closing and raising it.
@@ -869,7 +884,7 @@ impl Robot {
                         ),
                     ));
                 }
-                Sensor::Odometry { interfaces }
+                Sensor::Odometry { interfaces, .. }
                     if interfaces
                         .keys()
                         .any(|k| !["x", "y", "heading"].contains(&k.as_str())) =>
@@ -877,6 +892,20 @@ impl Robot {
                     return Err(err(
                         s.span().start,
                         "odometry's interfaces are x, y and heading".into(),
+                    ));
+                }
+                Sensor::Odometry {
+                    heading_from: HeadingSource::Gyro,
+                    ..
+                } if !file
+                    .sensor
+                    .iter()
+                    .any(|g| matches!(g.get_ref(), Sensor::Gyro { .. })) =>
+                {
+                    return Err(err(
+                        s.span().start,
+                        "odometry's heading_from = \"gyro\" needs a gyro sensor on the robot"
+                            .into(),
                     ));
                 }
                 Sensor::Stereo { columns, rows, .. }

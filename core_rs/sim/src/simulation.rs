@@ -4,7 +4,7 @@
 use crate::drive::{wheel_speeds, Commands, DriveState};
 use crate::error::SimError;
 use crate::physics::Scene;
-use crate::robot::{Robot, Sensor, Shape};
+use crate::robot::{HeadingSource, Robot, Sensor, Shape};
 use crate::sensors::{self, noise, wrap, Sonar};
 use crate::vision::{self, Scanner, Stereo};
 use crate::world::World;
@@ -217,6 +217,8 @@ pub struct Simulation {
     commands: Commands,
     drive: DriveState,
     odometry: [f64; 3],
+    /// The gyro's drift (rad/s) when the odometry's heading integrates the gyro, not the wheels.
+    odometry_gyro: Option<f64>,
     gyro_sign: f64,
     curl_bias: f64,
     curl_phase: f64,
@@ -279,6 +281,26 @@ pub struct MartianReport {
 
 fn exp_sample(rng: &mut ChaCha8Rng, mean: f64) -> f64 {
     Exp::new(1.0 / mean.max(1e-9)).map_or(mean, |e| e.sample(rng))
+}
+
+/// The gyro's drift (rad/s) when the robot's odometry takes its heading from the gyro.
+fn gyro_heading(robot: &Robot) -> Option<f64> {
+    let from_gyro = robot.sensors.iter().any(|s| {
+        matches!(
+            s,
+            Sensor::Odometry {
+                heading_from: HeadingSource::Gyro,
+                ..
+            }
+        )
+    });
+    let drift = robot.sensors.iter().find_map(|s| match s {
+        Sensor::Gyro {
+            drift_deg_per_hour, ..
+        } => Some(drift_deg_per_hour.to_radians() / 3600.0),
+        _ => None,
+    });
+    drift.filter(|_| from_gyro)
 }
 
 impl Simulation {
@@ -524,6 +546,7 @@ impl Simulation {
             quarry_rocks: world.quarries.iter().map(|q| q.initial).collect(),
             delivered: vec![false; world.toys.len()],
             odometry: options.start,
+            odometry_gyro: gyro_heading(&robot),
             dt: 1.0 / physics_rate,
             profile: options.profile.then(Profile::default),
             control_period: 1.0 / robot.control_rate,
@@ -998,9 +1021,14 @@ impl Simulation {
         rest += lap.take();
         self.scene.step(dt);
         let physics = lap.take();
-        // Dead reckoning counts what the wheels did, not what the body did.
+        // Dead reckoning counts what the wheels did, not what the body did; a gyro, where the
+        // odometry has one, sees the body's true turn, with its own drift.
         let vel = self.scene.robot_velocity();
-        self.odometry[2] = wrap(self.odometry[2] + w * dt);
+        let turn = match self.odometry_gyro {
+            Some(drift) => wrap(self.scene.robot_pose()[2] - pose[2]) + self.gyro_sign * drift * dt,
+            None => w * dt,
+        };
+        self.odometry[2] = wrap(self.odometry[2] + turn);
         self.odometry[0] += vel[0] * dt * self.odometry[2].cos();
         self.odometry[1] += vel[0] * dt * self.odometry[2].sin();
         self.burn_fuel(dt);

@@ -178,6 +178,54 @@ fn a_misaligned_wheel_curves_a_straight_drive_by_its_rate() {
 }
 
 #[test]
+fn odometry_heading_from_the_gyro_follows_the_curl_within_the_gyros_drift() {
+    let rt = program("(define-channel speed :maximum 0.25 :actuator \"_speed\")");
+    let sensors = "[[sensor]]\nkind = \"gyro\"\ninterface = \"_g\"\ndrift_deg_per_hour = 36.0\n\
+                   [[sensor]]\nkind = \"odometry\"\ninterfaces = { x = \"_x\", y = \"_y\", heading = \"_h\" }\n\
+                   heading_from = \"gyro\"\n";
+    let mut s = Simulation::new(
+        world(""),
+        robot(sensors, "misalignment_deg_per_m = 10.0"),
+        Some(rt),
+        Options {
+            start: [2.0, 10.0, 0.0],
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    s.advance(20.0);
+    let truth = s.true_pose();
+    let believed = s.sensor("_h").unwrap();
+    assert!(truth[2].abs().to_degrees() > 1.0, "the wheel curls");
+    // 36 degrees an hour for 20 s is 0.2 degrees; the reading is the last control cycle's, up to
+    // 0.1 s (0.05 degrees of curl) old.
+    let off = sim::sensors::wrap(believed - truth[2]).abs().to_degrees();
+    assert!(
+        (0.1..=0.3).contains(&off),
+        "heading {off} degrees off the truth"
+    );
+    // With the heading right, the position follows the curved path closely.
+    let (x, y) = (s.sensor("_x").unwrap(), s.sensor("_y").unwrap());
+    assert!((x - truth[0]).hypot(y - truth[1]) < 0.05);
+}
+
+#[test]
+fn odometry_heading_from_the_gyro_needs_a_gyro() {
+    let text = "[robot]\nname = \"r\"\nshape = { circle = 0.15 }\n[drive]\nkind = \"synchro\"\n\
+                speed = \"_speed\"\nturn_rate = \"_turn\"\n[[sensor]]\nkind = \"odometry\"\n\
+                interfaces = { x = \"_x\", y = \"_y\", heading = \"_h\" }\nheading_from = \"gyro\"\n";
+    let err = Robot::parse(text, "r.toml").unwrap_err().to_string();
+    assert!(err.contains("needs a gyro sensor"), "{err}");
+    assert!(err.contains("r.toml"), "{err}");
+    let bad = text.replace("heading_from = \"gyro\"", "heading_from = \"compass\"");
+    let err = Robot::parse(&bad, "r.toml").unwrap_err().to_string();
+    assert!(
+        err.contains("heading_from") || err.contains("unknown variant"),
+        "{err}"
+    );
+}
+
+#[test]
 fn the_same_seed_gives_the_same_trajectory_bit_for_bit() {
     let src = "(define-channel range :sensor :analog \"_sonar\") (define-channel speed :minimum 0.4 :actuator \"_speed\")
                (define-channel turn :maximum 0.0 :actuator \"_turn\")
