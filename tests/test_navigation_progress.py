@@ -238,16 +238,27 @@ def test_a_contact_that_lasts_is_reported_again() -> None:
     face.sensors["_bump_rear"] = 1.0
     assert any(f.startswith("(nav-contact 1 rear") for f in nav.update(1.0, db).asserts)
     face.channels["nav-status"] = 0.0
-    # The restart takes seconds; the robot then has 4 s to move away from it, still
-    # touching, before it is reported again...
+    # The restart takes seconds; the robot then drives on, away from it, and has as long as
+    # that takes (4 s, and 1.5 m at cruising speed), still touching, before it is reported
+    # again...
     nav.start(6.0)
-    for t in (6.5, 7.0, 8.0, 9.5):
-        assert not any(f.startswith("(nav-contact") for f in nav.update(t, db).asserts)
+    allowance = 4.0 + nav.config.retreat / nav.config.cruise
+    posted = drive_in_place(nav, db, 6.5, 6.0 + allowance - 0.5)
+    assert not any(f.startswith("(nav-contact") for f in posted)
     # ...(a touch that broke and came back between two readings is a new contact to the
     # world).
-    out = nav.update(10.0, db)
-    assert any(f.startswith("(nav-contact 2 rear") for f in out.asserts)
+    posted = drive_in_place(nav, db, 6.0 + allowance, 6.0 + allowance + 0.5)
+    assert any(f.startswith("(nav-contact 2 rear") for f in posted)
     assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
+    # Touching both ends, it is not moving away from either: reported again 4 s after the
+    # restart.
+    face.channels["nav-status"] = 0.0
+    face.sensors["_bump_front"] = 1.0
+    nav.update(60.0, db)
+    nav.start(62.0)
+    posted = drive_in_place(nav, db, 62.5, 65.5)
+    assert not any(f.startswith("(nav-contact") for f in posted)
+    assert any(f.startswith("(nav-contact") for f in nav.update(66.0, db).asserts)
     once = Navigator(Face(_bump_rear=1.0))
     once.start(0.0)
     posted = drive_in_place(once, db, 0.5, 30.0)
@@ -348,3 +359,125 @@ def test_with_no_checked_motion_it_backs_the_way_it_came_instead_of_driving_on()
         off.face.sensors["_odo_x"] = -2.0 + 0.25 * k  # type: ignore[attr-defined]
         off.update(0.5 * (k + 1), db if k == 8 else FactBase())
     assert "back-up" not in off.face.enabled  # type: ignore[attr-defined]
+
+
+def test_it_backs_away_no_further_than_it_knows_is_clear_behind() -> None:
+    # A place it touched behind before, marked 3.5 m behind; now a touch ahead.
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    nav.marks = [Boulder("bump1", -3.5, 0.0, 0.8, True)]
+    nav.posted_marks = 1
+    nav.start(0.0)
+    face.sensors["_bump_front"] = 1.0
+    assert any(f.startswith("(nav-contact 1 front") for f in nav.update(0.5, db).asserts)
+    face.channels["nav-status"] = 0.0
+    face.sensors["_bump_front"] = 0.0
+    nav.start(1.0)
+    out = nav.update(1.5, db)
+    # The rear end meets the mark's edge (2.7 m behind the centre, less the 0.1 m margin)
+    # after 1.1 m: it backs 1 m, not the 1.5 m it would on open ground.
+    assert out.manoeuvre == "retreat" and "(nav-manoeuvre retreat 1.000 1.500)" in out.asserts
+    # With the mark 0.3 m behind it, there is nothing to back into: no retreat at all, and
+    # the tactical planner chooses at once.
+    nav2 = Navigator(face := Face())
+    nav2.marks = [Boulder("bump1", -2.6, 0.0, 0.8, True)]
+    nav2.posted_marks = 1
+    nav2.start(0.0)
+    face.sensors["_bump_front"] = 1.0
+    nav2.update(0.5, db)
+    face.channels["nav-status"] = 0.0
+    face.sensors["_bump_front"] = 0.0
+    nav2.start(1.0)
+    out = nav2.update(1.5, db)
+    assert out.manoeuvre != "retreat"
+    assert any(f.startswith("(nav-no-retreat ") for f in out.asserts)
+
+
+def test_touched_behind_in_a_pocket_it_does_not_drive_on_into_what_is_ahead() -> None:
+    # A place it touched ahead before, marked just beyond the front; now a touch behind.
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    nav.marks = [Boulder("bump1", 2.6, 0.0, 0.8, True)]
+    nav.posted_marks = 1
+    nav.start(0.0)
+    face.sensors["_bump_rear"] = 1.0
+    assert any(f.startswith("(nav-contact 1 rear") for f in nav.update(0.5, db).asserts)
+    face.channels["nav-status"] = 0.0
+    face.sensors["_bump_rear"] = 0.0
+    nav.start(1.0)
+    out = nav.update(1.5, db)
+    # No unchecked drive forward: the tactical planner looks at once (and finds the mark).
+    assert nav.commit is None or nav.commit[2] < 0.5
+    assert out.manoeuvre != "forward"
+
+
+def test_a_touch_ahead_that_goes_on_while_it_backs_away_does_not_end_the_retreat() -> None:
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(contact_repeat=4.0))
+    db = FactBase()
+    nav.start(0.0)
+    face.sensors["_bump_front"] = 1.0
+    nav.update(0.5, db)
+    face.channels["nav-status"] = 0.0
+    nav.start(2.0)
+    assert nav.update(2.5, db).manoeuvre == "retreat"
+    # Still touching ahead as it backs (sliding along the boulder's side): the retreat goes
+    # on, and the lasting touch is not reported again 4 s after the restart, which stopped
+    # every retreat on robbie/mars_goals seed 1.
+    posted = []
+    for k in range(1, 40):
+        face.sensors["_odo_x"] = -0.03 * k
+        posted += nav.update(2.5 + 0.5 * k, db).asserts
+        if k < 30:
+            assert nav.manoeuvre is not None and nav.manoeuvre.kind == "back-up", k
+    assert not any(f.startswith("(nav-contact") for f in posted)
+    # A touch behind ends it (after 0.3 m).
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(contact_repeat=4.0))
+    nav.start(0.0)
+    face.sensors["_bump_front"] = 1.0
+    nav.update(0.5, db)
+    face.channels["nav-status"] = 0.0
+    face.sensors["_bump_front"] = 0.0
+    nav.start(2.0)
+    assert nav.update(2.5, db).manoeuvre == "retreat"
+    face.sensors["_odo_x"] = -0.5
+    face.sensors["_bump_rear"] = 1.0
+    out = nav.update(3.0, db)
+    assert any(f.startswith("(nav-contact 2 rear") for f in out.asserts) and nav.manoeuvre is None
+
+
+class MartianFace(Face):
+    """A face whose orbiter reports one martian, as set."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.reports: list[tuple[str, float, float, float]] = []
+
+    def martians(self) -> list[tuple[str, float, float, float]]:
+        return list(self.reports)
+
+
+def test_a_martian_the_orbiter_reports_is_kept_clear_of_where_it_is_now() -> None:
+    face = MartianFace()
+    db = FactBase()
+    # Off by default: a chase must be able to come near.
+    assert Navigator(face).martians() == []
+    nav = Navigator(face, NavigatorConfig(martian_clearance=1.0))
+    nav.start(0.0)
+    face.reports = [("fred", 10.0, -4.0, 0.0)]
+    nav.update(10.0, db)
+    (m,) = [b for b in nav.obstacles(db) if b.name.startswith("martian")]
+    assert (m.x, m.y, m.radius) == (10.0, -4.0, 1.5)
+    # Walking north at 0.1 m/s, reported 20 s late: 3 m on by now, across the way east.
+    face.reports = [("fred", 10.0, -2.0, 20.0)]
+    nav.update(40.0, db)
+    (m,) = [b for b in nav.obstacles(db) if b.name.startswith("martian")]
+    assert (m.x, m.y) == pytest.approx((10.0, 0.0))
+    # The gradient from 6 m short of it does not lead into it.
+    face.sensors["_odo_x"] = 4.0
+    nav.update(40.5, db)
+    heading = face.channels["goal-heading"]
+    assert abs(heading) > 0.2

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
+from atlantis.martian_tracks import MartianTrack
 from atlantis.navigation.beliefs import (
     BeliefReader,
     Boulder,
@@ -77,10 +78,14 @@ class NavigatorConfig:
     ``contact_repeat`` seconds after each restart (0, the default: once; the missions on
     the Mars world and the Arroyo set 4 s, but where a schema waits long before it restarts
     the primitive, as rocks and martians does, reporting again kept the robot from backing
-    free). With ``blocked_retreat`` (off by default: on
-    ``robbie/navigate`` it made the dithering worse), when no motion the tactical planner
-    tries is clear, the robot backs along the way it came instead of following the gradient
-    unchecked."""
+    free). With ``martian_clearance`` above 0, each martian the orbiter's feed reports (where
+    its last two reports put it now) is kept out of as a circle of the martian's radius and
+    that much more: the martians move faster than Robbie and shove it along, which its
+    wheels do not count (off by default: a chase must come near). With ``blocked_retreat``
+    (off by default: on ``robbie/navigate`` it made the dithering worse), when no motion the
+    tactical planner tries is clear, the robot backs along the way it came instead of
+    following the gradient unchecked. A retreat, or the drive on after a touch behind, goes
+    no further than the believed map leaves clear."""
 
     length: float = 3.0
     width: float = 1.5
@@ -123,6 +128,7 @@ class NavigatorConfig:
     retreat: float = 1.5
     contact_repeat: float = 0.0
     blocked_retreat: bool = False
+    martian_clearance: float = 0.0
 
 
 @dataclass
@@ -147,6 +153,13 @@ class _Manoeuvre:
 
 #: How many poses of the way it came the navigator keeps (a quarter metre apart).
 TRAIL_POINTS = 12
+
+#: A martian's radius (m): the simulator's martians are balls of 0.5 m.
+MARTIAN_RADIUS = 0.5
+
+#: The least clear run (m) worth a retreat or a forward commitment after a contact; less, and
+#: the tactical planner chooses at once.
+MIN_RETREAT = 0.5
 
 
 def _fmt(x: float) -> str:
@@ -254,6 +267,8 @@ class Navigator:
         # After a contact ahead, the first move of the next start is to back away along it.
         self.retreat_curvature: float | None = None
         self.forward_first = False
+        # The martians the orbiter has reported, by name (with ``martian_clearance``).
+        self.martian_tracks: dict[str, MartianTrack] = {}
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -495,7 +510,34 @@ class Navigator:
             seen[b.name] = b if extra <= 0.0 else replace(b, radius=b.radius + extra)
         for m in self.marks:
             seen.setdefault(m.name, m)
+        for m in self.martians():
+            seen.setdefault(m.name, m)
         return [seen[k] for k in sorted(seen)]
+
+    def martians(self) -> list[Boulder]:
+        """The martians to keep out of (with ``martian_clearance``): where the orbiter's last
+        two reports of each put it now, as circles grown by the clearance. The feed is late
+        and noisy, and a martian walks on regardless, so it is kept clear of rather than
+        met and marked."""
+        c = self.config
+        feed = getattr(self.face, "martians", None)
+        if c.martian_clearance <= 0.0 or feed is None:
+            return []
+        now = self.last_update or 0.0
+        out = []
+        for name, x, y, seen in feed() or []:
+            track = self.martian_tracks.get(name)
+            track = (
+                MartianTrack(float(x), float(y), float(seen))
+                if track is None
+                else track.then(float(x), float(y), float(seen))
+            )
+            self.martian_tracks[name] = track
+            px, py = track.at(max(now, track.seen))
+            out.append(
+                Boulder(f"martian-{name}", px, py, MARTIAN_RADIUS + c.martian_clearance, True)
+            )
+        return out
 
     def field(
         self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder], facts: FactsLike
@@ -601,7 +643,11 @@ class Navigator:
             self._report_contact(now, pose, fresh, facts, out)
             return out
         touching = sensed - {"tilted"}
-        if touching and c.contact_repeat > 0.0 and now - self.reported_at >= c.contact_repeat:
+        if (
+            touching
+            and c.contact_repeat > 0.0
+            and now - self.reported_at >= c.contact_repeat + self._away_allowance(touching)
+        ):
             # Still touching: the bumpers and the drive current are read twice a second, and
             # a touch that breaks and comes back between two readings is a new contact to
             # the world; a contact that lasts is reported again, so none goes unreported.
@@ -641,15 +687,17 @@ class Navigator:
                 out.manoeuvre = self.manoeuvre.kind
                 return out
         if self.retreat_curvature is not None:
-            if "rear" not in sensed:
-                self._retreat(now, pose, out)
+            if "rear" not in sensed and self._retreat(now, pose, out):
                 return out
             self.retreat_curvature = None
         if self.forward_first:
             # Along the gradient for ``retreat`` metres before the tactical planner may choose
-            # to back up (it would back into what it has just touched).
+            # to back up (it would back into what it has just touched), but not into what it
+            # knows is ahead: there the tactical planner chooses at once.
             self.forward_first = False
-            self.commit = (pose[0], pose[1], c.retreat)
+            ahead = self._free_run(pose, 0.0, False, c.retreat)
+            if ahead >= MIN_RETREAT:
+                self.commit = (pose[0], pose[1], ahead)
         if (
             not self.trail
             or math.hypot(pose[0] - self.trail[-1][0], pose[1] - self.trail[-1][1]) >= 0.25
@@ -729,29 +777,87 @@ class Navigator:
             self.replan = True
             if c.blocked_retreat and self._trail_length() >= 1.0:
                 self.retreat_curvature = self._trail_curvature(pose)
-                self._retreat(now, pose, out)
+                if not self._retreat(now, pose, out):
+                    out.manoeuvre = "blocked"
         return out
+
+    def _away_allowance(self, touching: frozenset[str]) -> float:
+        """The seconds more a lasting contact may go on before it is reported again while
+        the robot moves away from it: as long as the move takes at cruising speed (beyond
+        that it is not getting away)."""
+        c = self.config
+        return c.retreat / c.cruise if self._moving_away(touching) else 0.0
+
+    def _moving_away(self, touching: frozenset[str]) -> bool:
+        """Whether the robot is moving away from what touches it: backing up from a touch
+        ahead, or driving on from one behind. Reporting that lasting contact again would stop
+        the move that ends it (on robbie/mars_goals seed 1 a touch ahead was reported every
+        6 s for 80 s, each report cutting the retreat short, while the body slid 2.5 m
+        sideways along the boulder, a slide the wheels do not count)."""
+        m = self.manoeuvre
+        if "front" in touching and "rear" not in touching:
+            return m is not None and m.kind == "back-up"
+        if "rear" in touching and "front" not in touching:
+            return m is None and self.commit is not None
+        return False
+
+    def _free_run(self, pose: Pose, curvature: float, backwards: bool, distance: float) -> float:
+        """How far the footprint can move from ``pose`` along an arc of ``curvature``
+        (forwards, or backwards) before it meets a believed boulder or mark, up to
+        ``distance``, in quarter metres; what the footprint already overlaps is left out
+        (it is what was touched, and moving away from it is judged without it)."""
+        c = self.config
+        check = self.map
+        overlapping = self._overlapping(pose)
+        if overlapping:
+            check = BoulderMap(c.length, c.width, margin=c.margin)
+            check.replace([b for b in self.last_map if b not in overlapping])
+        step = 0.25
+        sign = -1.0 if backwards else 1.0
+        poses: list[Pose] = []
+        x, y, h = pose
+        travelled = 0.0
+        while travelled < distance - 1e-9:
+            ds = min(step, distance - travelled)
+            # Backwards the body turns the other way for the same wheels (dθ = -ds·κ).
+            h += sign * ds * curvature
+            x += sign * ds * math.cos(h)
+            y += sign * ds * math.sin(h)
+            travelled += ds
+            poses.append((x, y, h))
+        hit = check.first_hit(poses) if poses else None
+        if hit is None:
+            return distance
+        return hit * step
 
     def _trail_length(self) -> float:
         """How far the robot has driven forward since the last manoeuvre (as kept)."""
         return sum(math.dist(a[:2], b[:2]) for a, b in itertools.pairwise(self.trail))
 
-    def _retreat(self, now: float, pose: Pose, out: Update) -> None:
+    def _retreat(self, now: float, pose: Pose, out: Update) -> bool:
         """Back away from the contact along the way it came (5.3: "the only thing the robot
         can do is to back up along its previous path"): the arc it drove forward, reversed,
         before any turn (an arc at full lock swings the front corner into what it touched)."""
         c = self.config
         curvature = self.retreat_curvature or 0.0
         self.retreat_curvature = None
+        # No further than what it knows behind allows: in a pocket, backing the whole way
+        # met what was behind, and driving on again what was ahead, for hours (mars_goals
+        # seed 1, with the gyro's heading).
+        distance = self._free_run(pose, curvature, True, c.retreat)
+        if distance < MIN_RETREAT:
+            out.asserts.append(f"(nav-no-retreat {_fmt(distance)} {_fmt(now)})")
+            return False
         self.face.set_parameter("back-curvature", curvature)
         self.face.enable("back-up")
         self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
         self.manoeuvre = _Manoeuvre(
-            "back-up", began=now, until_distance=c.retreat, start=(pose[0], pose[1])
+            "back-up", began=now, until_distance=distance, start=(pose[0], pose[1])
         )
         self.trail = []
         out.manoeuvre = "retreat"
-        out.asserts.append(f"(nav-manoeuvre retreat {_fmt(c.retreat)} {_fmt(now)})")
+        out.asserts.append(f"(nav-manoeuvre retreat {_fmt(distance)} {_fmt(now)})")
+        return True
 
     def _no_progress(
         self, now: float, elapsed: float, pose: Pose, goal: tuple[float, float], out: Update
@@ -896,7 +1002,10 @@ class Navigator:
         assert m is not None
         if m.kind == "back-up":
             travelled = math.hypot(pose[0] - m.start[0], pose[1] - m.start[1])
-            return travelled >= m.until_distance or (travelled > 0.3 and self.stalled())
+            # Only a touch behind (or the wheels held) ends it early: a touch ahead that goes
+            # on while it backs away is what it is backing away from.
+            behind = self.sensed() & {"rear", "held"}
+            return travelled >= m.until_distance or (travelled > 0.3 and bool(behind))
         return now >= m.until_time
 
     def _replan(
