@@ -244,18 +244,77 @@ def test_a_rock_aboard_shows_the_odometry_drift_and_the_places_move_with_it() ->
     process = factory((), db, 0.0)
     step(process, db, 0.0)
     assert facts(db, "(quarry blue_source blue 6 ?x ?y)") == [{"x": 10.0, "y": 0.0}]
-    # The bin takes a rock where the odometry says (12.0, 1.0): the quarry is truly at (10, 0).
+    # The bin takes a rock where the odometry says (12.0, 1.0): the quarry is truly at (10, 0),
+    # and the bin works within a metre of it, so the robot is within a metre of (10, 0).
     face.values["_odo_x"], face.values["_odo_y"], face.values["_storage"] = 12.0, 1.0, 1.0
     posted = step(process, db, 1.0)
-    assert "(odometry-drift 2.0 1.0)" in posted
-    assert facts(db, "(quarry blue_source blue 6 ?x ?y)") == [{"x": 12.0, "y": 1.0}]
-    assert facts(db, "(home ?x ?y)") == [{"x": -23.0, "y": 21.0}]
-    # The tank filling 3 m from where home is now believed: the base shows the drift again.
-    face.values["_odo_x"], face.values["_odo_y"], face.values["_fuel"] = -26.0, 21.0, 0.5
-    step(process, db, 2.0)
-    face.values["_fuel"] = 0.6
-    assert "(odometry-drift -1.0 1.0)" in step(process, db, 3.0)
-    assert facts(db, "(home ?x ?y)") == [{"x": -26.0, "y": 21.0}]
+    drift = [f for f in posted if f.startswith("(odometry-drift ")]
+    assert len(drift) == 1
+    dx, dy = (float(v) for v in drift[0][1:-1].split()[1:])
+    assert math.hypot(dx - 2.0, dy - 1.0) <= 1.0 + 1e-2
+    # The places are posted where the odometry will find them: moved by that drift.
+    ((q,),) = [
+        [(float(str(r["x"])), float(str(r["y"])))] for r in facts(db, "(quarry ?n ?c ?k ?x ?y)")
+    ]
+    assert q == pytest.approx((10.0 + dx, dy), abs=0.05)
+    ((h,),) = [[(float(str(r["x"])), float(str(r["y"])))] for r in facts(db, "(home ?x ?y)")]
+    assert h == pytest.approx((-25.0 + dx, 20.0 + dy), abs=0.05)
+
+
+def test_the_tank_filling_says_the_robot_is_in_the_home_base() -> None:
+    face, _feed, db, factory = situation()
+    db.assert_fact("(home -25.0 20.0)")
+    face.values["_odo_x"], face.values["_odo_y"], face.values["_fuel"] = -25.0, 20.0, 1.0
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    step(process, db, 0.5)
+    assert facts(db, "(in-home-base)") == [{}]  # full, and the gauge holds
+    face.values["_odo_x"], face.values["_fuel"] = 0.0, 0.9
+    step(process, db, 1.0)
+    assert facts(db, "(in-home-base)") == []  # out, burning
+    # Back where the odometry says home is 6 m away: the tank starts filling, so the robot is
+    # on the base's rim (2.5 m from its centre), and home is posted where the odometry is.
+    face.values["_odo_x"], face.values["_odo_y"] = -19.0, 20.0
+    step(process, db, 1.5)
+    face.values["_fuel"] = 0.95
+    posted = step(process, db, 2.0)
+    assert "(in-home-base)" in posted
+    ((h,),) = [[(float(str(r["x"])), float(str(r["y"])))] for r in facts(db, "(home ?x ?y)")]
+    assert math.dist(h, (-19.0, 20.0)) == pytest.approx(2.5, abs=0.05)
+
+
+@pytest.mark.parametrize("rate", [5.0, -5.0])
+def test_the_reckoning_learns_the_gyros_drift_from_landmarks(rate: float) -> None:
+    """Odometry whose heading drifts at ``rate`` degrees an hour (the simulator's gyro), out to
+    a quarry and back home twice: after the landmarks the fitted drift is near the true one,
+    and the places are where the odometry finds them."""
+    from atlantis.deliberative.dead_reckoning import DeadReckoning
+
+    bias = math.radians(rate) / 3600.0
+    home, quarry = complex(-25.0, 20.0), complex(15.0, 9.0)
+    reckoning = DeadReckoning((home.real, home.imag))
+    t, true, odo = 0.0, home, home
+    misses = []
+    for stop, radius, rim in [(quarry, 1.0, False), (home, 2.5, True)] * 3:
+        goal = complex(*reckoning.odometry_at((stop.real, stop.imag), t, abs(stop - true) / 0.0333))
+        while abs(goal - odo) > 0.05 and abs(stop - true) > radius - 0.05:
+            d_odo = (goal - odo) / abs(goal - odo) * 0.0333 * 0.5
+            true += d_odo * complex(math.cos(-bias * t), math.sin(-bias * t))
+            odo += d_odo
+            t += 0.5
+            reckoning.move(t, (odo.real, odo.imag))
+        misses.append(abs(stop - true) - radius)
+        while abs(stop - true) > radius - 0.05:  # the seek's ring, in the true frame
+            d = (stop - true) / abs(stop - true) * 0.0333 * 0.5
+            true += d
+            odo += d * complex(math.cos(bias * t), math.sin(bias * t))
+            t += 0.5
+            reckoning.move(t, (odo.real, odo.imag))
+        reckoning.fix(t, (stop.real, stop.imag), radius, rim=rim)
+    assert reckoning.degrees_per_hour() == pytest.approx(rate, abs=1.5)
+    # An out-and-back along one line leaves the drift's sign open (the rim is met either
+    # way); the next trip settles it, and then the places are met without a seek.
+    assert max(misses[-3:]) < 1.0, misses
 
 
 def test_martians_are_posted_as_the_orbiter_reports_and_the_chase_has_the_camera() -> None:
@@ -468,3 +527,27 @@ def test_a_martian_by_the_world_edge_is_not_planned_for() -> None:
     face.reports = [("martian-1", 0.0, 5.0, 10.0), ("martian-2", -26.5, -10.0, 10.0)]
     step(process, db, 10.0)
     assert [str(r["m"]) for r in facts(db, "(martian ?m ?x ?y ?vx ?vy ?v)")] == ["martian_1"]
+
+
+def test_the_fuel_reserve_is_the_way_home_over_the_believed_boulders() -> None:
+    options = {"bounds": [-28.0, -23.0, 28.0, 23.0], "reserve_from_map": True, "detour": 2.0}
+    face, _feed, db, factory = situation(options)
+    db.assert_fact("(home -25.0 0.0)")
+    # A wall of believed boulders straight between the robot and home.
+    for i, y in enumerate((-3.0, -1.5, 0.0, 1.5, 3.0)):
+        db.assert_fact(f"(boulder b{i} -10.0 {y} 0.8)")
+    face.values["_odo_x"], face.values["_fuel"] = 0.0, 0.5
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    ((row,),) = [facts(db, "(travel start home ?s)")]
+    straight = 25.0 * 2.0 / 0.0333
+    assert straight * 1.01 < float(str(row["s"])) < straight * 1.5  # round the wall, not through
+    situation_ = process.situation
+    assert situation_.way_home(0.5, (0.0, 0.0), db) == situation_.way_metres  # kept, not redone
+    # On a plan to a quarry, fuel under the way home and the margin asks for a replan, once.
+    face.values["_fuel"] = 0.1 + (float(str(row["s"])) + 300.0) / 9000.0
+    for fact in ("(plan-made 1.0)", "(plan-next blue_source collect blue_rocks*1)"):
+        db.assert_fact(fact)
+    posted = step(process, db, 1.0) + step(process, db, 2.0)
+    assert [f for f in posted if f.startswith("(replan-wanted fuel-reserve")] != []
+    assert sum(f.startswith("(replan-wanted fuel-reserve") for f in posted) == 1

@@ -14,9 +14,13 @@ the order feed of the options, arriving at their times. Each update (one unit of
   ``(rocks-held ?n)``, ``(quarry ?name ?colour ?rocks ?x ?y)``, and, with ``plan_martians``,
   ``(martian ?name ?x ?y ?vx ?vy ?value)`` for each martian not yet photographed, as each
   report of the orbiter arrives;
-- the odometry's drift, ``(odometry-drift ?dx ?dy)``, when a landmark shows it (a rock aboard
-  at the planned quarry, the tank filling where the home base was not believed to be): the
-  quarries and ``(home ?x ?y)`` are then posted moved by it, where the odometry finds them;
+- ``(in-home-base)`` while the fuel gauge does not fall (the pump works only inside the home
+  base, and the tank burns everywhere), retracted when it falls again;
+- the odometry's drift, ``(odometry-drift ?dx ?dy)`` and ``(gyro-drift ?degrees-an-hour)``,
+  when a landmark shows it (a rock aboard at the planned quarry, the tank starting to fill):
+  the robot's own reckoning (``dead_reckoning``: the odometry's steps turned back by the
+  gyro's fitted drift) is fixed there, and the quarries and ``(home ?x ?y)`` are posted where
+  the odometry will find them;
 - the bookkeeping of the bin: rocks that arrive in it at a quarry are credited to the planned
   stop's orders (``(plan-next-part ?order ?rocks)``) as ``(aboard ?order ?n)``; when it empties
   at the home base each order aboard is delivered, ``(delivered ?order ?n ?time)``, its
@@ -40,11 +44,14 @@ feeds the mission declares.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from atlantis._core import grid_path
+from atlantis.deliberative.dead_reckoning import DeadReckoning
 from atlantis.deliberative.process import Post
 from atlantis.engines import UpdateComputation
 from atlantis.martian_tracks import MartianTrack
@@ -81,7 +88,13 @@ class SituationConfig:
     against the situation (late, stalled, blocked), 0 for every update, where the robot's
     pose, fuel and bin are read; ``bounds`` (x0, y0, x1, y1) and ``edge_margin``: the world's
     edges as the robot is told them, and how far inside them a martian must be, now and when
-    the robot could reach it, to be planned for."""
+    the robot could reach it, to be planned for; ``home_radius``: the home base's, as the
+    robot is told it (the pump fills the tank anywhere within it), and ``quarry_radius``: how
+    near a quarry the bin works (the landmarks that fix the reckoning); ``place_step``: metres
+    a place, seen through the reckoning, moves before it is posted again;
+    ``reserve_from_map``: whether the way home is measured over the believed boulders (a grid
+    A* of ``way_cell`` metres inside ``bounds``, again each ``way_step`` metres the robot
+    moves) for the planner's travel estimate home and the fuel reserve."""
 
     pose: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
     fuel_sensor: str = "_fuel"
@@ -113,6 +126,12 @@ class SituationConfig:
     check_period: float = 0.0
     bounds: tuple[float, float, float, float] | None = None
     edge_margin: float = 4.0
+    home_radius: float = 2.5
+    quarry_radius: float = 1.0
+    place_step: float = 0.3
+    reserve_from_map: bool = False
+    way_cell: float = 0.5
+    way_step: float = 2.0
 
 
 _NAMES: dict[str, str] = {}
@@ -158,7 +177,15 @@ class Situation:
         # Where the odometry is off from the truth, as the last landmark showed it (a quarry
         # whose bin took a rock, the home base whose pump filled the tank): the places are
         # posted where the odometry will find them.
-        self.drift: Point = (0.0, 0.0)
+        self.reckoning: DeadReckoning | None = None
+        self.fixed_at = 0  # the reckoning's steps when it was last fixed
+        self.posted_rate: float | None = None
+        self.place_at: dict[str, tuple[int, Point]] = {}  # place -> (stock, where posted)
+        self.way_generation: int | None = None
+        self.way_boulders: tuple[tuple[float, float, float], ...] = ()
+        self.way_from: Point | None = None
+        self.way_goal: Point = (0.0, 0.0)
+        self.way_metres: float | None = None
         self.home: Point | None = None  # the home base, as the mission told it (true frame)
         self.quarry_rows: dict[str, tuple[str, int, float, float]] = {}
         self.last_gauge: float | None = None
@@ -180,6 +207,7 @@ class Situation:
         self.seen_generation: int | None = None
         self.camera_taken = False
         self.checked_at = -math.inf
+        self.in_home = False  # whether (in-home-base) is posted
 
     # ------------------------------------------------------------------ one update
 
@@ -231,10 +259,15 @@ class Situation:
             if rows:
                 self.home = (float(str(rows[0]["x"])), float(str(rows[0]["y"])))
         plan = self._plan(facts, now)
-        self._landmarks(here, gauge, held, plan, asserts, retracts)
+        if c.drift_fix:
+            if self.reckoning is None:
+                self.reckoning = DeadReckoning(here)  # the odometry starts true
+            else:
+                self.reckoning.move(now, here)
+        self._landmarks(now, here, gauge, held, plan, asserts, retracts)
         self._quarries(now)
         if self.places_changed:
-            self._post_places(asserts, retracts)
+            self._post_places(now, asserts, retracts)
         self._bin(held, now, facts, plan, asserts, retracts)
         if now - self.martians_at >= c.martian_period - 1e-9:
             self.martians_at = now
@@ -242,6 +275,8 @@ class Situation:
         if now - self.checked_at >= c.check_period - 1e-9 or plan is not self.last_checked:
             self.checked_at, self.last_checked = now, plan
             self._triggers(now, here, fuel, plan, asserts, retracts)
+            if c.reserve_from_map:
+                self._reserve(now, here, fuel, plan, facts, asserts, retracts)
             self._blocked(now, plan, asserts, retracts)
             self._stalled(now, here, plan, asserts)
         self.started = True
@@ -273,28 +308,47 @@ class Situation:
             self.quarry_rows[_name(name)] = (_name(colour), int(rocks), float(x), float(y))
         self.places_changed = True
 
-    def _post_places(self, asserts: list[str], retracts: list[str]) -> None:
-        """The quarries and the home base where the odometry will find them (their true places
-        moved by the drift the last landmark showed)."""
+    def _post_places(self, now: float, asserts: list[str], retracts: list[str]) -> None:
+        """The quarries and the home base where the odometry will find them: their true
+        places seen through the reckoning (the odometry's frame turned by the gyro's drift),
+        each posted again when it has moved ``place_step`` metres or its stock has changed."""
         self.places_changed = False
-        dx, dy = self.drift
+        c = self.config
+        reckoning = self.reckoning
+
+        def seen(x: float, y: float) -> Point:
+            if reckoning is None:
+                return (x, y)
+            seconds = math.dist(reckoning.here, (x, y)) * c.detour / c.speed
+            return reckoning.odometry_at((x, y), now, seconds)
+
         for q, (colour, rocks, x, y) in sorted(self.quarry_rows.items()):
-            fact = f"(quarry {q} {colour} {rocks} {_num(x + dx)} {_num(y + dy)})"
+            at = seen(x, y)
+            old = self.place_at.get(q)
+            if old is not None and old[0] == rocks and math.dist(old[1], at) < c.place_step:
+                continue
+            self.place_at[q] = (rocks, at)
+            fact = f"(quarry {q} {colour} {rocks} {_num(at[0])} {_num(at[1])})"
             if self.quarry_facts.get(q) != fact:
                 retracts.append(f"(quarry {q} ?_ ?_ ?_ ?_)")
                 asserts.append(fact)
                 self.quarry_facts[q] = fact
-        if self.home is not None and self.drift != (0.0, 0.0):
-            fact = f"(home {_num(self.home[0] + dx)} {_num(self.home[1] + dy)})"
-            if self.posted.get("(home ?_ ?_)") != fact:
-                retracts.append("(home ?_ ?_)")
-                asserts.append(fact)
-                self.posted["(home ?_ ?_)"] = fact
+        if self.home is not None:
+            at = seen(*self.home)
+            old = self.place_at.get("home")
+            if math.dist(old[1] if old is not None else self.home, at) >= c.place_step:
+                self.place_at["home"] = (0, at)
+                fact = f"(home {_num(at[0])} {_num(at[1])})"
+                if self.posted.get("(home ?_ ?_)") != fact:
+                    retracts.append("(home ?_ ?_)")
+                    asserts.append(fact)
+                    self.posted["(home ?_ ?_)"] = fact
 
     # ------------------------------------------------------------------ landmarks
 
     def _landmarks(
         self,
+        now: float,
         here: Point,
         gauge: float,
         held: int,
@@ -302,31 +356,52 @@ class Situation:
         asserts: list[str],
         retracts: list[str],
     ) -> None:
-        """Odometry drifts (metres over hours), and the bin works only at a quarry's true place,
-        the pump only inside the home base. So a rock coming aboard at the planned quarry says
-        where the odometry puts that quarry (within the bin's metre), and the tank filling
-        where the odometry puts the home base far from where it was believed says the same of
-        home (within its radius): the drift is taken from the latest of them."""
+        """Odometry drifts (its heading turns with the gyro's drift, metres over hours), and
+        the bin works only within a metre of a quarry's true place, the pump only inside the
+        home base. So a rock coming aboard at the planned quarry, and the tank starting to
+        fill (the robot has just crossed the base's rim), say where the robot truly is: the
+        reckoning is fixed there, and the places posted again where the odometry will find
+        them. (in-home-base) is posted while the gauge does not fall."""
         c = self.config
         filling = self.last_gauge is not None and gauge > self.last_gauge + 1e-6
+        # The tank burns every step, moving or not, so a gauge that does not fall says the
+        # pump is working: the robot is inside the home base (full, it holds at 1).
+        home_now = self.last_gauge is not None and (
+            filling or (gauge >= 1.0 - 1e-9 and gauge >= self.last_gauge)
+        )
         self.last_gauge = gauge
-        if not c.drift_fix:
+        entered = home_now and not self.in_home
+        if home_now != self.in_home:
+            self.in_home = home_now
+            if home_now:
+                asserts.append("(in-home-base)")
+            else:
+                retracts.append("(in-home-base)")
+        reckoning = self.reckoning
+        if reckoning is None:
             return
-        found: Point | None = None
-        slack = 0.5
+        fixed = False
         if held > self.held and plan is not None and plan["action"] == "collect":
             row = self.quarry_rows.get(str(plan["place"]))
-            if row is not None:
-                found = (here[0] - row[2], here[1] - row[3])
-        elif filling and self.home is not None:
-            believed = (self.home[0] + self.drift[0], self.home[1] + self.drift[1])
-            if math.dist(here, believed) > 2.0:
-                found = (here[0] - self.home[0], here[1] - self.home[1])
-        if found is not None and math.dist(found, self.drift) > slack:
-            self.drift = (round(found[0], 3), round(found[1], 3))
-            asserts.append(f"(odometry-drift {_num(self.drift[0])} {_num(self.drift[1])})")
-            retracts.append("(odometry-drift ?_ ?_)")
-            self.places_changed = True
+            if row is not None and len(reckoning.steps) > self.fixed_at:
+                reckoning.fix(now, (row[2], row[3]), c.quarry_radius)
+                fixed = True
+        elif entered and filling and self.home is not None and len(reckoning.steps) > self.fixed_at:
+            reckoning.fix(now, self.home, c.home_radius, rim=True)
+            fixed = True
+        if not fixed:
+            return
+        self.fixed_at = len(reckoning.steps)
+        self.places_changed = True
+        tx, ty = reckoning.here
+        drift = (round(here[0] - tx, 3), round(here[1] - ty, 3))
+        retracts.append("(odometry-drift ?_ ?_)")
+        asserts.append(f"(odometry-drift {_num(drift[0])} {_num(drift[1])})")
+        rate = round(reckoning.degrees_per_hour(), 2)
+        if rate != self.posted_rate:
+            self.posted_rate = rate
+            retracts.append("(gyro-drift ?_)")
+            asserts.append(f"(gyro-drift {_num(rate)})")
 
     # ------------------------------------------------------------------ the plan's next stop
 
@@ -531,6 +606,80 @@ class Situation:
                     self.posted.pop(f"(martian {name} ?_ ?_ ?_ ?_ ?_)", None)
         self.face.set_parameter(c.pan_parameter, best[2])
         self.aimed = best[1]
+
+    # ------------------------------------------------------------------ the fuel reserve
+
+    def way_home(self, now: float, here: Point, facts: Any) -> float | None:
+        """Metres home over the believed boulders (the recovery planner's grid A* on a coarse
+        grid, about a millisecond), computed again only when the robot has moved
+        ``way_step`` metres or vision's boulders have changed; None without a home or a way."""
+        c = self.config
+        home = self.place_at.get("home")
+        goal = home[1] if home is not None else self.home
+        if goal is None or c.bounds is None:
+            return None
+        generation = getattr(facts, "generation", None)
+        if generation is None or generation != self.way_generation:
+            self.way_generation = generation
+            rows = facts.query("(boulder ?b ?x ?y ?r)", now)
+            boulders = tuple(
+                (float(str(r["x"])), float(str(r["y"])), float(str(r["r"]))) for r in rows
+            )
+            if boulders != self.way_boulders:
+                self.way_boulders = boulders
+                self.way_from = None
+        if (
+            self.way_from is not None
+            and math.dist(self.way_from, here) < c.way_step
+            and math.dist(self.way_goal, goal) < c.place_step
+        ):
+            return self.way_metres
+        self.way_from, self.way_goal = here, goal
+        straight = math.dist(here, goal)
+        if straight <= c.home_radius:
+            self.way_metres = straight
+            return straight
+        try:
+            path = grid_path(here, goal, list(self.way_boulders), c.bounds, cell=c.way_cell)
+        except Exception:
+            path = []
+        if len(path) < 2:
+            self.way_metres = None
+            return None
+        self.way_metres = sum(math.dist(a, b) for a, b in itertools.pairwise(path))
+        return self.way_metres
+
+    def _reserve(
+        self,
+        now: float,
+        here: Point,
+        fuel: float,
+        plan: dict[str, Any] | None,
+        facts: Any,
+        asserts: list[str],
+        retracts: list[str],
+    ) -> None:
+        """The fuel reserve from the believed map: the planner is told the way home's seconds
+        (``(travel start home ?s)``: the believed way, not the straight line, times the detour
+        factor), and when the fuel left is under them and ``fuel_margin`` on a plan not already
+        going home, it replans (``fuel-reserve``, once a plan)."""
+        c = self.config
+        metres = self.way_home(now, here, facts)
+        if metres is None:
+            return
+        seconds = math.ceil(metres * c.detour / c.speed)
+        step = max(1, math.ceil(c.fuel_step))
+        posted = self.posted.get("(travel start home ?_)")
+        if posted is None or abs(int(posted.split()[3].rstrip(")")) - seconds) >= step * 6:
+            retracts.append("(travel start home ?_)")
+            fact = f"(travel start home {seconds})"
+            asserts.append(fact)
+            self.posted["(travel start home ?_)"] = fact
+        if plan is None or plan["place"] == "home":
+            return
+        if fuel < seconds + c.fuel_margin and (plan["made"], "fuel-reserve") not in self.raised:
+            self.raised.add((plan["made"], "fuel-reserve"))
+            self._raise(plan["made"], "fuel-reserve", str(math.floor(fuel)), asserts)
 
     # ------------------------------------------------------------------ blocked ways
 
