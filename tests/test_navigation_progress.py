@@ -481,3 +481,17 @@ def test_a_martian_the_orbiter_reports_is_kept_clear_of_where_it_is_now() -> Non
     nav.update(40.5, db)
     heading = face.channels["goal-heading"]
     assert abs(heading) > 0.2
+
+
+def test_goals_whose_paths_the_grid_cannot_tell_apart_are_a_tie_broken_by_name() -> None:
+    from atlantis.navigation.goals import PlannerSettings, easiest_goal
+
+    # Mirror images but for a hundredth of a cell: a tie, so the first by name.
+    best, costs = easiest_goal((0.0, 0.0), {"A": (15.0, 15.0), "C": (-15.005, 15.0)}, [])
+    assert best == "A" and costs["A"] < costs["C"] + 0.5
+    best, _ = easiest_goal((0.0, 0.0), {"A": (15.0, 15.0), "C": (-14.99, 15.0)}, [])
+    assert best == "A"
+    # A cell or more shorter is shorter.
+    best, _ = easiest_goal((0.0, 0.0), {"A": (15.0, 15.0), "C": (-14.0, 14.0)}, [])
+    assert best == "C"
+    assert PlannerSettings().cell == 0.5

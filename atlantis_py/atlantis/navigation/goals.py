@@ -108,14 +108,20 @@ def easiest_goal(
     boulders: Sequence[tuple[float, float, float]],
     settings: PlannerSettings = PlannerSettings(),
 ) -> tuple[str | None, dict[str, float]]:
-    """The goal with the shortest planned path from ``start`` (ties by name), and every
-    goal's path length; None when no goal can be reached."""
+    """The goal with the shortest planned path from ``start``, and every goal's path length;
+    None when no goal can be reached. Paths within one grid cell of the shortest are a tie,
+    broken by name: the grid cannot tell them apart (in the Arroyo, with little seen yet, the
+    ways from B to A and to C came out 22.564 and 22.562 m, and which one the robot took
+    turned on that 2 mm)."""
     bounds = _bounds(start, list(goals.values()), settings.border)
     costs = {
         name: path_length(start, goals[name], boulders, bounds, settings) for name in sorted(goals)
     }
     reachable = [(c, n) for n, c in costs.items() if math.isfinite(c)]
-    return (min(reachable)[1] if reachable else None), costs
+    if not reachable:
+        return None, costs
+    shortest = min(c for c, _ in reachable)
+    return min(n for c, n in reachable if c <= shortest + settings.cell), costs
 
 
 @dataclass(frozen=True)
