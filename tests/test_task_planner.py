@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import re
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -39,6 +40,7 @@ from atlantis.deliberative.task_instance import (
     task_instance_toml,
 )
 from atlantis.deliberative.task_planner import (
+    SPARE_PARTS,
     IncrementalTaskPlanner,
     PlannedTrip,
     PlanStop,
@@ -47,6 +49,7 @@ from atlantis.deliberative.task_planner import (
     situation_facts,
     task_facts,
 )
+from atlantis.deliberative.trip_candidates import order_parts
 from atlantis.facts import FactBase
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -837,12 +840,9 @@ def test_replanning_incrementally_finds_the_optimum_of_planning_afresh(
         planner = IncrementalTaskPlanner(inst)
     except PlannerError:
         return
-    worlds = 0
     for change, amount in [("same", 0), *changes]:
         if change != "same":
-            before = inst
             inst = _changed(inst, change, amount)
-            worlds += change == "order" and inst.orders != before.orders
         fresh = _plan_or_none(inst)
         try:
             plan = planner.replan(inst)
@@ -852,6 +852,68 @@ def test_replanning_incrementally_finds_the_optimum_of_planning_afresh(
         assert fresh is not None
         assert_valid_plan(inst, plan)
         assert plan.model_optimal and plan.cost == fresh.cost
-    # Only a new order grounds the world again; the robot's moves, fuel and martians and a
-    # quarry running short do not.
-    assert planner.regrounds == worlds
+    # Nothing grounds the world again: the robot's moves, fuel and martians and a quarry
+    # running short reassign externals or ground a situation, a new order a generation.
+    assert planner.regrounds == 0
+
+
+@st.composite
+def arrivals(draw: st.DrawFn, inst: TaskInstance) -> list[Order]:
+    """Orders arriving one after another: any colour a quarry has, one rock to more than a
+    storage holds (several parts), for home or a site."""
+    colours = sorted({q.colour for q in inst.quarries})
+    places = [HOME, *(s.name for s in inst.sites)]
+    return [
+        Order(
+            f"new{i}",
+            draw(st.sampled_from(colours)),
+            draw(st.integers(1, inst.storage + 2)),
+            draw(st.sampled_from(places)),
+        )
+        for i in range(draw(st.integers(1, 3)))
+    ]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data(), any_instance())
+def test_orders_arriving_ground_generations_whose_optimum_is_planning_afresh(
+    data: st.DataObject, inst: TaskInstance
+) -> None:
+    if not inst.quarries:
+        return
+    try:
+        planner = IncrementalTaskPlanner(inst)
+        planner.replan(inst)
+    except PlannerError:
+        return
+    arrived = data.draw(arrivals(inst))
+    most_parts = 0  # the most parts any class had
+    for order in arrived:
+        inst = dataclasses.replace(inst, orders=(*inst.orders, order))
+        first = inst.orders[0]
+        if data.draw(st.booleans()) and first.count - inst.aboard.get(first.name, 0) > 1:
+            # an order partly served on the way: its parts shrink (a class loses one)
+            shrunk = dataclasses.replace(first, count=first.count - 1)
+            inst = dataclasses.replace(inst, orders=(shrunk, *inst.orders[1:]))
+        classes = Counter((p.colour, p.count, p.destination) for p in order_parts(inst))
+        most_parts = max(most_parts, *classes.values())
+        fresh = _plan_or_none(inst)
+        seen: list[TaskPlan] = []
+        try:
+            plan = planner.replan(inst, on_plan=seen.append)
+        except PlannerError:
+            assert fresh is None
+            continue
+        assert fresh is not None
+        assert_valid_plan(inst, plan)
+        assert plan.model_optimal and plan.cost == fresh.cost
+        # every plan handed on, the order slot's quick first plan among them, is a plan for
+        # the instance with the new order, and each beats the last
+        for early in seen:
+            assert_valid_plan(inst, early)
+        assert [p.cost for p in seen] == sorted({p.cost for p in seen}, reverse=True)
+    # an arrival grounds a world generation (none where the parts are as before: one order
+    # grew as another shrank), the world again only for a class beyond its spare parts
+    assert planner.generations <= len(arrived)
+    if most_parts <= SPARE_PARTS:
+        assert planner.regrounds == 0

@@ -17,6 +17,7 @@ checker (:mod:`atlantis.deliberative.plan_checker`) recomputes them from the ins
 from __future__ import annotations
 
 import re
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -33,27 +34,35 @@ from atlantis.deliberative.asp import (
     load_control,
     solve,
 )
-from atlantis.deliberative.task_instance import HOME, TaskInstance
+from atlantis.deliberative.task_instance import HOME, Order, TaskInstance
 from atlantis.deliberative.trip_candidates import (
+    MAX_LOADS,
     Part,
     PartClass,
     Trip,
     TripSet,
     candidate_trips,
-    first_loads,
+    grown_loads,
+    grown_trips,
+    order_parts,
 )
 from atlantis.deliberative.trip_routes import (
     FIRST,
     TripRoute,
     at_home_full,
     leg_times,
+    relevant_places,
     trip_routes,
 )
 
 __all__ = [
     "DEFAULT_ARGUMENTS",
     "DEFAULT_PROOF_NODES",
+    "HOOKS",
+    "ORDER_SLOTS",
     "REPLAN_ARGUMENTS",
+    "SLOT_LOADS",
+    "SPARE_PARTS",
     "IncrementalTaskPlanner",
     "PlanStop",
     "PlannedTrip",
@@ -738,20 +747,43 @@ def _with_model(
 # ------------------------------------------------------------------------ multi-shot replanning
 
 
+_RouteKey = tuple[str, frozenset[str], frozenset[str]]
+
+HOOKS = 3
+"""World generations (orders arriving) a situation's sums are ground ready for: beyond them the
+situation is ground afresh (the world is not)."""
+
+ORDER_SLOTS = 1
+"""Order slots ground with the world: trips that carry an arriving order's rocks alone, from
+any quarry to any destination, switched on for the order's colour and destination, so that
+its first plan needs no grounding (the generation of its own trips follows)."""
+
+SLOT_LOADS = 3
+"""An order slot holds an order of at most this many storages of rocks (a larger one gets no
+quick first plan, only its generation)."""
+
+SPARE_PARTS = 3
+"""Parts an order may add to a class (of one colour, size and destination) before replanning
+grounds the world afresh: a class's count of parts is an external up to this many more."""
+
+_SPARE = Part("spare", "spare", "spare", 0, HOME)
+"""A stand-in for a part a class has had and has no longer: trips are made for it all the
+same, so that the class growing again grounds nothing twice."""
+
 _NO_ROUTE = TripRoute(FIRST, frozenset(), frozenset(), (), 0, 0)
 """A stand-in route for loads whose route is not known yet (by way of a martian)."""
 
 
 def _world_key(instance: TaskInstance) -> tuple[object, ...]:
-    """What the ground home trips depend on: everything but where the robot is, its fuel, the
-    martians and how many rocks the quarries have left."""
+    """What the ground trips depend on: everything but where the robot is, its fuel, the
+    martians, how many rocks the quarries have left and the orders (an order's change grounds
+    a world generation of the trips it adds, :meth:`IncrementalTaskPlanner._grow`)."""
     return (
         instance.storage,
         instance.fuel_capacity,
         instance.home,
         tuple((q.name, q.colour, q.position) for q in instance.quarries),
         instance.sites,
-        instance.orders,
         tuple(sorted(instance.aboard.items())),
         instance.speed,
         instance.detour,
@@ -774,88 +806,331 @@ class IncrementalTaskPlanner:
     moved grounds only the new situation's first trips (every one a full tank allows, so that
     fuel only switches them on and off), and one after a quarry ran short or the fuel fell only
     reassigns external atoms; a situation seen before is switched back on, and at home with a
-    full tank the situation of a lower tank is ground with the world. A change to the orders,
-    the rocks aboard, the places or the storage (or a quarry gaining rocks) builds the planner
-    afresh (``regrounds`` counts it). Its optimum is :func:`plan_tasks`'s on the same
-    instance."""
+    full tank the situation of a lower tank is ground with the world. An order arriving (or
+    changing) grounds a *world generation*: only the trips that carry more parts of some class
+    than were ground before, with the sums over every trip for the current situation
+    (``generations`` counts them). A change to the rocks aboard, the places or the storage (or a
+    quarry gaining rocks) builds the planner afresh (``regrounds`` counts it). Its optimum is
+    :func:`plan_tasks`'s on the same instance."""
 
     instance: TaskInstance
     arguments: Sequence[str] = REPLAN_ARGUMENTS
     regrounds: int = 0
     situations: int = 0
+    generations: int = 0
 
     def __post_init__(self) -> None:
         self._build(self.instance)
 
     def _build(self, instance: TaskInstance) -> None:
-        world = candidate_trips(instance, kinds=("home",), every_colour_binding=True)
-        self._classes = world.classes
-        self._home = list(world.trips)
         self._world = _world_key(instance)
         self._stock = {q.name: q.rocks for q in instance.quarries}
-        # every situation ground so far (its part's number and first trips), and the current
+        self._names: dict[tuple[str, int, str], str] = {}
+        self._classes: list[PartClass] = []
+        self._ground_parts: dict[str, int] = {}  # parts per class the trips were made for
+        self._home: list[Trip] = []
+        self._uses: list[tuple[dict[str, int], dict[str, int]]] = []  # classes, quarries
+        self._most: list[int] = []  # how often each home trip's chain lets it be made
+        self._home_routes: tuple[object, dict[_RouteKey, TripRoute]] = (None, {})
+        self._first_routes: dict[tuple[object, ...], dict[_RouteKey, TripRoute]] = {}
+        self._gen = -1
+        self._limits: dict[str, int] = {}  # a class's limit: it has fewer parts
+        self._horizon: dict[int, int] = {}  # the last generation a situation's sums hook
+        self._born: dict[int, int] = {}  # the generation a situation was ground in
+        self._unhooked: dict[int, set[str]] = {}  # its quarries with no hooks (plentiful)
+        # every situation ground in this generation (its part's number and first trips)
         self._parts: dict[tuple[object, ...], tuple[int, list[Trip]]] = {}
+        self._next_part = 0
         self._part = 0
         self._first: list[Trip] = []
+        self._firsts: dict[int, list[Trip]] = {}
         self._situation: tuple[object, ...] | None = None
         self._assigned: dict[clingo.Symbol, bool] = {}
         self._literals: dict[clingo.Symbol, int] = {}
         self._usable: dict[int, list[clingo.Symbol]] = {}
-        size = {k.name: len(k.parts) for k in world.classes}
-        lines = [f"storage({instance.storage})."]
-        lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
-        lines += [f"class({k.name},{len(k.parts)},{k.count})." for k in world.classes]
-        for i, t in enumerate(self._home, 1):
-            lines.append(f"trip(h{i},home,{t.route.duration},{t.load}).")
-            uses = t.class_use()
-            lines += [f"carries(h{i},{k},{n})." for k, n in sorted(uses.items())]
-            lines += [f"takes(h{i},{q},{n})." for q, n in sorted(t.quarry_use().items())]
-            lines.append(f"most(h{i},{min(size[k] // n for k, n in uses.items())}).")
-        lines += self._via_facts(instance)
-        self._ctl = clingo.Control([*self.arguments], logger=lambda _code, _message: None)
-        self._ctl.load(str(encoding_path("task_replan")))
-        self._ctl.add("base", [], "\n".join(lines))
-        self._ctl.ground([("base", [])])
-        self.instance = instance
-
-    def _via_facts(self, instance: TaskInstance) -> list[str]:
-        """The loads of first trips by way of a martian, whatever the martian (vtrip/2 ...),
-        and the martian slots; a route set's number names its quarries and sites."""
-        self._via = first_loads(instance)
+        self._aboard = sum(instance.aboard.values())
+        self._kept = _kept_load(instance)
+        self._aboard_sites = frozenset(
+            instance.order(o).destination
+            for o, n in instance.aboard.items()
+            if n > 0 and instance.order(o).destination != HOME
+        )
+        # the loads of first trips by way of a martian, whatever the martian; a route set's
+        # number names its quarries and sites
+        self._via: list[tuple[tuple[PartClass, str, int], ...]] = []
+        self._via_route: list[int] = []
         self._route_sets: dict[tuple[frozenset[str], frozenset[str]], int] = {}
         self._slots = max(1, len(instance.martians))
         self._martian_parts: dict[tuple[object, ...], tuple[int, dict[int, TripRoute]]] = {}
         self._martian_routes: dict[int, dict[int, TripRoute]] = {}
         self._routes_now: dict[int, dict[int, TripRoute]] = {}
-        self._via_route: list[int] = []
         self._on: list[tuple[int, int, str]] = []  # (part, slot, martian) switched on
-        aboard_sites = frozenset(
-            instance.order(o).destination
-            for o, n in instance.aboard.items()
-            if n > 0 and instance.order(o).destination != HOME
+        lines = [f"storage({instance.storage})."]
+        lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
+        lines.append(f"vslot(1..{self._slots}).")
+        if self._aboard:
+            lines.append(f"vdelivers_aboard({self._aboard}).")
+        self._ctl = clingo.Control([*self.arguments], logger=lambda _code, _message: None)
+        self._ctl.load(str(encoding_path("task_replan")))
+        self._ctl.add("base", [], "\n".join(lines))
+        self._ctl.ground([("base", [])])
+        self.instance = instance
+        self._slot_trips: list[tuple[int, str, str, Trip]] = []  # slot, quarry, site, trip
+        self._slot_order: dict[int, PartClass] = {}  # the order each slot carries now
+        self._grow(instance)
+
+    def _slot_facts(self, instance: TaskInstance) -> list[str]:
+        """The order slots' trips: for each slot, quarry, destination and load, the trip from
+        home carrying that many of the slot's rocks alone (the slot's class, its rocks parts
+        of one), usable while the slot is open for the quarry and destination (sopen/3)."""
+        wide = replace(
+            instance,
+            orders=tuple(
+                Order(f"slot_{q.name}_{d}", q.colour, 1, d)
+                for q in instance.quarries
+                for d in (HOME, *(x.name for x in instance.sites))
+            ),
+            martians=(),
         )
-        aboard = sum(instance.aboard.values())
-        lines = [f"vslot(1..{self._slots})."]
-        if aboard:
-            lines.append(f"vdelivers_aboard({aboard}).")
-        for i, loads in enumerate(self._via, 1):
+        try:
+            routes = {
+                (r.quarries, r.sites): r
+                for r in trip_routes(wide, origins=frozenset({HOME}))
+                if len(r.quarries) == 1 and len(r.sites) <= 1
+            }
+        except PlannerError:
+            return []  # too many places for the route search: no slots, generations only
+        most = instance.storage * SLOT_LOADS
+        lines = []
+        for slot in range(1, ORDER_SLOTS + 1):
+            name = f"slot{slot}"
+            self._limits[name] = most + 1
+            lines.append(f"klim(0,{name},{most + 1}).")
+            empty = PartClass(name, "", 1, HOME, ())
+            for q in instance.quarries:
+                for d in (HOME, *(x.name for x in instance.sites)):
+                    route = routes.get((frozenset({q.name}), frozenset({d}) - {HOME}))
+                    if route is None or route.fuel_needed > instance.fuel_capacity:
+                        continue
+                    for c in range(1, instance.storage + 1):
+                        t = Trip("home", ((empty, q.name, c),), route)
+                        i = len(self._slot_trips) + 1
+                        self._slot_trips.append((slot, q.name, d, t))
+                        lines += [
+                            f"trip(s{i},home,{route.duration},{c}).",
+                            f"carries(s{i},{name},{c}).",
+                            f"takes(s{i},{q.name},{c}).",
+                            f"strip(s{i},{slot},{q.name},{d}).",
+                            f"hmore(0,s{i},1,{SLOT_LOADS if c == instance.storage else 1}).",
+                        ]
+        return lines
+
+    def _classes_of(self, instance: TaskInstance) -> list[PartClass]:
+        """The instance's part classes under names that stay while the world does (a class
+        new to it is named after the last), every class ever seen listed, perhaps empty."""
+        groups: dict[tuple[str, int, str], list[Part]] = {}
+        for p in order_parts(instance):
+            groups.setdefault((p.colour, p.count, p.destination), []).append(p)
+        for key in sorted(groups):
+            self._names.setdefault(key, f"k{len(self._names) + 1}")
+        return [
+            PartClass(name, colour, count, dest, tuple(groups.get((colour, count, dest), ())))
+            for (colour, count, dest), name in self._names.items()
+        ]
+
+    def _routes_of(self, instance: TaskInstance) -> dict[_RouteKey, TripRoute]:
+        """The home trips' routes over the places in use (found again only when those change:
+        an order of a colour or for a site not wanted before)."""
+        quarries, sites = relevant_places(instance)
+        places = (tuple(quarries), tuple(sites))
+        if self._home_routes[0] != places:
+            routes = trip_routes(instance, origins=frozenset({HOME}))
+            self._home_routes = (places, {(r.origin, r.quarries, r.sites): r for r in routes})
+        return self._home_routes[1]
+
+    def _grow(self, instance: TaskInstance) -> None:
+        """Ground world generation g: the home trips and loads by way of a martian that carry
+        more parts of some class than the trips so far were made for (every one in the
+        first generation), the longer chains of trips that may now be made more often, and
+        every class's parts now; then switch generation g on and the last one off."""
+        classes = self._classes_of(instance)
+        before = dict(self._ground_parts)
+        grown = dict(before)
+        for k in classes:
+            grown[k.name] = max(grown.get(k.name, 0), len(k.parts))
+        g = self._gen + 1
+        # Trips are made for the most parts a class has had: a class that shrank keeps its
+        # trips, and one that grows again beyond that gets only the trips it had not.
+        widest = [replace(k, parts=tuple(_SPARE for _ in range(grown[k.name]))) for k in classes]
+        first_home = len(self._home)
+        self._home += grown_trips(
+            instance,
+            widest,
+            before,
+            self._routes_of(instance),
+            "home",
+            HOME,
+            instance.storage,
+            instance.fuel_capacity,
+        )
+        lines = []
+        known = set(self._limits)  # the classes the hooks of this generation speak of
+        for k in classes:
+            if k.name not in self._limits:
+                # parts(K,N) for N below the limit: an order may add SPARE_PARTS parts to the
+                # class before the world is ground again
+                self._limits[k.name] = len(k.parts) + SPARE_PARTS + 1
+                lines.append(f"klim({g},{k.name},{self._limits[k.name]}).")
+        adds: dict[str, int] = {}  # what the new chain links carry, at most, of each class
+        takes: dict[str, int] = {}  # and take from each quarry
+        for i, t in enumerate(self._home, 1):
+            if i > first_home:
+                self._uses.append((t.class_use(), t.quarry_use()))
+            uses, quarry_use = self._uses[i - 1]
+            most = min(grown[k] // n for k, n in uses.items())
+            if i > first_home:
+                lines.append(f"trip(h{i},home,{t.route.duration},{t.load}).")
+                lines += [f"carries(h{i},{k},{n})." for k, n in sorted(uses.items())]
+                lines += [f"takes(h{i},{q},{n})." for q, n in sorted(quarry_use.items())]
+                self._most.append(0)
+            if most > self._most[i - 1]:
+                lines.append(f"hmore({g},h{i},{self._most[i - 1] + 1},{most}).")
+                links = most - self._most[i - 1]
+                for c, n in uses.items():
+                    adds[c] = adds.get(c, 0) + n * links
+                for q, n in quarry_use.items():
+                    takes[q] = takes.get(q, 0) + n * links
+                self._most[i - 1] = most
+        if g:
+            lines += [
+                f"hkc({g},{k},{min(n, self._limits[k])})."
+                for k, n in sorted(adds.items())
+                if k in known
+            ]
+            lines += [
+                f"htc({g},{q},{min(n, self._stock[q] + 1)})." for q, n in sorted(takes.items())
+            ]
+        items = [
+            (k, q.name)
+            for k in widest
+            for q in instance.quarries
+            if q.colour == k.colour and q.rocks >= k.count
+        ]
+        room = instance.storage - self._aboard
+        self._via_from = len(self._via)
+        for loads in grown_loads(items, room, before, with_empty=g == 0):
+            if len(self._via) >= MAX_LOADS:
+                raise PlannerError(
+                    f"{instance.name}: more than {MAX_LOADS} ways to load a trip; the instance "
+                    "is too large for the candidate trips",
+                    code="instance_too_large",
+                )
+            i = len(self._via) + 1
+            self._via.append(loads)
             quarries = frozenset(q for _, q, _ in loads)
-            sites = aboard_sites | {k.destination for k, _, _ in loads if k.destination != HOME}
+            sites = self._aboard_sites | {k.destination for k, _, _ in loads}
+            sites -= {HOME}
             r = self._route_sets.setdefault((quarries, frozenset(sites)), len(self._route_sets))
             self._via_route.append(r)
             trip = Trip("first", loads, _NO_ROUTE)
             lines.append(f"vtrip(v{i},{trip.load}).")
             lines.append(f"vroute(v{i},r{r}).")
+            if g:
+                lines.append(f"vbatch({g},v{i}).")
             lines += [f"vcarries(v{i},{c},{n})." for c, n in sorted(trip.class_use().items())]
             lines += [f"vtakes(v{i},{q},{n})." for q, n in sorted(trip.quarry_use().items())]
+        parts = [(f"world_{g}", []), ("homes", [clingo.Number(g)])]
+        if g == 0:
+            lines += self._slot_facts(instance)
+            parts.append(("slots", []))
+        self._ctl.add(f"world_{g}", [], "\n".join(lines))
+        self._ctl.ground(parts)
+        for slot, q, d, _ in self._slot_trips if g == 0 else ():
+            self._assign(_sopen(slot, q, d), False)
+        if g:
+            self.generations += 1
+        self._gen = g
+        self._classes = classes
+        self._widest = widest
+        self._ground_parts = grown
+        self._grown_from = before
+
+    def _first_trips(
+        self, instance: TaskInstance, before: dict[str, int], with_empty: bool
+    ) -> list[Trip]:
+        """The situation's first trips that a full tank allows and that carry more parts of
+        some class than ``before`` counts (with the trip that goes straight home, and the one
+        that keeps the rocks aboard, when ``with_empty``); at home with a full tank the first
+        trip is no trip."""
+        if at_home_full(instance) and not with_empty:
+            return []  # the first trip is no trip, whatever the orders
+        quarries, sites = relevant_places(instance)
+        key = (_situation_key(instance), tuple(quarries), tuple(sites))
+        routes = self._first_routes.get(key)
+        if routes is None:
+            plain = replace(instance, martians=())  # trips by way of martians: part martian
+            routes = self._first_routes[key] = {
+                (r.origin, r.quarries, r.sites): r
+                for r in trip_routes(plain, origins=frozenset({FIRST}))
+            }
+        trips = grown_trips(
+            instance,
+            self._widest,
+            before,
+            routes,
+            "first",
+            FIRST,
+            instance.storage - self._aboard,
+            instance.fuel_capacity,
+            also_sites=self._aboard_sites,
+            with_empty=with_empty,
+        )
+        if at_home_full(instance):
+            return [t for t in trips if not t.loads]
+        if with_empty and self._aboard and self._aboard_sites:
+            home_only = routes.get((FIRST, frozenset(), frozenset()))
+            if home_only is not None and home_only.fuel_needed <= instance.fuel_capacity:
+                trips.append(Trip("first", (), home_only))
+        return trips
+
+    def _first_facts(self, k: int, trips: list[Trip], start: int, fresh: int) -> list[str]:
+        """Situation k's first trips as facts, named f<k>_<start + 1>...; ``fresh``: the
+        world generation that adds them (fnew/3), or -1 for the situation's own."""
+        lines = []
+        for i, t in enumerate(trips, start + 1):
+            name = f"f{k}_{i}"
+            if fresh >= 0:
+                lines.append(f"fnew({k},{fresh},{name}).")
+            lines.append(f"ftrip({k},{name},first,{t.route.duration},{t.load}).")
+            lines += [f"fcarries({k},{name},{c},{n})." for c, n in sorted(t.class_use().items())]
+            lines += [f"ftakes({k},{name},{q},{n})." for q, n in sorted(t.quarry_use().items())]
+            if t.route.photo_value:
+                lines.append(f"fphoto({k},{name},{t.route.origin},{t.route.photo_value}).")
+            if self._aboard:
+                if _keeps_aboard(self.instance, t):
+                    lines.append(f"fkeeps({k},{name}).")
+                    if self._aboard - self._kept:
+                        lines.append(f"fdelivers_aboard({k},{name},{self._aboard - self._kept}).")
+                else:
+                    lines.append(f"fdelivers_aboard({k},{name},{self._aboard}).")
         return lines
+
+    def _usable_atoms(self, k: int, start: int, end: int) -> list[clingo.Symbol]:
+        atoms = [
+            clingo.Function("usable", [clingo.Number(k), clingo.Function(f"f{k}_{i}")])
+            for i in range(start + 1, end + 1)
+        ]
+        for atom in atoms:
+            # as a full tank finds them, so that a replan assigns only what its fuel changes
+            self._assign(atom, True)
+        return atoms
 
     def _set_martians(self, instance: TaskInstance) -> None:
         """Switch on a part for each martian where it is now (ground afresh if it moved, or
         the fuel changed), in its slot of the current situation; the others off."""
         wanted: list[tuple[int, int, str]] = []
         for j, m in enumerate(instance.martians[: self._slots], 1):
-            key = (self._part, j, m, instance.fuel, instance.position)
+            key = (self._gen, self._part, j, m, instance.fuel, instance.position)
             found = self._martian_parts.get(key)
             if found is None:
                 found = self._ground_martian(instance, j, m.name)
@@ -895,58 +1170,78 @@ class IncrementalTaskPlanner:
         return p, routes
 
     def _ground_situation(self, instance: TaskInstance) -> tuple[int, list[Trip]]:
-        """Ground a situation's first trips as part ``situation(g)``, every first trip a full
-        tank allows (the fuel there is switches them on, :meth:`_set_fuel`), switched off."""
-        firsts = list(
-            candidate_trips(
-                replace(instance, martians=()),  # trips by way of martians: part martian
-                kinds=("first",),
-                every_colour_binding=True,
-                first_fuel=instance.fuel_capacity,
-            ).trips
-        )
-        g = len(self._parts) + 1
-        aboard = sum(instance.aboard.values())
-        kept = _kept_load(instance)
-        lines = [f"fkept_aboard({g},{kept})."]
-        for i, t in enumerate(firsts, 1):
-            name = f"f{g}_{i}"
-            lines.append(f"ftrip({g},{name},first,{t.route.duration},{t.load}).")
-            lines += [f"fcarries({g},{name},{c},{n})." for c, n in sorted(t.class_use().items())]
-            lines += [f"ftakes({g},{name},{q},{n})." for q, n in sorted(t.quarry_use().items())]
-            if t.route.photo_value:
-                lines.append(f"fphoto({g},{name},{t.route.origin},{t.route.photo_value}).")
-            if aboard:
-                if _keeps_aboard(instance, t):
-                    lines.append(f"fkeeps({g},{name}).")
-                    if aboard - kept:
-                        lines.append(f"fdelivers_aboard({g},{name},{aboard - kept}).")
-                else:
-                    lines.append(f"fdelivers_aboard({g},{name},{aboard}).")
-        self._ctl.add(f"facts_{g}", [], "\n".join(lines))
-        self._ctl.ground([(f"facts_{g}", []), ("situation", [clingo.Number(g)])])
-        self._assign(clingo.Function("now", [clingo.Number(g)]), False)
-        self._usable[g] = [
-            clingo.Function("usable", [clingo.Number(g), clingo.Function(f"f{g}_{i}")])
-            for i in range(1, len(firsts) + 1)
+        """Ground a situation's first trips as part ``situation(k)``, every first trip a full
+        tank allows (the fuel there is switches them on, :meth:`_set_fuel`), with the sums
+        over every trip, hooked for the next :data:`HOOKS` world generations, switched off."""
+        firsts = self._first_trips(instance, {}, with_empty=True)
+        self._next_part += 1
+        k = self._next_part
+        lines = [f"fkept_aboard({k},{self._kept}).", *self._first_facts(k, firsts, 0, -1)]
+        self._horizon[k] = self._gen + HOOKS
+        self._born[k] = self._gen
+        lines += [f"hook({k},{b})." for b in range(self._gen + 1, self._horizon[k] + 1)]
+        short = [q.name for q in instance.quarries if not _plentiful(instance, q.name)]
+        self._unhooked[k] = {q.name for q in instance.quarries} - set(short)
+        lines += [f"shook({k},{q})." for q in short]
+        self._ctl.add(f"facts_{k}", [], "\n".join(lines))
+        number = clingo.Number(k)
+        self._ctl.ground([(f"facts_{k}", []), ("situation", [number])])
+        self._assign(clingo.Function("now", [number]), False)
+        self._usable[k] = self._usable_atoms(k, 0, len(firsts))
+        self._firsts[k] = firsts
+        self._parts[_situation_key(instance)] = (k, firsts)
+        return k, firsts
+
+    def _extend_situation(self, instance: TaskInstance) -> None:
+        """After a world generation grew, add to the current situation the first trips that
+        carry the new parts and what they add to its sums (``firsts(k,g)``); the other
+        situations ground so far are forgotten (their sums miss the new trips)."""
+        k, g = self._part, self._gen
+        old = self._firsts[k]
+        new = self._first_trips(instance, self._grown_from, with_empty=False)
+        lines = self._first_facts(k, new, len(old), g)
+        # the most that one of the new first trips or loads carries of a class known before
+        # (a plan has one first trip), for the hooks: fkc/4, ftc/4
+        carry: dict[str, int] = {}
+        take: dict[str, int] = {}
+        loads = [t.loads for t in new] + self._via[self._via_from :]
+        for load in loads:
+            trip = Trip("first", load, _NO_ROUTE)
+            for c, n in trip.class_use().items():
+                carry[c] = max(carry.get(c, 0), n)
+            for q, n in trip.quarry_use().items():
+                take[q] = max(take.get(q, 0), n)
+        lines += [
+            f"fkc({k},{g},{c},{min(n, self._limits[c])})."
+            for c, n in sorted(carry.items())
+            if c in self._grown_from
         ]
-        for atom in self._usable[g]:
-            # as a full tank finds them, so that a replan assigns only what its fuel changes
-            self._assign(atom, True)
-        self._parts[_situation_key(instance)] = (g, firsts)
-        return g, firsts
+        lines += [
+            f"ftc({k},{g},{q},{min(n, self._stock[q] + 1)})." for q, n in sorted(take.items())
+        ]
+        self._ctl.add(f"facts_{k}_{g}", [], "\n".join(lines))
+        number = [clingo.Number(k), clingo.Number(g)]
+        self._ctl.ground([(f"facts_{k}_{g}", []), ("firsts", number)])
+        firsts = old + new
+        self._usable[k] += self._usable_atoms(k, len(old), len(firsts))
+        self._firsts[k] = firsts
+        self._first = firsts
+        assert self._situation is not None
+        self._parts = {self._situation: (k, firsts)}
 
     def _situate(self, instance: TaskInstance) -> None:
         """Switch to the situation's part, grounding it first if it is new, and the
         previous one off."""
         key = _situation_key(instance)
         found = self._parts.get(key)
-        g, firsts = found if found is not None else self._ground_situation(instance)
+        if found is not None and self._stale(found[0], instance):
+            found = None
+        k, firsts = found if found is not None else self._ground_situation(instance)
         if self._part:
             self._assign(clingo.Function("now", [clingo.Number(self._part)]), False)
-        self._assign(clingo.Function("now", [clingo.Number(g)]), True)
+        self._assign(clingo.Function("now", [clingo.Number(k)]), True)
         self.situations += 1
-        self._part = g
+        self._part = k
         self._first = firsts
         self._situation = key
 
@@ -990,11 +1285,131 @@ class IncrementalTaskPlanner:
         for atom, t in zip(self._usable[self._part], self._first, strict=True):
             self._assign(atom, t.route.fuel_needed <= instance.fuel)
 
+    def _set_parts(self) -> None:
+        """Every class's count of parts now (parts(K,N)), as externals."""
+        counts = {k.name: len(k.parts) for k in self._classes}
+        counts.update({k.name: len(k.parts) for k in self._slot_order.values()})
+        for name, limit in self._limits.items():
+            for n in range(limit):
+                atom = clingo.Function("parts", [clingo.Function(name), clingo.Number(n)])
+                self._assign(atom, n == counts.get(name, 0))
+
     def _set_stock(self, instance: TaskInstance) -> None:
         for q in instance.quarries:
             for r in range(self._stock[q.name] + 1):
                 atom = clingo.Function("stock", [clingo.Function(q.name), clingo.Number(r)])
                 self._assign(atom, r == q.rocks)
+
+    def _open_slots(self, instance: TaskInstance) -> bool:
+        """Put the orders new in ``instance`` (beside the last instance's, which are all
+        still there and unchanged) into order slots, opened for their colour's quarries and
+        their destination; False (nothing opened) if they do not fit the slots."""
+        old = set(self.instance.orders)
+        new = [o for o in instance.orders if o not in old]
+        kept = [o for o in instance.orders if o in old]
+        fits = (
+            bool(self._slot_trips)
+            and 0 < len(new) <= ORDER_SLOTS
+            and len(kept) == len(self.instance.orders)
+            and all(o.count <= instance.storage * SLOT_LOADS for o in new)
+        )
+        if not fits:
+            return False
+        for slot, o in enumerate(new, 1):
+            rocks = tuple(
+                Part(f"{o.name}_r{i}", o.name, o.colour, 1, o.destination)
+                for i in range(1, o.count + 1)
+            )
+            self._slot_order[slot] = PartClass(f"slot{slot}", o.colour, 1, o.destination, rocks)
+        for slot, q, d, _ in self._slot_trips:
+            order = self._slot_order.get(slot)
+            colour = instance.quarry(q).colour
+            wanted = order is not None and order.colour == colour and order.destination == d
+            self._assign(_sopen(slot, q, d), wanted)
+        return True
+
+    def _close_slots(self) -> None:
+        for slot, q, d, _ in self._slot_trips:
+            if slot in self._slot_order:
+                self._assign(_sopen(slot, q, d), False)
+        self._slot_order = {}
+
+    def _stale(self, k: int, instance: TaskInstance) -> bool:
+        """Situation k's stock sums miss a later generation's takes from a quarry that was
+        plentiful when it was ground (so it has no hooks) and is no longer."""
+        return self._gen > self._born[k] and any(
+            not _plentiful(instance, q) for q in self._unhooked[k]
+        )
+
+    def _set_externals(self, instance: TaskInstance) -> None:
+        if self._part and self._stale(self._part, instance):
+            self._parts = {}  # ground afresh, every trip in its sums
+            self._situation = None
+        if _situation_key(instance) != self._situation:
+            self._situate(instance)
+        self._set_stock(instance)
+        self._set_parts()
+        self._set_fuel(instance)
+        self._set_martians(instance)
+
+    def _decode(self, instance: TaskInstance, symbols: Sequence[clingo.Symbol]) -> TaskPlan:
+        """The plan of an answer: its first trip, by way of a martian or not, and how often
+        each home trip (an order slot's among them) is made."""
+        k = self._part
+        first = [
+            self._first[int(s.arguments[1].name.split("_")[1]) - 1]
+            for s in symbols
+            if s.name == "first" and s.arguments[0].number == k
+        ]
+        for s in symbols:
+            if s.name == "via" and s.arguments[0].number == k:
+                i = int(s.arguments[2].name[1:]) - 1
+                route = self._routes_now[s.arguments[1].number][self._via_route[i]]
+                first.append(Trip("first", self._via[i], route))
+        if len(first) != 1:
+            raise PlannerError("the replanning answer names no single first trip")
+        made: dict[str, int] = {}
+        for s in symbols:
+            if s.name == "more":
+                name = s.arguments[0].name
+                made[name] = max(made.get(name, 0), s.arguments[1].number)
+        homes: list[Trip] = []
+        for name, n in sorted(made.items()):
+            if name[0] == "h":
+                homes += [self._home[int(name[1:]) - 1]] * n
+            else:
+                slot, _, _, t = self._slot_trips[int(name[1:]) - 1]
+                order = self._slot_order[slot]
+                homes += [Trip("home", ((order, k_q, c),), t.route) for _, k_q, c in t.loads] * n
+        classes = [*self._classes, *self._slot_order.values()]
+        return _plan_of_choice(instance, classes, first[0], homes)
+
+    def _first_plan(
+        self, instance: TaskInstance, on_plan: Callable[[TaskPlan], None] | None
+    ) -> TaskPlan | None:
+        """The first plan with the order slots open: clingo stops at its first model."""
+        found: list[AspModel] = []
+        began = time.perf_counter()
+
+        def first_model(m: clingo.Model) -> bool:
+            found.append(
+                AspModel(
+                    m.number,
+                    tuple(m.symbols(shown=True)),
+                    tuple(m.cost),
+                    time.perf_counter() - began,
+                    False,
+                )
+            )
+            return False  # one model is all this solve is for
+
+        self._ctl.solve(assumptions=self._assumptions(), on_model=first_model)
+        if not found:
+            return None
+        plan = _with_model(self._decode(instance, found[0].symbols), found[0])
+        if on_plan is not None:
+            on_plan(plan)
+        return plan
 
     def replan(
         self,
@@ -1007,43 +1422,48 @@ class IncrementalTaskPlanner:
         :func:`plan_tasks`, the best plan found. ``model_optimal`` says clingo proved it
         optimal within the trip model; ``optimal`` (for the problem) only after the exact
         search, which a replan runs for ``proof_nodes`` steps (none by default, so that a
-        replan stays quick)."""
+        replan stays quick). An arriving order is first planned in an order slot (its rocks
+        on trips of their own, nothing ground: that plan goes to ``on_plan`` at once), then
+        its own trips are ground and the search goes on to the optimum."""
         instance = instance or self.instance
         gains = any(q.rocks > self._stock.get(q.name, -1) for q in instance.quarries)
         crowded = len(instance.martians) > self._slots  # more martians than slots ground
+        quick: TaskPlan | None = None
         if _world_key(instance) != self._world or gains or crowded:
             self._build(instance)
             self.regrounds += 1
+        elif instance.orders != self.instance.orders:
+            counts = {k.name: len(k.parts) for k in self._classes}
+            if (
+                on_plan is not None
+                and _situation_key(instance) == self._situation
+                and self._open_slots(instance)
+            ):
+                self._set_externals(instance)
+                quick = self._first_plan(instance, on_plan)
+                self._close_slots()
+            classes = self._classes_of(instance)
+            if any(len(k.parts) >= self._limits.get(k.name, 1 << 30) for k in classes):
+                self._build(instance)  # a class beyond its limit: the world afresh
+                self.regrounds += 1
+            elif {k.name: len(k.parts) for k in classes} != counts:
+                self.instance = instance
+                self._grow(instance)
+                here = _situation_key(instance) == self._situation
+                if self._part and here and self._horizon[self._part] >= self._gen:
+                    self._extend_situation(instance)
+                else:
+                    self._parts = {}  # ground afresh, with hooks for the generations to come
+                    self._situation = None
+            else:
+                self._classes = classes  # the same parts, perhaps of orders named anew
         self.instance = instance
-        if _situation_key(instance) != self._situation:
-            self._situate(instance)
-        self._set_stock(instance)
-        self._set_fuel(instance)
-        self._set_martians(instance)
-        k = self._part
-
-        def decoded(symbols: Sequence[clingo.Symbol]) -> TaskPlan:
-            first = [
-                self._first[int(s.arguments[1].name.split("_")[1]) - 1]
-                for s in symbols
-                if s.name == "first" and s.arguments[0].number == k
-            ]
-            for s in symbols:
-                if s.name == "via" and s.arguments[0].number == k:
-                    i = int(s.arguments[2].name[1:]) - 1
-                    route = self._routes_now[s.arguments[1].number][self._via_route[i]]
-                    first.append(Trip("first", self._via[i], route))
-            if len(first) != 1:
-                raise PlannerError("the replanning answer names no single first trip")
-            homes: list[Trip] = []
-            for s in symbols:
-                if s.name == "times":
-                    homes += [self._home[int(s.arguments[0].name[1:]) - 1]] * s.arguments[1].number
-            return _plan_of_choice(instance, self._classes, first[0], homes)
+        self._set_externals(instance)
 
         def improved(model: AspModel) -> None:
-            if on_plan is not None:
-                on_plan(_with_model(decoded(model.symbols), model))
+            # after a quick plan from the slots, only what beats it
+            if on_plan is not None and (quick is None or model.cost < quick.cost):
+                on_plan(_with_model(self._decode(instance, model.symbols), model))
 
         result = solve(
             self._ctl,
@@ -1059,7 +1479,7 @@ class IncrementalTaskPlanner:
                 if result.statistics.result == "unsatisfiable"
                 else "time_limit",
             )
-        plan = _with_model(decoded(best.symbols), best, result.statistics)
+        plan = _with_model(self._decode(instance, best.symbols), best, result.statistics)
         plan = replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
         lower = replace(instance, fuel=instance.fuel_capacity - 1)
         if at_home_full(instance) and _situation_key(lower) not in self._parts:
@@ -1068,3 +1488,18 @@ class IncrementalTaskPlanner:
             self._ground_situation(lower)
             self._prepare()
         return prove_optimal(instance, plan, None, proof_nodes, on_plan)
+
+
+def _plentiful(instance: TaskInstance, quarry: str) -> bool:
+    """The quarry has rocks enough for every rock of its colour still wanted: no plan can take
+    it below zero."""
+    q = instance.quarry(quarry)
+    wanted = sum(instance.still_needed(o) for o in instance.orders if o.colour == q.colour)
+    return q.rocks >= wanted
+
+
+def _sopen(slot: int, quarry: str, destination: str) -> clingo.Symbol:
+    """Order slot ``slot`` open for rocks from ``quarry`` to ``destination``."""
+    return clingo.Function(
+        "sopen", [clingo.Number(slot), clingo.Function(quarry), clingo.Function(destination)]
+    )

@@ -35,6 +35,8 @@ __all__ = [
     "TripSet",
     "candidate_trips",
     "first_loads",
+    "grown_loads",
+    "grown_trips",
     "order_parts",
 ]
 
@@ -201,6 +203,70 @@ def first_loads(instance: TaskInstance) -> list[tuple[tuple[PartClass, str, int]
                 code="instance_too_large",
             )
         out.append(tuple((k, q, n) for (k, q), n in loads))
+    return out
+
+
+def grown_loads(
+    items: list[Item], room: int, before: dict[str, int], with_empty: bool = False
+) -> Iterator[tuple[tuple[PartClass, str, int], ...]]:
+    """The ways to fill ``room`` with items that carry more parts of some class than
+    ``before`` counts for it (none for a class not in it), as ``Trip.loads``: what an arriving
+    order adds to the loads enumerated when the classes had ``before`` parts (``before`` empty:
+    every load; ``with_empty``: the empty one too)."""
+    if with_empty:
+        yield ()
+    # A load is its grown classes' items and the others': only the first need enumerating
+    # with a test, and the others' loads for each room left are listed once.
+    grown = [(k, q) for k, q in items if len(k.parts) > before.get(k.name, 0)]
+    others = [(k, q) for k, q in items if len(k.parts) <= before.get(k.name, 0)]
+    rest: dict[int, list[tuple[tuple[Item, int], ...]]] = {}
+    for head in _loads(grown, room):
+        use: dict[str, int] = {}
+        for (k, _), n in head:
+            use[k.name] = use.get(k.name, 0) + n
+        if not any(n > before.get(c, 0) for c, n in use.items()):
+            continue
+        left = room - sum(k.count * n for (k, _), n in head)
+        if left not in rest:
+            rest[left] = list(_loads(others, left))
+        for tail in rest[left]:
+            yield tuple((k, q, n) for (k, q), n in (*head, *tail))
+
+
+def grown_trips(
+    instance: TaskInstance,
+    classes: list[PartClass],
+    before: dict[str, int],
+    routes: dict[tuple[str, frozenset[str], frozenset[str]], TripRoute],
+    kind: str,
+    origin: str,
+    room: int,
+    fuel: int,
+    also_sites: frozenset[str] = frozenset(),
+    with_empty: bool = False,
+) -> list[Trip]:
+    """The trips from ``origin`` whose loads :func:`grown_loads` gives, along the routes given
+    (keyed by origin, quarries and sites; ``also_sites`` are visited too: where rocks aboard
+    go), within ``fuel`` and the quarries' stock, every choice of quarries kept: replanning
+    grounds what an arriving order adds to the trips, not the trips again."""
+    stock = {q.name: q.rocks for q in instance.quarries}
+    items = [
+        (k, q.name)
+        for k in classes
+        for q in instance.quarries
+        if q.colour == k.colour and q.rocks >= k.count
+    ]
+    out: list[Trip] = []
+    for loads in grown_loads(items, room, before, with_empty):
+        quarries = frozenset(q for _, q, _ in loads)
+        sites = frozenset(k.destination for k, _, _ in loads if k.destination != HOME)
+        route = routes.get((origin, quarries, sites | also_sites))
+        if route is None or route.fuel_needed > fuel:
+            continue
+        trip = Trip(kind, loads, route)
+        if any(stock[q] < n for q, n in trip.quarry_use().items()):
+            continue
+        out.append(trip)
     return out
 
 
