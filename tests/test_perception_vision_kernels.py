@@ -14,7 +14,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from atlantis import _core
-from atlantis.deliberative.vision import BoulderMapper, fit_circle, grid_clusters
+from atlantis.deliberative.corridors import Boulder
+from atlantis.deliberative.vision import (
+    BoulderMapper,
+    _FactWriter,
+    boulder_facts,
+    fit_circle,
+    grid_clusters,
+)
 
 FOV = math.radians(30.0)
 
@@ -152,3 +159,44 @@ def test_bad_kernel_input_is_refused_by_name() -> None:
         _core.vision_clusters(np.zeros((4, 3)), 0.4)
     with pytest.raises(ValueError, match="kernel must be"):
         BoulderMapper(kernel="fortran")  # type: ignore[arg-type]
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(scenes, st.integers(0, 2**32 - 1), st.sampled_from(["rust", "numpy"]))
+def test_regrouping_only_what_a_frame_reaches_gives_the_whole_grouping(
+    circles: list[tuple[float, float, float]], seed: int, kernel: str
+) -> None:
+    # A drive out and back past the boulders, a small bound and a short patience, so that
+    # frames add to clusters, rescans and the bound take points from them and drop them.
+    rng = np.random.default_rng(seed)
+    mapper = BoulderMapper(kernel=kernel, cluster_points=40, patience=3)  # type: ignore[arg-type]
+    for k in range(24):
+        forth = k if k < 12 else 23 - k
+        pose = (0.5 * forth, 0.3 * math.sin(k / 3), 0.2 * math.sin(k / 4))
+        pan = float(rng.uniform(-0.5, 0.5))
+        mapper.add_frame(stereo(circles, pose, pan, rng, 48, 4), pose, pan)
+        mapper.boulders()
+        got = mapper._groups()
+        want = grid_clusters(mapper._xy, mapper.cell)
+        assert [g.tolist() for g, _, _ in got] == [w.tolist() for w in want], k
+        for (_, seen, newest), members in zip(got, want, strict=True):
+            frames = mapper._frame[members]
+            assert seen == len(np.unique(frames)) and newest == int(frames.max())
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(
+    st.lists(
+        st.tuples(st.integers(1, 6), st.floats(-50, 50), st.floats(-50, 50), st.floats(0, 3)),
+        max_size=8,
+    ),
+    st.floats(0, 2),
+)
+def test_the_kept_fact_texts_are_the_facts_boulder_facts_writes(
+    rows: list[tuple[int, float, float, float]], margin: float
+) -> None:
+    write = _FactWriter()
+    for turn in range(3):  # the same boulders again, and moved: kept texts must not go stale
+        boulders = list({f"b{n}": Boulder(f"b{n}", x + turn, y, r) for n, x, y, r in rows}.values())
+        margins = {b.name: margin * turn for b in boulders[::2]}
+        assert write(boulders, margins) == tuple(boulder_facts(boulders, margins=margins))

@@ -409,7 +409,9 @@ def test_a_robot_frame_source_grabs_a_frame_once_per_frame_cost() -> None:
     )
     run.advance(1.0)
     first = source()
-    assert first is not None and first.time == 1.0 and first.pose == (0.0, 0.0, 0.0)
+    assert first is not None and first.time == 1.0 and first.pose[:2] == (0.0, 0.0)
+    # Standing still, the heading moves only by the gyro's drift (5 degrees an hour).
+    assert abs(first.pose[2]) <= math.radians(5.0) / 3600 * 1.0 + 1e-9
     assert first.points.shape[1] == 3 and len(first.points) > 0  # both boulders ahead
     run.advance(20.0)
     assert source() is None  # 19 s after the first: the cameras' computer is still busy

@@ -458,6 +458,28 @@ class BoulderMapper:
     _grouped: list[tuple[npt.NDArray[np.int64], int, int]] | None = field(
         default=None, repr=False, compare=False
     )
+    # Each point's grid cell (n, 2) and its cell as one ordered key (:func:`_cell_key`); its
+    # cluster's number in ``_grouped`` (-1 for a point not grouped yet); each cluster's first
+    # cell's key, distinct frames and newest frame; and the clusters that lost points since.
+    _cell: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty((0, 2), dtype=np.int64), repr=False, compare=False
+    )
+    _key: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
+    )
+    _label: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
+    )
+    _group_key: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
+    )
+    _group_seen: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
+    )
+    _group_newest: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
+    )
+    _dirty: set[int] = field(default_factory=set, repr=False, compare=False)
     _next: int = field(default=1, repr=False)
     # The last call's fits: (the cluster's centroid, its points then, its newest point then,
     # the fit). A boulder out of view keeps its points, and one in view changes by a frame's
@@ -465,6 +487,12 @@ class BoulderMapper:
     # ``refit`` of its points are new or gone.
     _fits: list[tuple[float, float, int, int, _Fitted | None]] = field(
         default_factory=list, repr=False, compare=False
+    )
+
+    # The last call's wall cuts by the arrivals of the cluster's points (bytes of ``_seq``),
+    # each piece as places among the cluster's members.
+    _cuts: dict[bytes, list[npt.NDArray[np.int64]]] = field(
+        default_factory=dict, repr=False, compare=False
     )
 
     def __post_init__(self) -> None:
@@ -483,19 +511,74 @@ class BoulderMapper:
 
     def _groups(self) -> list[tuple[npt.NDArray[np.int64], int, int]]:
         """The kept points' clusters, each with its distinct frames and its newest frame (kept
-        until the points change: the bound and the boulders of one frame share them)."""
+        until the points change: the bound and the boulders of one frame share them).
+
+        Only the clusters a change can reach are grouped again: those that lost points and
+        those with a cell beside a new point's, together with the new points. Every other
+        cluster is still a whole connected group of cells (nothing was taken from it and
+        nothing new touches it), so the result is the grouping of all the points, in the
+        same order (of each group's first cell), at the cost of the few clusters in view."""
         if self._grouped is not None:
             return self._grouped
+        label, key = self._label, self._key
+        old = len(self._group_key)
+        # touched[label + 1]: whether a point is grouped again (label -1: a new point).
+        touched = np.zeros(old + 1, dtype=bool)
+        touched[0] = True
+        if self._dirty:
+            touched[np.fromiter(self._dirty, dtype=np.int64) + 1] = True
+        fresh = np.flatnonzero(label < 0)
+        if len(fresh) and old:
+            cells = np.unique(self._cell[fresh], axis=0)
+            lo, hi = cells.min(axis=0) - 1, cells.max(axis=0) + 1
+            cell = self._cell
+            boxed = np.flatnonzero(
+                (cell[:, 0] >= lo[0])
+                & (cell[:, 0] <= hi[0])
+                & (cell[:, 1] >= lo[1])
+                & (cell[:, 1] <= hi[1])
+                & (label >= 0)
+            )
+            offsets = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)])
+            around = _cell_key((cells[:, None, :] + offsets[None, :, :]).reshape(-1, 2))
+            beside = boxed[np.isin(key[boxed], around)]
+            touched[label[beside] + 1] = True
+        again = np.flatnonzero(touched[label + 1])
         if self.kernel == "rust":
-            groups, seen, newest = _core.vision_clusters_seen(self._xy, self._frame, self.cell)
-            self._grouped = list(zip(groups, seen, newest, strict=True))
-            return self._grouped
-        out = []
-        for members in grid_clusters(self._xy, self.cell):
-            frames = self._frame[members]
-            out.append((members, len(np.unique(frames)), int(frames.max())))
-        self._grouped = out
-        return out
+            parts, seen, newest = _core.vision_clusters_seen(
+                np.take(self._xy, again, axis=0), self._frame[again], self.cell
+            )
+        else:
+            parts = grid_clusters(self._xy[again], self.cell)
+            seen = [len(np.unique(self._frame[again[g]])) for g in parts]
+            newest = [int(self._frame[again[g]].max()) for g in parts]
+        kept = np.flatnonzero(~touched[1:])
+        firsts = np.array([int(key[again[g]].min()) for g in parts], dtype=np.int64)
+        order = np.argsort(np.concatenate([self._group_key[kept], firsts]), kind="stable")
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        relabel = np.full(old + 1, -1, dtype=np.int64)
+        relabel[kept + 1] = rank[: len(kept)]
+        label = relabel[label + 1]
+        for g, part in enumerate(parts):
+            label[again[part]] = rank[len(kept) + g]
+        group_seen = np.concatenate([self._group_seen[kept], np.asarray(seen, dtype=np.int64)])[
+            order
+        ]
+        group_newest = np.concatenate(
+            [self._group_newest[kept], np.asarray(newest, dtype=np.int64)]
+        )[order]
+        self._group_key = np.concatenate([self._group_key[kept], firsts])[order]
+        self._group_seen, self._group_newest = group_seen, group_newest
+        self._label, self._dirty = label, set()
+        # Each group's points, ascending: a stable sort of the points by their group.
+        by_group = np.argsort(label, kind="stable")
+        bounds = np.searchsorted(label[by_group], np.arange(len(order) + 1))
+        self._grouped = [
+            (by_group[bounds[g] : bounds[g + 1]], int(group_seen[g]), int(group_newest[g]))
+            for g in range(len(order))
+        ]
+        return self._grouped
 
     @property
     def frames(self) -> int:
@@ -565,6 +648,10 @@ class BoulderMapper:
             self._edge = np.concatenate([self._edge, edge])
             seq = np.arange(self._arrived, self._arrived + n, dtype=np.int64)
             self._seq = np.concatenate([self._seq, seq])
+            cells = np.floor(world / self.cell).astype(np.int64)
+            self._cell = np.concatenate([self._cell, cells])
+            self._key = np.concatenate([self._key, _cell_key(cells)])
+            self._label = np.concatenate([self._label, np.full(n, -1, dtype=np.int64)])
             self._arrived += n
         self._bound()
         return len(pts)
@@ -615,11 +702,17 @@ class BoulderMapper:
 
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
         self._grouped = None
-        # The kept indices once, not the mask's nonzero entries again for each of six arrays.
+        lost = self._label[~mask]
+        self._dirty.update(int(g) for g in np.unique(lost[lost >= 0]))
+        # The kept indices once, not the mask's nonzero entries again for each array; and
+        # np.take for the (n, 2) arrays, which NumPy's fancy indexing copies about ten times
+        # slower.
         kept = np.flatnonzero(mask)
-        self._xy, self._view = self._xy[kept], self._view[kept]
+        self._xy, self._view = np.take(self._xy, kept, axis=0), np.take(self._view, kept, axis=0)
         self._sigma, self._frame, self._seq = self._sigma[kept], self._frame[kept], self._seq[kept]
         self._edge = self._edge[kept]
+        self._cell = np.take(self._cell, kept, axis=0)
+        self._key, self._label = self._key[kept], self._label[kept]
 
     def _bound(self) -> None:
         """Hold the state to its bound: the best ``cluster_points`` points of each cluster, and
@@ -669,21 +762,26 @@ class BoulderMapper:
         xy, view, sigma, seq = self._xy, self._view, self._sigma, self._seq
         found: list[tuple[int, float, float, float, float, int]] = []
         fits: list[tuple[float, float, int, int, _Fitted | None]] = []
-        # The last call's fits by where they were, so that finding a cluster's old fit looks at
-        # the few fits nearby (a long run keeps hundreds of boulders) and not at every one.
         reach = 2 * self.cell
-        old_fits: dict[tuple[int, int], list[int]] = {}
-        for k, old in enumerate(self._fits):
-            key = (math.floor(old[0] / reach), math.floor(old[1] / reach))
-            old_fits.setdefault(key, []).append(k)
-        unused = set(range(len(self._fits)))
         pieces: list[tuple[npt.NDArray[np.int64], int]] = []
+        # A cluster whose points are the very same as at the last call is cut the same way:
+        # only the few a frame changed are cut again (a point's arrival names it for good).
+        cuts: dict[bytes, list[npt.NDArray[np.int64]]] = {}
         for members, belief, _ in self._groups():
             if len(members) < self.min_points:
                 continue
             if belief < self.min_frames:
                 continue
-            pieces += [(part, belief) for part in self._pieces(xy, view, sigma, members)]
+            key = seq[members].tobytes()
+            cut = self._cuts.get(key)
+            if cut is None:
+                parts = self._pieces(xy, view, sigma, members)
+                cut = [np.searchsorted(members, part) for part in parts]
+            else:
+                parts = [members[at] for at in cut]
+            cuts[key] = cut
+            pieces += [(part, belief) for part in parts]
+        self._cuts = cuts
         if pieces:
             # Each piece's centroid and its first and last arrival, all pieces at once (a long
             # run has hundreds): the arrivals of a piece ascend, as its indices do.
@@ -691,33 +789,31 @@ class BoulderMapper:
             starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
             flat = np.concatenate([part for part, _ in pieces])
             arrivals = seq[flat]
-            totals = np.add.reduceat(xy[flat], starts, axis=0)
+            totals = np.add.reduceat(np.take(xy, flat, axis=0), starts, axis=0)
             firsts = np.minimum.reduceat(arrivals, starts)
             lasts = np.maximum.reduceat(arrivals, starts)
+            centres = totals / sizes[:, None]
+            candidates = self._candidates(centres, sizes, starts, arrivals, reach)
+        unused = set(range(len(self._fits)))
         for p, (part, belief) in enumerate(pieces):
             size = int(sizes[p])
-            ids = arrivals[starts[p] : starts[p] + size]
             cx, cy = float(totals[p, 0]) / size, float(totals[p, 1]) / size
             entry = None
-            ci, cj = math.floor(cx / reach), math.floor(cy / reach)
-            nearby = sorted(
-                k
-                for di in (-1, 0, 1)
-                for dj in (-1, 0, 1)
-                for k in old_fits.get((ci + di, cj + dj), ())
-                if k in unused
-            )
-            # The first unused fit, in the last call's order, that is near and still fits.
-            for k in nearby:
+            # The first unused fit, in the last call's order, that is near and still fits
+            # (near: within ``reach`` of the centroid it was made for).
+            for k in candidates[p]:
+                if k not in unused:
+                    continue
                 old = self._fits[k]
-                near = math.hypot(old[0] - cx, old[1] - cy) <= reach
-                if near and self._still_fits(ids, old[2], old[3]):
+                if math.hypot(old[0] - cx, old[1] - cy) <= reach:
                     entry = old
                     unused.discard(k)
                     break
             if entry is None:
                 chosen = self._choose(part, self.fit_points)
-                circle = self._fit(xy[chosen], view[chosen], sigma[chosen])
+                circle = self._fit(
+                    np.take(xy, chosen, axis=0), np.take(view, chosen, axis=0), sigma[chosen]
+                )
                 fitted = None if circle is None else (*circle, self._margin(part, circle))
                 entry = (cx, cy, size, int(lasts[p]), fitted)
             fits.append(entry)
@@ -729,12 +825,46 @@ class BoulderMapper:
         found.sort()
         return self._name(found)
 
+    def _candidates(
+        self,
+        centres: FloatArray,
+        sizes: npt.NDArray[np.int64],
+        starts: npt.NDArray[np.int64],
+        arrivals: npt.NDArray[np.int64],
+        reach: float,
+    ) -> list[list[int]]:
+        """For each piece (its centroid, size, and arrivals ``arrivals[start:start + size]``,
+        ascending), the last call's fits, in their order, that were made within about
+        ``reach`` of it (the caller decides the exact distance) and that it still fits
+        (:meth:`_still_fits`): all pieces against all fits at once, a few hundred of each."""
+        if not self._fits:
+            return [[] for _ in range(len(sizes))]
+        old = np.array([(f[0], f[1]) for f in self._fits], dtype=np.float64)
+        count = np.array([f[2] for f in self._fits], dtype=np.int64)
+        newest = np.array([f[3] for f in self._fits], dtype=np.int64)
+        # A hair wider than ``reach``: the exact test (math.hypot) is the caller's.
+        dx = centres[:, 0:1] - old[None, :, 0]
+        dy = centres[:, 1:2] - old[None, :, 1]
+        piece, fit = np.nonzero(dx * dx + dy * dy <= (reach + 1e-6) ** 2)
+        # How many of the piece's arrivals come after the fit's newest: the arrivals sorted
+        # piece by piece, with the piece's number above them, take one search for every pair.
+        owner = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
+        ordered = (owner << 40) | arrivals
+        upto = np.searchsorted(ordered, (piece << 40) | newest[fit], side="right") - starts[piece]
+        new = sizes[piece] - upto
+        gone = count[fit] - (sizes[piece] - new)
+        still = new + np.maximum(gone, 0) <= self.refit * np.maximum(count[fit], 1)
+        out: list[list[int]] = [[] for _ in range(len(sizes))]
+        for p, k in zip(piece[still].tolist(), fit[still].tolist(), strict=True):
+            out[p].append(k)
+        return out
+
     def _margin(self, part: npt.NDArray[np.int64], circle: tuple[float, float, float]) -> float:
         """How far (m) beyond ``circle`` the boulder of the points ``part`` may reach, as
         :func:`boulder_margin` reckons it from them."""
         return boulder_margin(
-            self._xy[part],
-            self._view[part],
+            np.take(self._xy, part, axis=0),
+            np.take(self._view, part, axis=0),
             self._sigma[part],
             self._edge[part],
             self._frame[part],
@@ -915,6 +1045,13 @@ def boulder_margin(
     return outside + columns + depth_error + (0.0 if whole else r)
 
 
+def _cell_key(cells: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """Grid cells (n, 2) as one int64 each, ordered as the cells are (by column, then row):
+    what orders the clusters, each by its first cell."""
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    return ((c[:, 0] + (1 << 31)) << 32) | (c[:, 1] + (1 << 31))
+
+
 def _span(values: FloatArray) -> float:
     """How far the middle 90 % of ``values`` spread: a few stray points (a far frame's noise)
     do not make a boulder look like a wall."""
@@ -973,6 +1110,44 @@ def boulder_facts(
             if b.name in margins
         ]
     return out
+
+
+class _FactWriter:
+    """:func:`boulder_facts` with each boulder's and margin's text kept from post to post: a
+    long run posts a few hundred boulders a frame, nearly all of them unchanged, and formatting
+    their numbers again was a fifth of the vision process's time."""
+
+    #: Texts kept at most; past it the store starts afresh (a boulder's fit changes as it is seen).
+    LIMIT = 8192
+
+    def __init__(self, digits: int = 3) -> None:
+        self._digits = digits
+        self._boulders: dict[Boulder, str] = {}
+        self._margins: dict[tuple[str, float], str] = {}
+
+    def __call__(self, boulders: Sequence[Boulder], margins: dict[str, float]) -> tuple[str, ...]:
+        """The facts :func:`boulder_facts` gives for ``boulders`` and ``margins``."""
+        if len(self._boulders) > self.LIMIT or len(self._margins) > self.LIMIT:
+            self._boulders.clear()
+            self._margins.clear()
+        d = self._digits
+        out = []
+        for b in boulders:
+            text = self._boulders.get(b)
+            if text is None:
+                text = boulder_facts([b], d)[0]
+                self._boulders[b] = text
+            out.append(text)
+        for b in boulders:
+            if b.name not in margins:
+                continue
+            key = (b.name, margins[b.name])
+            text = self._margins.get(key)
+            if text is None:
+                text = f"(boulder-margin {b.name} {_num(key[1], d)})"
+                self._margins[key] = text
+            out.append(text)
+        return tuple(out)
 
 
 class FrameQueue:
@@ -1072,6 +1247,7 @@ def vision_process(
 
     def run(m: BoulderMapper) -> Iterator[int | Found]:
         posted: tuple[str, ...] | None = None
+        write = _FactWriter()
         while True:
             frame = source()
             if frame is None:
@@ -1085,7 +1261,7 @@ def vision_process(
                 view = f"(scanned {_num(x)} {_num(y)} {_num(h + frame.pan)} {_num(frame.time)})"
                 yield Found([view], [SCANNED_PATTERN])
             found = m.boulders()
-            facts = tuple(boulder_facts(found, margins=m.margins()))
+            facts = write(found, m.margins())
             if facts != posted:
                 yield Found(facts, [BOULDER_PATTERN, MARGIN_PATTERN])
                 posted = facts
