@@ -495,3 +495,13 @@ def test_goals_whose_paths_the_grid_cannot_tell_apart_are_a_tie_broken_by_name()
     best, _ = easiest_goal((0.0, 0.0), {"A": (15.0, 15.0), "C": (-14.0, 14.0)}, [])
     assert best == "C"
     assert PlannerSettings().cell == 0.5
+
+
+def test_a_goal_behind_a_long_wall_is_chosen_on_a_wider_box() -> None:
+    from atlantis.navigation.goals import PlannerSettings, easiest_goal
+
+    # A wall between the robot and the goal, from y = -25 to y = 28: beyond the box round
+    # the two 10 m wider, but a way round its north end in one three times as wide.
+    wall = [(10.0, y * 0.8, 0.6) for y in range(-31, 36)]
+    best, costs = easiest_goal((0.0, 10.0), {"A": (20.0, 10.0)}, wall, PlannerSettings())
+    assert best == "A" and 40.0 < costs["A"] < 60.0

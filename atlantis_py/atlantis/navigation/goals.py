@@ -48,6 +48,9 @@ __all__ = [
 
 Point = tuple[float, float]
 
+#: How much wider the second box the goal choice plans in is, when the first holds no way.
+WIDER = 3.0
+
 CURRENT_GOAL_QUERY = "(current-goal ?g ?x ?y)"
 BLOCKED_QUERY = "(nav-goal-blocked ?x ?y ?t)"
 
@@ -108,15 +111,23 @@ def easiest_goal(
     boulders: Sequence[tuple[float, float, float]],
     settings: PlannerSettings = PlannerSettings(),
 ) -> tuple[str | None, dict[str, float]]:
-    """The goal with the shortest planned path from ``start``, and every goal's path length;
-    None when no goal can be reached. Paths within one grid cell of the shortest are a tie,
+    """The goal with the shortest planned path from ``start``, and every goal's path length
+    (in a box three times as wide when the first holds no way to any); None when no goal can
+    be reached. Paths within one grid cell of the shortest are a tie,
     broken by name: the grid cannot tell them apart (in the Arroyo, with little seen yet, the
     ways from B to A and to C came out 22.564 and 22.562 m, and which one the robot took
     turned on that 2 mm)."""
-    bounds = _bounds(start, list(goals.values()), settings.border)
-    costs = {
-        name: path_length(start, goals[name], boulders, bounds, settings) for name in sorted(goals)
-    }
+    for border in (settings.border, WIDER * settings.border):
+        # If no goal has a way in the box, one three times as wide, as the navigator's
+        # recovery does: in the Arroyo the way from C to A goes round the gully's south end,
+        # outside the first box, and Robbie stood at C for the rest of the run.
+        bounds = _bounds(start, list(goals.values()), border)
+        costs = {
+            name: path_length(start, goals[name], boulders, bounds, settings)
+            for name in sorted(goals)
+        }
+        if any(math.isfinite(c) for c in costs.values()):
+            break
     reachable = [(c, n) for n, c in costs.items() if math.isfinite(c)]
     if not reachable:
         return None, costs
