@@ -49,9 +49,10 @@ def check_contacts(run: MissionRun, fit: float = 0.5) -> None:
         assert "(nav-contact " in run.transcript(cycles=False)
 
 
-# The Arroyo's story to the turn from A to C: A is dropped for C at about 1,220 s of
-# simulated time (what follows is measured in docs/navigation.md, not run here).
-ARROYO_UNTIL = 2100.0
+# The Arroyo's story to the turn back to A: A is dropped for C at about 1,850 s of simulated
+# time, C reached at about 3,050 s and A chosen again (the way to A, round the gully's south
+# end, and the tank running dry 11 m short of it are measured in docs/navigation.md).
+ARROYO_UNTIL = 3100.0
 
 
 @pytest.fixture(scope="module")
@@ -70,13 +71,16 @@ def test_the_arroyo_b_then_a_dropped_for_c(arroyo: MissionRun) -> None:
     assert story == [
         "chosen B",
         "reached B",
-        "chosen A",  # the thicket left of B blocks the direct way to C
+        "chosen A",  # a tie with C at B (little seen yet), broken by name
         "abandoned A C",  # the gully's shrubs on the way to A make C the easier
         "chosen C",
+        "reached C",
+        "chosen A",  # back to A, on the wider box round the gully
     ], story
     # Reached by the world's ground truth too.
     poses = run.assembly.simulation.world.poses()
     assert min(math.hypot(p[1] - 0.0, p[2] - 15.0) for p in poses) < 3.0
+    assert min(math.hypot(p[1] + 21.213, p[2] - 21.213) for p in poses) < 3.0
     check_contacts(run)
     text = run.transcript(cycles=False)
     assert "(goal-abandoned A for C)" in text and "(recovery-path " in text
