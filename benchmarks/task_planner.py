@@ -147,25 +147,35 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
 
 
 def first_plans(sizes: list[int], seeds: int) -> int:
-    """Print the median time to the first plan per instance (five runs each)."""
+    """Print the median time to the first plan per instance (five runs each), in wall-clock
+    time and in this process's CPU time (clingo's threads included), which a loaded machine
+    disturbs less."""
     for n in sizes:
         for seed in range(1, seeds + 1):
             instance = generate_task_instance(orders=n, seed=seed)
-            times = []
+            times: list[float] = []
+            cpu: list[float] = []
             for _ in range(5):
-                seen: list[float] = []
-                began = time.perf_counter()
+                seen: list[tuple[float, float]] = []
+                began, cpu_began = time.perf_counter(), time.process_time()
 
-                def found(_: TaskPlan, seen: list[float] = seen, began: float = began) -> None:
+                def found(
+                    _: TaskPlan,
+                    seen: list[tuple[float, float]] = seen,
+                    began: float = began,
+                    cpu_began: float = cpu_began,
+                ) -> None:
                     if not seen:
-                        seen.append(time.perf_counter() - began)
+                        seen.append((time.perf_counter() - began, time.process_time() - cpu_began))
 
                 plan_tasks(instance, time_limit=10, on_plan=found, proof_nodes=0)
-                times.append(seen[0])
+                times.append(seen[0][0])
+                cpu.append(seen[0][1])
             median = statistics.median(times) * 1000
             print(
                 f"{n:>2} orders, seed {seed}: first plan median {median:.1f} ms "
-                f"(least {min(times) * 1000:.1f} ms)",
+                f"(least {min(times) * 1000:.1f} ms), CPU median "
+                f"{statistics.median(cpu) * 1000:.1f} ms",
                 flush=True,
             )
     return 0
