@@ -806,12 +806,14 @@ class IncrementalTaskPlanner:
     moved grounds only the new situation's first trips (every one a full tank allows, so that
     fuel only switches them on and off), and one after a quarry ran short or the fuel fell only
     reassigns external atoms; a situation seen before is switched back on, and at home with a
-    full tank the situation of a lower tank is ground with the world. An order arriving (or
-    changing) grounds a *world generation*: only the trips that carry more parts of some class
-    than were ground before, with the sums over every trip for the current situation
-    (``generations`` counts them). A change to the rocks aboard, the places or the storage (or a
-    quarry gaining rocks) builds the planner afresh (``regrounds`` counts it). Its optimum is
-    :func:`plan_tasks`'s on the same instance."""
+    full tank the situation of a lower tank is ground with the world. An arriving order is
+    first planned in a pre-ground order slot (externals only; that plan goes to ``on_plan``),
+    then grounds a *world generation*: only the trips that carry more parts of some class than
+    were ground before (``generations`` counts them); the situation's sums over every trip are
+    hooked for the generations to come, so they are not ground again. A class beyond its spare
+    parts, a change to the rocks aboard, the places or the storage (or a quarry gaining rocks)
+    builds the planner afresh (``regrounds`` counts it). Its optimum is :func:`plan_tasks`'s on
+    the same instance."""
 
     instance: TaskInstance
     arguments: Sequence[str] = REPLAN_ARGUMENTS
