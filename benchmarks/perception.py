@@ -291,6 +291,21 @@ def _near_side_outside(
     return float((np.hypot(near[:, 0] - circle[0], near[:, 1] - circle[1]) - circle[2]).max())
 
 
+def _near_side_held(
+    outline: tuple[np.ndarray, np.ndarray],
+    robot: tuple[float, float],
+    circles: list[tuple[float, float, float]],
+) -> bool:
+    """Whether every point of the part of ``outline`` facing ``robot`` lies in some circle."""
+    points, normals = outline
+    facing = np.einsum("ij,ij->i", normals, np.asarray(robot) - points) > 0
+    near = points[facing] if facing.any() else points
+    inside = np.zeros(len(near), dtype=bool)
+    for cx, cy, r in circles:
+        inside |= np.hypot(near[:, 0] - cx, near[:, 1] - cy) <= r
+    return bool(inside.all())
+
+
 def _truth_report(what: str, rows: np.ndarray) -> None:
     def pct(a: np.ndarray) -> str:
         return " ".join(f"{v:+.2f}" for v in np.percentile(a, [5, 25, 50, 75, 95]))
@@ -306,6 +321,18 @@ def _truth_report(what: str, rows: np.ndarray) -> None:
         f" margin {np.mean(outside <= margin):6.1%} (margin mean {margin.mean():.2f} m, median"
         f" {np.median(margin):.2f} m)"
     )
+    if rows.shape[1] < 6:
+        return
+    polygon, together, several = rows[:, 3] > 0, rows[:, 4] > 0, rows[:, 5] > 0
+    held = outside <= margin
+    for kind, of in (("round boulders", ~polygon), ("polygons", polygon)):
+        if of.any():
+            print(
+                f"  {kind}: {int(of.sum())} posts, held {np.mean(held[of]):6.1%} by the"
+                f" boulder's own circle and margin, {np.mean(together[of]):6.1%} by all the"
+                f" boulders on the obstacle together ({np.mean(several[of]):.0%} of posts had"
+                f" several); margin mean {margin[of].mean():.2f} m"
+            )
 
 
 def mission_truth(seeds: range, until: float) -> None:
@@ -351,6 +378,7 @@ def mission_truth(seeds: range, until: float) -> None:
             }
             k = min(int(np.searchsorted(poses[:, 0], e["time"])), len(poses) - 1)
             tx, ty, th, bx, by, bh = poses[k, 1:]
+            posted = []
             for fact in (f for f in asserts if f.startswith("(boulder ")):
                 _, name, *xyr = fact.strip("()").split()
                 x, y, r = (float(v) for v in xyr)
@@ -363,10 +391,16 @@ def mission_truth(seeds: range, until: float) -> None:
                 j = int(np.argmin(gaps))
                 if gaps[j] > r + 1.0:
                     continue  # a phantom or a piece of a wall
+                posted.append((j, x, y, r, margins.get(name, 0.0)))
+            for j, x, y, r, margin in posted:
                 circle, outline = obstacles[j]
                 error = r - circle[2] if circle is not None else math.nan
                 outside = _near_side_outside(outline, (tx, ty), (x, y, r))
-                rows.append((error, outside, margins.get(name, 0.0)))
+                # A wall's pieces, or boulders merged and cut, stand together for one obstacle:
+                # whether the circles grown by their margins hold its near side between them.
+                mates = [(mx, my, mr + mm) for mj, mx, my, mr, mm in posted if mj == j]
+                together = _near_side_held(outline, (tx, ty), mates)
+                rows.append((error, outside, margin, circle is None, together, len(mates) > 1))
     _truth_report(
         f"{len(rows)} boulder posts in robbie/navigate,"
         f" seeds {seeds.start}-{seeds.stop - 1}, to {until:.0f} s",

@@ -870,6 +870,7 @@ class BoulderMapper:
             self._frame[part],
             circle,
             column=self.column,
+            cut_reach=self.wall_length / 2,
         )
 
     def _pieces(
@@ -1000,6 +1001,7 @@ def boulder_margin(
     column: float,
     sigmas: float = 2.0,
     share: float = 99.0,
+    cut_reach: float = 0.0,
 ) -> float:
     """How far (m) beyond the fitted ``circle`` the boulder its points show may reach: what
     the fit leaves out, so that the circle grown by it holds the boulder's near side.
@@ -1015,7 +1017,10 @@ def boulder_margin(
     - *cut by the field of view*: when no frame saw at least three of the points with none of
       them in a column at the edge of its view (``edge``), the boulder may go on out of view,
       and the silhouette, hence the radius, is a lower bound only: the margin is then the radius
-      again. Once a frame has taken in the whole silhouette, this part is gone.
+      again, or ``cut_reach`` if that is more (the mapper gives half its ``wall_length``: a
+      boulder reported as one is at most that long, so the rest of a cut one may go on that far
+      beyond the view, as a long stone or polygon seen by its end does). Once a frame has taken
+      in the whole silhouette, this part is gone.
     """
     cx, cy, r = circle
     sx, sy = xy[:, 0] - view[:, 0], xy[:, 1] - view[:, 1]
@@ -1042,7 +1047,7 @@ def boulder_margin(
     # The near side's depth is about the mean of the ranges: its error, the nearest sigma over
     # the square root of the points.
     depth_error = sigmas * float(sigma.min()) / math.sqrt(len(sigma))
-    return outside + columns + depth_error + (0.0 if whole else r)
+    return outside + columns + depth_error + (0.0 if whole else max(r, cut_reach))
 
 
 def _cell_key(cells: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
