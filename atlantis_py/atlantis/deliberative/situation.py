@@ -94,7 +94,8 @@ class SituationConfig:
     a place, seen through the reckoning, moves before it is posted again;
     ``reserve_from_map``: whether the way home is measured over the believed boulders (a grid
     A* of ``way_cell`` metres inside ``bounds``, again each ``way_step`` metres the robot
-    moves) for the planner's travel estimate home and the fuel reserve."""
+    moves, or when the boulders, read at most every ``way_period`` seconds, have changed) for
+    the planner's travel estimate home and the fuel reserve."""
 
     pose: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
     fuel_sensor: str = "_fuel"
@@ -132,6 +133,7 @@ class SituationConfig:
     reserve_from_map: bool = False
     way_cell: float = 0.5
     way_step: float = 2.0
+    way_period: float = 20.0
 
 
 _NAMES: dict[str, str] = {}
@@ -182,6 +184,7 @@ class Situation:
         self.posted_rate: float | None = None
         self.place_at: dict[str, tuple[int, Point]] = {}  # place -> (stock, where posted)
         self.way_generation: int | None = None
+        self.way_read_at = -math.inf
         self.way_boulders: tuple[tuple[float, float, float], ...] = ()
         self.way_from: Point | None = None
         self.way_goal: Point = (0.0, 0.0)
@@ -619,8 +622,12 @@ class Situation:
         if goal is None or c.bounds is None:
             return None
         generation = getattr(facts, "generation", None)
-        if generation is None or generation != self.way_generation:
-            self.way_generation = generation
+        # Vision posts its boulders a stereo frame at a time (every 20 s of Robbie's): they are
+        # read again at most that often, and only when the fact base has changed.
+        if now - self.way_read_at >= c.way_period and (
+            generation is None or generation != self.way_generation
+        ):
+            self.way_generation, self.way_read_at = generation, now
             rows = facts.query("(boulder ?b ?x ?y ?r)", now)
             boulders = tuple(
                 (float(str(r["x"])), float(str(r["y"])), float(str(r["r"]))) for r in rows
