@@ -169,7 +169,7 @@ def test_regrouping_only_what_a_frame_reaches_gives_the_whole_grouping(
     # A drive out and back past the boulders, a small bound and a short patience, so that
     # frames add to clusters, rescans and the bound take points from them and drop them.
     rng = np.random.default_rng(seed)
-    mapper = BoulderMapper(kernel=kernel, cluster_points=40, patience=3)  # type: ignore[arg-type]
+    mapper = BoulderMapper(kernel=kernel, cluster_points=40, patience=3, regroup_below=0)  # type: ignore[arg-type]
     for k in range(24):
         forth = k if k < 12 else 23 - k
         pose = (0.5 * forth, 0.3 * math.sin(k / 3), 0.2 * math.sin(k / 4))

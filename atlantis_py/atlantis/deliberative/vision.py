@@ -409,6 +409,9 @@ class BoulderMapper:
       (:meth:`margins`, :func:`boulder_margin`): how far beyond its circle it may reach.
     - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
       functions of this module): the same clusters and, to rounding, the same fits.
+    - ``regroup_below``: with fewer points kept than this, every point is grouped again each
+      time; with more, only the clusters a change can reach (:meth:`_groups`). The same groups
+      either way: the partial regroup pays off only on a long run's large state.
     """
 
     cell: float = 0.4
@@ -432,6 +435,7 @@ class BoulderMapper:
     fit_points: int = 1024
     column: float = math.radians(30.0 / 48)
     kernel: Kernel = "rust"
+    regroup_below: int = 4096
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -520,6 +524,22 @@ class BoulderMapper:
         same order (of each group's first cell), at the cost of the few clusters in view."""
         if self._grouped is not None:
             return self._grouped
+        if len(self._xy) < self.regroup_below:
+            # A small state is grouped again whole: the partial regroup's bookkeeping would
+            # cost more than it saves. Every point then counts as new for the next partial one.
+            self._label = np.full(len(self._xy), -1, dtype=np.int64)
+            self._group_key = self._group_seen = self._group_newest = np.empty(0, np.int64)
+            self._dirty = set()
+            if self.kernel == "rust":
+                groups, seen, newest = _core.vision_clusters_seen(self._xy, self._frame, self.cell)
+                self._grouped = list(zip(groups, seen, newest, strict=True))
+                return self._grouped
+            out = []
+            for members in grid_clusters(self._xy, self.cell):
+                frames = self._frame[members]
+                out.append((members, len(np.unique(frames)), int(frames.max())))
+            self._grouped = out
+            return out
         label, key = self._label, self._key
         old = len(self._group_key)
         # touched[label + 1]: whether a point is grouped again (label -1: a new point).
@@ -528,8 +548,8 @@ class BoulderMapper:
         if self._dirty:
             touched[np.fromiter(self._dirty, dtype=np.int64) + 1] = True
         fresh = np.flatnonzero(label < 0)
-        if len(fresh) and old:
-            cells = np.unique(self._cell[fresh], axis=0)
+        if len(fresh) and old and not touched.all():
+            cells = np.take(self._cell, fresh, axis=0)
             lo, hi = cells.min(axis=0) - 1, cells.max(axis=0) + 1
             cell = self._cell
             boxed = np.flatnonzero(
@@ -539,8 +559,9 @@ class BoulderMapper:
                 & (cell[:, 1] <= hi[1])
                 & (label >= 0)
             )
-            offsets = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)])
-            around = _cell_key((cells[:, None, :] + offsets[None, :, :]).reshape(-1, 2))
+            # The new points' cells and their eight neighbours, as keys (a row's step is 1,
+            # a column's 2^32: see _cell_key).
+            around = (np.unique(key[fresh])[:, None] + _NEIGHBOUR_KEYS[None, :]).reshape(-1)
             beside = boxed[np.isin(key[boxed], around)]
             touched[label[beside] + 1] = True
         again = np.flatnonzero(touched[label + 1])
@@ -1048,6 +1069,12 @@ def boulder_margin(
     # the square root of the points.
     depth_error = sigmas * float(sigma.min()) / math.sqrt(len(sigma))
     return outside + columns + depth_error + (0.0 if whole else max(r, cut_reach))
+
+
+#: What a cell's key (:func:`_cell_key`) changes by to each of its eight neighbours, and itself.
+_NEIGHBOUR_KEYS = np.array(
+    [(di << 32) + dj for di in (-1, 0, 1) for dj in (-1, 0, 1)], dtype=np.int64
+)
 
 
 def _cell_key(cells: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
