@@ -172,7 +172,7 @@ def test_regrouping_only_what_a_frame_reaches_gives_the_whole_grouping(
     mapper = BoulderMapper(kernel=kernel, cluster_points=40, patience=3, regroup_below=0)  # type: ignore[arg-type]
     for k in range(24):
         forth = k if k < 12 else 23 - k
-        pose = (0.5 * forth, 0.3 * math.sin(k / 3), 0.2 * math.sin(k / 4))
+        pose = (0.25 * forth, 0.3 * math.sin(k / 3), 0.2 * math.sin(k / 4))  # short of any boulder
         pan = float(rng.uniform(-0.5, 0.5))
         mapper.add_frame(stereo(circles, pose, pan, rng, 48, 4), pose, pan)
         mapper.boulders()
