@@ -6,6 +6,19 @@ use crate::robot::{Robot, Shape};
 use crate::world::{Point, World};
 use rapier2d::prelude::*;
 
+/// The robot's body touches everything but martians.
+const ROBOT_GROUPS: InteractionGroups =
+    InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And);
+/// A martian never touches the robot: the thesis's martians are "simple, Newtonian creatures"
+/// that "move in straight lines at constant velocities" (5.4.3.1), through boulders (kinematic
+/// bodies meet nothing static) and past the rover alike. As solid bodies they shoved the
+/// 1,100 kg Robbie metres at a time, which no odometry counts. The cameras still see them.
+const MARTIAN_GROUPS: InteractionGroups = InteractionGroups::new(
+    Group::GROUP_2,
+    Group::ALL.difference(Group::GROUP_1),
+    InteractionTestMode::And,
+);
+
 /// What a collider stands for, kept in its user data.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tag {
@@ -190,6 +203,7 @@ impl Scene {
             shape
                 .density((robot.mass / area) as f32)
                 .friction(0.1)
+                .collision_groups(ROBOT_GROUPS)
                 .user_data(Tag::Robot as u128),
         );
         let mut toys = Vec::new();
@@ -208,7 +222,9 @@ impl Scene {
             let b = RigidBodyBuilder::kinematic_velocity_based()
                 .translation(v(m.position))
                 .linvel(v(m.velocity));
-            let c = ColliderBuilder::ball(0.5).user_data(Tag::Martian as u128);
+            let c = ColliderBuilder::ball(0.5)
+                .collision_groups(MARTIAN_GROUPS)
+                .user_data(Tag::Martian as u128);
             martians.push(physics.insert(b, c).0);
         }
         let mut scene = Scene {

@@ -327,6 +327,31 @@ fn the_orbiter_reports_late_and_noisy_and_only_when_declared() {
     );
 }
 
+#[test]
+fn a_martian_walks_past_the_robot_without_moving_it_and_the_sonar_still_sees_it() {
+    // Fred walks straight through where a standing robot is (5.4.3.1: straight lines at
+    // constant velocities), leaving it where it stood, touching nothing.
+    let w = world("[[martian]]\nname = \"fred\"\nposition = [6.0, 10.0]\nvelocity = [-0.2, 0.0]\nturn_interval = 1e9\n");
+    let start = [2.0, 10.0, 0.0];
+    let opts = Options {
+        start,
+        ..Options::default()
+    };
+    let mut s = Simulation::new(w.clone(), robot(SONAR, ""), None, opts).unwrap();
+    s.advance(5.0);
+    let ahead = s.sensor("_sonar").unwrap();
+    assert!(ahead < 3.5, "the sonar sees fred coming: {ahead}");
+    s.advance(30.0);
+    let fred = s.martian_positions()[0];
+    assert!(fred[0] < start[0] - 0.8, "fred went straight on, through: {fred:?}");
+    let pose = s.true_pose();
+    assert!(
+        (pose[0] - start[0]).hypot(pose[1] - start[1]) < 1e-3,
+        "the robot was not moved: {pose:?}"
+    );
+    assert!(s.contacts().is_empty(), "no contact: {:?}", s.contacts());
+}
+
 /// Whether a robot closing its gripper (with `miss`) on a toy between its jaws holds it.
 fn grasps(miss: f64, seed: u64) -> bool {
     let w = world("[[toy]]\nposition = [10.18, 10.0]\nradius = 0.025\n");
