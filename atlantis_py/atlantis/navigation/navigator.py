@@ -806,12 +806,7 @@ class Navigator:
         (forwards, or backwards) before it meets a believed boulder or mark, up to
         ``distance``, in quarter metres; what the footprint already overlaps is left out
         (it is what was touched, and moving away from it is judged without it)."""
-        c = self.config
-        check = self.map
-        overlapping = self._overlapping(pose)
-        if overlapping:
-            check = BoulderMap(c.length, c.width, margin=c.margin)
-            check.replace([b for b in self.last_map if b not in overlapping])
+        check = self._check_without_overlapped(pose)
         step = 0.25
         sign = -1.0 if backwards else 1.0
         poses: list[Pose] = []
@@ -962,13 +957,7 @@ class Navigator:
         hit = self.map.first_hit(forward)
         if hit is None:
             return ("forward", 0.0, forward)
-        check = self.map
-        overlapping = self._overlapping(pose)
-        if overlapping:
-            # The robot cannot be inside a boulder: a belief it overlaps (a mark, a fitted
-            # circle) is approximate, so moving away from it is judged without it.
-            check = BoulderMap(c.length, c.width, margin=c.margin)
-            check.replace([b for b in self.last_map if b not in overlapping])
+        check = self._check_without_overlapped(pose)
         distance = 1.0
         while distance <= c.max_backup + 1e-9:
             _k, arc = self.tactical.backing_arc(nat, pose, distance)
@@ -981,6 +970,18 @@ class Navigator:
         if check.first_hit([*shuffle, *after]) is None:
             return ("skid-turn", float(legs), [*shuffle, *after])
         return ("blocked", 0.0, forward)
+
+    def _check_without_overlapped(self, pose: Pose) -> BoulderMap:
+        """The map a motion from ``pose`` is checked against. The robot cannot be inside a
+        boulder: a belief it overlaps (a mark, a fitted circle) is approximate, so moving away
+        from it is judged without it."""
+        c = self.config
+        overlapping = self._overlapping(pose)
+        if not overlapping:
+            return self.map
+        check = BoulderMap(c.length, c.width, margin=c.margin)
+        check.replace([b for b in self.last_map if b not in overlapping])
+        return check
 
     def _overlapping(self, pose: Pose) -> list[tuple[float, float, float]]:
         """The believed circles the footprint at ``pose`` already meets (exact geometry)."""

@@ -136,13 +136,12 @@ fn the_compass_error_stays_inside_its_bound() {
     }
 }
 
-#[test]
-fn a_misaligned_wheel_curves_a_straight_drive_by_its_rate() {
+/// 20 s of a straight drive at 0.25 m/s on a wheel misaligned by 10 degrees a metre.
+fn curling_drive(sensors: &str) -> Simulation {
     let rt = program("(define-channel speed :maximum 0.25 :actuator \"_speed\")");
-    let odo = "[[sensor]]\nkind = \"odometry\"\ninterfaces = { x = \"_x\", y = \"_y\", heading = \"_h\" }\n";
     let mut s = Simulation::new(
         world(""),
-        robot(odo, "misalignment_deg_per_m = 10.0"),
+        robot(sensors, "misalignment_deg_per_m = 10.0"),
         Some(rt),
         Options {
             start: [2.0, 10.0, 0.0],
@@ -151,6 +150,13 @@ fn a_misaligned_wheel_curves_a_straight_drive_by_its_rate() {
     )
     .unwrap();
     s.advance(20.0);
+    s
+}
+
+#[test]
+fn a_misaligned_wheel_curves_a_straight_drive_by_its_rate() {
+    let odo = "[[sensor]]\nkind = \"odometry\"\ninterfaces = { x = \"_x\", y = \"_y\", heading = \"_h\" }\n";
+    let s = curling_drive(odo);
     let pose = s.true_pose();
     let poses = s.poses().to_vec();
     let metres = |w: &[[f64; 4]]| -> f64 {
@@ -179,21 +185,10 @@ fn a_misaligned_wheel_curves_a_straight_drive_by_its_rate() {
 
 #[test]
 fn odometry_heading_from_the_gyro_follows_the_curl_within_the_gyros_drift() {
-    let rt = program("(define-channel speed :maximum 0.25 :actuator \"_speed\")");
     let sensors = "[[sensor]]\nkind = \"gyro\"\ninterface = \"_g\"\ndrift_deg_per_hour = 36.0\n\
                    [[sensor]]\nkind = \"odometry\"\ninterfaces = { x = \"_x\", y = \"_y\", heading = \"_h\" }\n\
                    heading_from = \"gyro\"\n";
-    let mut s = Simulation::new(
-        world(""),
-        robot(sensors, "misalignment_deg_per_m = 10.0"),
-        Some(rt),
-        Options {
-            start: [2.0, 10.0, 0.0],
-            ..Options::default()
-        },
-    )
-    .unwrap();
-    s.advance(20.0);
+    let s = curling_drive(sensors);
     let truth = s.true_pose();
     let believed = s.sensor("_h").unwrap();
     assert!(truth[2].abs().to_degrees() > 1.0, "the wheel curls");
@@ -343,7 +338,10 @@ fn a_martian_walks_past_the_robot_without_moving_it_and_the_sonar_still_sees_it(
     assert!(ahead < 3.5, "the sonar sees fred coming: {ahead}");
     s.advance(30.0);
     let fred = s.martian_positions()[0];
-    assert!(fred[0] < start[0] - 0.8, "fred went straight on, through: {fred:?}");
+    assert!(
+        fred[0] < start[0] - 0.8,
+        "fred went straight on, through: {fred:?}"
+    );
     let pose = s.true_pose();
     assert!(
         (pose[0] - start[0]).hypot(pose[1] - start[1]) < 1e-3,
