@@ -110,24 +110,7 @@ def test_robbie_crosses_the_clutter_without_touching_a_boulder_it_had_seen(cross
 GOALS = {"north": (0.0, 18.0), "north-west": (-5.0, 18.0), "north-east": (5.0, 14.0)}
 
 
-# Known failures with the gyro's heading (issue 12 is open on both), kept strict so that a fix
-# shows: north-east is reached, but a checked back-up grazes a polygon (b3) whose fitted circle
-# was 0.25 m too small and whose posted margin (0.15 m) did not cover it; north-west ends
-# within 1.9 m of the goal, beside a low rock it bumps and marks until the goal "lies inside an
-# obstacle", and runs out of time.
-KNOWN = {
-    "north-east": "a seen polygon's fitted circle is 0.25 m too small; a back-up grazes it",
-    "north-west": "a low rock beside the goal is bumped and marked until the hour runs out",
-}
-
-
-@pytest.mark.parametrize(
-    "goal",
-    [
-        pytest.param(g, marks=pytest.mark.xfail(strict=True, reason=KNOWN[g])) if g in KNOWN else g
-        for g in sorted(GOALS)
-    ],
-)
+@pytest.mark.parametrize("goal", sorted(GOALS))
 def test_robbie_reaches_other_goals_without_touching_a_boulder_it_had_seen(
     tmp_path: Path, goal: str
 ) -> None:

@@ -49,10 +49,10 @@ def check_contacts(run: MissionRun, fit: float = 0.5) -> None:
         assert "(nav-contact " in run.transcript(cycles=False)
 
 
-# The Arroyo's story to the turn back to A: A is dropped for C at about 1,850 s of simulated
-# time, C reached at about 3,050 s and A chosen again (the way to A, round the gully's south
-# end, and the tank running dry 11 m short of it are measured in docs/navigation.md).
-ARROYO_UNTIL = 3100.0
+# The Arroyo's story to the turn back to A: A is dropped for C at about 1,040 s of simulated
+# time, C reached at about 4,130 s and A chosen again (the way to A, round the gully's south
+# end, is measured in docs/results.md).
+ARROYO_UNTIL = 4200.0
 
 
 @pytest.fixture(scope="module")

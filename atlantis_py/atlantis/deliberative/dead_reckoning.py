@@ -23,7 +23,7 @@ __all__ = ["DeadReckoning"]
 
 Point = tuple[float, float]
 
-#: The rates tried, rad/s: +-20 degrees an hour by 0.05 (the declared gyro drifts 5).
+#: The rates tried, rad/s: +-20 degrees an hour by 0.05 (the declared gyro drifts 1).
 _RATES = np.radians(np.arange(-20.0, 20.0001, 0.05)) / 3600.0
 _TEN_DEGREES_AN_HOUR = math.radians(10.0) / 3600.0
 
