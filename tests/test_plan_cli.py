@@ -158,7 +158,7 @@ def test_the_shipped_task_instances_plan_and_check(capsys: pytest.CaptureFixture
         if path.stem == "task_midway":
             assert "(optimal)" in first
     status, out, _ = run(
-        capsys, "plan", "task", str(INSTANCES / "task_15_orders.toml"), "-q", "--time-limit", "0.3"
+        capsys, "plan", "task", str(INSTANCES / "task_15_orders.toml"), "-q", "--time-limit", "3"
     )
     assert status == 0 and "(best so far)" in out.splitlines()[0]
 

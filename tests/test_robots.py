@@ -83,7 +83,7 @@ SENSOR_FIELDS: dict[str, set[str]] = {
     "infrared": {"x", "y", "angle_deg", "range"},
     "photocell": {"angle_deg", "width_deg", "dead"},
     "compass": {"noise_deg"},
-    "odometry": {"interfaces"},
+    "odometry": {"interfaces", "heading_from"},
     "drive_current": {"gain"},
     "tachometer": {"wheel"},
     "gyro": {"drift_deg_per_hour", "noise_deg"},
@@ -355,9 +355,18 @@ def test_robbie_scanner_is_robbie_with_a_scanner() -> None:
     assert {k: v for k, v in scanner["robot"].items() if k != "name"} == {
         k: v for k, v in robbie["robot"].items() if k != "name"
     }
-    extra = [s for s in scanner["sensor"] if s not in robbie["sensor"]]
+
+    # Its odometry keeps the wheels' heading (scan matching is measured against plain dead
+    # reckoning), where Robbie's turns with the gyro; every other sensor is Robbie's.
+    def wheel_heading(sensor: dict[str, object]) -> dict[str, object]:
+        return {k: v for k, v in sensor.items() if k != "heading_from"}
+
+    ours = [wheel_heading(s) for s in robbie["sensor"]]
+    extra = [s for s in scanner["sensor"] if s not in ours]
     assert [s["kind"] for s in extra] == ["scanner"]
     assert len(scanner["sensor"]) == len(robbie["sensor"]) + 1
+    assert [s.get("heading_from") for s in sensors_of(robbie, "odometry")] == ["gyro"]
+    assert [s.get("heading_from") for s in sensors_of(scanner, "odometry")] == [None]
 
 
 def test_lineland_has_one_forward_range_sensor() -> None:
