@@ -95,10 +95,11 @@ EXPERIMENTS = (
         "replans on the fly when a goal turns out to be blocked",
         ("robbie/arroyo",),
         "no mission yet",
-        "all three goals before the tank runs dry at 9,000 s: every seed reaches B and drops "
-        "a goal for another, seeds 1 and 4 then reach A and seeds 2 and 3 reach C, none both "
-        "(the thousands of failures are the navigation primitive's out-of-fuel report, "
-        "every 2.5 s from the fuel gauge's low mark on)",
+        "all three goals before the tank runs dry at 9,000 s: every seed reaches B, gives A up "
+        "for C (dropped or reported blocked), reaches C and chooses A again, but reports A "
+        "blocked every 3,000-4,000 s until the tank runs dry (the thousands of failures are the "
+        "navigation primitive's out-of-fuel report, every 2.5 s from the fuel gauge's low mark "
+        "on)",
         seeds=(("robbie/arroyo", "1-4"),),
         seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
         "the shared machine",
@@ -110,9 +111,11 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen: on `navigate` 9 contacts over seeds 1-20 are "
-        "within 0.5 m of a circle vision had fitted (the odometry's heading drifts, so vision's "
-        "places and the robot's disagree); on seed 1 of `mars_goals` no goal turns out blocked",
+        "never touching a boulder vision had seen, and every contact reported: on `navigate` "
+        "60 of 91 contacts over seeds 1-20 are within 0.5 m of a circle vision had fitted (15 "
+        "inside one; 31 on seed 4, pinned among boulders for an hour), 4 are not reported "
+        "(seeds 4 and 8), and 5 seeds do not arrive within 5,400 s; `mars_goals`: 2 of 6 "
+        "contacts near a fitted circle; on seed 1 of `mars_goals` no goal turns out blocked",
         seeds=(("robbie/mars_goals", "1-4"),),
         seeds_why="a run takes up to 7,200 simulated seconds with three goals",
     ),
@@ -124,8 +127,9 @@ EXPERIMENTS = (
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
         "orders arriving during the run (the situation process's order feed exists, the "
-        "mission gives the appendix's orders at the start); the orders completed within the "
-        "eight hours on every seed (the navigator boxes itself in for long spells on some)",
+        "mission gives the appendix's orders at the start); the claim over 20 seeds (seeds 1-4 "
+        "complete their orders with no fuel outage; 8 of their 20 contacts are within 0.5 m of "
+        "a circle vision had fitted)",
         seeds=(("robbie/rocks_and_martians", "1-4"),),
         seeds_why="an eight-hour run takes several minutes of wall time on the shared machine; "
         "the issue's claim is over 1-20",
@@ -137,7 +141,8 @@ EXPERIMENTS = (
         ("robbie/corridors",),
         "no mission yet",
         "figure 5.4-9's comparison: on this world a run without the corridor memory also goes "
-        "home through the gap, so the memory is not shown to matter",
+        "home through the gap, so the memory is not shown to matter; seeds 1-3 each touch, "
+        "once, a boulder inside a circle vision had fitted (every contact reported)",
         seeds=(("robbie/corridors", "1-4"),),
         seeds_why="a run takes about a minute of wall time on the shared machine",
     ),
