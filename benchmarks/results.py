@@ -127,9 +127,10 @@ EXPERIMENTS = (
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
         "orders arriving during the run (the situation process's order feed exists, the "
-        "mission gives the appendix's orders at the start); the claim over 20 seeds (seeds 1-4 "
-        "complete their orders with no fuel outage; 8 of their 20 contacts are within 0.5 m of "
-        "a circle vision had fitted)",
+        "mission gives the appendix's orders at the start); the claim over 20 seeds: seeds 1-4 "
+        "complete their orders with no fuel outage (8 of their 20 contacts are within 0.5 m of "
+        "a circle vision had fitted), but seeds 5-8, swept apart, complete none and each runs "
+        "dry once, on its way home after long spells short of a quarry",
         seeds=(("robbie/rocks_and_martians", "1-4"),),
         seeds_why="an eight-hour run takes several minutes of wall time on the shared machine; "
         "the issue's claim is over 1-20",
