@@ -15,6 +15,7 @@ from atlantis.facts import FactBase
 from atlantis.navigation import Navigator, NavigatorConfig
 from atlantis.navigation.beliefs import Boulder
 from atlantis.navigation.goals import GoalProcess, GoalSelector
+from atlantis.navigation.navigator import Update
 
 
 def drive_in_place(nav: Navigator, db: FactBase, start: float, end: float) -> list[str]:
@@ -361,53 +362,42 @@ def test_with_no_checked_motion_it_backs_the_way_it_came_instead_of_driving_on()
     assert "back-up" not in off.face.enabled  # type: ignore[attr-defined]
 
 
-def test_it_backs_away_no_further_than_it_knows_is_clear_behind() -> None:
-    # A place it touched behind before, marked 3.5 m behind; now a touch ahead.
+def _touched_beside_a_mark(mark_x: float, bumper: str) -> tuple[Navigator, Update, Update]:
+    """A navigator with a place it touched before marked ``mark_x`` m ahead of it (behind when
+    negative), touched now at the ``bumper`` and restarted: it, the touch's update and the
+    first update after the restart."""
     face = Face()
     nav = Navigator(face)
     db = FactBase()
-    nav.marks = [Boulder("bump1", -3.5, 0.0, 0.8, True)]
+    nav.marks = [Boulder("bump1", mark_x, 0.0, 0.8, True)]
     nav.posted_marks = 1
     nav.start(0.0)
-    face.sensors["_bump_front"] = 1.0
-    assert any(f.startswith("(nav-contact 1 front") for f in nav.update(0.5, db).asserts)
+    face.sensors[f"_bump_{bumper}"] = 1.0
+    touch = nav.update(0.5, db)
     face.channels["nav-status"] = 0.0
-    face.sensors["_bump_front"] = 0.0
+    face.sensors[f"_bump_{bumper}"] = 0.0
     nav.start(1.0)
-    out = nav.update(1.5, db)
+    return nav, touch, nav.update(1.5, db)
+
+
+def test_it_backs_away_no_further_than_it_knows_is_clear_behind() -> None:
+    # A place it touched behind before, marked 3.5 m behind; now a touch ahead.
+    _nav, touch, out = _touched_beside_a_mark(-3.5, "front")
+    assert any(f.startswith("(nav-contact 1 front") for f in touch.asserts)
     # The rear end meets the mark's edge (2.7 m behind the centre, less the 0.1 m margin)
     # after 1.1 m: it backs 1 m, not the 1.5 m it would on open ground.
     assert out.manoeuvre == "retreat" and "(nav-manoeuvre retreat 1.000 1.500)" in out.asserts
     # With the mark 0.3 m behind it, there is nothing to back into: no retreat at all, and
     # the tactical planner chooses at once.
-    nav2 = Navigator(face := Face())
-    nav2.marks = [Boulder("bump1", -2.6, 0.0, 0.8, True)]
-    nav2.posted_marks = 1
-    nav2.start(0.0)
-    face.sensors["_bump_front"] = 1.0
-    nav2.update(0.5, db)
-    face.channels["nav-status"] = 0.0
-    face.sensors["_bump_front"] = 0.0
-    nav2.start(1.0)
-    out = nav2.update(1.5, db)
+    _nav, _touch, out = _touched_beside_a_mark(-2.6, "front")
     assert out.manoeuvre != "retreat"
     assert any(f.startswith("(nav-no-retreat ") for f in out.asserts)
 
 
 def test_touched_behind_in_a_pocket_it_does_not_drive_on_into_what_is_ahead() -> None:
     # A place it touched ahead before, marked just beyond the front; now a touch behind.
-    face = Face()
-    nav = Navigator(face)
-    db = FactBase()
-    nav.marks = [Boulder("bump1", 2.6, 0.0, 0.8, True)]
-    nav.posted_marks = 1
-    nav.start(0.0)
-    face.sensors["_bump_rear"] = 1.0
-    assert any(f.startswith("(nav-contact 1 rear") for f in nav.update(0.5, db).asserts)
-    face.channels["nav-status"] = 0.0
-    face.sensors["_bump_rear"] = 0.0
-    nav.start(1.0)
-    out = nav.update(1.5, db)
+    nav, touch, out = _touched_beside_a_mark(2.6, "rear")
+    assert any(f.startswith("(nav-contact 1 rear") for f in touch.asserts)
     # No unchecked drive forward: the tactical planner looks at once (and finds the mark).
     assert nav.commit is None or nav.commit[2] < 0.5
     assert out.manoeuvre != "forward"

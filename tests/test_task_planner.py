@@ -12,6 +12,7 @@ import dataclasses
 import itertools
 import re
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -100,6 +101,25 @@ def _plan_or_none(inst: TaskInstance) -> TaskPlan | None:
         return plan_tasks(inst, proof_nodes=0)
     except PlannerError:
         return None
+
+
+def _replan_as_afresh(
+    planner: IncrementalTaskPlanner,
+    inst: TaskInstance,
+    on_plan: Callable[[TaskPlan], None] | None = None,
+) -> TaskPlan | None:
+    """The planner's replan of ``inst``, checked against a solve from scratch: both fail, or
+    the replan is valid, proven within the trip model and as cheap. None when both fail."""
+    fresh = _plan_or_none(inst)
+    try:
+        plan = planner.replan(inst, on_plan=on_plan)
+    except PlannerError:
+        assert fresh is None
+        return None
+    assert fresh is not None
+    assert_valid_plan(inst, plan)
+    assert plan.model_optimal and plan.cost == fresh.cost
+    return plan
 
 
 # ------------------------------------------------------------ planners against the checker
@@ -843,15 +863,7 @@ def test_replanning_incrementally_finds_the_optimum_of_planning_afresh(
     for change, amount in [("same", 0), *changes]:
         if change != "same":
             inst = _changed(inst, change, amount)
-        fresh = _plan_or_none(inst)
-        try:
-            plan = planner.replan(inst)
-        except PlannerError:
-            assert fresh is None
-            continue
-        assert fresh is not None
-        assert_valid_plan(inst, plan)
-        assert plan.model_optimal and plan.cost == fresh.cost
+        _replan_as_afresh(planner, inst)
     # Nothing grounds the world again: the robot's moves, fuel and martians and a quarry
     # running short reassign externals or ground a situation, a new order a generation.
     assert planner.regrounds == 0
@@ -897,16 +909,9 @@ def test_orders_arriving_ground_generations_whose_optimum_is_planning_afresh(
             inst = dataclasses.replace(inst, orders=(shrunk, *inst.orders[1:]))
         classes = Counter((p.colour, p.count, p.destination) for p in order_parts(inst))
         most_parts = max(most_parts, *classes.values())
-        fresh = _plan_or_none(inst)
         seen: list[TaskPlan] = []
-        try:
-            plan = planner.replan(inst, on_plan=seen.append)
-        except PlannerError:
-            assert fresh is None
+        if _replan_as_afresh(planner, inst, on_plan=seen.append) is None:
             continue
-        assert fresh is not None
-        assert_valid_plan(inst, plan)
-        assert plan.model_optimal and plan.cost == fresh.cost
         # every plan handed on, the order slot's quick first plan among them, is a plan for
         # the instance with the new order, and each beats the last
         for early in seen:
