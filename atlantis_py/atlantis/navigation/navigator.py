@@ -80,8 +80,9 @@ class NavigatorConfig:
     the primitive, as rocks and martians does, reporting again kept the robot from backing
     free). With ``martian_clearance`` above 0, each martian the orbiter's feed reports (where
     its last two reports put it now) is kept out of as a circle of the martian's radius and
-    that much more: the martians move faster than Robbie and shove it along, which its
-    wheels do not count (off by default: a chase must come near). With ``blocked_retreat``
+    that much more: the martians move faster than Robbie, and stereo sees one as an obstacle
+    in the way (they pass through the robot in the simulator, so they no longer shove it;
+    off by default: a chase must come near). With ``blocked_retreat``
     (off by default: on ``robbie/navigate`` it made the dithering worse), when no motion the
     tactical planner tries is clear, the robot backs along the way it came instead of
     following the gradient unchecked. A retreat, or the drive on after a touch behind, goes
