@@ -239,18 +239,25 @@ def test_a_contact_that_lasts_is_reported_again() -> None:
     face.sensors["_bump_rear"] = 1.0
     assert any(f.startswith("(nav-contact 1 rear") for f in nav.update(1.0, db).asserts)
     face.channels["nav-status"] = 0.0
-    # The restart takes seconds; the robot then drives on, away from it, and has as long as
-    # that takes (4 s, and 1.5 m at cruising speed), still touching, before it is reported
-    # again...
+    # The restart takes seconds; the robot then drives on, away from it, still touching. The
+    # restart's first move breaks and remakes such a touch within a second (a new contact to
+    # the world, never seen to end between two readings), so the touch is reported again
+    # ``away_quiet`` seconds after the restart, not 4 s and 45 s more...
     nav.start(6.0)
-    allowance = 4.0 + nav.config.retreat / nav.config.cruise
-    posted = drive_in_place(nav, db, 6.5, 6.0 + allowance - 0.5)
+    quiet = nav.config.away_quiet
+    posted = drive_in_place(nav, db, 6.5, 6.0 + quiet - 0.5)
     assert not any(f.startswith("(nav-contact") for f in posted)
-    # ...(a touch that broke and came back between two readings is a new contact to the
-    # world).
-    posted = drive_in_place(nav, db, 6.0 + allowance, 6.0 + allowance + 0.5)
+    # ...on robbie/navigate seed 8 the touch behind broke and came back 0.4 s after the
+    # restart and went on for 13 s: 45 s of quiet left that contact unreported.
+    posted = drive_in_place(nav, db, 6.0 + quiet, 6.0 + quiet + 0.5)
     assert any(f.startswith("(nav-contact 2 rear") for f in posted)
     assert face.channels["nav-status"] == Navigator.STATUS_COLLISION
+    # Reported as lasting: the next start drives on again, and reports it again as soon.
+    face.channels["nav-status"] = 0.0
+    nav.start(12.0)
+    assert nav.commit is None and nav.forward_first
+    posted = drive_in_place(nav, db, 12.5, 12.0 + quiet)
+    assert any(f.startswith("(nav-contact 3 rear") for f in posted)
     # Touching both ends, it is not moving away from either: reported again 4 s after the
     # restart.
     face.channels["nav-status"] = 0.0
@@ -403,7 +410,7 @@ def test_touched_behind_in_a_pocket_it_does_not_drive_on_into_what_is_ahead() ->
     assert out.manoeuvre != "forward"
 
 
-def test_a_touch_ahead_that_goes_on_while_it_backs_away_does_not_end_the_retreat() -> None:
+def test_a_touch_ahead_that_goes_on_while_it_backs_away_is_reported_again_soon() -> None:
     face = Face()
     nav = Navigator(face, NavigatorConfig(contact_repeat=4.0))
     db = FactBase()
@@ -413,16 +420,27 @@ def test_a_touch_ahead_that_goes_on_while_it_backs_away_does_not_end_the_retreat
     face.channels["nav-status"] = 0.0
     nav.start(2.0)
     assert nav.update(2.5, db).manoeuvre == "retreat"
-    # Still touching ahead as it backs (sliding along the boulder's side): the retreat goes
-    # on, and the lasting touch is not reported again 4 s after the restart, which stopped
-    # every retreat on robbie/mars_goals seed 1.
+    # Still touching ahead as it backs: the back-up goes on for ``away_quiet`` seconds after
+    # the restart (a touch ahead does not end it)...
     posted = []
-    for k in range(1, 40):
+    k = 1
+    while 2.5 + 0.5 * k < 2.0 + nav.config.away_quiet:
         face.sensors["_odo_x"] = -0.03 * k
         posted += nav.update(2.5 + 0.5 * k, db).asserts
-        if k < 30:
-            assert nav.manoeuvre is not None and nav.manoeuvre.kind == "back-up", k
+        assert nav.manoeuvre is not None and nav.manoeuvre.kind == "back-up", k
+        k += 1
     assert not any(f.startswith("(nav-contact") for f in posted)
+    # ...and then the touch is reported again: on robbie/navigate seed 4 the back-up's first
+    # second broke and remade the touch (a new contact to the world) three times, and the
+    # bumper read on throughout, so without it they went unreported.
+    face.sensors["_odo_x"] = -0.03 * k
+    again = nav.update(2.5 + 0.5 * k, db)
+    assert any(f.startswith("(nav-contact 2 front") for f in again.asserts)
+    assert nav.manoeuvre is None and face.channels["nav-status"] == Navigator.STATUS_COLLISION
+    # The next start backs away again, from where it is now.
+    face.channels["nav-status"] = 0.0
+    nav.start(10.0)
+    assert nav.update(10.5, db).manoeuvre == "retreat"
     # A touch behind ends it (after 0.3 m).
     face = Face()
     nav = Navigator(face, NavigatorConfig(contact_repeat=4.0))

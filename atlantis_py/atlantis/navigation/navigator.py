@@ -72,21 +72,25 @@ class NavigatorConfig:
     Vision's ``(boulder-margin b m)`` grows a boulder by m, at most ``max_margin`` in the
     gradient and the grid planner and at most ``check_margin`` in the tactical planner's
     check.
-    A contact within ``known_touch`` of a believed boulder grows that belief by
-    ``touch_growth`` (up to ``max_growth``), and after a contact ahead the robot first backs
-    ``retreat`` metres the way it came. A contact that lasts is reported again every
-    ``contact_repeat`` seconds after each restart (0, the default: once; the missions on
-    the Mars world and the Arroyo set 4 s, but where a schema waits long before it restarts
-    the primitive, as rocks and martians does, reporting again kept the robot from backing
-    free). With ``martian_clearance`` above 0, each martian the orbiter's feed reports (where
-    its last two reports put it now) is kept out of as a circle of the martian's radius and
-    that much more: the martians move faster than Robbie, and stereo sees one as an obstacle
-    in the way (they pass through the robot in the simulator, so they no longer shove it;
-    off by default: a chase must come near). With ``blocked_retreat``
-    (off by default: on ``robbie/navigate`` it made the dithering worse), when no motion the
-    tactical planner tries is clear, the robot backs along the way it came instead of
-    following the gradient unchecked. A retreat, or the drive on after a touch behind, goes
-    no further than the believed map leaves clear."""
+    A contact within ``known_touch`` of a believed boulder grows that belief by ``touch_growth``
+    (up to ``max_growth``), and after a contact ahead the robot first backs ``retreat`` metres
+    the way it came. A contact that lasts is reported again every ``contact_repeat`` seconds
+    after each restart (0, the default: once; the missions on the Mars world and the Arroyo set
+    4 s, but where a schema waits long before it restarts the primitive, as rocks and martians
+    does, reporting again kept the robot from backing free), and ``away_quiet`` seconds after it
+    while the robot moves away from it: the restart's first move breaks and remakes the touch
+    within a second (a new contact to the world the bumpers, read twice a second, never see
+    end). With ``martian_clearance`` above 0, each martian the orbiter's feed reports (where its
+    last two reports put it now) is kept out of as a circle of the martian's radius and that
+    much more: the martians move faster than Robbie, and stereo sees one as an obstacle in the
+    way (they pass through the robot in the simulator, so they no longer shove it; off by
+    default: a chase must come near). With ``blocked_retreat`` (off by default: on
+    ``robbie/navigate`` it made the dithering worse), when no motion the tactical planner tries
+    is clear, the robot backs along the way it came instead of following the gradient unchecked.
+    A retreat, or the drive on after a touch behind, goes no further than the believed map
+    leaves clear. With ``plan_ahead`` (off by default; on in the Arroyo) a new goal gets a grid
+    path at once (5.3.3: the planner's path is the substrate NaT), and the path is planned again
+    whenever what vision reports blocks it."""
 
     length: float = 3.0
     width: float = 1.5
@@ -128,8 +132,10 @@ class NavigatorConfig:
     max_growth: float = 0.9
     retreat: float = 1.5
     contact_repeat: float = 0.0
+    away_quiet: float = 2.5
     blocked_retreat: bool = False
     martian_clearance: float = 0.0
+    plan_ahead: bool = False
 
 
 @dataclass
@@ -171,6 +177,18 @@ def _covers(b: Boulder, point: tuple[float, float], clearance: float) -> bool:
     """Whether a boulder, grown by ``clearance``, covers ``point``: a goal under a mark or a
     fitted circle (both approximate) is still a place to go, so the planner leaves it out."""
     return math.hypot(b.x - point[0], b.y - point[1]) < b.radius + clearance
+
+
+def _segment_distance(
+    point: tuple[float, float], a: tuple[float, float], b: tuple[float, float]
+) -> float:
+    """The distance from ``point`` to the segment from ``a`` to ``b``."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length2 = dx * dx + dy * dy
+    t = 0.0
+    if length2 > 0.0:
+        t = max(0.0, min(1.0, ((point[0] - a[0]) * dx + (point[1] - a[1]) * dy) / length2))
+    return math.hypot(point[0] - (a[0] + t * dx), point[1] - (a[1] + t * dy))
 
 
 def side_of_path(path: list[tuple[float, float]], point: tuple[float, float]) -> Spin:
@@ -270,6 +288,8 @@ class Navigator:
         self.forward_first = False
         # The martians the orbiter has reported, by name (with ``martian_clearance``).
         self.martian_tracks: dict[str, MartianTrack] = {}
+        # The goal the last update drove to (with ``plan_ahead``, a new one is planned for).
+        self.last_goal: tuple[float, float] | None = None
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -647,7 +667,7 @@ class Navigator:
         if (
             touching
             and c.contact_repeat > 0.0
-            and now - self.reported_at >= c.contact_repeat + self._away_allowance(touching)
+            and now - self.reported_at >= self._quiet_time(touching)
         ):
             # Still touching: the bumpers and the drive current are read twice a second, and
             # a touch that breaks and comes back between two readings is a new contact to
@@ -664,9 +684,29 @@ class Navigator:
             boulders if c.check_margin == c.max_margin else self.obstacles(facts, c.check_margin)
         )
         circles = [(b.x, b.y, b.radius) for b in in_check]
-        if circles != self.last_map:
+        changed = circles != self.last_map
+        if changed:
             self.map.replace(circles)
             self.last_map = circles
+        if c.plan_ahead and goal != self.last_goal:
+            # 5.3.3: the path planner's output is the substrate NaT. A goal chosen among
+            # several lies anywhere, often beyond what the robot has seen blocks (the Arroyo's
+            # gully between C and A): the way is planned at once, not after 300 s without
+            # progress along the straight gradient.
+            self.replan = True
+        elif (
+            c.plan_ahead
+            and changed
+            and not self.replan
+            and self._path_blocked(pose, goal, boulders)
+        ):
+            # What vision has found since blocks the path being followed (on the Arroyo, the
+            # gully's shrubs in the gap the way from C to A was planned through): plan again
+            # now, as the thesis's planner did, running beside the robot, rather than follow
+            # the path into them until the progress watch gives up.
+            out.asserts.append(f"(nav-path-blocked {_fmt(now)})")
+            self.replan = True
+        self.last_goal = goal
         if self.replan or (self.recovery is not None and self.recovery_goal != goal):
             self.replan = False
             self._replan(pose, goal, boulders, out)
@@ -782,12 +822,15 @@ class Navigator:
                     out.manoeuvre = "blocked"
         return out
 
-    def _away_allowance(self, touching: frozenset[str]) -> float:
-        """The seconds more a lasting contact may go on before it is reported again while
-        the robot moves away from it: as long as the move takes at cruising speed (beyond
-        that it is not getting away)."""
+    def _quiet_time(self, touching: frozenset[str]) -> float:
+        """The seconds after a restart before a lasting contact is reported again:
+        ``away_quiet`` while the robot moves away from it (on robbie/navigate seeds 4 and 8
+        the touch broke and came back within a second of the move away beginning, and went
+        on for 3 to 15 s; 45 s of quiet hid those new contacts), else ``contact_repeat``."""
         c = self.config
-        return c.retreat / c.cruise if self._moving_away(touching) else 0.0
+        return (
+            min(c.away_quiet, c.contact_repeat) if self._moving_away(touching) else c.contact_repeat
+        )
 
     def _moving_away(self, touching: frozenset[str]) -> bool:
         """Whether the robot is moving away from what touches it: backing up from a touch
@@ -910,13 +953,12 @@ class Navigator:
         out.manoeuvre = "held"
         return True
 
-    def _distance_to_go(self, pose: Pose, goal: tuple[float, float]) -> float:
-        """How far the robot has left to go: along the recovery path from its nearest point
-        when it follows one (round a wall the straight distance grows before it falls), else
-        straight to the goal."""
+    def _rest_of_path(self, pose: Pose, goal: tuple[float, float]) -> list[tuple[float, float]]:
+        """The way left to the goal: from the recovery path's point nearest the robot along
+        the rest of it to the goal, when the robot follows one; else the goal alone."""
         path = self.recovery if self.recovery_goal == goal else None
         if not path:
-            return math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+            return [goal]
         points = [*path, goal] if math.dist(path[-1], goal) > 1e-6 else list(path)
         best = (math.inf, 0, (pose[0], pose[1]))
         for i, ((ax, ay), (bx, by)) in enumerate(itertools.pairwise(points)):
@@ -930,12 +972,35 @@ class Navigator:
             if d < best[0]:
                 best = (d, i, near)
         if not math.isfinite(best[0]):
-            return math.hypot(goal[0] - pose[0], goal[1] - pose[1])
-        d, i, near = best
-        rest = math.dist(near, points[i + 1]) + sum(
-            math.dist(a, b) for a, b in itertools.pairwise(points[i + 1 :])
+            return [goal]
+        _d, i, near = best
+        return [near, *points[i + 1 :]]
+
+    def _distance_to_go(self, pose: Pose, goal: tuple[float, float]) -> float:
+        """How far the robot has left to go: along the recovery path from its nearest point
+        when it follows one (round a wall the straight distance grows before it falls), else
+        straight to the goal."""
+        rest = self._rest_of_path(pose, goal)
+        return math.dist(pose[:2], rest[0]) + sum(
+            math.dist(a, b) for a, b in itertools.pairwise(rest)
         )
-        return d + rest
+
+    def _path_blocked(self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder]) -> bool:
+        """Whether a believed boulder or mark lies on the rest of the recovery path being
+        followed, closer to it than half the robot's width (what the footprint already
+        overlaps, and what covers the goal, left out, as in the planner)."""
+        if self.recovery is None or self.recovery_goal != goal:
+            return False
+        rest = self._rest_of_path(pose, goal)
+        half = self.config.width / 2
+        overlapped = set(self._overlapping(pose))
+        for b in boulders:
+            if _covers(b, goal, half + 0.25) or (b.x, b.y, b.radius) in overlapped:
+                continue
+            for a, e in itertools.pairwise(rest):
+                if _segment_distance((b.x, b.y), a, e) < b.radius + half:
+                    return True
+        return False
 
     def _forget_older_marks(self, out: Update) -> None:
         """Forget every mark but the newest contact's (they are approximate, and enough of
