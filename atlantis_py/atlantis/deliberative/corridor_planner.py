@@ -65,6 +65,8 @@ __all__ = [
     "plan_facts",
     "route_facts",
     "route_points",
+    "route_polyline",
+    "route_spins",
     "unknown_ground_distances",
     "write_corridor_instance",
 ]
@@ -368,6 +370,52 @@ def route_facts(route: Sequence[RouteStep], spins: dict[str, Spin], cost: int) -
     out = [f"(corridor-route {i} {c} {d})" for i, (c, d) in enumerate(driven, start=1)]
     out += [f"(spin {b} {s})" for b, s in spins.items()]
     out.append(f"(corridor-route-cost {cost})")
+    return out
+
+
+def route_polyline(
+    start: Point, corridors: Sequence[tuple[Corridor, str]], goal: Point
+) -> list[Point]:
+    """The route as points to drive through: the start, each corridor's near end and far end
+    (entry then exit driven ``forward``, exit then entry ``backward``), then the goal."""
+    points = [start]
+    for c, direction in corridors:
+        points += [c.entry, c.exit] if direction == "forward" else [c.exit, c.entry]
+    points.append(goal)
+    return points
+
+
+def route_spins(
+    polyline: Sequence[Point], boulders: Sequence[Boulder], reach: float
+) -> dict[str, Spin]:
+    """The spin that passes each boulder on the side of the route it lies on, for every
+    boulder whose surface is within ``reach`` of the route (its nearest segment decides:
+    counter-clockwise keeps it on the left). A boulder in line with that segment, or one the
+    route's straight segments cross (its centre within its radius of them), is left out: the
+    legs over unknown ground go round boulders, so which side such a one is passed is not the
+    segments' to say.
+
+    The corridor planner's own spins are only for the boulders round its corridors; these carry
+    its route to the NaTs along the rest of the way (the central obstacle among them), which is
+    what makes the navigator's gradient lead the way the route goes.
+    """
+    out: dict[str, Spin] = {}
+    if len(polyline) < 2:
+        return out
+    for b in boulders:
+        best: tuple[float, float] | None = None
+        for (ax, ay), (bx, by) in itertools.pairwise(polyline):
+            dx, dy = bx - ax, by - ay
+            length2 = dx * dx + dy * dy
+            if length2 == 0.0:
+                continue
+            t = max(0.0, min(1.0, ((b.x - ax) * dx + (b.y - ay) * dy) / length2))
+            d = math.hypot(b.x - (ax + t * dx), b.y - (ay + t * dy))
+            if best is None or d < best[0]:
+                best = (d, dx * (b.y - ay) - dy * (b.x - ax))
+        if best is None or best[0] <= b.radius or best[0] - b.radius > reach or best[1] == 0:
+            continue
+        out[b.name] = "counterclockwise" if best[1] > 0 else "clockwise"
     return out
 
 

@@ -16,6 +16,14 @@ starts: the robot remembers where it has been) and, when the boulders have chang
 through a fresh recorder with what it now knows, at most once every ``replay_period`` seconds.
 The corridor planner, started for a return trip, reads the corridors with the boulders and
 posts ``(spin ?boulder ?direction)`` facts, which the navigator consumes.
+
+Those spins are only for the boulders round the route's corridors, which the navigator's
+gradient meets only once it is near them: from the far side of a large obstacle it would still
+go round whichever way looks shorter over unknown ground. The corridor guide
+(:func:`corridor_guide_factory`), run while the robot drives the route, carries the route to
+the other boulders along it: each boulder vision has posted within ``reach`` of the route gets
+the spin of the side the route passes it on (``corridor_planner.route_spins``), as
+``(spin ?boulder ?direction)`` beside the planner's, and again for boulders seen later.
 """
 
 from __future__ import annotations
@@ -24,11 +32,17 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from atlantis.deliberative.corridors import Boulder, CorridorRecorder
+from atlantis.deliberative.corridor_planner import route_polyline, route_spins
+from atlantis.deliberative.corridors import Boulder, Corridor, CorridorRecorder
 from atlantis.deliberative.process import Post
 from atlantis.engines import UpdateComputation
 
-__all__ = ["CorridorRecorderComputation", "corridor_recorder_factory"]
+__all__ = [
+    "CorridorGuideComputation",
+    "CorridorRecorderComputation",
+    "corridor_guide_factory",
+    "corridor_recorder_factory",
+]
 
 
 def _n(x: float) -> str:
@@ -173,3 +187,103 @@ def corridor_recorder_factory(
         return CorridorRecorderComputation(memory, face, pose, facts, clock)
 
     return factory
+
+
+def _boulders(facts: Any, now: float) -> tuple[Boulder, ...]:
+    return tuple(
+        Boulder(str(r["b"]), float(str(r["x"])), float(str(r["y"])), float(str(r["r"])))
+        for r in facts.query("(boulder ?b ?x ?y ?r)", now)
+    )
+
+
+class CorridorGuideComputation(UpdateComputation):
+    """One start of the corridor guide: an update per granted unit, never done. The route is
+    read at the first update that finds one (from where the robot is then, through the
+    corridor planner's ``(corridor-route ...)`` to its ``(route-goal ...)``); afterwards only
+    the boulders are read again, when the fact base has changed."""
+
+    def __init__(self, facts: Any, clock: Callable[[], float], reach: float) -> None:
+        self.facts = facts
+        self.clock = clock
+        self.reach = reach
+        self.polyline: list[tuple[float, float]] | None = None
+        self.kept: set[str] = set()
+        self.posted: dict[str, str] = {}
+        self.generation: int | None = None
+        super().__init__()
+
+    def _route(self, now: float) -> list[tuple[float, float]] | None:
+        steps = sorted(
+            (int(str(r["i"])), str(r["c"]), str(r["d"]))
+            for r in self.facts.query("(corridor-route ?i ?c ?d)", now)
+        )
+        here = self.facts.query("(robot-at ?x ?y)", now)
+        goal = self.facts.query("(route-goal ?x ?y)", now)
+        if not steps or not here or not goal:
+            return None
+        known: dict[str, Corridor] = {}
+        for r in self.facts.query("(corridor ?c ?l ?r ?ex ?ey ?xx ?xy)", now):
+            entry = (float(str(r["ex"])), float(str(r["ey"])))
+            exit_ = (float(str(r["xx"])), float(str(r["xy"])))
+            known[str(r["c"])] = Corridor(str(r["c"]), str(r["l"]), str(r["r"]), entry, exit_)
+        driven = [(known[c], d) for _, c, d in steps if c in known]
+        for c, _ in driven:
+            # The planner's spins for its corridors' boulders stand as they are.
+            self.kept |= {c.left, c.right}
+        start = (float(str(here[0]["x"])), float(str(here[0]["y"])))
+        end = (float(str(goal[0]["x"])), float(str(goal[0]["y"])))
+        return route_polyline(start, driven, end)
+
+    def update(self) -> tuple[tuple[Post, ...], bool]:
+        """One update (see :class:`~atlantis.engines.UpdateComputation`)."""
+        now = self.clock()
+        generation = getattr(self.facts, "generation", None)
+        if generation is not None and generation == self.generation:
+            return (), False
+        self.generation = generation
+        if self.polyline is None:
+            self.polyline = self._route(now)
+            if self.polyline is None:
+                return (), False
+        boulders = [b for b in _boulders(self.facts, now) if b.name not in self.kept]
+        asserts: list[str] = []
+        retracts: list[str] = []
+        for name, spin in route_spins(self.polyline, boulders, self.reach).items():
+            if self.posted.get(name) != spin:
+                self.posted[name] = spin
+                retracts.append(f"(spin {name} ?_)")
+                asserts.append(f"(spin {name} {spin})")
+        if not asserts:
+            return (), False
+        return (Post(self.work, tuple(asserts), tuple(retracts)),), False
+
+
+GUIDE_OPTIONS = ("reach",)
+
+
+def corridor_guide_factory(
+    clock: Callable[[], float], options: Mapping[str, Any]
+) -> Callable[[tuple[Any, ...], Any, float], CorridorGuideComputation]:
+    """A process factory for the corridor guide. Option ``reach`` (metres from the route to a
+    boulder's surface, default 8: twice the navigator's NaT influence, so that the gradient has
+    turned the right way before it meets the boulder). Raises ValueError naming an unknown
+    option or a reach that is not a positive number."""
+    unknown = sorted(set(options) - set(GUIDE_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown corridor guide options: {', '.join(unknown)}")
+    reach = options.get("reach", 8.0)
+    real = isinstance(reach, (int, float)) and not isinstance(reach, bool)
+    if not real or not math.isfinite(reach) or reach <= 0:
+        raise ValueError(f"corridor guide: reach = a positive number of metres, got {reach!r}")
+
+    def factory(args: tuple[Any, ...], facts: Any, now: float) -> CorridorGuideComputation:
+        return CorridorGuideComputation(facts, clock, float(reach))
+
+    return factory
+
+
+def corridor_guide_builder(context: Any) -> Callable[..., CorridorGuideComputation]:
+    """The corridor guide as a mission's process (``builder =
+    "atlantis.deliberative.corridor_process:corridor_guide_builder"``), with the entry's
+    options."""
+    return corridor_guide_factory(context.clock, context.options)
