@@ -482,3 +482,53 @@ def test_the_replanning_planner_fails_the_process_without_a_plan() -> None:
     db.assert_fact("(fuel 1)")
     progress = factory((), db, 0.0).advance(None)
     assert progress.done and progress.failure is not None and "no plan" in progress.failure
+
+
+@pytest.mark.parametrize("seed", [2, 3, 4])
+def test_an_arriving_order_is_planned_first_from_the_order_slot(seed: int) -> None:
+    from atlantis.deliberative.planner_processes import REPLAN_OUTPUT, replanning_task_planner
+
+    instance = generate_task_instance(orders=3, seed=seed)
+    db = _replan_db(task_instance_facts(instance))
+    factory = replanning_task_planner()
+    factory((), db, 0.0).advance(None)
+    db.assert_fact(f"(order late {instance.quarries[0].colour} 2 home)")
+    replan = factory((), db, 5.0)
+    # The order slot's first plan (nothing ground; often poor) comes at once, for one unit,
+    # so the sequencer has a plan at once; the search then goes on, and its optimum, which
+    # serves the arrived order, is a fresh planner's.
+    first = replan.advance(1)
+    assert not first.done and first.work == 1
+    (quick,) = first.posts
+    assert quick.retracts == REPLAN_OUTPUT
+    assert "(plan-done)" not in quick.asserts and "(plan-made 5.0)" in quick.asserts
+    rest = replan.advance(None)
+    assert rest.done and rest.failure is None
+    (best,) = rest.posts
+    assert "(plan-done)" in best.asserts and _cold_cost(db, 5.0) in best.asserts
+    assert any(f.startswith("(plan-step ") and "late*" in f for f in best.asserts)
+
+    def delivered(post: Any) -> int:
+        cost = next(f for f in post.asserts if f.startswith("(plan-cost "))
+        return int(cost.split()[1])
+
+    assert 0 < delivered(quick) <= delivered(best)
+    assert next(f for f in quick.asserts if f.startswith("(plan-cost ")) not in best.asserts
+
+
+def test_a_replan_without_a_new_order_posts_only_its_optimum() -> None:
+    from atlantis.deliberative.planner_processes import replanning_task_planner
+
+    instance = generate_task_instance(orders=3, seed=2)
+    db = _replan_db(task_instance_facts(instance))
+    factory = replanning_task_planner()
+    factory((), db, 0.0).advance(None)
+    db.retract("(fuel ?_)")
+    db.assert_fact(f"(fuel {instance.fuel_capacity - 100})")
+    replan = factory((), db, 5.0)
+    progress = replan.advance(1)
+    while not progress.done:
+        assert progress.posts == ()
+        progress = replan.advance(1000)
+    (post,) = progress.posts
+    assert "(plan-done)" in post.asserts

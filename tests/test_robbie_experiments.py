@@ -8,6 +8,7 @@ eight-hour run and its orders are checked in tests/test_mission_results.py."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -15,7 +16,7 @@ from vision_events import believed_before
 
 from atlantis.deliberative.situation import SituationComputation, situation_factory
 from atlantis.facts import FactBase
-from atlantis.missions import MissionRun, run_mission
+from atlantis.missions import Mission, MissionFileError, MissionRun, run_mission
 
 MISSION = "robbie/rocks_and_martians"
 
@@ -381,6 +382,96 @@ def test_an_order_from_the_feed_arrives_at_its_time_and_asks_for_a_replan() -> N
     assert "(replan-wanted order-arrived rush)" in posted
 
 
+class FakeOrders:
+    """The mission's order feed (atlantis.missions.feeds.OrderFeed), as the situation reads it."""
+
+    def __init__(self, orders: list[tuple[float, str, str, int, str]]) -> None:
+        self.orders = orders
+
+    def report(self, now: float) -> list[tuple[float, str, str, int, str]]:
+        return [o for o in self.orders if o[0] <= now]
+
+
+def test_the_missions_order_feed_posts_each_order_once_as_it_arrives() -> None:
+    face, db = FakeFace(), FactBase()
+    orders = FakeOrders([(0.0, "first", "blue", 2, "home"), (50.0, "late", "red", 1, "home")])
+    factory = situation_factory(
+        face, lambda: 0.0, {}, {"quarries": FakeQuarries(), "orders": orders}
+    )
+    process = factory((), db, 0.0)
+    posted = step(process, db, 0.0)
+    # An order there from the start is the situation's first reading: no replan for it.
+    assert "(order first blue 2 home)" in posted
+    assert not any(f.startswith(("(replan-wanted", "(order-arrived")) for f in posted)
+    assert facts(db, "(order late ?c ?n ?d)") == []
+    posted = step(process, db, 50.0)
+    assert "(order late red 1 home)" in posted
+    assert "(order-arrived late 50.0)" in posted
+    assert "(replan-wanted order-arrived late)" in posted
+    assert not any("first" in f for f in step(process, db, 60.0))  # each once
+
+
+def _mission_text(tmp_path: Path, order: str) -> Path:
+    path = tmp_path / "late.toml"
+    path.write_text(
+        '[mission]\nrobot = "robbie"\n\n[[task]]\nname = "x"\n\n[[order]]\n' + order,
+        encoding="utf-8",
+    )
+    return path
+
+
+@pytest.mark.parametrize(
+    ("order", "where", "expected"),
+    [
+        (
+            'name = "late"\ncolour = "red"\ncount = 2\narrives = -5.0\n',
+            ":11: [[order]] #1 (late) arrives",
+            "greater than or equal to 0",
+        ),
+        (
+            'name = "late"\ncolour = "red"\ncount = 2\narrives = nan\n',
+            ":11: [[order]] #1 (late) arrives",
+            "got nan",
+        ),
+        (
+            'name = "late"\ncolour = "red"\ncount = 2\narrives = 5.0\nwhen = 1\n',
+            ":12: [[order]] #1 (late) when",
+            "unknown key",
+        ),
+        (
+            'name = "Late-1"\ncolour = "red"\ncount = 2\narrives = 5.0\n',
+            ":8: [[order]] #1 (Late-1) name",
+            "a planner name",
+        ),
+        (
+            'name = "late"\ncolour = "red"\ncount = 0\narrives = 5.0\n',
+            ":10: [[order]] #1 (late) count",
+            "greater than or equal to 1",
+        ),
+        (
+            'name = "late"\ncolour = "red"\ncount = 2\narrives = "soon"\n',
+            ":11: [[order]] #1 (late) arrives",
+            "a number",
+        ),
+    ],
+)
+def test_a_malformed_order_is_refused_naming_the_file_line_and_field(
+    tmp_path: Path, order: str, where: str, expected: str
+) -> None:
+    path = _mission_text(tmp_path, order)
+    with pytest.raises(MissionFileError) as err:
+        Mission.from_file(path)
+    text = str(err.value)
+    assert text.startswith(str(path) + where) and expected in text, text
+
+
+def test_two_orders_of_one_name_are_refused(tmp_path: Path) -> None:
+    order = 'name = "late"\ncolour = "red"\ncount = 2\narrives = 5.0\n'
+    path = _mission_text(tmp_path, order + "\n[[order]]\n" + order)
+    with pytest.raises(MissionFileError, match="late given twice"):
+        Mission.from_file(path)
+
+
 def test_unknown_options_and_missing_sensors_are_refused() -> None:
     with pytest.raises(ValueError, match="unknown situation options: tank"):
         situation_factory(FakeFace(), lambda: 0.0, {"tank": 1.0}, {})
@@ -557,3 +648,30 @@ def test_the_fuel_reserve_is_the_way_home_over_the_believed_boulders() -> None:
     posted = step(process, db, 1.0) + step(process, db, 2.0)
     assert [f for f in posted if f.startswith("(replan-wanted fuel-reserve")] != []
     assert sum(f.startswith("(replan-wanted fuel-reserve") for f in posted) == 1
+
+
+# ------------------------------------------------------------------ orders that arrive in the run
+
+
+def test_an_order_that_arrives_during_the_run_is_planned_for_and_delivered() -> None:
+    # The appendix's red order at the start, one more red rock ordered 300 s into the run: the
+    # order feed's arrival is posted by the situation process, the planner replans with it,
+    # and both orders are delivered on one trip.
+    mission = Mission.from_file(MISSION)
+    facts = [f for f in mission.spec.mission.facts if not f.startswith("(order ")]
+    mission = mission.replace(facts=[*facts, "(order red_rocks red 3 home)"], until=8000.0)
+    late = {"name": "red_extra", "colour": "red", "count": 1, "arrives": 300.0}
+    run = run_mission(mission.with_orders([late]))
+    text = run.transcript(cycles=False)
+    assert (
+        "Process SITUATION posted (order red_extra red 1 home) (order-arrived red_extra 300.0)"
+        in text
+    )
+    arrived = text.index("(order-arrived red_extra 300.0)")
+    replan = text.index("Robbie replans: order-arrived red_extra", arrived)
+    plan = text.index("Robbie's plan 2 ", replan)
+    assert "red_extra*1" in text[plan : text.index("\n", plan)]
+    assert "(delivered red_extra 1 " in text and "(order-done red_extra)" in text
+    assert "Robbie has delivered every order" in text
+    metrics = run.metrics()
+    assert metrics.succeeded and metrics.fuel_outages == []

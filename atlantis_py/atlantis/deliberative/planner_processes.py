@@ -47,8 +47,10 @@ The replanning task planner (``replanning_task_planner()``, a mission's ``task-p
 builder with ``incremental = true``) reads the same facts at each start and replans with one
 :class:`~atlantis.deliberative.task_planner.IncrementalTaskPlanner` kept across starts
 (multi-shot solving: the world is ground once, a new situation adds a ``#program`` part,
-stock and fuel are ``#external`` atoms). It posts the proven optimum once, after as many
-units as clingo made choices, with what a sequencer needs to carry out the next stop:
+stock and fuel are ``#external`` atoms). When an order has arrived since the last start, the
+first plan of its pre-ground order slot (``on_plan``) is posted at once; the proven optimum is
+posted after as many units as clingo made choices, with what a sequencer needs to carry out
+the next stop:
 ``(plan-made ?time)`` (the situation's time), ``(plan-next-at ?x ?y)`` (where the next stop
 is; for a martian, where the plan meets it), ``(plan-next-eta ?time)`` (when the plan arrives
 there), ``(plan-next-part ?order ?rocks)`` for each order the stop serves,
@@ -566,12 +568,17 @@ def next_stop_facts(instance: TaskInstance, plan: TaskPlan, now: float) -> list[
 class ReplanComputation:
     """One replan as an engine: the solve runs at the first advance (clingo's multi-shot
     solving cannot be stepped), and its plan is posted once the budget has paid for the choices
-    clingo made, so the simulated latency follows the search's size, deterministically."""
+    clingo made, so the simulated latency follows the search's size, deterministically. A
+    first plan the planner found with nothing to ground (an arriving order's, from the order
+    slot) is posted at once, for one unit, so the sequencer has it while the search goes on."""
 
     unit = "choices"
 
     def __init__(
-        self, planner: Callable[[], tuple[TaskPlan, list[str]]], limit: int | None
+        self,
+        planner: Callable[[], tuple[TaskPlan, list[str]]]
+        | Callable[[], tuple[TaskPlan, list[str], list[str] | None]],
+        limit: int | None,
     ) -> None:
         self._planner = planner
         self._limit = limit
@@ -586,13 +593,17 @@ class ReplanComputation:
             return Progress(0, (), True)
         if self._facts is None:
             try:
-                plan, facts = self._planner()
+                plan, facts, *rest = self._planner()
             except Exception as err:
                 self._done = True
                 return Progress(0, (), True, describe(err))
             self._facts = facts
             choices = plan.statistics.choices if plan.statistics is not None else 0
             self._cost = max(1, choices if self._limit is None else min(choices, self._limit))
+            first = rest[0] if rest else None
+            if first is not None and self._cost > 1 and budget != 0:
+                self._work = 1
+                return Progress(1, (Post(1, tuple(first), REPLAN_OUTPUT),), False)
         need = self._cost - self._work
         units = need if budget is None else min(need, budget)
         self._work += units
@@ -618,15 +629,28 @@ def replanning_task_planner() -> Callable[
         limit = _limit(args, "task planner")
         instance = task_instance_from_facts(facts, now)
 
-        def plan() -> tuple[TaskPlan, list[str]]:
+        def plan() -> tuple[TaskPlan, list[str], list[str] | None]:
             planner = state.get("planner")
+            firsts: list[TaskPlan] = []
             if planner is None:
                 planner = state["planner"] = IncrementalTaskPlanner(instance)
-            result = planner.replan(instance)
-            facts_out = result.facts() + next_stop_facts(instance, result, now)
-            facts_out.append(f"(plan-replan {planner.situations} {planner.regrounds})")
-            facts_out += ["(plan-done)"]
-            return result, facts_out
+                arrived = False
+            else:
+                # An order new to the planner: its first plan comes from the pre-ground order
+                # slot (``on_plan``), before the search grounds the order's own trips.
+                known = {o.name for o in planner.instance.orders}
+                arrived = any(o.name not in known for o in instance.orders)
+            result = planner.replan(instance, on_plan=firsts.append if arrived else None)
+
+            def plan_facts(p: TaskPlan) -> list[str]:
+                out = p.facts() + next_stop_facts(instance, p, now)
+                out.append(f"(plan-replan {planner.situations} {planner.regrounds})")
+                return out
+
+            # Posted only when it does something and is not the optimum itself.
+            useful = firsts and (firsts[0].delivered or firsts[0].photo_value)
+            first = plan_facts(firsts[0]) if useful and firsts[0].cost != result.cost else None
+            return result, [*plan_facts(result), "(plan-done)"], first
 
         return ReplanComputation(plan, limit)
 

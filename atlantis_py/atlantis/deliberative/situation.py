@@ -7,7 +7,9 @@ gauge, the rocks it holds from the ``_storage`` bin, the martians from the orbit
 (``face.martians()``, late and noisy as robot.toml declares them), the quarries' stock from the
 mission's declared quarry feed (5.4.3.1: the rover "is informed of how many rocks are
 available"), and orders from the fact base (given at the start, as the appendix's are) or from
-the order feed of the options, arriving at their times. Each update (one unit of work) posts:
+an order feed (the mission's ``[[order]]`` tables, or the options' ``orders``), arriving at
+their times: posted with ``(order-arrived ?name ?time)`` and a replan. Each update (one unit
+of work) posts:
 
 - ``(robot-at ?x ?y)``, ``(fuel ?seconds)`` (seconds of driving above the control layer's
   reserve, where drive.alfa halts the robot), ``(fuel-capacity ?seconds)``,
@@ -70,14 +72,16 @@ class SituationConfig:
     stop before the plan is called short of fuel; ``martian_turn``: metres between a report and
     its track's prediction that mean the martian turned (the orbiter's noise is 0.5 m);
     ``photo_range``: robot.toml's, less a margin for the feed's noise; ``orders``: an order
-    feed, each ``{at, name, colour, count, destination}``; ``status_channel``: where the
-    navigator says it finds no way (1); ``blocked_for``: seconds a place the navigator found no
-    way to is kept out of the plan (5.3.6: a goal whose route is blocked is abandoned for
-    another, and returned to later); ``pose_step`` and ``fuel_step``: how far the robot moves
-    and its fuel falls before they are posted again; ``fuel_margin``: seconds of fuel the plan
-    must still leave when the robot is back home at the end of its trip, however late it runs
-    (below it the plan is called short of fuel, and the robot replans, often to go home first;
-    never for less than ``late_floor`` seconds late);
+    feed, each ``{at, name, colour, count, destination}``; ``order_feed``: the mission's feed
+    of arriving orders (its ``[[order]]`` tables), read when the mission declares one;
+    ``status_channel``: where the navigator says it finds no way (1); ``blocked_for``: seconds
+    a place the navigator found no way to is kept out of the plan (5.3.6: a goal whose route
+    is blocked is abandoned for another, and returned to later); ``pose_step`` and
+    ``fuel_step``: how far the robot moves and its fuel falls before they are posted again;
+    ``fuel_margin``: seconds of fuel the plan must still leave when the robot is back home at
+    the end of its trip, however late it runs (below it the plan is called short of fuel, and
+    the robot replans, often to go home first; never for less than ``late_floor`` seconds
+    late);
     ``stall_after`` and ``stall_progress``: seconds on the way to a stop without getting that
     many metres nearer, a detour so long that the stop is taken out of the plan as a blocked
     one is; ``drift_fix``: whether the places' positions are posted in the odometry's frame,
@@ -112,6 +116,7 @@ class SituationConfig:
     pan_parameter: str = "camera-pan"
     pan_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2)
     quarry_feed: str = "quarries"
+    order_feed: str = "orders"
     orders: tuple[Mapping[str, Any], ...] = ()
     status_channel: str = "nav-status"
     blocked_for: float = 1200.0
@@ -159,6 +164,8 @@ class Situation:
         self.face = face
         self.config = config
         self.quarry_feed = feeds.get(config.quarry_feed)
+        self.order_feed = feeds.get(config.order_feed)
+        self.orders_named: set[str] = set()  # the order feed's orders posted so far
         self.tracks: dict[str, MartianTrack] = {}
         self.photographed: set[str] = set()
         self.held = 0
@@ -288,16 +295,30 @@ class Situation:
     # ------------------------------------------------------------------ the feeds
 
     def _orders(self, now: float, facts: Any, asserts: list[str]) -> None:
+        """Orders that have arrived by ``now`` (the options' feed, and the mission's ``orders``
+        feed), each posted once with its arrival, and a replan when the run is under way."""
+        arrived: list[tuple[str, str, int, str]] = []
         for i, order in enumerate(self.config.orders):
             if i in self.orders_posted or float(order["at"]) > now:
                 continue
             self.orders_posted.add(i)
-            name = str(order["name"])
-            asserts.append(
-                f"(order {name} {order['colour']} {int(order['count'])} "
-                f"{order.get('destination', 'home')})"
+            arrived.append(
+                (
+                    str(order["name"]),
+                    str(order["colour"]),
+                    int(order["count"]),
+                    str(order.get("destination", "home")),
+                )
             )
+        if self.order_feed is not None:
+            for _, name, colour, count, destination in self.order_feed.report(now):
+                if name not in self.orders_named:
+                    self.orders_named.add(name)
+                    arrived.append((name, colour, int(count), destination))
+        for name, colour, count, destination in arrived:
+            asserts.append(f"(order {name} {colour} {count} {destination})")
             if self.started:
+                asserts.append(f"(order-arrived {name} {_num(now)})")
                 asserts.append(f"(replan-wanted order-arrived {name})")
 
     def _quarries(self, now: float) -> None:

@@ -448,7 +448,7 @@ def _feeds(
     mission: Mission, lines: KeyLines, simulation: Any, world_path: Path | None
 ) -> dict[str, Any]:
     """The mission's declared feeds, by name, relayed from the world face (which stays here)."""
-    from atlantis.missions.feeds import QuarryFeed
+    from atlantis.missions.feeds import OrderFeed, QuarryFeed
 
     feeds: dict[str, Any] = {}
     for i, entry in enumerate(mission.spec.feed):
@@ -468,6 +468,17 @@ def _feeds(
                 table=f"[[feed]] #{i + 1}",
             )
         feeds[name] = QuarryFeed(simulation.world, world_path, entry.period)
+    if mission.spec.order:
+        if "orders" in feeds:
+            raise MissionFileError(
+                mission.source,
+                "a feed is named 'orders', the name the [[order]] tables arrive under",
+                line=lines.tables.get(("order", 0), 0),
+                table="[[order]] #1",
+            )
+        feeds["orders"] = OrderFeed(
+            [(o.arrives, o.name, o.colour, o.count, o.destination) for o in mission.spec.order]
+        )
     return feeds
 
 

@@ -7,16 +7,25 @@ seconds) that a builder reads through its ``report(now)``; the deciding layers n
 world face itself. The quarries' names, colours and places are the world file's (the
 appendix's robot "knows ... the location of the rock sources"); a quarry of several colours is
 reported by its first.
+
+Orders (5.4.3.1: "Orders for rock samples could be received at any time") are a feed too: the
+mission's ``[[order]]`` tables, each told to the robot at its ``arrives`` time
+(:class:`OrderFeed`); the situation process posts an order when it arrives, so the planner sees
+it as it sees the robot's sensors, not as a fact the mission file put in the database.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["QuarryFeed", "QuarryReport"]
+__all__ = ["ArrivingOrder", "OrderFeed", "QuarryFeed", "QuarryReport"]
+
+ArrivingOrder = tuple[float, str, str, int, str]
+"""One order of the order feed: when it arrives, name, colour, count, destination."""
 
 QuarryReport = tuple[str, str, int, float, float]
 """One quarry in a report: name, colour, rocks waiting, x, y."""
@@ -49,3 +58,15 @@ class QuarryFeed:
                 ],
             )
         return self.last
+
+
+class OrderFeed:
+    """Orders that reach the robot during the run: ``report(now)`` is every order arrived by
+    ``now``, in the order they arrive (ties by name), so a reader posts each once."""
+
+    def __init__(self, orders: Sequence[ArrivingOrder]) -> None:
+        self.orders = sorted(orders, key=lambda o: (o[0], o[1]))
+
+    def report(self, now: float) -> list[ArrivingOrder]:
+        """The orders arrived at or before ``now``."""
+        return [o for o in self.orders if o[0] <= now + 1e-9]

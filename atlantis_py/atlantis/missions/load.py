@@ -146,9 +146,9 @@ def _where(loc: Sequence[str | int]) -> tuple[str, str]:
 
 
 #: The arrays of tables of the format.
-_ARRAYS = frozenset({"task", "primitive", "process", "deliberative.process"})
+_ARRAYS = frozenset({"task", "primitive", "process", "deliberative.process", "order"})
 #: The names of the tables of the format (the rest of a location is a key).
-_TABLES = frozenset({"mission", "task", "deliberative", "process", "primitive", "default"})
+_TABLES = frozenset({"mission", "task", "deliberative", "process", "primitive", "default", "order"})
 
 
 def _expected(error: Mapping[str, Any]) -> str:

@@ -131,3 +131,12 @@ class Mission:
         data = self.spec.model_dump(by_alias=True, exclude_unset=True) | {"mission": table}
         spec = validate(MissionFile, Path(self.source), "", data)
         return Mission(spec, self.base, self.source, self.processes)
+
+    def with_orders(self, orders: Sequence[Mapping[str, Any]]) -> Mission:
+        """The same mission with these ``[[order]]`` tables (``{name, colour, count,
+        destination, arrives}``, orders that reach the robot during the run) added to its own,
+        checked again."""
+        data = self.spec.model_dump(by_alias=True, exclude_unset=True)
+        data["order"] = [*data.get("order", []), *(dict(o) for o in orders)]
+        spec = validate(MissionFile, Path(self.source), "", data)
+        return Mission(spec, self.base, self.source, self.processes)

@@ -10,6 +10,7 @@ names the file, the line, the table and key, and what was expected.
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PlainValidator, model_validator
@@ -20,6 +21,7 @@ __all__ = [
     "FeedEntry",
     "MissionFile",
     "MissionTable",
+    "OrderEntry",
     "ProcessEntry",
     "ScriptEntry",
     "ScriptFile",
@@ -174,6 +176,29 @@ class FeedEntry(_Table):
     period: Positive = 60.0
 
 
+def _planner_name(value: str) -> str:
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", value):
+        raise ValueError(f"expected a planner name (a-z, 0-9 and _, a letter first), got {value!r}")
+    return value
+
+
+#: A name the task planner can read (its facts' constants).
+PlannerName = Annotated[str, Field(max_length=200), AfterValidator(_planner_name)]
+
+
+class OrderEntry(_Table):
+    """``[[order]]``: an order for rock samples that reaches the robot at ``arrives`` simulated
+    seconds (5.4.3.1: "Orders for rock samples could be received at any time"), relayed by the
+    missions layer as the ``orders`` feed, which the situation process reads and posts as an
+    ``(order ...)`` fact when it arrives. Names are the planner's (a-z, 0-9, _)."""
+
+    name: PlannerName
+    colour: PlannerName
+    count: Annotated[int, Field(ge=1, le=10_000)]
+    destination: PlannerName = "home"
+    arrives: NonNegative
+
+
 class MissionFile(_Table):
     """A whole mission file."""
 
@@ -181,9 +206,18 @@ class MissionFile(_Table):
     task: Annotated[list[TaskEntry], Field(min_length=1)]
     deliberative: DeliberativeTable | None = None
     feed: list[FeedEntry] = []
+    order: list[OrderEntry] = []
     primitive: list[ScriptEntry] = []
     process: list[ScriptEntry] = []
     default: DefaultResult | None = None
+
+    @model_validator(mode="after")
+    def _orders_named_once(self) -> MissionFile:
+        names = [o.name for o in self.order]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ValueError(f"[[order]] names must differ: {', '.join(twice)} given twice")
+        return self
 
 
 class ScriptFile(_Table):
