@@ -513,3 +513,79 @@ def test_a_goal_behind_a_long_wall_is_chosen_on_a_wider_box() -> None:
     wall = [(10.0, y * 0.8, 0.6) for y in range(-31, 36)]
     best, costs = easiest_goal((0.0, 10.0), {"A": (20.0, 10.0)}, wall, PlannerSettings())
     assert best == "A" and 40.0 < costs["A"] < 60.0
+
+
+def _wall_with_a_gap(db: FactBase) -> None:
+    """A wall across the way to (20, 0) at x = 10, from y = -6 to 6, open for 4 m round y = 0."""
+    for k in range(16):
+        y = -6.0 + k * 0.8
+        if abs(y) > 2.0:
+            db.assert_fact(f"(boulder w{k} 10.0 {y:.1f} 0.6)", time=0.0, lifetime=None)
+
+
+@pytest.mark.parametrize("plan_ahead", [False, True])
+def test_with_plan_ahead_a_new_goal_is_planned_for_and_replanned_when_vision_blocks_it(
+    plan_ahead: bool,
+) -> None:
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(plan_ahead=plan_ahead))
+    db = FactBase()
+    _wall_with_a_gap(db)
+    nav.start(0.0)
+    first = nav.update(0.5, db)
+    if not plan_ahead:
+        # The straight gradient until something goes wrong (300 s without progress, a contact).
+        assert nav.recovery is None
+    else:
+        # 5.3.3: the planner's path is the substrate NaT from the start, through the gap.
+        assert nav.recovery is not None and any(
+            a.startswith("(recovery-path") for a in first.asserts
+        )
+        assert all(abs(y) < 2.0 for x, y in nav.recovery if 9.0 < x < 11.0)
+    # Vision finds the gap closed (the Arroyo's gully had such a gap in what had been seen).
+    for k, y in enumerate((-1.6, -0.8, 0.0, 0.8, 1.6)):
+        db.assert_fact(f"(boulder g{k} 10.0 {y:.1f} 0.6)", time=1.0, lifetime=None)
+    second = nav.update(1.0, db)
+    blocked = [a for a in second.asserts if a.startswith("(nav-path-blocked")]
+    if not plan_ahead:
+        assert not blocked and nav.recovery is None
+        return
+    assert blocked == ["(nav-path-blocked 1.000)"]
+    # The new way goes round an end of the wall.
+    assert nav.recovery is not None
+    assert max(abs(y) for _, y in nav.recovery) > 6.0
+    # A path still clear is not planned again when vision reposts.
+    db.assert_fact("(boulder far 0.0 -15.0 0.5)", time=1.5, lifetime=None)
+    assert not any(a.startswith("(nav-path-blocked") for a in nav.update(1.5, db).asserts)
+
+
+def test_two_goals_that_each_lose_their_path_now_and_then_do_not_make_it_flip() -> None:
+    goals = {"A": (20.0, 0.0), "C": (-20.0, 0.0)}
+    # A closed ring of boulders round either goal: no path to it while the ring is believed.
+    rings = {
+        name: [(gx + 3.0 * math.cos(a / 10), gy + 3.0 * math.sin(a / 10), 0.6) for a in range(63)]
+        for name, (gx, gy) in goals.items()
+    }
+    selector = GoalSelector(goals)
+    assert selector.update((0.0, 0.0), []).goal == "A"
+    # A goal with no path is dropped at once for one with a path (5.3.6: A for C)...
+    first = selector.update((0.0, 0.0), rings["A"])
+    assert (first.kind, first.goal, first.other) == ("abandoned", "A", "C")
+    # ...but the goal taken is then kept for ``patience`` judgements though it loses its path:
+    # each goal losing its path in turn for 4 s (8 judgements at 0.5 s) flipped the choice
+    # every 4 s.
+    kinds = []
+    for turn in range((selector.patience - 1) // 8):
+        ring = rings["C" if turn % 2 == 0 else "A"]
+        kinds += [selector.update((0.0, 0.0), ring).kind for _ in range(8)]
+    assert set(kinds) == {"kept"} and selector.current == "C"
+    while selector.held > 0:
+        assert selector.update((0.0, 0.0), rings["C"]).kind == "kept"
+    # After that, a goal without a path is dropped again.
+    later = selector.update((0.0, 0.0), rings["C"])
+    assert (later.kind, later.goal, later.other) == ("abandoned", "C", "A")
+    # A goal clearly easier (a path shorter than 0.8 times less 2 m) is taken at once, held
+    # or not.
+    assert selector.held == selector.patience
+    selector.goals["B"] = (0.0, 5.0)
+    assert selector.update((0.0, 0.0), []).kind == "abandoned" and selector.current == "B"

@@ -1,5 +1,5 @@
 """Robbie's experiments with several goals as missions (Gat 1991, 5.3.6, 5.4.1 and 5.4.2):
-``robbie/arroyo`` (B, then A, A dropped for C) and ``robbie/mars_goals``
+``robbie/arroyo`` (B, then A, A dropped for C, then back to A) and ``robbie/mars_goals``
 (three goals across the cluttered Mars world). Each reaches its goals on its default seed,
 never touches a boulder it had seen, and reports every contact as a failure; the transcript
 shows the goal decisions, the contacts and the replans; the same seed gives the same
@@ -49,15 +49,9 @@ def check_contacts(run: MissionRun, fit: float = 0.5) -> None:
         assert "(nav-contact " in run.transcript(cycles=False)
 
 
-# The Arroyo's story to the turn back to A: A is dropped for C at about 1,040 s of simulated
-# time, C reached at about 4,130 s and A chosen again (the way to A, round the gully's south
-# end, is measured in docs/results.md).
-ARROYO_UNTIL = 4200.0
-
-
 @pytest.fixture(scope="module")
 def arroyo() -> MissionRun:
-    return run_mission("robbie/arroyo", until=ARROYO_UNTIL)
+    return run_mission("robbie/arroyo")
 
 
 @pytest.fixture(scope="module")
@@ -65,8 +59,9 @@ def mars_goals() -> MissionRun:
     return run_mission("robbie/mars_goals")
 
 
-def test_the_arroyo_b_then_a_dropped_for_c(arroyo: MissionRun) -> None:
+def test_the_arroyo_b_then_a_dropped_for_c_then_back_to_a(arroyo: MissionRun) -> None:
     run = arroyo
+    assert run.succeeded, run.transcript(cycles=False)[-2000:]
     story = goal_story(run)
     assert story == [
         "chosen B",
@@ -75,15 +70,21 @@ def test_the_arroyo_b_then_a_dropped_for_c(arroyo: MissionRun) -> None:
         "abandoned A C",  # the gully's shrubs on the way to A make C the easier
         "chosen C",
         "reached C",
-        "chosen A",  # back to A, on the wider box round the gully
+        "chosen A",  # back to A, the way replanned as vision closes the gaps in the gully
+        "reached A",
     ], story
-    # Reached by the world's ground truth too.
+    # Reached by the world's ground truth too, within the tank (9,000 s; the reserve halts
+    # the robot at 8,100 s), with no fuel outage.
     poses = run.assembly.simulation.world.poses()
-    assert min(math.hypot(p[1] - 0.0, p[2] - 15.0) for p in poses) < 3.0
-    assert min(math.hypot(p[1] + 21.213, p[2] - 21.213) for p in poses) < 3.0
+    for gx, gy in ((0.0, 15.0), (-21.213, 21.213), (21.213, 21.213)):
+        assert min(math.hypot(p[1] - gx, p[2] - gy) for p in poses) < 3.0
+    assert run.metrics().fuel_outages == [] and run.sequencer.now < 8100.0
     check_contacts(run)
     text = run.transcript(cycles=False)
     assert "(goal-abandoned A for C)" in text and "(recovery-path " in text
+    # The way to A planned again when what vision found blocked it.
+    assert "(nav-path-blocked " in text
+    assert "Robbie visited every goal" in text
 
 
 def test_mars_goals_reaches_its_three_goals(mars_goals: MissionRun) -> None:

@@ -12,9 +12,15 @@ which caused the path planner ... to conclude that goal C would actually be easi
 than goal A. Goal A was therefore temporarily abandoned in favor of goal C" (5.3.6).
 
 :class:`GoalSelector` keeps the goals still to visit and the one being pursued; each
-:meth:`GoalSelector.update` judges them again and says what it decided. A goal is dropped
-for another only when the other's path is shorter by a margin (``switch_ratio`` and
-``switch_margin``), so that two nearly equal goals do not make it dither. :class:`GoalProcess`
+:meth:`GoalSelector.update` judges them again and says what it decided. A goal once chosen
+is kept unless another is clearly easier: its path shorter than ``switch_ratio`` times the
+current one's less ``switch_margin`` metres (0.8 and 2 m), so that two nearly equal goals do
+not make it dither; or the current goal has no path at all (in the box round the robot and
+the goals: 5.3.6, "goal C would actually be easier to achieve than goal A"). A goal taken in a
+switch is then kept for ``patience`` judgements (60, 30 s at the Arroyo's half-second period)
+unless another is clearly easier by the margin, not dropped for having no path: two goals that
+each lose their path now and then (the robot inside a fresh mark, a boulder reposted across a
+gap) flipped it between them every few seconds. :class:`GoalProcess`
 runs it as a process that writes the goal the navigator reads (``goal-x``, ``goal-y``) and
 posts ``(goal-chosen g)``, ``(goal-reached g)`` and ``(goal-abandoned g for h)``, keeps
 ``(current-goal g x y)`` for the goal being pursued (none between reaching one and choosing
@@ -155,8 +161,11 @@ class GoalSelector:
     reach: float = 1.5
     switch_ratio: float = 0.8
     switch_margin: float = 2.0
+    patience: int = 60
     settings: PlannerSettings = PlannerSettings()
     current: str | None = None
+    # Judgements left in which the goal taken in the last switch is kept though it has no path.
+    held: int = 0
     visited: list[str] = field(default_factory=list)
     abandoned: list[tuple[str, str]] = field(default_factory=list)
     blocked: list[str] = field(default_factory=list)
@@ -204,10 +213,17 @@ class GoalSelector:
             self.current = best
             return Decision("chosen", best, costs=costs)
         mine = costs[self.current]
-        if best != self.current and (
-            not math.isfinite(mine) or costs[best] < self.switch_ratio * mine - self.switch_margin
-        ):
+        # Against no path at all every path is shorter, so a goal without one is dropped at
+        # once, unless it was itself taken in a switch less than ``patience`` judgements ago.
+        easier = (
+            self.held <= 0
+            if not math.isfinite(mine)
+            else costs[best] < self.switch_ratio * mine - self.switch_margin
+        )
+        self.held = max(self.held - 1, 0)
+        if best != self.current and easier:
             dropped, self.current = self.current, best
+            self.held = self.patience
             self.abandoned.append((dropped, best))
             return Decision("abandoned", dropped, best, costs)
         return Decision("kept", self.current, costs=costs)
@@ -314,7 +330,8 @@ class GoalProcess(UpdateComputation):
 def goal_builder(context: Any) -> Callable[..., GoalProcess]:
     """The builder a mission names, ``builder = "atlantis.navigation.goals:goal_builder"``,
     with ``options = { goals = { A = [x, y], ... } }`` and optionally ``reach``,
-    ``switch_ratio``, ``switch_margin``. One selector serves every start of the process."""
+    ``switch_ratio``, ``switch_margin``, ``patience``. One selector serves every start of the
+    process."""
     face = context.robot
     if face is None:
         raise ValueError("the goal choice needs the robot: run the mission on the simulator")
@@ -323,7 +340,7 @@ def goal_builder(context: Any) -> Callable[..., GoalProcess]:
     if not isinstance(raw, Mapping) or not raw:
         raise ValueError("the goal choice needs goals = { name = [x, y], ... }")
     goals = {str(k): (float(v[0]), float(v[1])) for k, v in raw.items()}
-    unknown = sorted(set(options) - {"reach", "switch_ratio", "switch_margin"})
+    unknown = sorted(set(options) - {"reach", "switch_ratio", "switch_margin", "patience"})
     if unknown:
         raise ValueError(f"unknown goal options: {', '.join(unknown)}")
     selector = GoalSelector(
@@ -331,6 +348,7 @@ def goal_builder(context: Any) -> Callable[..., GoalProcess]:
         reach=float(options.get("reach", 1.5)),
         switch_ratio=float(options.get("switch_ratio", 0.8)),
         switch_margin=float(options.get("switch_margin", 2.0)),
+        patience=int(options.get("patience", 60)),
     )
 
     def factory(args: tuple[Any, ...], facts: FactsLike, now: float) -> GoalProcess:
