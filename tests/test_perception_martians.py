@@ -10,6 +10,9 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from atlantis import alfa, sim
 from atlantis.facts import FactBase
@@ -113,3 +116,78 @@ def test_the_interceptor_photographs_a_martian_on_the_feed() -> None:
     robot_x, robot_y, _ = run.world.pose()
     assert math.dist((robot_x, robot_y), shots[0]["position"]) <= 10.0
     assert interceptor.attempts <= 3, "it shoots when the martian is there, not at random"
+
+
+coordinate = st.floats(-30.0, 30.0)
+pace = st.floats(-0.08, 0.08)
+
+
+@given(coordinate, coordinate, pace, pace, st.floats(0.01, 0.05))
+@settings(max_examples=200, deadline=None)
+def test_an_uncatchable_martian_is_met_where_the_gap_is_least(
+    mx: float, my: float, vx: float, vy: float, speed: float
+) -> None:
+    # "closest": when no meeting comes before the horizon, the goal is the martian's place at
+    # the t in [0, horizon] where the gap the robot cannot close is least (a convex function:
+    # every other t on a grid leaves at least as large a gap); a meeting, when there is one,
+    # is the same under either rule.
+    horizon = 600.0
+    near, t = intercept_point((0.0, 0.0), (mx, my), (vx, vy), speed, horizon, "closest")
+    far, t_far = intercept_point((0.0, 0.0), (mx, my), (vx, vy), speed, horizon, "horizon")
+    assert 0.0 <= t <= horizon
+    assert near == (mx + vx * t, my + vy * t)
+    if t_far < horizon:
+        assert (near, t) == (far, t_far)
+        return
+
+    def gap(s: float) -> float:
+        return math.hypot(mx + vx * s, my + vy * s) - speed * s
+
+    assert all(gap(t) <= gap(s) + 1e-6 for s in np.linspace(0.0, horizon, 241))
+
+
+def test_the_fitted_track_averages_the_feed_and_restarts_at_a_turn() -> None:
+    # A martian at 0.05 m/s east, reported every 30 s with the feed's 0.5 m noise: the last two
+    # reports give a velocity off by up to a few hundredths of a m/s, the reports of 150 s by
+    # a few thousandths; a turn north starts the fit afresh.
+    rng = np.random.default_rng(3)
+    reports: list[tuple[str, float, float, float]] = []
+
+    class Feed:
+        time = 0.0
+
+        def martians(self) -> list[tuple[str, float, float, float]]:
+            return reports
+
+    feed = Feed()
+    two = Interceptor(feed, InterceptConfig())  # type: ignore[arg-type]
+    fitted = Interceptor(feed, InterceptConfig(track_window=150.0))  # type: ignore[arg-type]
+    errors_two, errors_fitted = [], []
+    for k in range(40):
+        seen = 30.0 * k
+        x, y = (0.05 * seen, 0.0) if k < 20 else (0.05 * 570.0, 0.05 * (seen - 570.0))
+        nx, ny = rng.normal(0.0, 0.5, 2)
+        reports[:] = [("m", x + nx, y + ny, seen)]
+        two._observe()
+        fitted._observe()
+        if k == 23:
+            # Within the window there are still reports from before the turn: dropped.
+            assert min(r[2] for r in fitted._reports["m"]) >= 600.0
+        if 6 <= k < 20:
+            truth = (0.05, 0.0)
+        elif k >= 26:
+            truth = (0.0, 0.05)
+        else:
+            continue
+        for it, errors in ((two, errors_two), (fitted, errors_fitted)):
+            track = it.tracks["m"]
+            errors.append(math.hypot(track.vx - truth[0], track.vy - truth[1]))
+    assert max(errors_fitted) < 0.012
+    assert float(np.mean(errors_fitted)) < 0.5 * float(np.mean(errors_two))
+
+
+def test_bad_intercept_options_are_refused() -> None:
+    with pytest.raises(ValueError, match="uncatchable"):
+        InterceptConfig(uncatchable="nearest")
+    with pytest.raises(ValueError, match="track_window"):
+        InterceptConfig(track_window=-1.0)

@@ -37,12 +37,23 @@ Point = tuple[float, float]
 
 
 def intercept_point(
-    robot: Point, martian: Point, velocity: Point, speed: float, horizon: float = 3600.0
+    robot: Point,
+    martian: Point,
+    velocity: Point,
+    speed: float,
+    horizon: float = 3600.0,
+    uncatchable: str = "horizon",
 ) -> tuple[Point, float]:
     """Where and in how many seconds a robot at ``robot`` moving at ``speed`` meets a martian
     at ``martian`` moving at ``velocity``: the earliest t with |m + v t - r| = speed t (the
-    quadratic's smallest positive root), or, when it cannot catch it, where the martian will
-    be at ``horizon`` (the robot heads that way and the feed corrects it)."""
+    quadratic's smallest positive root). When it cannot catch it by ``horizon``:
+    ``uncatchable = "horizon"``, where the martian will be then; ``"closest"``, where the
+    martian will be when the gap the robot cannot close, |m + v t - r| - speed t, is least
+    over [0, horizon] (a faster martian crossing ahead is met on its path, one fleeing is
+    followed where it is now), so the goal stays near the martian's path, not an hour along it.
+    """
+    if uncatchable not in ("horizon", "closest"):
+        raise ValueError(f"uncatchable must be 'horizon' or 'closest', not {uncatchable!r}")
     dx, dy = martian[0] - robot[0], martian[1] - robot[1]
     vx, vy = velocity
     a = vx * vx + vy * vy - speed * speed
@@ -58,8 +69,31 @@ def intercept_point(
             s = math.sqrt(disc)
             roots = [(-b - s) / (2.0 * a), (-b + s) / (2.0 * a)]
     times = sorted(t for t in roots if t >= 0.0)
-    t = times[0] if times and times[0] <= horizon else horizon
+    if times and times[0] <= horizon:
+        t = times[0]
+    elif uncatchable == "horizon":
+        t = horizon
+    else:
+        t = _least_gap(dx, dy, vx, vy, speed, horizon)
     return (martian[0] + vx * t, martian[1] + vy * t), t
+
+
+def _least_gap(dx: float, dy: float, vx: float, vy: float, speed: float, horizon: float) -> float:
+    """The t in [0, horizon] where |d + v t| - speed t is least: the function is convex (a
+    norm of an affine map less a linear one), so a golden-section search finds it."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+
+    def gap(t: float) -> float:
+        return math.hypot(dx + vx * t, dy + vy * t) - speed * t
+
+    lo, hi = 0.0, max(horizon, 0.0)
+    for _ in range(80):
+        m1, m2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        if gap(m1) <= gap(m2):
+            hi = m2
+        else:
+            lo = m1
+    return (lo + hi) / 2.0
 
 
 class InterceptFace(Protocol):
@@ -82,7 +116,14 @@ class InterceptConfig:
     """Robbie's defaults: 2 m a minute, a photograph reaching 10 m (robot.toml's photo_range);
     the shot is taken within ``reach_margin`` of that reach, for the feed's noise and delay;
     another martian is chased instead only when it is ``switch_margin`` metres nearer; the
-    head is turned to the martian (taken from the camera aimer) within ``aim_range``."""
+    head is turned to the martian (taken from the camera aimer) within ``aim_range``.
+
+    ``horizon`` and ``uncatchable``: how far ahead a meeting is sought and where the robot
+    heads when there is none (:func:`intercept_point`). ``track_window``: the velocity is
+    fitted by least squares to the reports of the last so many seconds (0: from the last two,
+    whose 0.5 m noise over 30 s gives a velocity as uncertain as Robbie's speed); a report
+    more than ``turn_tolerance`` m off the fitted line is a turn, and the fit starts afresh.
+    """
 
     target: str | None = None
     speed: float = 0.0333
@@ -94,6 +135,16 @@ class InterceptConfig:
     pan_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2)
     switch_margin: float = 3.0
     aim_range: float = 20.0
+    horizon: float = 3600.0
+    uncatchable: str = "horizon"
+    track_window: float = 0.0
+    turn_tolerance: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.uncatchable not in ("horizon", "closest"):
+            raise ValueError(f"uncatchable = 'horizon' or 'closest', not {self.uncatchable!r}")
+        if self.horizon <= 0.0 or self.track_window < 0.0 or self.turn_tolerance <= 0.0:
+            raise ValueError("horizon and turn_tolerance must be > 0, track_window >= 0")
 
 
 @dataclass
@@ -109,11 +160,31 @@ class Interceptor:
     aiming_at: str | None = None
     _aimed: bool = False
     _chasing: str | None = None
+    _stay: Point | None = None
+    # Each martian's reports since its last turn (x, y, seen), when ``track_window`` is set.
+    _reports: dict[str, list[tuple[float, float, float]]] = field(default_factory=dict)
 
     def _observe(self) -> None:
+        window = self.config.track_window
         for name, x, y, seen in self.face.martians():
             old = self.tracks.get(name)
-            self.tracks[name] = MartianTrack(x, y, seen) if old is None else old.then(x, y, seen)
+            if window <= 0.0:
+                self.tracks[name] = (
+                    MartianTrack(x, y, seen) if old is None else old.then(x, y, seen)
+                )
+                continue
+            reports = self._reports.setdefault(name, [])
+            if reports and seen <= reports[-1][2]:
+                continue
+            if len(reports) >= 2:
+                line = _fitted(reports)
+                px, py = line.at(seen)
+                if math.hypot(x - px, y - py) > self.config.turn_tolerance:
+                    reports.clear()  # a turn: the reports before it follow the old line
+            reports.append((x, y, seen))
+            while len(reports) > 2 and seen - reports[0][2] > window:
+                reports.pop(0)
+            self.tracks[name] = _fitted(reports)
 
     def target(self, here: Point, now: float) -> str | None:
         """The martian chased: the configured one, else the one predicted nearest; the one
@@ -151,8 +222,12 @@ class Interceptor:
         heading = self.face.sensor(ph)
         gx, gy = c.goal_channels
         if self.photographed:
-            self.face.set_parameter(gx, here[0])
-            self.face.set_parameter(gy, here[1])
+            # Where it stood at the photograph, held: a goal following the robot inches away
+            # every update, and the navigator kept replanning to it.
+            if self._stay is None:
+                self._stay = here
+            self.face.set_parameter(gx, self._stay[0])
+            self.face.set_parameter(gy, self._stay[1])
             self.aiming_at = None
             return []
         self._observe()
@@ -161,7 +236,9 @@ class Interceptor:
             return []
         track = self.tracks[name]
         now_at = self.predict(track, now)
-        meet, _ = intercept_point(here, now_at, (track.vx, track.vy), c.speed)
+        meet, _ = intercept_point(
+            here, now_at, (track.vx, track.vy), c.speed, c.horizon, c.uncatchable
+        )
         self.face.set_parameter(gx, meet[0])
         self.face.set_parameter(gy, meet[1])
         distance = math.dist(here, now_at)
@@ -186,6 +263,22 @@ class Interceptor:
         # next control cycle), and a martian beyond the head's limits cannot be aimed at.
         self._aimed = lo <= pan <= hi
         return out
+
+
+def _fitted(reports: list[tuple[float, float, float]]) -> MartianTrack:
+    """A track through ``reports`` (x, y, seen; oldest first): the least-squares line's place
+    at the newest report's time and its velocity."""
+    x, y, seen = reports[-1]
+    if len(reports) == 1:
+        return MartianTrack(x, y, seen)
+    ts = [r[2] for r in reports]
+    tm = sum(ts) / len(ts)
+    xm = sum(r[0] for r in reports) / len(reports)
+    ym = sum(r[1] for r in reports) / len(reports)
+    spread = sum((t - tm) ** 2 for t in ts)
+    vx = sum((r[2] - tm) * (r[0] - xm) for r in reports) / spread
+    vy = sum((r[2] - tm) * (r[1] - ym) for r in reports) / spread
+    return MartianTrack(xm + vx * (seen - tm), ym + vy * (seen - tm), seen, vx, vy, len(reports))
 
 
 #: The fact the interceptor holds while it has the head turned to a martian, so that the
@@ -240,6 +333,7 @@ class InterceptorFactory:
             it = self.interceptor
             it.config = replace(it.config, target=str(args[0]))
             it.photographed = []
+            it._stay = None
             it._aimed = False
             it._chasing = None
         return InterceptorComputation(self.interceptor, self.clock)
