@@ -112,3 +112,81 @@ def test_a_boulder_cut_by_the_view_keeps_its_radius_as_margin_until_seen_whole()
     mapper.add_frame(stereo(pose, boulder, rng), pose, 0.0)
     (b,) = mapper.boulders()
     assert mapper.margins()[b.name] < b.radius
+
+
+def scene_frame(
+    pose: tuple[float, float, float],
+    circles: list[tuple[float, float, float]],
+    walls: list[tuple[tuple[float, float], tuple[float, float]]],
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """A frame of several boulders and straight walls (segments), each column's ray stopped
+    by the nearest, with :func:`stereo`'s noise and myopia."""
+    x, y, h = pose
+    a = -FOV / 2 + FOV * (np.arange(COLUMNS) + 0.5) / COLUMNS
+    ux, uy = np.cos(h + a), np.sin(h + a)
+    best = np.full(COLUMNS, np.inf)
+    for cx, cy, r in circles:
+        dx, dy = cx - x, cy - y
+        along = dx * ux + dy * uy
+        off2 = dx * dx + dy * dy - along * along
+        hit = (along > 0) & (off2 < r * r)
+        best = np.minimum(best, np.where(hit, along - np.sqrt(np.maximum(r * r - off2, 0)), np.inf))
+    for (ax, ay), (bx, by) in walls:
+        ex, ey = bx - ax, by - ay
+        den = ux * ey - uy * ex
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((ax - x) * ey - (ay - y) * ex) / den
+            s = ((ax - x) * uy - (ay - y) * ux) / den
+        hit = (np.abs(den) > 1e-12) & (t > 0) & (s >= 0) & (s <= 1)
+        best = np.minimum(best, np.where(hit, t, np.inf))
+    seen = np.isfinite(best) & (best >= 2.0) & (best <= 20.0)
+    true = np.repeat(best[seen], ROWS)
+    angle = np.repeat(a[seen], ROWS)
+    rho = true + rng.normal(0.0, 0.05 * true)
+    kept = rng.random(len(rho)) >= np.minimum(0.04 * true, 1.0)
+    rho, angle = rho[kept], angle[kept]
+    return np.column_stack([rho * np.cos(angle), rho * np.sin(angle), np.full(len(rho), 0.5)])
+
+
+def test_a_boulder_half_hidden_behind_a_nearer_one_keeps_a_cut_margin() -> None:
+    # A small boulder at 4 m hides the left part of one at 9 m: the far one's silhouette ends
+    # at the near one, not at its own edge, so it may go on behind it (the margin of a cut
+    # boulder); the same frames with the occlusion rule off give the far one a small margin.
+    near, far = (4.0, 0.45, 0.35), (9.0, 0.0, 1.0)
+    margins = {}
+    for step in (0.5, -1.0):
+        rng = np.random.default_rng(5)
+        mapper = BoulderMapper(occlusion_step=step)
+        for _ in range(3):
+            pose = (0.0, 0.0, 0.0)
+            mapper.add_frame(scene_frame(pose, [near, far], [], rng), pose, 0.0)
+        found = mapper.boulders()
+        b = min(found, key=lambda b: math.hypot(b.x - far[0], b.y - far[1]))
+        assert math.hypot(b.x - far[0], b.y - far[1]) < 1.0
+        margins[step] = (mapper.margins()[b.name], b.radius)
+    (cut, radius), (bare, _) = margins[0.5], margins[-1.0]
+    assert cut >= radius and cut >= BoulderMapper().wall_length / 2
+    assert bare < radius
+
+
+def test_a_piece_of_a_wall_may_reach_the_wall_round_it_but_no_further_than_a_boulder_can() -> None:
+    # A 7 m wall 6 m ahead is cut into pieces; each piece may be part of a boulder that goes on
+    # across the cut, so its circle grown by its margin reaches every point of the wall within
+    # wall_length of its centre, and no piece's margin passes what a boulder reported as one
+    # (at most wall_length long) can reach from its centre.
+    rng = np.random.default_rng(11)
+    mapper = BoulderMapper()
+    wall = ((6.0, -3.5), (6.0, 3.5))
+    for heading in (-0.26, 0.0, 0.26, -0.26, 0.0, 0.26):  # the head swept across it, twice
+        pose = (0.0, 0.0, heading)
+        mapper.add_frame(scene_frame(pose, [], [wall], rng), pose, 0.0)
+    found = mapper.boulders()
+    assert len(found) >= 3, "the wall is cut into pieces"
+    points = mapper._xy
+    margins = mapper.margins()
+    for b in found:
+        reach = np.hypot(points[:, 0] - b.x, points[:, 1] - b.y)
+        within = reach <= mapper.wall_length
+        assert np.all(reach[within] <= b.radius + margins[b.name] + 1e-9), b
+        assert margins[b.name] <= mapper.wall_length - b.radius + 1e-9, b

@@ -407,6 +407,9 @@ class BoulderMapper:
       A point within a column of its frame's edge (when the pan is known) may belong to a
       boulder that goes on out of view; with the spacing it sets each boulder's *margin*
       (:meth:`margins`, :func:`boulder_margin`): how far beyond its circle it may reach.
+    - ``occlusion_step``: a point beside a column where the frame saw something nearer by
+      more than this (m) and three of its sigmas lies where its silhouette may be hidden, not
+      ended, as at the view's edge (negative: only the view's edges count).
     - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
       functions of this module): the same clusters and, to rounding, the same fits.
     - ``regroup_below``: with fewer points kept than this, every point is grouped again each
@@ -436,6 +439,7 @@ class BoulderMapper:
     column: float = math.radians(30.0 / 48)
     kernel: Kernel = "rust"
     regroup_below: int = 4096
+    occlusion_step: float = 0.5
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -663,9 +667,7 @@ class BoulderMapper:
             if pan is None:
                 edge = np.zeros(n, dtype=bool)
             else:
-                bearing = np.arctan2(local[:, 1], local[:, 0]) - float(pan)
-                bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
-                edge = np.abs(bearing) >= self.fov / 2 - self.column
+                edge = self._silhouette_cut(pts[finite, :2], rng[finite], local, rng[keep], pan)
             self._edge = np.concatenate([self._edge, edge])
             seq = np.arange(self._arrived, self._arrived + n, dtype=np.int64)
             self._seq = np.concatenate([self._seq, seq])
@@ -676,6 +678,39 @@ class BoulderMapper:
             self._arrived += n
         self._bound()
         return len(pts)
+
+    def _silhouette_cut(
+        self,
+        every: FloatArray,
+        ranges: FloatArray,
+        kept: FloatArray,
+        kept_ranges: FloatArray,
+        pan: float,
+    ) -> npt.NDArray[np.bool_]:
+        """Which of the ``kept`` points (robot frame, ranges ``kept_ranges``) may lie where
+        their boulder's silhouette is cut rather than ended: in a column at the edge of the
+        view, or beside a column where the frame (``every`` point, ``ranges``) saw something
+        nearer by more than ``occlusion_step`` and three of the point's sigmas, a boulder in
+        front that may hide the rest of this one."""
+        bearing = np.arctan2(kept[:, 1], kept[:, 0]) - pan
+        bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+        edge = np.abs(bearing) >= self.fov / 2 - self.column
+        if self.occlusion_step < 0.0 or not len(kept):
+            return np.asarray(edge, dtype=bool)
+        columns = max(round(self.fov / self.column), 1)
+        nearest = np.full(columns + 2, np.inf)
+        all_bearing = np.arctan2(every[:, 1], every[:, 0]) - pan
+        all_bearing = (all_bearing + math.pi) % (2 * math.pi) - math.pi
+        k = np.floor((all_bearing + self.fov / 2) / self.column).astype(np.int64) + 1
+        inside = (k >= 1) & (k <= columns)
+        np.minimum.at(nearest, k[inside], ranges[inside])
+        own = np.clip(
+            np.floor((bearing + self.fov / 2) / self.column).astype(np.int64) + 1, 1, columns
+        )
+        beside = np.minimum(nearest[own - 1], nearest[own + 1])
+        sigma = np.maximum(self.noise * kept_ranges, 0.01)
+        hidden = beside < kept_ranges - self.occlusion_step - 3.0 * sigma
+        return np.asarray(edge | hidden, dtype=bool)
 
     def _rescan(self, local: FloatArray, rng: FloatArray, pose: Pose, pan: float) -> None:
         """Forget the kept points that this frame (its points ``local`` in the robot frame,
@@ -784,7 +819,8 @@ class BoulderMapper:
         found: list[tuple[int, float, float, float, float, int]] = []
         fits: list[tuple[float, float, int, int, _Fitted | None]] = []
         reach = 2 * self.cell
-        pieces: list[tuple[npt.NDArray[np.int64], int]] = []
+        # Each piece, its belief, and the cluster it was cut from (None when it is one whole).
+        pieces: list[tuple[npt.NDArray[np.int64], int, npt.NDArray[np.int64] | None]] = []
         # A cluster whose points are the very same as at the last call is cut the same way:
         # only the few a frame changed are cut again (a point's arrival names it for good).
         cuts: dict[bytes, list[npt.NDArray[np.int64]]] = {}
@@ -801,14 +837,15 @@ class BoulderMapper:
             else:
                 parts = [members[at] for at in cut]
             cuts[key] = cut
-            pieces += [(part, belief) for part in parts]
+            whole = members if len(parts) > 1 else None
+            pieces += [(part, belief, whole) for part in parts]
         self._cuts = cuts
         if pieces:
             # Each piece's centroid and its first and last arrival, all pieces at once (a long
             # run has hundreds): the arrivals of a piece ascend, as its indices do.
-            sizes = np.array([len(part) for part, _ in pieces], dtype=np.int64)
+            sizes = np.array([len(part) for part, _, _ in pieces], dtype=np.int64)
             starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-            flat = np.concatenate([part for part, _ in pieces])
+            flat = np.concatenate([part for part, _, _ in pieces])
             arrivals = seq[flat]
             totals = np.add.reduceat(np.take(xy, flat, axis=0), starts, axis=0)
             firsts = np.minimum.reduceat(arrivals, starts)
@@ -816,7 +853,7 @@ class BoulderMapper:
             centres = totals / sizes[:, None]
             candidates = self._candidates(centres, sizes, starts, arrivals, reach)
         unused = set(range(len(self._fits)))
-        for p, (part, belief) in enumerate(pieces):
+        for p, (part, belief, cluster) in enumerate(pieces):
             size = int(sizes[p])
             cx, cy = float(totals[p, 0]) / size, float(totals[p, 1]) / size
             entry = None
@@ -835,7 +872,7 @@ class BoulderMapper:
                 circle = self._fit(
                     np.take(xy, chosen, axis=0), np.take(view, chosen, axis=0), sigma[chosen]
                 )
-                fitted = None if circle is None else (*circle, self._margin(part, circle))
+                fitted = None if circle is None else (*circle, self._margin(part, circle, cluster))
                 entry = (cx, cy, size, int(lasts[p]), fitted)
             fits.append(entry)
             fit = entry[4]
@@ -880,9 +917,22 @@ class BoulderMapper:
             out[p].append(k)
         return out
 
-    def _margin(self, part: npt.NDArray[np.int64], circle: tuple[float, float, float]) -> float:
+    def _margin(
+        self,
+        part: npt.NDArray[np.int64],
+        circle: tuple[float, float, float],
+        cluster: npt.NDArray[np.int64] | None = None,
+    ) -> float:
         """How far (m) beyond ``circle`` the boulder of the points ``part`` may reach, as
-        :func:`boulder_margin` reckons it from them."""
+        :func:`boulder_margin` reckons it from them. A piece of a ``cluster`` cut as a wall
+        may be part of a boulder that goes on across the cut: it may reach the cluster's
+        points within ``wall_length`` of its centre (a boulder reported as one is at most
+        that long)."""
+        mates = None
+        if cluster is not None:
+            near = np.take(self._xy, cluster, axis=0)
+            off = np.hypot(near[:, 0] - circle[0], near[:, 1] - circle[1])
+            mates = near[off <= self.wall_length]
         return boulder_margin(
             np.take(self._xy, part, axis=0),
             np.take(self._view, part, axis=0),
@@ -892,6 +942,7 @@ class BoulderMapper:
             circle,
             column=self.column,
             cut_reach=self.wall_length / 2,
+            mates=mates,
         )
 
     def _pieces(
@@ -1023,6 +1074,7 @@ def boulder_margin(
     sigmas: float = 2.0,
     share: float = 99.0,
     cut_reach: float = 0.0,
+    mates: FloatArray | None = None,
 ) -> float:
     """How far (m) beyond the fitted ``circle`` the boulder its points show may reach: what
     the fit leaves out, so that the circle grown by it holds the boulder's near side.
@@ -1034,14 +1086,21 @@ def boulder_margin(
       ``hypot(offset of the ray from the centre, |range - centre's depth on it| - sigmas*sigma)``
       from the centre; the ``share`` percentile of those distances beyond the radius;
     - *the column's gap*: the silhouette ends somewhere between the last ray that met the
-      boulder and the next, which missed: one ``column`` (rad) at the nearest range it was seen;
+      boulder and the next, which missed: one ``column`` (rad) at the nearest range it was
+      seen, and one more for each 5 m of that range (myopia loses whole far columns);
     - *cut by the field of view*: when no frame saw at least three of the points with none of
       them in a column at the edge of its view (``edge``), the boulder may go on out of view,
       and the silhouette, hence the radius, is a lower bound only: the margin is then the radius
       again, or ``cut_reach`` if that is more (the mapper gives half its ``wall_length``: a
       boulder reported as one is at most that long, so the rest of a cut one may go on that far
       beyond the view, as a long stone or polygon seen by its end does). Once a frame has taken
-      in the whole silhouette, this part is gone.
+      in the whole silhouette, this part is gone. A point beside a column where something
+      nearer stood (a boulder in front) counts as at an edge too: the silhouette is hidden
+      there, not ended (:meth:`BoulderMapper._silhouette_cut`);
+    - *a piece of a wall* (``mates``: the points of the cluster it was cut from within
+      ``2 * cut_reach`` of its centre): the boulder may go on across the cut, so the margin
+      reaches those points too, but never farther than ``2 * cut_reach`` from the centre,
+      the most a boulder reported as one can reach (unless the piece's own points say more).
     """
     cx, cy, r = circle
     sx, sy = xy[:, 0] - view[:, 0], xy[:, 1] - view[:, 1]
@@ -1058,8 +1117,13 @@ def boulder_margin(
     high = min(low + 1, len(reach) - 1)
     part = np.partition(reach, (low, high))
     at = float(part[low] + (part[high] - part[low]) * (h - low))
-    outside = max(at - r, 0.0)
-    columns = column * float(rho.min())
+    own = max(at - r, 0.0)
+    outside = own
+    if mates is not None and len(mates):
+        outside = max(own, float(np.hypot(mates[:, 0] - cx, mates[:, 1] - cy).max()) - r)
+    # Myopia thins the far columns (a whole column is lost more often the farther it is), so
+    # the silhouette may end a few columns past the last that met it: one more each 5 m.
+    columns = column * float(rho.min()) * (1.0 + float(rho.min()) / 5.0)
     # A frame saw it whole when it gave three points or more, none at an edge of its view.
     base = int(frame.min())
     seen = np.bincount(frame - base)
@@ -1068,7 +1132,13 @@ def boulder_margin(
     # The near side's depth is about the mean of the ranges: its error, the nearest sigma over
     # the square root of the points.
     depth_error = sigmas * float(sigma.min()) / math.sqrt(len(sigma))
-    return outside + columns + depth_error + (0.0 if whole else max(r, cut_reach))
+    margin = outside + columns + depth_error + (0.0 if whole else max(r, cut_reach))
+    if mates is not None and cut_reach > 0.0:
+        # A boulder reported as one is at most twice ``cut_reach`` long: one that holds the
+        # piece's centre reaches at most that far from it, cut by the view or not (unless the
+        # piece's own points say more).
+        margin = min(margin, max(2.0 * cut_reach - r, own + columns + depth_error))
+    return margin
 
 
 #: What a cell's key (:func:`_cell_key`) changes by to each of its eight neighbours, and itself.
