@@ -116,33 +116,62 @@ def check(count: int, max_counts: list[int]) -> int:
 
 
 def proof(sizes: list[int], seeds: int, limit: float) -> int:
-    """Print, per instance, how long the exact search takes to a proof with the radial bound
-    and without it (the plain search), and the ratio where both finished."""
-    print(f"{'orders':>6} {'seed':>4} {'radial':>22} {'plain':>22} {'ratio':>8}  cost")
-    ratios: dict[int, list[float]] = {}
+    """Print, per instance, how long the exact search takes to a proof with every bound (the
+    walk relaxation and the radial bound), with the radial bound alone, and with neither (the
+    plain depth-first branch and bound), all three the same Python search from the same
+    plan, each within ``limit`` seconds; and the plain search's time over the full one's,
+    where the plain one did not finish a lower bound on it ("> x")."""
+    names = ("walk + radial", "radial", "plain")
+    print(f"{'orders':>6} {'seed':>4} " + " ".join(f"{n:>24}" for n in names) + "    ratio  cost")
+    ratios: dict[int, list[tuple[float, bool]]] = {}
     for n in sizes:
         for seed in range(1, seeds + 1):
             instance = generate_task_instance(orders=n, seed=seed)
             known = plan_tasks(instance, time_limit=limit, proof_nodes=0)
-            cells = []
             runs = []
-            for radial in (True, False):
-                found = exact_search(instance, known=known, time_limit=limit, radial_bound=radial)
-                runs.append(found)
+            for radial, walk in ((True, True), (True, False), (False, False)):
+                runs.append(
+                    exact_search(
+                        instance,
+                        known=known,
+                        time_limit=limit,
+                        radial_bound=radial,
+                        walk_bound=walk,
+                    )
+                )
+            cells = []
+            for found in runs:
                 state = f"{found.seconds:7.2f} s" if found.complete else f"> {limit:.0f} s"
                 cells.append(f"{state} {found.nodes:>9} st.")
-            fast, plain = runs
+            fast, plain = runs[0], runs[2]
             ratio = "-"
-            if fast.complete and plain.complete:
-                ratios.setdefault(n, []).append(plain.seconds / max(fast.seconds, 1e-9))
-                ratio = f"{plain.seconds / max(fast.seconds, 1e-9):6.1f}x"
-            elif fast.complete:
-                ratio = f"> {limit / max(fast.seconds, 1e-9):.1f}x"
-            cost = fast.cost or known.cost
-            print(f"{n:>6} {seed:>4} {cells[0]:>22} {cells[1]:>22} {ratio:>8}  {cost}", flush=True)
-    print("both searches are the Python one (task_search.exact_search, radial_bound True/False)")
-    for n, values in ratios.items():
-        print(f"{n:>2} orders: plain / radial median {statistics.median(values):.1f}x")
+            if fast.complete:
+                value = (plain.seconds if plain.complete else limit) / max(fast.seconds, 1e-9)
+                ratios.setdefault(n, []).append((value, plain.complete))
+                ratio = f"{value:6.1f}x" if plain.complete else f"> {value:.1f}x"
+            costs = [r.cost for r in runs if r.cost is not None]
+            cost = min(costs) if costs else known.cost
+            print(
+                f"{n:>6} {seed:>4} " + " ".join(f"{c:>24}" for c in cells) + f" {ratio:>8}  {cost}",
+                flush=True,
+            )
+    print(
+        "all three are the Python task_search.exact_search (walk_bound, radial_bound on or off), "
+        f"each given {limit:g} s; ratio = plain / walk + radial, '> x' where the plain search "
+        "did not finish (its limit over the full search's time)"
+    )
+    for n in sizes:
+        values = ratios.get(n, [])
+        unproven = seeds - len(values)
+        if values:
+            median = statistics.median(v for v, _ in values)
+            bound = "" if all(done for _, done in values) else " (at least: some plain runs cut)"
+            print(
+                f"{n:>2} orders: plain / full median {median:.1f}x{bound}, over the {len(values)} "
+                f"seeds the full search proved; {unproven} not proven within {limit:g} s"
+            )
+        else:
+            print(f"{n:>2} orders: no proof within {limit:g} s on any of {seeds} seeds")
     return 0
 
 
@@ -217,8 +246,9 @@ def main(argv: list[str] | None = None) -> int:
         "--proof",
         action="store_true",
         help="instead: for each size and seed, the seconds and steps the exact search takes to "
-        "prove the optimum from the trip model's plan, with the radial bound and without it "
-        "(the plain depth-first branch and bound), both in Python, within --limit each",
+        "prove the optimum from the trip model's plan, with every bound, with the radial bound "
+        "alone and with neither (the plain depth-first branch and bound), all in Python, "
+        "within --limit each",
     )
     ap.add_argument(
         "--first",

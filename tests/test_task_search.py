@@ -130,24 +130,43 @@ def test_ctrl_c_stops_the_search_and_keeps_the_best_plan_so_far() -> None:
 @given(st.integers(0, 100_000), st.sampled_from([2, 3]))
 def test_the_bounds_never_cut_the_reference_optimum(seed: int, max_count: int) -> None:
     # At the search's root: the rocks bound is at least the optimum's rocks, and where the
-    # optimum delivers all of them, the time bound (the larger of the work's prices and the
-    # radial bound) is at most its time, from the start or from the martian it photographs.
+    # optimum delivers all of them, each time bound (the work's prices, the radial bound and
+    # the walk relaxation) is at most its time, from the start or from the martian it
+    # photographs.
     inst = generate_small_instance(seed, max_count)
     try:
         best = reference_optimum(inst, node_limit=300_000)
     except PlannerError:  # too large for the reference, or no plan at all
         return
-    search = _Search(inst, None, None, None, time.perf_counter)
+    # The walk relaxation (task_bound) too, its prices tuned towards the optimum itself.
+    search = _Search(inst, best.cost, None, None, time.perf_counter)
     most, work, radial = search.outlook(search.need0, search.load0, search.stock0)
     assert most >= best.delivered
     if most > best.delivered:
         return
+    search.start_walk_bound()
+    assert search.relaxation is not None
     origin = best.plan.trips[0].origin
     if best.plan.photo_value == 0:
         assert search.least_more("start", work, radial) <= best.cost[1]
+        assert search.walk_more("start", None, search.need0, search.load0) <= best.cost[1] + 1e-6
     else:
         meet = inst.meeting(origin)
         assert meet is not None
-        done = meet[0] + inst.durations.photograph
-        bound = done - best.plan.photo_value + search.least_more(origin, work, radial, meet[1])
-        assert bound <= best.cost[1]
+        done = meet[0] + inst.durations.photograph - best.plan.photo_value
+        assert done + search.least_more(origin, work, radial, meet[1]) <= best.cost[1]
+        walk = search.walk_more(origin, meet[1], search.need0, search.load0)
+        assert done + walk <= best.cost[1] + 1e-6
+
+
+def test_the_walk_bound_is_tighter_than_the_radial_one_at_ten_orders() -> None:
+    # A relaxation over whole trips: at 10 orders, seed 2, its root bound is above the
+    # larger of the per-visit and radial bounds (5,523 s against 4,866 s), within the plan.
+    inst = generate_task_instance(orders=10, seed=2)
+    known = plan_tasks(inst, proof_nodes=0)
+    search = _Search(inst, known.cost, None, None, time.perf_counter)
+    _, work, radial = search.outlook(search.need0, search.load0, search.stock0)
+    search.start_walk_bound()
+    assert search.relaxation is not None
+    walk = search.walk_more("start", None, search.need0, search.load0)
+    assert search.least_more("start", work, radial) < walk <= known.cost[1]

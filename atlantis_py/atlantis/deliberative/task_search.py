@@ -30,6 +30,7 @@ import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
+from atlantis.deliberative.task_bound import WalkRelaxation
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_from_stops
 
@@ -133,6 +134,21 @@ class _Search:
             for c in {q.colour for q in self.quarries}
         }
         self.way_home = {a: ways[a, HOME] for a in places}
+        # The walk relaxation (task_bound): its destinations, each group's, and the groups
+        # priced (colours in full supply, whose rocks must all be collected to draw level).
+        self.walk_dests = [*self.sites, HOME]
+        self.group_dest = [self.walk_dests.index(self.dest[g]) for g in range(self.n)]
+        supply: dict[str, int] = {}
+        for q in inst.quarries:
+            supply[q.colour] = supply.get(q.colour, 0) + q.rocks
+        self.priced = [
+            wanted[self.colour[g]] <= supply.get(self.colour[g], 0) for g in range(self.n)
+        ]
+        self.walk_places = places
+        self.walk_ways = ways
+        self.relaxation: WalkRelaxation | None = None
+        self.walk_bound = True
+        self.walk_root = 0.0
         self.total0 = sum(self.need0) + sum(self.load0)
         self.best_cost = bound
         self.best_steps: list[Step] | None = None
@@ -262,6 +278,64 @@ class _Search:
             return self.to_home.get(at, 0) + self.inst.durations.refuel  # 0: from a martian
         return 0
 
+    def start_walk_bound(self) -> None:
+        """Tune the walk relaxation's prices at the root, towards the best plan known."""
+        if not self.walk_bound or self.best_cost is None:
+            return
+        d = self.inst.durations
+        action = {"start": 0, HOME: d.refuel}
+        action.update({q.name: d.collect for q in self.quarries})
+        action.update({s: d.deliver for s in self.sites})
+        quarry_groups = {
+            q.name: [(g, self.group_dest[g]) for g in qg]
+            for q, qg in zip(self.quarries, self.qgroups, strict=True)
+        }
+        relaxation = WalkRelaxation(
+            self.walk_places,
+            self.walk_ways,
+            action,
+            self.walk_dests,
+            HOME,
+            quarry_groups,
+            self.n,
+            self.inst.storage,
+        )
+        need = self.priced_need(self.need0)
+        self.walk_root = relaxation.tune(
+            need, "start", self.dest_load(self.load0), float(self.best_cost[1])
+        )
+        if self.walk_root > -float("inf"):
+            self.relaxation = relaxation
+
+    def priced_need(self, need: tuple[int, ...]) -> list[int]:
+        """The rocks still wanted of the groups the relaxation prices (0 for the others)."""
+        return [n if p else 0 for n, p in zip(need, self.priced, strict=True)]
+
+    def dest_load(self, load: tuple[int, ...]) -> list[int]:
+        """The rocks aboard per destination of the relaxation."""
+        per = [0] * len(self.walk_dests)
+        for g, n in enumerate(load):
+            per[self.group_dest[g]] += n
+        return per
+
+    def walk_more(
+        self,
+        at: str,
+        point: tuple[float, float] | None,
+        need: tuple[int, ...],
+        load: tuple[int, ...],
+    ) -> float:
+        """Seconds still to spend at least, by the walk relaxation (:mod:`task_bound`)."""
+        assert self.relaxation is not None
+        if point is None:
+            return self.relaxation.bound(self.priced_need(need), at, self.dest_load(load))
+        places = self.inst.places
+        d = self.inst.durations
+        action = {HOME: d.refuel, **{s: d.deliver for s in self.sites}}
+        action.update({q.name: d.collect for q in self.quarries})
+        entering = {p: self.inst.seconds_between(point, places[p]) + a for p, a in action.items()}
+        return self.relaxation.bound_from(self.priced_need(need), entering, self.dest_load(load))
+
     # ---------------------------------------------------------------------------- search
 
     def offer(self, cost: tuple[int, int], steps: list[Step]) -> None:
@@ -295,6 +369,9 @@ class _Search:
             if -most == self.best_cost[0]:
                 if t - photo + self.least_more(at, work, radial, point) >= self.best_cost[1]:
                     return
+                if self.relaxation is not None:
+                    if t - photo + self.walk_more(at, point, need, load) >= self.best_cost[1]:
+                        return
         key = (at, need, load, stock)
         if point is None and at != "start":
             frontier = self.seen.setdefault(key, [])
@@ -375,6 +452,7 @@ class _Search:
             if inst.fuel - done >= inst.seconds_between(meet[1], inst.home):
                 roots.append((m.name, meet[1], done, m.value))
         roots.append(("start", None, 0, 0))
+        self.start_walk_bound()
         # the photographs first: a valuable one gives a good bound early
         for name, point, done, value in sorted(roots, key=lambda r: -r[3]):
             steps: list[Step] = [] if point is None else [(name, "photo", ())]
@@ -434,6 +512,7 @@ def exact_search(
     node_limit: int | None = None,
     clock: Callable[[], float] = time.perf_counter,
     radial_bound: bool = True,
+    walk_bound: bool = True,
 ) -> SearchResult:
     """The optimal plan for the problem as documented, by branch and bound from ``known`` (a
     valid plan, whose cost is the first bound). ``plan`` is None when nothing beats ``known``:
@@ -447,6 +526,7 @@ def exact_search(
     deadline = None if time_limit is None else began + time_limit
     search = _Search(instance, bound, deadline, node_limit, clock)
     search.radial_bound = radial_bound
+    search.walk_bound = walk_bound
     complete = True
     interrupted = False
     try:
