@@ -848,6 +848,7 @@ class IncrementalTaskPlanner:
         self._firsts: dict[int, list[Trip]] = {}
         self._situation: tuple[object, ...] | None = None
         self._assigned: dict[clingo.Symbol, bool] = {}
+        self._counted_atoms: dict[tuple[str, str], list[clingo.Symbol]] = {}
         self._literals: dict[clingo.Symbol, int] = {}
         self._usable: dict[int, list[clingo.Symbol]] = {}
         self._aboard = sum(instance.aboard.values())
@@ -1287,19 +1288,30 @@ class IncrementalTaskPlanner:
         for atom, t in zip(self._usable[self._part], self._first, strict=True):
             self._assign(atom, t.route.fuel_needed <= instance.fuel)
 
+    def _counted(self, name: str, key: str, most: int) -> list[clingo.Symbol]:
+        """The externals ``name(key, 0..most-1)``, made once: building clingo symbols anew on
+        every replan was a third of a quick replan's setup."""
+        atoms = self._counted_atoms.get((name, key))
+        if atoms is None or len(atoms) != most:
+            atoms = [
+                clingo.Function(name, [clingo.Function(key), clingo.Number(n)]) for n in range(most)
+            ]
+            self._counted_atoms[(name, key)] = atoms
+        return atoms
+
     def _set_parts(self) -> None:
         """Every class's count of parts now (parts(K,N)), as externals."""
         counts = {k.name: len(k.parts) for k in self._classes}
         counts.update({k.name: len(k.parts) for k in self._slot_order.values()})
         for name, limit in self._limits.items():
-            for n in range(limit):
-                atom = clingo.Function("parts", [clingo.Function(name), clingo.Number(n)])
-                self._assign(atom, n == counts.get(name, 0))
+            now = counts.get(name, 0)
+            for n, atom in enumerate(self._counted("parts", name, limit)):
+                self._assign(atom, n == now)
 
     def _set_stock(self, instance: TaskInstance) -> None:
+        """Every quarry's stock now (stock(Q,R)), as externals."""
         for q in instance.quarries:
-            for r in range(self._stock[q.name] + 1):
-                atom = clingo.Function("stock", [clingo.Function(q.name), clingo.Number(r)])
+            for r, atom in enumerate(self._counted("stock", q.name, self._stock[q.name] + 1)):
                 self._assign(atom, r == q.rocks)
 
     def _open_slots(self, instance: TaskInstance) -> bool:

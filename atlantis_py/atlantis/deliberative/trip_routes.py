@@ -155,7 +155,18 @@ def leg_times(instance: TaskInstance) -> Callable[[str, str], int]:
     places = instance.places
     named = list(places)
     # Computed once: the route search asks for these legs hundreds of thousands of times.
-    table = {(a, b): instance.travel_time(a, b) for a in named for b in named}
+    # (as instance.travel_time, with the places looked up once rather than on every leg)
+    given = instance.travel
+    table = {}
+    for a in named:
+        for b in named:
+            if a == b:
+                table[a, b] = 0
+                continue
+            known = given.get((a, b), given.get((b, a)))
+            table[a, b] = (
+                known if known is not None else instance.seconds_between(places[a], places[b])
+            )
     for m in instance.martians:
         meet = instance.meeting(m.name)
         if meet is not None:
