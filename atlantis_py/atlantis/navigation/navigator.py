@@ -164,6 +164,9 @@ TRAIL_POINTS = 12
 #: A martian's radius (m): the simulator's martians are balls of 0.5 m.
 MARTIAN_RADIUS = 0.5
 
+#: How far (m) a retrace backs up: held or tilted with no checked motion.
+RETRACE = 1.5
+
 #: The least clear run (m) worth a retreat or a forward commitment after a contact; less, and
 #: the tactical planner chooses at once.
 MIN_RETREAT = 0.5
@@ -795,16 +798,20 @@ class Navigator:
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
         elif kind == "retrace":
             # Held or tilted with no checked way out: back up along the way it came, the one
-            # thing the robot can always do (5.3), and look again from there.
+            # thing the robot can always do (5.3), and look again from there. No further than
+            # the believed map leaves clear behind, when that is worth a move: unchecked, the
+            # 1.5 m backed into boulders vision had reported (robbie/navigate seeds 7, 13, 19).
+            distance = self._free_run(pose, 0.0, True, RETRACE)
+            distance = distance if distance >= MIN_RETREAT else RETRACE
             self.face.set_parameter("back-curvature", 0.0)
             self.face.enable("back-up")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
             self.manoeuvre = _Manoeuvre(
-                "back-up", began=now, until_distance=1.5, start=(pose[0], pose[1])
+                "back-up", began=now, until_distance=distance, start=(pose[0], pose[1])
             )
             self.trail = []
             out.manoeuvre = "retrace"
-            out.asserts.append(f"(nav-manoeuvre retrace 1.500 {_fmt(now)})")
+            out.asserts.append(f"(nav-manoeuvre retrace {_fmt(distance)} {_fmt(now)})")
             self.replan = True
         elif kind == "pinned":
             self.pinned = True
