@@ -367,21 +367,38 @@ def mission_truth(seeds: range, until: float) -> None:
             if np.ptp(v, axis=0).max() <= 3.0:
                 obstacles.append((None, _polygon_outline(v)))
         poses = np.array(track)
+        # What the fact base holds after each of vision's posts: the first replaces every
+        # boulder, later ones retract some by name and post the new or moved ones.
+        believed: dict[str, tuple[float, float, float]] = {}
+        margins: dict[str, float] = {}
         for e in run.events:
             if e["event"] != "process-result" or e.get("process") != "vision":
                 continue
             asserts = [str(f) for f in e.get("asserts", [])]
-            margins = {
-                f.split()[1]: float(f.strip("()").split()[2])
-                for f in asserts
-                if f.startswith("(boulder-margin ")
-            }
+            touched = False
+            for pattern in (str(r).strip("()").split() for r in e.get("retracts", [])):
+                store = {"boulder": believed, "boulder-margin": margins}.get(pattern[0])
+                if store is None:
+                    continue
+                touched = True
+                if pattern[1].startswith("?"):
+                    store.clear()
+                else:
+                    store.pop(pattern[1], None)
+            for f in asserts:
+                words = f.strip("()").split()
+                if words[0] == "boulder":
+                    believed[words[1]] = (float(words[2]), float(words[3]), float(words[4]))
+                    touched = True
+                elif words[0] == "boulder-margin":
+                    margins[words[1]] = float(words[2])
+            if not touched:
+                continue  # a post of where the cameras looked
             k = min(int(np.searchsorted(poses[:, 0], e["time"])), len(poses) - 1)
             tx, ty, th, bx, by, bh = poses[k, 1:]
             posted = []
-            for fact in (f for f in asserts if f.startswith("(boulder ")):
-                _, name, *xyr = fact.strip("()").split()
-                x, y, r = (float(v) for v in xyr)
+            for name in sorted(believed):
+                x, y, r = believed[name]
                 # From the believed frame into the world through the odometry's error.
                 lx = math.cos(bh) * (x - bx) + math.sin(bh) * (y - by)
                 ly = -math.sin(bh) * (x - bx) + math.cos(bh) * (y - by)

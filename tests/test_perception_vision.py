@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -22,11 +23,17 @@ from atlantis.deliberative.vision import (
     BOULDER_PATTERN,
     MARGIN_PATTERN,
     SCANNED_PATTERN,
+    Boulder,
     BoulderMapper,
+    ChangePoster,
     Frame,
     RobotFrameSource,
+    boulder_facts,
+    boulder_retracts,
     vision_process,
 )
+from atlantis.facts import FactBase
+from atlantis.navigation.beliefs import believed_boulders, boulder_margins
 from atlantis.resources import data_root
 
 DATA = Path(data_root())
@@ -145,18 +152,27 @@ def test_the_process_retracts_a_phantom_boulder_fact_after_a_rescan() -> None:
         lambda: next(source, None), mapper=lambda: BoulderMapper(min_points=1, min_frames=1)
     )
     posted = [(p.asserts, p.retracts) for p in factory((), None, 0.0).advance(100_000).posts]
-    boulder_posts = [
-        tuple(f for f in a if f.startswith("(boulder ")) for a, r in posted if BOULDER_PATTERN in r
-    ]
+    boulder_posts = [(a, r) for a, r in posted if any(f.startswith("(boulder") for f in a + r)]
     assert len(boulder_posts) == 2
-    assert len(boulder_posts[0]) == 2 and len(boulder_posts[1]) == 1
-    # Each boulder's margin is posted beside it, and retracted with it.
-    margins = [a for a, r in posted if MARGIN_PATTERN in r]
-    assert [[f.split()[1] for f in m if f.startswith("(boulder-margin ")] for m in margins] == [
-        [f.split()[1] for f in b] for b in boulder_posts
-    ]
-    names = [{fact.split()[1] for fact in facts} for facts in boulder_posts]
-    assert names[1] < names[0], "the phantom's fact is retracted, the boulder's stays"
+    # The first post: both boulders, each with its margin, replacing whatever was there.
+    first, then = boulder_posts
+    assert first[1] == (BOULDER_PATTERN, MARGIN_PATTERN)
+    names = [f.split()[1] for f in first[0] if f.startswith("(boulder ")]
+    assert len(names) == 2
+    assert [f.split()[1] for f in first[0] if f.startswith("(boulder-margin ")] == names
+    # The second: the phantom's two facts retracted by name; the boulder's stay (or are
+    # posted again in place of their own), as the fact base shows.
+    db = FactBase()
+    for asserts, retracts in boulder_posts:
+        for pattern in retracts:
+            db.retract(pattern)
+        for fact in asserts:
+            db.assert_fact(fact)
+    kept = [str(r["b"]) for r in db.query("(boulder ?b ?x ?y ?r)")]
+    assert len(kept) == 1 and kept[0] in names, "the phantom's fact is retracted"
+    gone = next(n for n in names if n != kept[0])
+    assert set(boulder_retracts(gone)) <= set(then[1])
+    assert [str(r["b"]) for r in db.query("(boulder-margin ?b ?m)")] == kept
     # Each frame with a pan says where the cameras looked, replacing the last.
     views = [a for a, r in posted if SCANNED_PATTERN in r]
     assert views == [("(scanned 0 0 0 0)",), ("(scanned 0 0 0 20)",)]
@@ -309,3 +325,76 @@ def test_the_robot_file_sets_how_many_points_a_frame_carries(columns: int, rows:
     assert frame is not None and frame.pan == 0.0
     # The wall fills the whole view: every column, every row.
     assert len(frame.points) == columns * rows
+
+
+# ---- posting only what changed --------------------------------------------------------------
+
+frames_of_boulders = st.lists(
+    st.dictionaries(
+        st.sampled_from([f"b{k}" for k in range(1, 9)]),
+        st.tuples(
+            st.floats(-20.0, 20.0),
+            st.floats(-20.0, 20.0),
+            st.floats(0.1, 2.0),
+            st.one_of(st.none(), st.floats(0.0, 3.0)),
+        ),
+        max_size=8,
+    ),
+    min_size=1,
+    max_size=12,
+)
+
+
+@given(frames_of_boulders, st.sampled_from([0.0, 0.01, 0.2]), st.randoms(use_true_random=False))
+@settings(max_examples=150, deadline=None)
+def test_posting_what_changed_leaves_the_map_a_full_post_would(
+    frames: list[dict[str, tuple[float, float, float, float | None]]], tolerance: float, rnd: Any
+) -> None:
+    # Whatever the mapper reports frame after frame (boulders appear, move a little or much,
+    # change margins, fade), the navigator's reader (navigation.beliefs) finds in the fact base
+    # the same boulders, by name, as if every boulder had been posted again each frame, each
+    # within the tolerance of its fit (exactly, at a tolerance of 0).
+    poster = ChangePoster(tolerance)
+    changed, full = FactBase(), FactBase()
+    full.assert_fact("(boulder b99 0 0 1)")  # left from an earlier start: the first post clears
+    changed.assert_fact("(boulder b99 0 0 1)")
+    last: dict[str, tuple[float, float, float, float | None]] = {}
+    for wanted in frames:
+        # Some boulders keep the fit they had, or move by a hair, as most do between frames.
+        now = {}
+        for name, value in wanted.items():
+            if name in last and rnd.random() < 0.5:
+                x, y, r, m = last[name]
+                hair = rnd.choice([0.0, 0.004, 0.3])
+                value = (x + hair, y, r, m)
+            now[name] = value
+        last = now
+        boulders = [Boulder(n, x, y, r) for n, (x, y, r, _) in sorted(now.items())]
+        margins = {n: m for n, (_, _, _, m) in now.items() if m is not None}
+        asserts, retracts = poster(boulders, margins)
+        for db, (a, r) in (
+            (changed, (asserts, retracts)),
+            (full, (boulder_facts(boulders, margins=margins), (BOULDER_PATTERN, MARGIN_PATTERN))),
+        ):
+            for pattern in r:
+                db.retract(pattern)
+            for fact in a:
+                db.assert_fact(fact)
+        seen, truth = believed_boulders(changed), believed_boulders(full)
+        assert [b.name for b in seen] == [b.name for b in truth]
+        slack = tolerance + 1e-3  # the facts' three decimals
+        for b, t in zip(seen, truth, strict=True):
+            assert abs(b.x - t.x) <= slack and abs(b.y - t.y) <= slack, (b, t)
+            assert abs(b.radius - t.radius) <= slack, (b, t)
+        got, want = boulder_margins(changed), boulder_margins(full)
+        assert sorted(got) == sorted(want)
+        assert all(abs(got[n] - want[n]) <= slack for n in want)
+        if tolerance == 0.0:
+            assert sorted(map(str, changed.facts())) == sorted(map(str, full.facts()))
+        # The count of facts: never two of one boulder.
+        assert len(changed.query("(boulder ?b ?x ?y ?r)")) == len(truth)
+
+
+def test_a_bad_posting_tolerance_is_refused() -> None:
+    with pytest.raises(ValueError, match="tolerance"):
+        vision_process(lambda: None, tolerance=-0.1)

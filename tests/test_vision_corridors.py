@@ -384,13 +384,21 @@ def test_the_process_posts_boulders_at_times_given_by_its_work() -> None:
     assert stats.posts
     for at, post in stats.posts:
         assert at == pytest.approx(post.work * SECONDS_PER_POINT)
-        assert post.retracts == (vision.BOULDER_PATTERN, vision.MARGIN_PATTERN)
+    # The first post replaces whatever boulders the fact base held; later ones post only what
+    # changed: a new boulder, or one posted again (its own facts retracted first) when its fit
+    # moved; here b1, b2, and b1 refitted.
+    assert stats.posts[0][1].retracts == (vision.BOULDER_PATTERN, vision.MARGIN_PATTERN)
+    later = [p for _, p in stats.posts[1:]]
+    assert [[f.split()[0:2] for f in p.asserts] for p in later] == [
+        [["(boulder", "b1"], ["(boulder-margin", "b1"]],
+        [["(boulder", "b2"], ["(boulder-margin", "b2"]],
+        [["(boulder", "b1"], ["(boulder-margin", "b1"]],
+    ]
+    assert [p.retracts for p in later] == [(), (), vision.boulder_retracts("b1")]
     assert [facts_ for _, facts_ in first.posted] == [p.asserts for _, p in stats.posts]
-    # Each boulder, then each boulder's margin.
-    assert [f.split()[1] for f in first.posted[-1][1]] == ["b1", "b2", "b1", "b2"]
-    assert [f.split()[0] for f in first.posted[-1][1]][2:] == ["(boulder-margin"] * 2
-    # The fact database holds one set of boulders, the last, as the corridor planner reads it.
-    assert [b.name for b in first.boulders] == ["b1", "b2"]
+    # The fact database holds one set of boulders, the last, as the corridor planner reads it
+    # (b1 posted again after b2: the fact base's order is the posts').
+    assert sorted(b.name for b in first.boulders) == ["b1", "b2"]
     for b, (cx, cy, r) in zip(sorted(first.boulders, key=lambda b: -b.y), scene, strict=True):
         assert math.dist((b.x, b.y), (cx, cy)) < 0.4 and abs(b.radius - r) < 0.3
 

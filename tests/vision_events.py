@@ -9,17 +9,23 @@ __all__ = ["believed_before"]
 
 
 def believed_before(events: list[dict[str, Any]], t: float) -> list[tuple[float, float, float]]:
-    """The boulders vision had posted by time t (the last post before it: it reposts all)."""
-    latest: list[tuple[float, float, float]] = []
+    """The boulders vision had posted by time t, by name: its first post replaces every
+    boulder, later ones retract a boulder by name (``(boulder b7 ?_ ?_ ?_)``) and assert the
+    new or moved ones (atlantis.deliberative.vision.ChangePoster)."""
+    latest: dict[str, tuple[float, float, float]] = {}
     for e in events:
         if float(e["time"]) > t:
             break
         if e["event"] == "process-result" and e.get("process") == "vision":
-            # Vision posts its views, (scanned ...), apart from its boulders.
-            boulders = [str(f) for f in e.get("asserts", []) if str(f).startswith("(boulder ")]
-            if boulders or any(str(r).startswith("(boulder") for r in e.get("retracts", [])):
-                latest = []
-                for fact in boulders:
-                    _, _name, x, y, r = fact.strip("()").split()
-                    latest.append((float(x), float(y), float(r)))
-    return latest
+            for pattern in e.get("retracts", []):
+                words = str(pattern).strip("()").split()
+                if words[:1] == ["boulder"]:
+                    if words[1].startswith("?"):
+                        latest.clear()
+                    else:
+                        latest.pop(words[1], None)
+            for fact in e.get("asserts", []):
+                if str(fact).startswith("(boulder "):
+                    _, name, x, y, r = str(fact).strip("()").split()
+                    latest[name] = (float(x), float(y), float(r))
+    return [latest[k] for k in sorted(latest)]

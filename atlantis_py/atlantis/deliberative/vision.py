@@ -46,6 +46,7 @@ __all__ = [
     "MARGIN_PATTERN",
     "SCANNED_PATTERN",
     "BoulderMapper",
+    "ChangePoster",
     "Frame",
     "FrameQueue",
     "FrameSource",
@@ -53,6 +54,7 @@ __all__ = [
     "RobotFrameSource",
     "boulder_facts",
     "boulder_margin",
+    "boulder_retracts",
     "fit_circle",
     "grid_clusters",
     "vision_process",
@@ -1252,6 +1254,80 @@ class _FactWriter:
         return tuple(out)
 
 
+def boulder_retracts(name: str) -> tuple[str, str]:
+    """The retract patterns of one boulder's facts, ``(boulder name ...)`` and its margin."""
+    return (f"(boulder {name} ?_ ?_ ?_)", f"(boulder-margin {name} ?_)")
+
+
+class ChangePoster:
+    """What the vision process posts after a frame: the first time, every boulder and margin,
+    retracting all earlier ones (:data:`BOULDER_PATTERN`, :data:`MARGIN_PATTERN`: a fact base
+    left from an earlier start is replaced whole); after that only what changed: a new
+    boulder's facts, a boulder's facts again (its own retracted) when its circle or margin
+    moved by more than ``tolerance`` metres from what was posted, and the retraction of a
+    boulder no longer reported (faded or renamed). The fact base then holds every boulder the
+    mapper reports, each within ``tolerance`` of its fit, as a full post every frame would
+    leave it, for a few facts a frame instead of a few hundred. Belief is not in the facts, so
+    it changes nothing posted. :meth:`__call__` returns ``(asserts, retracts)``, both empty
+    when nothing changed."""
+
+    def __init__(self, tolerance: float = 0.01, digits: int = 3) -> None:
+        if not tolerance >= 0.0:
+            raise ValueError(f"the posting tolerance must be >= 0 m, not {tolerance}")
+        self.tolerance = tolerance
+        self._write = _FactWriter(digits)
+        # Each posted boulder: its circle and margin as posted, and its facts' texts.
+        self._posted: dict[str, tuple[float, float, float, float | None, tuple[str, ...]]] | None
+        self._posted = None
+
+    def __call__(
+        self, boulders: Sequence[Boulder], margins: dict[str, float]
+    ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """The facts to assert and the patterns to retract for the mapper's ``boulders`` and
+        ``margins`` now."""
+        first = self._posted is None
+        old = self._posted or {}
+        posted: dict[str, tuple[float, float, float, float | None, tuple[str, ...]]] = {}
+        changed: list[Boulder] = []
+        retracts: list[str] = []
+        tol = self.tolerance
+        for b in boulders:
+            margin = margins.get(b.name)
+            was = old.get(b.name)
+            if was is not None and not first:
+                x, y, r, m, texts = was
+                same_margin = (m is None) == (margin is None) and (
+                    m is None or margin is None or abs(m - margin) <= tol
+                )
+                if (
+                    abs(x - b.x) <= tol
+                    and abs(y - b.y) <= tol
+                    and abs(r - b.radius) <= tol
+                    and same_margin
+                ):
+                    posted[b.name] = was
+                    continue
+                retracts += boulder_retracts(b.name)
+            changed.append(b)
+        if first:
+            retracts = [BOULDER_PATTERN, MARGIN_PATTERN]
+        else:
+            reported = {b.name for b in boulders}
+            for name in old:
+                if name not in reported:
+                    retracts += boulder_retracts(name)
+        facts = self._write(changed, margins)
+        boulder_text = {f.split(maxsplit=2)[1]: f for f in facts if f.startswith("(boulder ")}
+        margin_text = {f.split(maxsplit=2)[1]: f for f in facts if f.startswith("(boulder-m")}
+        for b in changed:
+            texts = (boulder_text[b.name],) + (
+                (margin_text[b.name],) if b.name in margin_text else ()
+            )
+            posted[b.name] = (b.x, b.y, b.radius, margins.get(b.name), texts)
+        self._posted = posted
+        return facts, tuple(retracts)
+
+
 class FrameQueue:
     """A thread-safe queue of frames: whoever holds the robot's face (the mission runner) puts
     frames in as they are grabbed, the vision process takes them out. Calling the queue takes
@@ -1327,6 +1403,7 @@ def vision_process(
     mapper: BoulderMapper | Callable[[], BoulderMapper] = BoulderMapper,
     frame_units: int = 1,
     wait_units: int = 1,
+    tolerance: float = 0.01,
 ) -> Callable[[tuple[Value, ...], Any, float], GeneratorComputation]:
     """A factory ``fn(args, facts, now)`` for the vision process (register it with a
     ``ProcessSpec``; the builder of the registry, which holds the robot's face, gives the
@@ -1334,10 +1411,11 @@ def vision_process(
 
     The process never ends (the sequencer stops it). It takes frames from ``source`` and adds
     each to its mapper: the work is the frame's points plus ``frame_units`` (a frame with no
-    points still takes time); when the boulders then differ from the ones last posted, it posts
-    them all, ``(boulder ?name ?x ?y ?radius)`` and ``(boulder-margin ?name ?metres)``,
-    retracting every earlier boulder and margin fact (:data:`BOULDER_PATTERN`,
-    :data:`MARGIN_PATTERN`): a boulder whose place was rescanned empty is so retracted. A
+    points still takes time); it then posts the boulders, ``(boulder ?name ?x ?y ?radius)``
+    and ``(boulder-margin ?name ?metres)``, through a :class:`ChangePoster`: after the first
+    post (every boulder, every earlier boulder and margin fact retracted) only the boulders
+    that are new, moved or changed their margin by more than ``tolerance`` metres, and the
+    retraction of those no longer reported (a boulder whose place was rescanned empty). A
     frame with a known pan also posts where it looked, ``(scanned x y direction time)``,
     replacing the last (:data:`SCANNED_PATTERN`). When the source has no frame it waits
     ``wait_units`` units and asks again, so waiting costs simulated time but never blocks.
@@ -1346,10 +1424,10 @@ def vision_process(
     """
     if frame_units < 0 or wait_units < 1:
         raise ValueError("frame_units must be >= 0 and wait_units >= 1")
+    ChangePoster(tolerance)  # a bad tolerance is refused now, not at the first frame
 
     def run(m: BoulderMapper) -> Iterator[int | Found]:
-        posted: tuple[str, ...] | None = None
-        write = _FactWriter()
+        post = ChangePoster(tolerance)
         while True:
             frame = source()
             if frame is None:
@@ -1362,11 +1440,9 @@ def vision_process(
                 x, y, h = frame.pose
                 view = f"(scanned {_num(x)} {_num(y)} {_num(h + frame.pan)} {_num(frame.time)})"
                 yield Found([view], [SCANNED_PATTERN])
-            found = m.boulders()
-            facts = write(found, m.margins())
-            if facts != posted:
-                yield Found(facts, [BOULDER_PATTERN, MARGIN_PATTERN])
-                posted = facts
+            facts, retracts = post(m.boulders(), m.margins())
+            if facts or retracts:
+                yield Found(facts, retracts)
 
     def factory(args: tuple[Value, ...], facts: Any, now: float) -> GeneratorComputation:
         m = mapper if isinstance(mapper, BoulderMapper) else mapper()
