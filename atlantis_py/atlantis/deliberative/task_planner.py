@@ -17,7 +17,6 @@ checker (:mod:`atlantis.deliberative.plan_checker`) recomputes them from the ins
 from __future__ import annotations
 
 import re
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -762,6 +761,10 @@ SLOT_LOADS = 3
 """An order slot holds an order of at most this many storages of rocks (a larger one gets no
 quick first plan, only its generation)."""
 
+SLOT_SECONDS = 0.03
+"""How long an arriving order's plans in its order slot may improve on the first one (clingo
+optimising in the slot's pre-ground trips) before its own trips are ground."""
+
 SPARE_PARTS = 3
 """Parts an order may add to a class (of one colour, size and destination) before replanning
 grounds the world afresh: a class's count of parts is an external up to this many more."""
@@ -1401,29 +1404,25 @@ class IncrementalTaskPlanner:
     def _first_plan(
         self, instance: TaskInstance, on_plan: Callable[[TaskPlan], None] | None
     ) -> TaskPlan | None:
-        """The first plan with the order slots open: clingo stops at its first model."""
-        found: list[AspModel] = []
-        began = time.perf_counter()
+        """The plans with the order slots open: the first model at once, then each better
+        one clingo finds within :data:`SLOT_SECONDS` (the first model alone often left the
+        new order's rocks, and others, undelivered until the world generation was ground);
+        all go to ``on_plan``. Returns the best."""
+        best: list[TaskPlan] = []
 
-        def first_model(m: clingo.Model) -> bool:
-            found.append(
-                AspModel(
-                    m.number,
-                    tuple(m.symbols(shown=True)),
-                    tuple(m.cost),
-                    time.perf_counter() - began,
-                    False,
-                )
-            )
-            return False  # one model is all this solve is for
+        def improved(model: AspModel) -> None:
+            plan = _with_model(self._decode(instance, model.symbols), model)
+            best.append(plan)
+            if on_plan is not None:
+                on_plan(plan)
 
-        self._ctl.solve(assumptions=self._assumptions(), on_model=first_model)
-        if not found:
-            return None
-        plan = _with_model(self._decode(instance, found[0].symbols), found[0])
-        if on_plan is not None:
-            on_plan(plan)
-        return plan
+        solve(
+            self._ctl,
+            time_limit=SLOT_SECONDS,
+            on_model=improved,
+            assumptions=self._assumptions(),
+        )
+        return best[-1] if best else None
 
     def replan(
         self,

@@ -170,16 +170,29 @@ def binding_colours(instance: TaskInstance, parts: list[Part]) -> frozenset[str]
 Item = tuple[PartClass, str]  # a class collected at a quarry
 
 
-def _loads(items: list[Item], room: int, start: int = 0) -> Iterator[tuple[tuple[Item, int], ...]]:
+def _loads(items: list[Item], room: int) -> Iterator[tuple[tuple[Item, int], ...]]:
     """Ways to fill ``room`` with items (each as many times as its class has parts), the
     empty way first; a class collected at two quarries never takes more parts than it has."""
+    left = {id(k): len(k.parts) for k, _ in items}
+    return _fill(items, room, 0, left)
+
+
+def _fill(
+    items: list[Item], room: int, start: int, left: dict[int, int]
+) -> Iterator[tuple[tuple[Item, int], ...]]:
+    """:func:`_loads` from item ``start`` on, with ``left`` parts of each class (by id) not
+    yet taken: the parts a class has are shared out as the loads are built, rather than
+    counted again in every load (the same loads, in the same order)."""
     yield ()
     for i in range(start, len(items)):
         k = items[i][0]
-        for n in range(1, min(len(k.parts), room // k.count) + 1):
-            for rest in _loads(items, room - n * k.count, i + 1):
-                if n + sum(m for (kk, _), m in rest if kk is k) <= len(k.parts):
-                    yield ((items[i], n), *rest)
+        key = id(k)
+        most = min(left[key], room // k.count)
+        for n in range(1, most + 1):
+            left[key] -= n
+            for rest in _fill(items, room - n * k.count, i + 1, left):
+                yield ((items[i], n), *rest)
+            left[key] += n
 
 
 def first_loads(instance: TaskInstance) -> list[tuple[tuple[PartClass, str, int], ...]]:
