@@ -10,6 +10,7 @@ does), or grabbed from the simulator's robot face; only the test knows the truth
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -398,3 +399,46 @@ def test_posting_what_changed_leaves_the_map_a_full_post_would(
 def test_a_bad_posting_tolerance_is_refused() -> None:
     with pytest.raises(ValueError, match="tolerance"):
         vision_process(lambda: None, tolerance=-0.1)
+
+
+class _PostEverything(ChangePoster):
+    """How vision posted before: every boulder, every frame that changed any."""
+
+    def __call__(
+        self, boulders: Sequence[Boulder], margins: dict[str, float]
+    ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        facts = boulder_facts(boulders, margins=margins)
+        if facts == getattr(self, "_last", None):
+            return (), ()
+        self._last = facts
+        return tuple(facts), (BOULDER_PATTERN, MARGIN_PATTERN)
+
+
+def test_a_mission_drives_the_same_when_vision_posts_only_what_changed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # robbie/intercept's first 300 s (vision, the navigator, the aimer and the interceptor
+    # reading the fact base) posting everything each frame, then only what changed: the same
+    # transcript but for vision's own lines, and the same boulders in the fact base at the end.
+    from atlantis.deliberative import vision
+    from atlantis.missions import run_mission
+
+    def story(run: Any) -> list[str]:
+        return [line for line in run.transcript().splitlines() if "VISION" not in line]
+
+    with monkeypatch.context() as m:
+        m.setattr(vision, "ChangePoster", _PostEverything)
+        before = run_mission("robbie/intercept", until=300.0)
+    after = run_mission("robbie/intercept", until=300.0)
+    assert story(after) == story(before)
+    assert believed_boulders(after.sequencer.facts) == believed_boulders(before.sequencer.facts)
+    assert len(believed_boulders(after.sequencer.facts)) >= 5
+
+    def posted(run: Any) -> int:
+        return sum(
+            len(e.get("asserts", ()))
+            for e in run.events
+            if e["event"] == "process-result" and e.get("process") == "vision"
+        )
+
+    assert posted(after) < posted(before), "fewer facts posted"

@@ -1263,15 +1263,17 @@ class ChangePoster:
     """What the vision process posts after a frame: the first time, every boulder and margin,
     retracting all earlier ones (:data:`BOULDER_PATTERN`, :data:`MARGIN_PATTERN`: a fact base
     left from an earlier start is replaced whole); after that only what changed: a new
-    boulder's facts, a boulder's facts again (its own retracted) when its circle or margin
-    moved by more than ``tolerance`` metres from what was posted, and the retraction of a
+    boulder's facts, a boulder's facts again (its own retracted) when its facts' text changed
+    and its circle or margin moved by more than ``tolerance`` metres from what was posted (at
+    the default 0, whenever the text changed: the fact base then holds exactly what a full
+    post would leave, and the navigator reads the very same map), and the retraction of a
     boulder no longer reported (faded or renamed). The fact base then holds every boulder the
     mapper reports, each within ``tolerance`` of its fit, as a full post every frame would
     leave it, for a few facts a frame instead of a few hundred. Belief is not in the facts, so
     it changes nothing posted. :meth:`__call__` returns ``(asserts, retracts)``, both empty
     when nothing changed."""
 
-    def __init__(self, tolerance: float = 0.01, digits: int = 3) -> None:
+    def __init__(self, tolerance: float = 0.0, digits: int = 3) -> None:
         if not tolerance >= 0.0:
             raise ValueError(f"the posting tolerance must be >= 0 m, not {tolerance}")
         self.tolerance = tolerance
@@ -1304,7 +1306,8 @@ class ChangePoster:
                     and abs(y - b.y) <= tol
                     and abs(r - b.radius) <= tol
                     and same_margin
-                ):
+                ) or self._write([b], margins) == texts:
+                    # Within the tolerance, or the same text (three decimals) all the same.
                     posted[b.name] = was
                     continue
                 retracts += boulder_retracts(b.name)
@@ -1403,7 +1406,7 @@ def vision_process(
     mapper: BoulderMapper | Callable[[], BoulderMapper] = BoulderMapper,
     frame_units: int = 1,
     wait_units: int = 1,
-    tolerance: float = 0.01,
+    tolerance: float = 0.0,
 ) -> Callable[[tuple[Value, ...], Any, float], GeneratorComputation]:
     """A factory ``fn(args, facts, now)`` for the vision process (register it with a
     ``ProcessSpec``; the builder of the registry, which holds the robot's face, gives the
