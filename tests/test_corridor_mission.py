@@ -22,9 +22,9 @@ WITH_MEMORY = "robbie/corridors"
 WITHOUT_MEMORY = "robbie/corridors_without_memory"
 
 # sim/worlds/corridors.toml: the southern passage, at x = 0 between the surfaces of the
-# boulders at (0, -9) and (0, -15.2), of radii 0.9 and 0.7; the central obstacle spans
-# y = -6 to 0 at x = 0, and the hidden wall west of it ends at y = 10.
-PASSAGE = (-14.5, -9.9)
+# boulders at (0, -10.6) and (0, -16.7), of radii 0.9 and 0.7; the central obstacle spans
+# y = -6 to 0 at x = 0.
+PASSAGE = (-16.0, -11.5)
 OBSTACLE_TOP = 0.0
 
 
@@ -92,7 +92,7 @@ def test_the_return_trip_takes_the_corridor_recorded_on_the_way_out(
     assert run.succeeded, run.report()
     collected = _collected(run)
     # On the way out the recorder marks a corridor in the southern passage (odometry, drifting
-    # little over the twenty-five minutes out).
+    # little over the twenty-six minutes out).
     recorded = [
         fact.split()
         for fact in _process_asserts(run, "corridor-recorder", collected)
@@ -145,8 +145,8 @@ def test_remembering_the_corridor_makes_the_way_home_shorter(
     assert _poses(remembering, 0.0, collected) == _poses(forgetting, 0.0, collected)
     with_path, with_time = _return_trip(remembering)
     without_path, without_time = _return_trip(forgetting)
-    # Shorter by a fifth at least, in simulated time and in distance (the southern way is
-    # some 37 m, the northern one round the hidden wall some 46 m and the turns to find it).
+    # Shorter by a fifth at least, in simulated time and in distance (on this seed 1,462 s and
+    # 48 m through the southern passage against 2,200 s and 72 m round the north).
     assert with_time < 0.8 * without_time, (with_time, without_time)
     assert _length(with_path) < 0.8 * _length(without_path)
     for run in (remembering, forgetting):

@@ -121,20 +121,37 @@ class CorridorRecorderComputation(UpdateComputation):
         asserts: list[str] = []
         retracts: list[str] = []
         found = self.memory.recorder.map
+        # Only corridors between boulders vision still posts: it drops and renames boulders as
+        # its frames regroup them, and the corridor planner refuses a corridor whose boulder it
+        # cannot find. What no longer holds is retracted.
+        believed = {b.name for b in boulders}
+        current: set[str] = set()
+        posted: set[str] = set()
         for c in found.corridors:
+            if c.left not in believed or c.right not in believed:
+                continue
             fact = (
                 f"(corridor {c.name} {c.left} {c.right} {_n(c.entry[0])} {_n(c.entry[1])} "
                 f"{_n(c.exit[0])} {_n(c.exit[1])})"
             )
-            self._post(f"(corridor {c.name} ?_ ?_ ?_ ?_ ?_ ?_)", fact, asserts, retracts)
+            pattern = f"(corridor {c.name} ?_ ?_ ?_ ?_ ?_ ?_)"
+            self._post(pattern, fact, asserts, retracts)
+            current.add(pattern)
+            posted.add(c.name)
         for t in found.transitions:
+            if t.origin not in posted or t.target not in posted:
+                continue
             fact = (
                 f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} {_n(t.distance)})"
             )
             pattern = f"(transition {t.origin} {t.origin_end} {t.target} {t.target_end} ?_)"
             self._post(pattern, fact, asserts, retracts)
+            current.add(pattern)
+        for pattern in sorted(set(self.memory.posted) - current):
+            del self.memory.posted[pattern]
+            retracts.append(pattern)
         posts: tuple[Post, ...] = ()
-        if asserts:
+        if asserts or retracts:
             posts = (Post(self.work, tuple(asserts), tuple(retracts)),)
         return posts, False
 
