@@ -139,12 +139,14 @@ EXPERIMENTS = (
         "Simulated Robbie, Experiment 4: corridors",
         "5.4.4",
         "remembering corridors makes return trips prefer known routes",
-        ("robbie/corridors",),
+        ("robbie/corridors", "robbie/corridors_without_memory"),
         "no mission yet",
-        "figure 5.4-9's comparison: on this world a run without the corridor memory also goes "
-        "home through the gap, so the memory is not shown to matter; seeds 1-3 each touch, "
-        "once, a boulder inside a circle vision had fitted (every contact reported)",
-        seeds=(("robbie/corridors", "1-4"),),
+        "the claim over 20 seeds: swept on seeds 1-4, where each pair of runs is the same up "
+        "to the rock, and the way home from it takes the southern passage with the corridor "
+        "memory (1,423-1,530 s, 47-51 m) and goes round the north without it (2,160-3,224 s, "
+        "71-105 m); without the memory seeds 2 and 3 each touch the central obstacle once "
+        "(reported; whether inside a circle vision had fitted is not measured)",
+        seeds=(("robbie/corridors", "1-4"), ("robbie/corridors_without_memory", "1-4")),
         seeds_why="a run takes about a minute of wall time on the shared machine",
     ),
 )
