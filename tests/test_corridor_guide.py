@@ -135,3 +135,43 @@ def test_without_a_route_the_guide_posts_nothing() -> None:
 def test_bad_guide_options_are_refused_by_name(options: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         corridor_guide_factory(lambda: 0.0, options)
+
+
+class _Odometry:
+    """The robot face the recorder reads: its odometry's x and y."""
+
+    def __init__(self) -> None:
+        self.values = {"_odo_x": 0.0, "_odo_y": 0.0}
+
+    def sensor(self, interface: str) -> float:
+        return self.values[interface]
+
+
+def _apply(db: FactBase, progress: object) -> list[str]:
+    posted: list[str] = []
+    for post in getattr(progress, "posts", ()):
+        for pattern in post.retracts:
+            db.retract(pattern)
+        for fact in post.asserts:
+            db.assert_fact(fact)
+        posted += post.asserts
+    return posted
+
+
+def test_the_recorder_takes_back_a_corridor_whose_boulder_vision_dropped() -> None:
+    """Vision drops and renames boulders as its frames regroup them; a corridor naming one it
+    no longer posts would make the corridor planner refuse the whole map."""
+    from atlantis.deliberative.corridor_process import corridor_recorder_factory
+
+    face, db = _Odometry(), _facts("(boulder b1 0.0 2.0 1.0)", "(boulder b2 0.0 -2.0 1.0)")
+    recorder = corridor_recorder_factory(face, lambda: 0.0, {"max_gap": 3.0, "band": 1.0})(
+        (), db, 0.0
+    )
+    for i in range(81):  # west to east between the two
+        face.values["_odo_x"] = -4.0 + i / 10
+        _apply(db, recorder.advance(1))
+    assert [r["c"] for r in db.query("(corridor ?c ?l ?r ?ex ?ey ?xx ?xy)")] == ["c_b1_b2"]
+    db.retract("(boulder b2 ?_ ?_ ?_)")
+    db.assert_fact("(boulder b7 0.0 -2.1 1.0)")
+    _apply(db, recorder.advance(1))
+    assert db.query("(corridor ?c ?l ?r ?ex ?ey ?xx ?xy)") == []
