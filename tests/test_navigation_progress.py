@@ -589,25 +589,3 @@ def test_two_goals_that_each_lose_their_path_now_and_then_do_not_make_it_flip() 
     assert selector.held == selector.patience
     selector.goals["B"] = (0.0, 5.0)
     assert selector.update((0.0, 0.0), []).kind == "abandoned" and selector.current == "B"
-
-
-@pytest.mark.parametrize("behind", [None, -3.3])
-def test_a_retrace_backs_no_further_than_it_knows_is_clear_behind(behind: float | None) -> None:
-    # Held (the wheels against something the map does not show) with the way ahead clear on
-    # the map: the robot retraces, straight back.
-    face = Face(_drive_current=1.0)
-    nav = Navigator(face)
-    db = FactBase()
-    if behind is not None:
-        db.assert_fact(f"(boulder b1 {behind} 0.0 0.5)", time=0.0, lifetime=None)
-    nav.start(0.0)
-    nav.contacts = frozenset({"held"})  # the contact already reported
-    out = nav.update(0.5, db)
-    assert out.manoeuvre == "retrace" and nav.manoeuvre is not None
-    if behind is None:
-        assert nav.manoeuvre.until_distance == 1.5
-    else:
-        # The rear end is at -1.5 m, the boulder's edge at -2.8 m less the 0.1 m margin: the
-        # whole 1.5 m backed into it (robbie/navigate seeds 7, 13 and 19).
-        assert nav.manoeuvre.until_distance == 1.0
-        assert any(a.startswith("(nav-manoeuvre retrace 1.000") for a in out.asserts)

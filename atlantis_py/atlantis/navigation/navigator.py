@@ -798,11 +798,10 @@ class Navigator:
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
         elif kind == "retrace":
             # Held or tilted with no checked way out: back up along the way it came, the one
-            # thing the robot can always do (5.3), and look again from there. No further than
-            # the believed map leaves clear behind, when that is worth a move: unchecked, the
-            # 1.5 m backed into boulders vision had reported (robbie/navigate seeds 7, 13, 19).
-            distance = self._free_run(pose, 0.0, True, RETRACE)
-            distance = distance if distance >= MIN_RETREAT else RETRACE
+            # thing the robot can always do (5.3), and look again from there. (Backing no
+            # further than the believed map leaves clear was tried: navigate 1-20 went from 44
+            # to 42 contacts, but mars_goals seed 1 was led into a pocket, 2 -> 13 contacts.)
+            distance = RETRACE
             self.face.set_parameter("back-curvature", 0.0)
             self.face.enable("back-up")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
