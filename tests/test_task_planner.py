@@ -922,3 +922,43 @@ def test_orders_arriving_ground_generations_whose_optimum_is_planning_afresh(
     assert planner.generations <= len(arrived)
     if most_parts <= SPARE_PARTS:
         assert planner.regrounds == 0
+
+
+def _slot_plans(inst: TaskInstance, changed: TaskInstance) -> list[TaskPlan]:
+    """The plans a replan for ``changed`` hands on from the order slot, before the order's
+    own trips are ground."""
+    planner = IncrementalTaskPlanner(inst)
+    planner.replan()  # to the end: a solve cut short leaves clingo's state to the clock
+    seen: list[TaskPlan] = []
+    slot_plans: list[TaskPlan] = []
+    first_plan = planner._first_plan
+
+    def in_slot(i: TaskInstance, o: Callable[[TaskPlan], None] | None) -> TaskPlan | None:
+        found = first_plan(i, o)
+        slot_plans.extend(seen)
+        return found
+
+    planner._first_plan = in_slot  # type: ignore[method-assign]
+    planner.replan(changed, time_limit=0.2, on_plan=seen.append)
+    return slot_plans
+
+
+def test_an_arriving_orders_slot_plans_improve_and_are_the_same_every_time() -> None:
+    # 10 orders, seed 1, an order of 2 red rocks for home: the slot's first model delivers
+    # 18 rocks; within its conflicts clingo finds plans for all 26 the stock allows before
+    # the order's trips are ground, and a count of conflicts (not seconds) makes them the
+    # same on every run (where the solves before ran to their end).
+    inst = generate_task_instance(orders=10, seed=1)
+    changed = dataclasses.replace(
+        inst, orders=(*inst.orders, Order("o99", inst.quarries[0].colour, 2, HOME))
+    )
+    runs = [_slot_plans(inst, changed) for _ in range(2)]
+    for plan in runs[0]:
+        assert_valid_plan(changed, plan)
+    costs = [p.cost for p in runs[0]]
+    assert costs == [p.cost for p in runs[1]]
+    assert len(costs) > 1 and costs[-1] < costs[0]
+    # all the stock allows: the red quarries hold 10 rocks for the 12 now wanted
+    red = [q.rocks for q in changed.quarries if q.colour == "red"]
+    wanted = sum(o.count for o in changed.orders)
+    assert sum(red) == 10 and -costs[-1][0] == wanted - 2 == 26

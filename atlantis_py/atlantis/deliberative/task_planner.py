@@ -761,9 +761,10 @@ SLOT_LOADS = 3
 """An order slot holds an order of at most this many storages of rocks (a larger one gets no
 quick first plan, only its generation)."""
 
-SLOT_SECONDS = 0.03
+SLOT_CONFLICTS = 100
 """How long an arriving order's plans in its order slot may improve on the first one (clingo
-optimising in the slot's pre-ground trips) before its own trips are ground."""
+optimising in the slot's pre-ground trips, for this many conflicts) before its own trips are
+ground."""
 
 SPARE_PARTS = 3
 """Parts an order may add to a class (of one colour, size and destination) before replanning
@@ -1405,7 +1406,7 @@ class IncrementalTaskPlanner:
         self, instance: TaskInstance, on_plan: Callable[[TaskPlan], None] | None
     ) -> TaskPlan | None:
         """The plans with the order slots open: the first model at once, then each better
-        one clingo finds within :data:`SLOT_SECONDS` (the first model alone often left the
+        one clingo finds within :data:`SLOT_CONFLICTS` (the first model alone often left the
         new order's rocks, and others, undelivered until the world generation was ground);
         all go to ``on_plan``. Returns the best."""
         best: list[TaskPlan] = []
@@ -1416,12 +1417,15 @@ class IncrementalTaskPlanner:
             if on_plan is not None:
                 on_plan(plan)
 
-        solve(
-            self._ctl,
-            time_limit=SLOT_SECONDS,
-            on_model=improved,
-            assumptions=self._assumptions(),
-        )
+        # a count of conflicts rather than seconds, so that the same replan hands on the
+        # same plans on a loaded machine
+        solving = self._ctl.configuration.solve
+        assert isinstance(solving, clingo.Configuration)
+        solving.solve_limit = str(SLOT_CONFLICTS)
+        try:
+            solve(self._ctl, on_model=improved, assumptions=self._assumptions())
+        finally:
+            solving.solve_limit = "umax,umax"
         return best[-1] if best else None
 
     def replan(
@@ -1494,6 +1498,9 @@ class IncrementalTaskPlanner:
             )
         plan = _with_model(self._decode(instance, best.symbols), best, result.statistics)
         plan = replace(plan, improvements=tuple((m.cost, m.seconds) for m in result.models))
+        if quick is not None and quick.cost < plan.cost:
+            # cut short before it beat the slot's plan, already handed on: keep that one
+            plan = replace(quick, statistics=result.statistics, model_optimal=False)
         lower = replace(instance, fuel=instance.fuel_capacity - 1)
         if at_home_full(instance) and _situation_key(lower) not in self._parts:
             # A tank found lower than full at home is the replan to expect there: its first
