@@ -14,9 +14,11 @@ from typing import Any
 import pytest
 from vision_events import believed_before
 
+from atlantis import alfa
 from atlantis.deliberative.situation import SituationComputation, situation_factory
 from atlantis.facts import FactBase
 from atlantis.missions import Mission, MissionFileError, MissionRun, run_mission
+from atlantis.resources import data_root
 
 MISSION = "robbie/rocks_and_martians"
 
@@ -284,16 +286,19 @@ def test_the_tank_filling_says_the_robot_is_in_the_home_base() -> None:
     assert math.dist(h, (-19.0, 20.0)) == pytest.approx(2.5, abs=0.05)
 
 
-@pytest.mark.parametrize("rate", [5.0, -5.0])
-def test_the_reckoning_learns_the_gyros_drift_from_landmarks(rate: float) -> None:
+@pytest.mark.parametrize(
+    ("rate", "scale"), [(5.0, 10.0), (-5.0, 10.0), (1.0, 1.0), (-1.0, 1.0), (2.0, 1.0)]
+)
+def test_the_reckoning_learns_the_gyros_drift_from_landmarks(rate: float, scale: float) -> None:
     """Odometry whose heading drifts at ``rate`` degrees an hour (the simulator's gyro), out to
     a quarry and back home twice: after the landmarks the fitted drift is near the true one,
-    and the places are where the odometry finds them."""
+    and the places are where the odometry finds them (with the weak prior, and with one at
+    the gyro's declared 1 degree an hour)."""
     from atlantis.deliberative.dead_reckoning import DeadReckoning
 
     bias = math.radians(rate) / 3600.0
     home, quarry = complex(-25.0, 20.0), complex(15.0, 9.0)
-    reckoning = DeadReckoning((home.real, home.imag))
+    reckoning = DeadReckoning((home.real, home.imag), drift_scale=scale)
     t, true, odo = 0.0, home, home
     misses = []
     for stop, radius, rim in [(quarry, 1.0, False), (home, 2.5, True)] * 3:
@@ -337,6 +342,52 @@ def test_martians_are_posted_as_the_orbiter_reports_and_the_chase_has_the_camera
     posted = step(process, db, 21.0)
     assert "(photographed martian_1 21.0)" in posted
     assert facts(db, "(martian martian_1 ?x ?y ?vx ?vy ?v)") == []
+
+
+def test_a_failed_chase_leaves_that_martian_out_of_the_plan_for_a_while() -> None:
+    face, _feed, db, factory = situation({"plan_martians": True, "blocked_for": 100.0})
+    process = factory((), db, 0.0)
+    face.reports = [("martian-1", 20.0, 0.0, 0.0)]
+    step(process, db, 0.0)
+    face.reports = [("martian-1", 21.0, 0.0, 10.0)]
+    step(process, db, 10.0)
+    assert facts(db, "(martian martian_1 ?x ?y ?vx ?vy ?v)") != []
+    db.assert_fact("(chase-failed martian_1)")  # the sequencer gave the chase up
+    step(process, db, 11.0)
+    assert facts(db, "(martian martian_1 ?x ?y ?vx ?vy ?v)") == []
+    assert facts(db, "(chase-failed ?m)") == []
+    face.reports = [("martian-1", 22.0, 0.0, 40.0)]
+    step(process, db, 40.0)
+    assert facts(db, "(martian martian_1 ?x ?y ?vx ?vy ?v)") == []  # still out
+    step(process, db, 111.0)
+    assert facts(db, "(martian martian_1 ?x ?y ?vx ?vy ?v)") != []  # back after blocked_for
+
+
+def _plan_away(db: FactBase, x: float, y: float) -> None:
+    db.assert_fact("(plan-made 0.0)")
+    db.assert_fact("(plan-next blue_source collect blue_rocks*1)")
+    db.assert_fact(f"(plan-next-at {x} {y})")
+
+
+def test_a_robot_that_has_not_moved_for_long_away_from_home_is_stuck() -> None:
+    face, _feed, db, factory = situation({"stuck_after": 100.0})
+    process = factory((), db, 0.0)
+    face.values["_fuel"] = 0.8
+    step(process, db, 0.0)
+    _plan_away(db, 10.0, 0.0)
+    face.values["_fuel"] = 0.79
+    assert not any(f.startswith("(stuck") for f in step(process, db, 50.0))
+    face.values["_fuel"] = 0.78
+    posted = step(process, db, 101.0)
+    assert [f for f in posted if f.startswith("(stuck")] == ["(stuck 0.0)"]
+    face.values["_fuel"] = 0.77
+    assert not any(f.startswith("(stuck") for f in step(process, db, 150.0))  # once a spell
+    # Moving resets it; so does standing at the next stop.
+    face.values["_odo_x"] = 9.0
+    face.values["_fuel"] = 0.76
+    step(process, db, 160.0)
+    face.values["_fuel"] = 0.75
+    assert not any(f.startswith("(stuck") for f in step(process, db, 400.0))
 
 
 def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
@@ -477,6 +528,33 @@ def test_unknown_options_and_missing_sensors_are_refused() -> None:
         situation_factory(FakeFace(), lambda: 0.0, {"tank": 1.0}, {})
     with pytest.raises(ValueError, match="sensor '_petrol'"):
         situation_factory(FakeFace(), lambda: 0.0, {"fuel_sensor": "_petrol"}, {})
+
+
+def _drive(fuel: float, pitch: float = 0.0, **parameters: float) -> dict[str, float]:
+    """One control cycle of Robbie's drive.alfa with these readings and parameters."""
+    runtime = alfa.compile_file(data_root() / "robots/robbie/alfa/drive.alfa").instantiate()
+    runtime.enable("heading-control")
+    for name, value in parameters.items():
+        if name == "back_up":
+            runtime.enable("back-up")
+        else:
+            runtime.set_parameter(name.replace("_", "-"), value)
+    for name, value in (("_gyro", 0.0), ("_fuel", fuel), ("_pitch", pitch), ("_roll", 0.0)):
+        runtime.set_sensor(name, value)
+    runtime.step(0.0)
+    return {name: runtime.read(name) for name in ("speed", "halted")}
+
+
+def test_the_way_home_may_spend_the_reserve_and_backing_off_outranks_a_tilt() -> None:
+    # At the reserve a leg away from home halts for fuel; the leg home (fuel-floor 0.005,
+    # rocks_and_martians.schema) drives on, and halts only when the tank is all but empty.
+    assert _drive(0.05)["halted"] == 1 and _drive(0.05)["speed"] == 0.0
+    assert _drive(0.05, fuel_floor=0.005)["halted"] == 0
+    assert _drive(0.05, fuel_floor=0.005)["speed"] > 0.0
+    assert _drive(0.004, fuel_floor=0.005)["halted"] == 1
+    # Tilted on a rock the robot is halted, and robbie-back-off's BACK-UP still reverses it.
+    assert _drive(0.5, pitch=0.3)["speed"] == 0.0
+    assert _drive(0.5, pitch=0.3, back_up=1.0)["speed"] < 0.0
 
 
 # ------------------------------------------------------------------ the mission on the simulator

@@ -25,7 +25,7 @@ Point = tuple[float, float]
 
 #: The rates tried, rad/s: +-20 degrees an hour by 0.05 (the declared gyro drifts 1).
 _RATES = np.radians(np.arange(-20.0, 20.0001, 0.05)) / 3600.0
-_TEN_DEGREES_AN_HOUR = math.radians(10.0) / 3600.0
+_ONE_DEGREE_AN_HOUR = math.radians(1.0) / 3600.0
 
 
 class DeadReckoning:
@@ -37,8 +37,12 @@ class DeadReckoning:
     exact), so that one landmark's slack does not turn it: the odometry's steps, turned back
     by a rate, must bring the robot within each landmark's radius when it met it."""
 
-    def __init__(self, start: Point, *, chunk: float = 0.5) -> None:
+    def __init__(self, start: Point, *, chunk: float = 0.5, drift_scale: float = 10.0) -> None:
         self.origin = complex(*start)
+        # The prior's scale, degrees an hour: a rate this fast costs 0.1 m² of misfit. Near
+        # the gyro's declared drift it is a prior the robot knows: the odometry's other errors
+        # (slip, a pinned wheel) met at two or three landmarks must not pass for a fast drift.
+        self.drift_scale = drift_scale
         self.truth = self.origin
         self.odo = self.origin
         self.bias = 0.0
@@ -96,9 +100,10 @@ class DeadReckoning:
         steps = np.asarray(self.steps)
         turned = np.exp(-1j * np.outer(_RATES, times)) * steps
         path = self.origin + np.cumsum(turned, axis=1)
-        # A weak prior toward no drift (0.1 m² at 10 degrees an hour): landmarks met within
-        # moments of each other say next to nothing of a rate, and must not turn it.
-        cost = 0.1 * (_RATES / _TEN_DEGREES_AN_HOUR) ** 2
+        # A prior toward no drift (0.1 m² at ``drift_scale``, by default a weak 10 degrees an
+        # hour): landmarks met within moments of each other say next to nothing of a rate,
+        # and must not turn it.
+        cost = 0.1 * (_RATES / (_ONE_DEGREE_AN_HOUR * self.drift_scale)) ** 2
         for index, centre, radius, rim in self.fixes:
             at = path[:, index - 1] if index > 0 else np.full(len(_RATES), self.origin)
             off = np.abs(at - centre) - radius

@@ -99,7 +99,12 @@ class SituationConfig:
     ``reserve_from_map``: whether the way home is measured over the believed boulders (a grid
     A* of ``way_cell`` metres inside ``bounds``, again each ``way_step`` metres the robot
     moves, or when the boulders, read at most every ``way_period`` seconds, have changed) for
-    the planner's travel estimate home and the fuel reserve."""
+    the planner's travel estimate home and the fuel reserve.;
+    ``stuck_after`` and ``stuck_move``: seconds away from home and from the next stop without
+    the odometry moving that far, after which ``(stuck ?since)`` is posted (the sequencer backs
+    off: a robot tilted on a rock the navigator cannot plan past moves no more); 0 never;
+    ``drift_scale``: degrees an hour of gyro drift the reckoning's fit takes as likely (its
+    prior: 0.1 m² of misfit at that rate); near the gyro's declared drift"""
 
     pose: tuple[str, str, str] = ("_odo_x", "_odo_y", "_odo_heading")
     fuel_sensor: str = "_fuel"
@@ -136,6 +141,9 @@ class SituationConfig:
     quarry_radius: float = 1.0
     place_step: float = 0.3
     reserve_from_map: bool = False
+    stuck_after: float = 0.0
+    stuck_move: float = 0.3
+    drift_scale: float = 10.0
     way_cell: float = 0.5
     way_step: float = 2.0
     way_period: float = 20.0
@@ -218,6 +226,8 @@ class Situation:
         self.camera_taken = False
         self.checked_at = -math.inf
         self.in_home = False  # whether (in-home-base) is posted
+        self.still: tuple[Point, float] | None = None  # where the robot last moved, and when
+        self.chase_failed: dict[str, float] = {}  # martian -> when a chase of it failed
 
     # ------------------------------------------------------------------ one update
 
@@ -271,7 +281,8 @@ class Situation:
         plan = self._plan(facts, now)
         if c.drift_fix:
             if self.reckoning is None:
-                self.reckoning = DeadReckoning(here)  # the odometry starts true
+                # the odometry starts true
+                self.reckoning = DeadReckoning(here, drift_scale=c.drift_scale)
             else:
                 self.reckoning.move(now, here)
         self._landmarks(now, here, gauge, held, plan, asserts, retracts)
@@ -289,6 +300,8 @@ class Situation:
                 self._reserve(now, here, fuel, plan, facts, asserts, retracts)
             self._blocked(now, plan, asserts, retracts)
             self._stalled(now, here, plan, asserts)
+        if c.stuck_after > 0.0:
+            self._stuck(now, here, plan, asserts)
         self.started = True
         return asserts, retracts
 
@@ -555,6 +568,18 @@ class Situation:
                         asserts.append(f"(photographed {name} {row['t']})")
                     retracts.append(f"(martian {name} ?_ ?_ ?_ ?_ ?_)")
                     self.posted.pop(f"(martian {name} ?_ ?_ ?_ ?_ ?_)", None)
+        if c.plan_martians and changed:
+            # A chase the sequencer gave up: that martian is left out of the plan for a while.
+            for row in facts.query("(chase-failed ?m)", now):
+                name = _name(str(row["m"]))
+                retracts.append(f"(chase-failed {row['m']})")
+                if name not in self.chase_failed:
+                    self.chase_failed[name] = now
+                    self.martians_seen = None  # post the martians again, without it
+        for name, since in sorted(self.chase_failed.items()):
+            if now - since >= c.blocked_for:
+                del self.chase_failed[name]
+                self.martians_seen = None
         if c.plan_martians and newest != self.martians_seen:
             # Posted when the orbiter reports (each change makes the sequencer test its
             # conditions afresh), where the track puts each martian then.
@@ -564,7 +589,7 @@ class Situation:
                     continue
                 x, y = t.at(now)
                 put = f"(martian {name} ?_ ?_ ?_ ?_ ?_)"
-                if not self._chaseable(t, now, here):
+                if name in self.chase_failed or not self._chaseable(t, now, here):
                     if self.posted.pop(put, None) is not None:
                         retracts.append(put)
                     continue
@@ -847,6 +872,24 @@ class Situation:
             asserts.append(f"(way-blocked {place} {_num(now)})")
             asserts.append(f"(travel start {place} {math.ceil(c.tank_seconds) * 10})")
             self._raise(plan["made"], "detour", place, asserts)
+
+    def _stuck(
+        self, now: float, here: Point, plan: dict[str, Any] | None, asserts: list[str]
+    ) -> None:
+        """A robot that has not moved ``stuck_move`` metres in ``stuck_after`` seconds, away
+        from home and from its next stop, is wedged (tilted on a rock, boxed in by what it
+        bumped): ``(stuck ?since)``, once a spell, so that the sequencer backs it off."""
+        c = self.config
+        if self.still is None or math.dist(self.still[0], here) >= c.stuck_move:
+            self.still = (here, now)
+            return
+        at_stop = plan is not None and plan["at"] is not None and math.dist(here, plan["at"]) <= 3.0
+        if self.in_home or at_stop or plan is None or not self.posted_fuel:
+            self.still = (here, now)  # at home, at the stop, or with no fuel to move with
+            return
+        if now - self.still[1] >= c.stuck_after:
+            asserts.append(f"(stuck {_num(self.still[1])})")
+            self.still = (here, now)
 
 
 class SituationComputation(UpdateComputation):
