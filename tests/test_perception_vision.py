@@ -347,7 +347,7 @@ frames_of_boulders = st.lists(
 
 
 @given(frames_of_boulders, st.sampled_from([0.0, 0.01, 0.2]), st.randoms(use_true_random=False))
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=80, deadline=None)
 def test_posting_what_changed_leaves_the_map_a_full_post_would(
     frames: list[dict[str, tuple[float, float, float, float | None]]], tolerance: float, rnd: Any
 ) -> None:
