@@ -149,6 +149,8 @@ class _Search:
         self.relaxation: WalkRelaxation | None = None
         self.walk_bound = True
         self.walk_root = 0.0
+        self.walk_prices: dict[tuple[int, ...], float] = {}  # by rocks still wanted
+        self.walk_values: dict[tuple[str, tuple[int, ...]], float] = {}  # by place and load
         self.total0 = sum(self.need0) + sum(self.load0)
         self.best_cost = bound
         self.best_steps: list[Step] | None = None
@@ -328,7 +330,18 @@ class _Search:
         """Seconds still to spend at least, by the walk relaxation (:mod:`task_bound`)."""
         assert self.relaxation is not None
         if point is None:
-            return self.relaxation.bound(self.priced_need(need), at, self.dest_load(load))
+            # a sum of two look-ups, each remembered: the nodes share their needs and loads
+            price = self.walk_prices.get(need)
+            if price is None:
+                price = self.walk_prices[need] = self.relaxation.bound(
+                    self.priced_need(need), HOME, [0] * len(self.walk_dests)
+                )
+            value = self.walk_values.get((at, load))
+            if value is None:
+                zero = [0] * self.n
+                value = self.relaxation.bound(zero, at, self.dest_load(load))
+                self.walk_values[at, load] = value
+            return price + value
         places = self.inst.places
         d = self.inst.durations
         action = {HOME: d.refuel, **{s: d.deliver for s in self.sites}}
