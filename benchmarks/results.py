@@ -95,11 +95,11 @@ EXPERIMENTS = (
         "replans on the fly when a goal turns out to be blocked",
         ("robbie/arroyo",),
         "no mission yet",
-        "all three goals before the tank runs dry at 9,000 s: every seed reaches B, gives A up "
-        "for C (dropped or reported blocked), reaches C and chooses A again, but reports A "
-        "blocked every 3,000-4,000 s until the tank runs dry (the thousands of failures are the "
-        "navigation primitive's out-of-fuel report, every 2.5 s from the fuel gauge's low mark "
-        "on)",
+        "all three goals before the tank runs dry at 9,000 s on every seed: seed 1 tells the "
+        "whole story (B, A dropped for C, C, A at 6,039 s); seeds 2-4 reach B, report A blocked, "
+        "reach C, and report A blocked every 1,000-3,500 s until the tank runs dry (the "
+        "thousands of failures are the navigation primitive's out-of-fuel report, every 2.5 s "
+        "from the fuel gauge's low mark on); 8 of 14 contacts near a fitted circle",
         seeds=(("robbie/arroyo", "1-4"),),
         seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
         "the shared machine",
@@ -111,11 +111,11 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen, and every contact reported: on `navigate` "
-        "60 of 91 contacts over seeds 1-20 are within 0.5 m of a circle vision had fitted (15 "
-        "inside one; 31 on seed 4, pinned among boulders for an hour), 4 are not reported "
-        "(seeds 4 and 8), and 5 seeds do not arrive within 5,400 s; `mars_goals`: 2 of 6 "
-        "contacts near a fitted circle; on seed 1 of `mars_goals` no goal turns out blocked",
+        "never touching a boulder vision had seen: on `navigate` 16 of 44 contacts over seeds "
+        "1-20 are within 0.5 m of a circle vision had fitted (4 inside one), most of them "
+        "behind, backing up, and seed 14 does not arrive within 5,400 s; `mars_goals`: 5 of 12 "
+        "contacts near a fitted circle (2 inside, seed 4); on seed 1 of `mars_goals` no goal "
+        "turns out blocked",
         seeds=(("robbie/mars_goals", "1-4"),),
         seeds_why="a run takes up to 7,200 simulated seconds with three goals",
     ),
