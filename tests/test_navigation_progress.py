@@ -559,6 +559,19 @@ def test_with_plan_ahead_a_new_goal_is_planned_for_and_replanned_when_vision_blo
     assert not any(a.startswith("(nav-path-blocked") for a in nav.update(1.5, db).asserts)
 
 
+def test_with_plan_ahead_a_goal_where_the_robot_stands_is_a_path_it_can_follow() -> None:
+    # The grid's path to a goal in the robot's own cell is one point; as a trajectory it
+    # failed ("a trajectory needs at least two points") when a goal stayed where Robbie stood.
+    face = Face()
+    face.channels.update({"goal-x": 0.05, "goal-y": 0.05})
+    nav = Navigator(face, NavigatorConfig(plan_ahead=True))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    assert nav.recovery is not None and len(nav.recovery) >= 2
+    assert nav.recovery[0] == (0.0, 0.0) and nav.recovery[-1] == pytest.approx((0.05, 0.05))
+
+
 def test_two_goals_that_each_lose_their_path_now_and_then_do_not_make_it_flip() -> None:
     goals = {"A": (20.0, 0.0), "C": (-20.0, 0.0)}
     # A closed ring of boulders round either goal: no path to it while the ring is believed.

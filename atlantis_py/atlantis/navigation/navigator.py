@@ -1109,6 +1109,10 @@ class Navigator:
             kept = [b for b in boulders if b.name not in forgotten]
             self._replan(pose, goal, kept, out)
             return
+        if len(path) < 2:
+            # A goal in the robot's own cell (a goal kept where Robbie stood) is a path of
+            # one point, and a trajectory needs two: it starts where the robot is.
+            path = [(pose[0], pose[1]), *path]
         self.recovery = path
         self.recovery_goal = goal
         self.said_no_path = False
