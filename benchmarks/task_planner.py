@@ -35,7 +35,7 @@ from atlantis.deliberative.reference import ReferenceTooLarge, reference_optimum
 from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
 from atlantis.deliberative.task_instance import TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_tasks
-from atlantis.deliberative.task_search import exact_search
+from atlantis.deliberative.task_search import _Search, exact_search
 
 
 def time_asp(
@@ -117,11 +117,12 @@ def check(count: int, max_counts: list[int]) -> int:
 
 def proof(sizes: list[int], seeds: int, limit: float) -> int:
     """Print, per instance, how long the exact search takes to a proof with every bound (the
-    walk relaxation and the radial bound), with the radial bound alone, and with neither (the
-    plain depth-first branch and bound), all three the same Python search from the same
-    plan, each within ``limit`` seconds; and the plain search's time over the full one's,
-    where the plain one did not finish a lower bound on it ("> x")."""
-    names = ("walk + radial", "radial", "plain")
+    whole-trip count, the walk relaxation and the radial bound), without the trip count,
+    with the radial bound alone, and with none (the plain depth-first branch and bound), all
+    the same Python search from the same plan, each within ``limit`` seconds; the root's
+    bounds; and the plain search's time over the full one's, where the plain one did not
+    finish a lower bound on it ("> x (plain cut at the limit)")."""
+    names = ("trip + walk + radial", "walk + radial", "radial", "plain")
     print(f"{'orders':>6} {'seed':>4} " + " ".join(f"{n:>24}" for n in names) + "    ratio  cost")
     ratios: dict[int, list[tuple[float, bool]]] = {}
     for n in sizes:
@@ -129,7 +130,12 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
             instance = generate_task_instance(orders=n, seed=seed)
             known = plan_tasks(instance, time_limit=limit, proof_nodes=0)
             runs = []
-            for radial, walk in ((True, True), (True, False), (False, False)):
+            for radial, walk, trip in (
+                (True, True, True),
+                (True, True, False),
+                (True, False, False),
+                (False, False, False),
+            ):
                 runs.append(
                     exact_search(
                         instance,
@@ -137,35 +143,39 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
                         time_limit=limit,
                         radial_bound=radial,
                         walk_bound=walk,
+                        trip_bound=trip,
                     )
                 )
             cells = []
             for found in runs:
                 state = f"{found.seconds:7.2f} s" if found.complete else f"> {limit:.0f} s"
                 cells.append(f"{state} {found.nodes:>9} st.")
-            fast, plain = runs[0], runs[2]
+            fast, plain = runs[0], runs[3]
             ratio = "-"
             if fast.complete:
                 value = (plain.seconds if plain.complete else limit) / max(fast.seconds, 1e-9)
                 ratios.setdefault(n, []).append((value, plain.complete))
-                ratio = f"{value:6.1f}x" if plain.complete else f"> {value:.1f}x"
+                ratio = f"{value:6.1f}x" if plain.complete else f"> {value:.1f}x (plain cut)"
             costs = [r.cost for r in runs if r.cost is not None]
             cost = min(costs) if costs else known.cost
+            roots = root_bounds(instance, known)
             print(
-                f"{n:>6} {seed:>4} " + " ".join(f"{c:>24}" for c in cells) + f" {ratio:>8}  {cost}",
+                f"{n:>6} {seed:>4} " + " ".join(f"{c:>24}" for c in cells) + f" {ratio:>8}  {cost}"
+                f"  root: radial {roots[0]:.0f} walk {roots[1]:.0f} trip {roots[2]:.0f} s",
                 flush=True,
             )
     print(
-        "all three are the Python task_search.exact_search (walk_bound, radial_bound on or off), "
-        f"each given {limit:g} s; ratio = plain / walk + radial, '> x' where the plain search "
-        "did not finish (its limit over the full search's time)"
+        "all four are the Python task_search.exact_search (trip_bound, walk_bound, radial_bound "
+        f"on or off), each given {limit:g} s; ratio = plain / trip + walk + radial, "
+        "'> x (plain cut)' where the plain search did not finish: a lower bound, its limit over "
+        "the full search's time; root: each time bound at the root (the larger is used)"
     )
     for n in sizes:
         values = ratios.get(n, [])
         unproven = seeds - len(values)
         if values:
             median = statistics.median(v for v, _ in values)
-            bound = "" if all(done for _, done in values) else " (at least: some plain runs cut)"
+            bound = "" if all(done for _, done in values) else " (> : plain cut at the limit)"
             print(
                 f"{n:>2} orders: plain / full median {median:.1f}x{bound}, over the {len(values)} "
                 f"seeds the full search proved; {unproven} not proven within {limit:g} s"
@@ -173,6 +183,22 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
         else:
             print(f"{n:>2} orders: no proof within {limit:g} s on any of {seeds} seeds")
     return 0
+
+
+def root_bounds(instance: TaskInstance, known: TaskPlan) -> tuple[float, float, float]:
+    """The search's time bounds at the root, towards ``known``: the larger of the per-visit
+    and radial bounds, the walk relaxation's (tuned as the search tunes it) and the whole-trip
+    count's (``-inf`` where it does not apply: the best plan leaves rocks undelivered)."""
+    search = _Search(instance, known.cost, None, None, time.perf_counter)
+    most, work, radial = search.outlook(search.need0, search.load0, search.stock0)
+    if most > known.delivered:
+        return (-math.inf, -math.inf, -math.inf)
+    search.start_walk_bound()
+    walk = -math.inf
+    if search.relaxation is not None:
+        walk = search.walk_more("start", None, search.need0, search.load0)
+    trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
+    return (float(search.least_more("start", work, radial)), walk, trip)
 
 
 def first_plans(sizes: list[int], seeds: int) -> int:

@@ -19,8 +19,9 @@ from atlantis.deliberative.asp import PlannerError
 from atlantis.deliberative.baseline import plan_by_orderings
 from atlantis.deliberative.plan_checker import assert_valid_plan
 from atlantis.deliberative.reference import reference_optimum
+from atlantis.deliberative.task_bound import TripCount
 from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
-from atlantis.deliberative.task_instance import load_task_instance
+from atlantis.deliberative.task_instance import TaskInstance, load_task_instance
 from atlantis.deliberative.task_planner import plan_tasks
 from atlantis.deliberative.task_search import _Search, exact_search
 from atlantis.resources import resolve
@@ -157,6 +158,73 @@ def test_the_bounds_never_cut_the_reference_optimum(seed: int, max_count: int) -
         assert done + search.least_more(origin, work, radial, meet[1]) <= best.cost[1]
         walk = search.walk_more(origin, meet[1], search.need0, search.load0)
         assert done + walk <= best.cost[1] + 1e-6
+    # The whole-trip count (TripCount), from the same place.
+    if best.plan.photo_value == 0:
+        trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
+        assert trip <= best.cost[1] + 1e-6
+    else:
+        trip = search.trip_more(origin, meet[1], search.need0, search.load0, search.stock0)
+        assert done + trip <= best.cost[1] + 1e-6
+
+
+def _trip_count_at_root(inst: TaskInstance, cost: tuple[int, int]) -> float | None:
+    """The whole-trip count at the root towards ``cost`` (None where the optimum leaves rocks
+    undelivered or starts with a photograph: then it is not the bound that applies)."""
+    search = _Search(inst, cost, None, None, time.perf_counter)
+    most, _, _ = search.outlook(search.need0, search.load0, search.stock0)
+    if most > -cost[0]:
+        return None
+    return search.trip_more("start", None, search.need0, search.load0, search.stock0)
+
+
+def test_the_trip_count_is_often_the_optimum_itself() -> None:
+    # The law above can fail: on these seeded instances the count is the optimum's time
+    # exactly on some (7 of 22 here, 70 of 150 in seeds 0-79 of both sizes), so a count raised by one second would cut
+    # the optimum there, and it is never above it.
+    tight = checked = 0
+    for seed in range(0, 40):
+        inst = generate_small_instance(seed, 2)
+        try:
+            best = reference_optimum(inst, node_limit=300_000)
+        except PlannerError:
+            continue
+        if best.plan.photo_value:
+            continue
+        count = _trip_count_at_root(inst, best.cost)
+        if count is None:
+            continue
+        checked += 1
+        assert count <= best.cost[1] + 1e-6
+        tight += abs(count - best.cost[1]) < 1e-6
+    assert checked >= 20 and tight >= 6, (checked, tight)
+
+
+def test_the_trip_count_sees_that_five_rocks_take_two_trips() -> None:
+    # One quarry 300 s from home, five rocks for home, storage 4: two trips at least, each
+    # the round trip, a collect and a refuel; a bound over fractions of trips sees 1.25.
+    quarry = ("q", "red")
+    ways = {("home", "home"): 0, ("q", "q"): 0, ("home", "q"): 300, ("q", "home"): 300}
+    count = TripCount(ways, "home", [quarry], [], {}, ["red"], (30, 20, 60), 4, 2400)
+    assert count.bound(None, 4, (5,), (), (1,)) == 2 * (600 + 30 + 60)
+    assert count.bound(None, 4, (4,), (), (1,)) == 600 + 30 + 60
+    # on a trip under way at the quarry with room for one: the way home, then one more trip
+    assert count.bound(count.reach_from("q"), 1, (2,), (), (1,)) == 300 + 60 + 690
+    # a tank too small for the round trip leaves no plan: no finite bound
+    short = TripCount(ways, "home", [quarry], [], {}, ["red"], (30, 20, 60), 4, 600)
+    assert short.bound(None, 4, (1,), (), (1,)) == float("inf")
+
+
+def test_the_trip_count_is_tighter_than_the_other_bounds_at_ten_orders() -> None:
+    # At 10 orders, seed 1 (13 rocks for home: 5 green, 5 red, 3 blue), the count at the
+    # root (3,426 s) is above the radial bound (3,104 s) and the walk relaxation (3,036 s).
+    inst = generate_task_instance(orders=10, seed=1)
+    known = plan_tasks(inst, proof_nodes=0)
+    search = _Search(inst, known.cost, None, None, time.perf_counter)
+    _, work, radial = search.outlook(search.need0, search.load0, search.stock0)
+    search.start_walk_bound()
+    walk = search.walk_more("start", None, search.need0, search.load0)
+    trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
+    assert max(walk, search.least_more("start", work, radial)) < trip <= known.cost[1]
 
 
 def test_the_walk_bound_is_tighter_than_the_radial_one_at_ten_orders() -> None:

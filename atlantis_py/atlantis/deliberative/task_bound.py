@@ -15,12 +15,12 @@ rocks it carries), which the per-visit and per-rock bounds are not, and needs no
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["WalkRelaxation"]
+__all__ = ["TripCount", "WalkRelaxation"]
 
 _INF = float("inf")
 
@@ -267,3 +267,224 @@ class WalkRelaxation:
         li = self.load_index[tuple(load)]
         value = min(self.after[self.index[p], li] + s for p, s in entering.items())
         return float(sum(n * p for n, p in zip(need, self.prices, strict=True)) + value)
+
+
+class TripCount:
+    """A bound that counts whole trips home, for the exact search (:mod:`.task_search`).
+
+    The rest of a plan is cut at its visits home into trips; each trip but the one under way
+    starts at home with a full tank. A trip acts at a set of places P (quarries and sites), so
+    it travels at least the quickest closed walk from home through P (``tour``), and it may
+    bring home a storage of rocks for home at most, of the colours of P's quarries: every rock
+    for home collected on a trip is unloaded at its end. A delivery hands over every rock
+    aboard for its site, so the rocks a later delivery at that site hands over were collected
+    after it: between two deliveries at a site in one trip lies a quarry, and a trip that
+    delivers m times at site s travels at least (m - 1) round trips from s to its nearest
+    quarry and the way from s home and back. A site with n rocks still to be handed over needs
+    ceil(n / storage) deliveries in all; a quarry whose colour the other quarries' stock cannot
+    supply must be visited; so must some quarry of every colour still to collect. A trip
+    pays its collects (one for each quarry of P, and one between two deliveries at a site), its
+    deliveries, its refuel, and can take no longer than a full tank.
+
+    Whatever the plan, its trips are such trips (forgetting which rock is which, the stock
+    beyond the visits it forces, and the order of trips), so the least sum over trip
+    multisets that carry the rocks for home, make the deliveries and meet the visits is at
+    most the time the plan still takes. It is a dynamic programme over (rocks for home per
+    colour, deliveries per site, visits still owed), remembered across the search's nodes,
+    where the walk relaxation (:class:`WalkRelaxation`) sees fractions of trips.
+
+    ``ways`` are the shortest travel between places, ``quarries`` (name, colour) and
+    ``sites`` those the search uses, ``shuttle`` each site's round trip to its nearest quarry
+    of a colour ordered for it."""
+
+    def __init__(
+        self,
+        ways: Mapping[tuple[str, str], int],
+        home: str,
+        quarries: Sequence[tuple[str, str]],
+        sites: Sequence[str],
+        shuttle: Mapping[str, int],
+        colours: Sequence[str],
+        durations: tuple[int, int, int],
+        storage: int,
+        capacity: int,
+    ) -> None:
+        self.ways = ways
+        self.home = home
+        self.quarry_names = [q for q, _ in quarries]
+        self.sites = list(sites)
+        self.places = [*self.quarry_names, *self.sites]
+        self.colours = list(colours)
+        self.quarry_colour = [self.colours.index(c) for _, c in quarries]
+        self.colour_mask = [
+            sum(1 << i for i, qc in enumerate(self.quarry_colour) if qc == c)
+            for c in range(len(self.colours))
+        ]
+        self.shuttle = [shuttle[s] for s in self.sites]
+        self.collect, self.deliver, self.refuel = durations
+        self.storage = storage
+        self.capacity = capacity
+        n = len(self.places)
+        # onward[mask][i]: the least travel from place i through every place of mask to home
+        self.onward: list[list[float]] = [[_INF] * n for _ in range(1 << n)]
+        for i, p in enumerate(self.places):
+            self.onward[0][i] = ways[p, home]
+        for mask in range(1, 1 << n):
+            for i, p in enumerate(self.places):
+                if mask >> i & 1:
+                    continue
+                self.onward[mask][i] = min(
+                    ways[p, self.places[j]] + self.onward[mask & ~(1 << j)][j]
+                    for j in range(n)
+                    if mask >> j & 1
+                )
+        self.home_reach = [ways[home, p] for p in self.places] + [0]
+        self._options: dict[
+            tuple[object, ...], list[tuple[float, int, tuple[int, ...], tuple[int, ...]]]
+        ] = {}
+        self.memo: dict[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]], float] = {}
+
+    def reach_from(self, at: str) -> list[int]:
+        """The least travel from place ``at`` into each place (home last)."""
+        return [self.ways[at, p] for p in self.places] + [self.ways[at, self.home]]
+
+    def _trips(
+        self, reach: Sequence[float], limit: float, visits: tuple[int, ...]
+    ) -> list[tuple[float, int, tuple[int, ...], tuple[int, ...]]]:
+        """The trips from a point ``reach`` away from each place (home last), home rocks' room
+        aside: (least seconds, quarries acted at as a mask, deliveries per site, the colours
+        of those quarries), cheapest
+        first, at most ``visits`` deliveries per site, none longer than ``limit``."""
+        key = (tuple(reach), limit, visits)
+        known = self._options.get(key)
+        if known is not None:
+            return known
+        nq, n = len(self.quarry_names), len(self.places)
+        options: list[tuple[float, int, tuple[int, ...], tuple[int, ...]]] = []
+        for counts in itertools.product(*(range(v + 1) for v in visits)):
+            site_mask = sum(1 << (nq + k) for k, m in enumerate(counts) if m)
+            for qmask in range(1 << nq):
+                mask = qmask | site_mask
+                if mask == 0:
+                    travel = float(reach[n])
+                else:
+                    travel = min(
+                        reach[i] + self.onward[mask & ~(1 << i)][i]
+                        for i in range(n)
+                        if mask >> i & 1
+                    )
+                for k, m in enumerate(counts):
+                    if m:
+                        s = self.sites[k]
+                        travel = max(
+                            travel,
+                            reach[nq + k] + (m - 1) * self.shuttle[k] + self.ways[s, self.home],
+                        )
+                collects = max([bin(qmask).count("1"), *(m - 1 for m in counts)])
+                seconds = travel + collects * self.collect + sum(counts) * self.deliver
+                if seconds <= limit:
+                    colours = {self.quarry_colour[i] for i in range(nq) if qmask >> i & 1}
+                    options.append((seconds + self.refuel, qmask, counts, tuple(sorted(colours))))
+        options.sort()
+        self._options[key] = options
+        return options
+
+    def _step(
+        self,
+        options: Sequence[tuple[float, int, tuple[int, ...], tuple[int, ...]]],
+        home: tuple[int, ...],
+        visits: tuple[int, ...],
+        owed: tuple[int, ...],
+        room: int,
+        pivot: bool,
+    ) -> float:
+        """The least cost of one trip of ``options`` taking ``room`` rocks for home at most,
+        and the cheapest trips after it. With ``pivot`` (trips from home, whose order is
+        free) only the trips that serve the first thing still owed are tried: some trip of
+        every plan serves it, and it may as well come first."""
+        useful = 0
+        for c, n in enumerate(home):
+            if n:
+                useful |= self.colour_mask[c]
+        for r in owed:
+            useful |= r
+        first_colour, first_site, first_owed = -1, -1, 0
+        if pivot:
+            first_colour = next((c for c, n in enumerate(home) if n), -1)
+            if first_colour < 0:
+                first_site = next((k for k, v in enumerate(visits) if v), -1)
+                if first_site < 0 and owed:
+                    first_owed = owed[0]
+        best = _INF
+        for seconds, qmask, counts, colours in options:
+            if seconds >= best:
+                break
+            if qmask & ~useful:
+                continue  # a quarry that brings nothing owed: the same trip without it is cheaper
+            if any(m > v for m, v in zip(counts, visits, strict=True)):
+                continue
+            if first_site >= 0 and not counts[first_site]:
+                continue
+            if first_owed and not qmask & first_owed:
+                continue
+            wanted = [c for c in colours if home[c]]
+            if first_colour >= 0 and first_colour not in wanted:
+                continue
+            meets = tuple(r for r in owed if not r & qmask)
+            visits2 = tuple(v - m for v, m in zip(visits, counts, strict=True))
+            take = min(room, sum(home[c] for c in wanted))
+            at_least = wanted.index(first_colour) if first_colour >= 0 else -1
+            for amounts in _shares([home[c] for c in wanted], take):
+                if at_least >= 0 and not amounts[at_least]:
+                    continue
+                home2 = list(home)
+                for c, k in zip(wanted, amounts, strict=True):
+                    home2[c] -= k
+                value = seconds + self.rest(tuple(home2), visits2, meets)
+                if value < best:
+                    best = value
+        return best
+
+    def rest(self, home: tuple[int, ...], visits: tuple[int, ...], owed: tuple[int, ...]) -> float:
+        """The least seconds of trips from home that bring ``home`` rocks per colour, make
+        ``visits`` deliveries per site and act at a quarry of each mask of ``owed``."""
+        if not any(home) and not any(visits) and not owed:
+            return 0.0
+        key = (home, visits, owed)
+        known = self.memo.get(key)
+        if known is not None:
+            return known
+        self.memo[key] = _INF  # a state is not its own successor; guards the recursion
+        options = self._trips(self.home_reach, self.capacity, visits)
+        value = self._step(options, home, visits, owed, self.storage, True)
+        self.memo[key] = value
+        return value
+
+    def bound(
+        self,
+        reach: Sequence[float] | None,
+        room: int,
+        home: tuple[int, ...],
+        visits: tuple[int, ...],
+        owed: tuple[int, ...],
+    ) -> float:
+        """Seconds the plan still takes at least: from home (``reach`` None) or on a trip
+        under way, ``reach`` away from each place (home last), with ``room`` for rocks for
+        home."""
+        if reach is None:
+            return self.rest(home, visits, owed)
+        options = self._trips(reach, _INF, visits)
+        return self._step(options, home, visits, owed, room, False)
+
+
+def _shares(limits: Sequence[int], total: int) -> Iterator[tuple[int, ...]]:
+    """Every way to take ``total`` rocks, at most ``limits[i]`` of kind i."""
+    if not limits:
+        if total == 0:
+            yield ()
+        return
+    first, rest = limits[0], limits[1:]
+    most_rest = sum(rest)
+    for k in range(max(0, total - most_rest), min(first, total) + 1):
+        for tail in _shares(rest, total - k):
+            yield (k, *tail)

@@ -30,7 +30,7 @@ import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
-from atlantis.deliberative.task_bound import WalkRelaxation
+from atlantis.deliberative.task_bound import TripCount, WalkRelaxation
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_from_stops
 
@@ -151,6 +151,34 @@ class _Search:
         self.walk_root = 0.0
         self.walk_prices: dict[tuple[int, ...], float] = {}  # by rocks still wanted
         self.walk_values: dict[tuple[str, tuple[int, ...]], float] = {}  # by place and load
+        # The whole-trip count (task_bound.TripCount): the colours, each site's shuttle to
+        # its nearest quarry of a colour ordered for it (any quarry if none), the states
+        self.trip_colours = sorted({q.colour for q in self.quarries})
+        shuttle = {}
+        for s in self.sites:
+            ordered = {self.colour[g] for g in self.sgroups[s]}
+            near = [ways[s, q.name] + ways[q.name, s] for q in self.quarries if q.colour in ordered]
+            near = near or [ways[s, q.name] + ways[q.name, s] for q in self.quarries]
+            shuttle[s] = min(near, default=0)
+        d = inst.durations
+        self.trips = TripCount(
+            ways,
+            HOME,
+            [(q.name, q.colour) for q in self.quarries],
+            self.sites,
+            shuttle,
+            self.trip_colours,
+            (d.collect, d.deliver, d.refuel),
+            inst.storage,
+            inst.fuel_capacity,
+        )
+        self.trip_bound = True
+        self.trip_states: dict[
+            tuple[tuple[int, ...], ...],
+            tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...], int],
+        ] = {}
+        self.trip_values: dict[tuple[object, ...], float] = {}
+        self.trip_reach: dict[str, list[int]] = {}
         self.total0 = sum(self.need0) + sum(self.load0)
         self.best_cost = bound
         self.best_steps: list[Step] | None = None
@@ -349,6 +377,85 @@ class _Search:
         entering = {p: self.inst.seconds_between(point, places[p]) + a for p, a in action.items()}
         return self.relaxation.bound_from(self.priced_need(need), entering, self.dest_load(load))
 
+    def trip_state(
+        self, need: tuple[int, ...], load: tuple[int, ...], stock: tuple[int, ...]
+    ) -> tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...], int]:
+        """What the whole-trip count reads of a situation, cached by rocks and stock: the
+        rocks for home still to collect per colour (of colours in full supply), the
+        deliveries still to make per site (a storage each), the quarries to visit (masks of
+        which any one will do: a quarry the others' stock cannot stand in for, and some
+        quarry of each colour still to collect) and the room aboard for rocks for home."""
+        key = (need, load, stock)
+        known = self.trip_states.get(key)
+        if known is not None:
+            return known
+        left: dict[str, int] = {}
+        for c, n in zip(self.colour, need, strict=True):
+            left[c] = left.get(c, 0) + n
+        have: dict[str, int] = {}
+        avail = []
+        for q, b, k in zip(self.quarries, self.bounded, stock, strict=True):
+            a = k if b else left[q.colour]  # an unbounded quarry holds all that is wanted
+            avail.append(a)
+            have[q.colour] = have.get(q.colour, 0) + a
+        collectable = {c: min(n, have.get(c, 0)) for c, n in left.items()}
+        home = [0] * len(self.trip_colours)
+        per_site = dict.fromkeys(self.sites, 0)
+        for g in range(self.n):
+            c = self.colour[g]
+            full = collectable[c] == left[c]
+            if self.dest[g] == HOME:
+                if full and need[g]:
+                    home[self.trip_colours.index(c)] += need[g]
+            else:
+                per_site[self.dest[g]] += load[g] + (need[g] if full else 0)
+        storage = self.inst.storage
+        visits = tuple(-(-per_site[s] // storage) for s in self.sites)
+        masks: set[int] = set()
+        for c, n in collectable.items():
+            if n == 0:
+                continue
+            mine = [i for i, q in enumerate(self.quarries) if q.colour == c and avail[i] > 0]
+            masks.add(sum(1 << i for i in mine))
+            for i in mine:
+                if have[c] - avail[i] < n:
+                    masks.add(1 << i)
+        owed = tuple(sorted(m for m in masks if not any(o != m and o & m == o for o in masks)))
+        aboard_home = sum(load[g] for g in self.home_groups)
+        result = (tuple(home), visits, owed, storage - aboard_home)
+        self.trip_states[key] = result
+        return result
+
+    def trip_more(
+        self,
+        at: str,
+        point: tuple[float, float] | None,
+        need: tuple[int, ...],
+        load: tuple[int, ...],
+        stock: tuple[int, ...],
+    ) -> float:
+        """Seconds still to spend at least, by the whole-trip count (:class:`TripCount`)."""
+        home, visits, owed, room = self.trip_state(need, load, stock)
+        if point is None and (at == HOME or (at == "start" and self.to_home[at] == 0)):
+            return self.trips.bound(None, room, home, visits, owed)
+        key = (at, home, visits, owed, room)
+        known = self.trip_values.get(key)
+        if known is not None:
+            return known
+        reach: list[float] | list[int]
+        if point is None:
+            reach = self.trip_reach.setdefault(at, self.trips.reach_from(at))
+        else:
+            places = self.inst.places
+            first = {p: self.inst.seconds_between(point, places[p]) for p in self.walk_places}
+            reach = [
+                min(first[p] + self.walk_ways[p, x] for p in first)
+                for x in [*self.trips.places, HOME]
+            ]
+        value = self.trips.bound(reach, room, home, visits, owed)
+        self.trip_values[key] = value
+        return value
+
     # ---------------------------------------------------------------------------- search
 
     def offer(self, cost: tuple[int, int], steps: list[Step]) -> None:
@@ -384,6 +491,10 @@ class _Search:
                     return
                 if self.relaxation is not None:
                     if t - photo + self.walk_more(at, point, need, load) >= self.best_cost[1]:
+                        return
+                if self.trip_bound:
+                    more = self.trip_more(at, point, need, load, stock)
+                    if t - photo + more >= self.best_cost[1]:
                         return
         key = (at, need, load, stock)
         if point is None and at != "start":
@@ -526,12 +637,15 @@ def exact_search(
     clock: Callable[[], float] = time.perf_counter,
     radial_bound: bool = True,
     walk_bound: bool = True,
+    trip_bound: bool = True,
 ) -> SearchResult:
     """The optimal plan for the problem as documented, by branch and bound from ``known`` (a
     valid plan, whose cost is the first bound). ``plan`` is None when nothing beats ``known``:
     then, if ``complete``, ``known`` is optimal. Stopped by ``time_limit`` or ``node_limit``,
     the result is the best found, with ``complete`` False. ``radial_bound=False`` leaves the
-    radial bound out: the plain search the benchmarks compare with."""
+    radial bound out, ``walk_bound=False`` the walk relaxation (:class:`WalkRelaxation`) and
+    ``trip_bound=False`` the whole-trip count (:class:`TripCount`): all three off is the plain
+    search the benchmarks compare with."""
     began = clock()
     bound = None
     if known is not None:
@@ -540,6 +654,7 @@ def exact_search(
     search = _Search(instance, bound, deadline, node_limit, clock)
     search.radial_bound = radial_bound
     search.walk_bound = walk_bound
+    search.trip_bound = trip_bound
     complete = True
     interrupted = False
     try:
