@@ -126,14 +126,16 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "orders arriving during the run (the situation process's order feed exists, the "
-        "mission gives the appendix's orders at the start); the claim over 20 seeds: seeds 1-4 "
-        "complete their orders with no fuel outage (8 of their 20 contacts are within 0.5 m of "
-        "a circle vision had fitted), but seeds 5-8, swept apart, complete none and each runs "
-        "dry once, on its way home after long spells short of a quarry",
+        "the claim over 20 seeds: swept as 1-8 and 9-20, 17 of 20 complete their "
+        "orders with no outage and 3 (seeds 3, 8, 13) each run dry once on the way home from "
+        "green_source, the navigator taking hours over it (seed 3 is led east, away from "
+        "home); at most one outage in 20 is the claim; seeds 7 and 13 each have one "
+        "unreported contact; orders "
+        "arriving during the run are built ([[order]] tables, tested with one more order at "
+        "300 s), the shipped mission gives the appendix's orders at the start",
         seeds=(("robbie/rocks_and_martians", "1-4"),),
-        seeds_why="an eight-hour run takes several minutes of wall time on the shared machine; "
-        "the issue's claim is over 1-20",
+        seeds_why="a run takes 15-112 s of wall time on the shared machine (1-20 about 25 "
+        "minutes, swept apart for the figures above); the issue's claim is over 1-20",
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
