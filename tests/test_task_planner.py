@@ -109,7 +109,9 @@ def _replan_as_afresh(
     on_plan: Callable[[TaskPlan], None] | None = None,
 ) -> TaskPlan | None:
     """The planner's replan of ``inst``, checked against a solve from scratch: both fail, or
-    the replan is valid, proven within the trip model and as cheap. None when both fail."""
+    the replan is valid, proven within the trip model and as cheap, or cheaper still (an
+    order slot's plan can deliver part of an order short of stock, which the trip model
+    cannot). None when both fail."""
     fresh = _plan_or_none(inst)
     try:
         plan = planner.replan(inst, on_plan=on_plan)
@@ -118,7 +120,8 @@ def _replan_as_afresh(
         return None
     assert fresh is not None
     assert_valid_plan(inst, plan)
-    assert plan.model_optimal and plan.cost == fresh.cost
+    assert plan.cost <= fresh.cost
+    assert plan.model_optimal or plan.cost < fresh.cost
     return plan
 
 
@@ -836,6 +839,12 @@ def _changed(inst: TaskInstance, change: str, amount: int) -> TaskInstance:
         return dataclasses.replace(
             inst, quarries=tuple(dry if x.name == q.name else x for x in inst.quarries)
         )
+    if change == "way":
+        # the situation's estimate of the way home over the believed boulders, longer than
+        # the straight line (it is revised every 2 m)
+        straight = inst.travel_time("start", HOME)
+        travel = {**inst.travel, ("start", HOME): straight + 10 * amount}
+        return dataclasses.replace(inst, travel=travel)
     if change == "martian":
         m = Martian("mx", (inst.position[0] + amount, inst.position[1]), (0.01, 0.0), 300)
         return dataclasses.replace(inst, martians=(m,))  # it moved: where it is now
@@ -848,7 +857,9 @@ def _changed(inst: TaskInstance, change: str, amount: int) -> TaskInstance:
 @given(
     any_instance(),
     st.lists(
-        st.tuples(st.sampled_from(["fuel", "moved", "dry", "martian", "order"]), st.integers(1, 9)),
+        st.tuples(
+            st.sampled_from(["fuel", "moved", "way", "dry", "martian", "order"]), st.integers(1, 9)
+        ),
         min_size=1,
         max_size=3,
     ),
@@ -860,13 +871,20 @@ def test_replanning_incrementally_finds_the_optimum_of_planning_afresh(
         planner = IncrementalTaskPlanner(inst)
     except PlannerError:
         return
+    first_seen: dict[tuple[str, int, str], int] = {}
+    grown = 0  # the most parts a class gained since it was first seen
     for change, amount in [("same", 0), *changes]:
         if change != "same":
             inst = _changed(inst, change, amount)
         _replan_as_afresh(planner, inst)
-    # Nothing grounds the world again: the robot's moves, fuel and martians and a quarry
-    # running short reassign externals or ground a situation, a new order a generation.
-    assert planner.regrounds == 0
+        classes = Counter((p.colour, p.count, p.destination) for p in order_parts(inst))
+        for k, n in classes.items():
+            grown = max(grown, n - first_seen.setdefault(k, n))
+    # Nothing grounds the world again: the robot's moves, its estimates of the way from
+    # where it is, fuel and martians and a quarry running short reassign externals or ground
+    # a situation, a new order a generation (unless a class outgrows its spare parts).
+    if grown <= SPARE_PARTS:
+        assert planner.regrounds == 0
 
 
 @st.composite
@@ -884,6 +902,39 @@ def arrivals(draw: st.DrawFn, inst: TaskInstance) -> list[Order]:
         )
         for i in range(draw(st.integers(1, 3)))
     ]
+
+
+def test_an_order_slots_plan_that_beats_the_trip_models_optimum_is_kept() -> None:
+    # Found by the law above: an order arrives for more blue rocks than the quarry has left.
+    # The trip model delivers whole parts only, so its optimum leaves the new order out (3
+    # rocks); the slot's plan delivers one of its two rocks (4 rocks, the true optimum), and
+    # the replan keeps it, as not proven within the model, rather than hand back a worse plan.
+    inst = TaskInstance(
+        position=(-25.0, 20.0),
+        fuel=1004,
+        fuel_capacity=1004,
+        storage=2,
+        home=(-25.0, 20.0),
+        quarries=(
+            Quarry("q1", "red", 3, (13.15, 12.39)),
+            Quarry("q2", "green", 4, (-6.25, 11.88)),
+            Quarry("q3", "blue", 3, (9.05, 4.54)),
+        ),
+        orders=(Order("o1", "green", 1, HOME), Order("o2", "blue", 2, HOME)),
+        name="slot_beats_model",
+    )
+    planner = IncrementalTaskPlanner(inst)
+    planner.replan(inst)
+    inst = dataclasses.replace(inst, orders=(*inst.orders, Order("new0", "blue", 2, HOME)))
+    seen: list[TaskPlan] = []
+    plan = planner.replan(inst, on_plan=seen.append)
+    assert_valid_plan(inst, plan)
+    fresh = plan_tasks(inst, proof_nodes=0)
+    assert fresh.model_optimal and fresh.cost[0] == -3
+    assert plan.cost == reference_optimum(inst).cost and plan.cost[0] == -4
+    assert not plan.model_optimal and plan == dataclasses.replace(
+        seen[-1], statistics=plan.statistics, model_optimal=False
+    )
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -792,15 +792,18 @@ def _world_key(instance: TaskInstance) -> tuple[object, ...]:
         instance.speed,
         instance.detour,
         instance.durations,
-        tuple(sorted(instance.travel.items())),
+        tuple(sorted(t for t in instance.travel.items() if FIRST not in t[0])),
     )
 
 
 def _situation_key(instance: TaskInstance) -> tuple[object, ...]:
     """What the first trips straight from the robot depend on besides the world and the fuel
     (a trip's route and the fuel it needs do not depend on the fuel there is, so lower fuel
-    only rules trips out); trips by way of a martian are parts of their own."""
-    return (instance.position, at_home_full(instance))
+    only rules trips out); trips by way of a martian are parts of their own. Travel estimates
+    from where the robot is belong here, not to the world: only first trips leave from there,
+    and a mission's situation revises them every few metres (its way home over the boulders)."""
+    start = tuple(sorted(t for t in instance.travel.items() if FIRST in t[0]))
+    return (instance.position, at_home_full(instance), start)
 
 
 @dataclass
