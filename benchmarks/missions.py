@@ -13,10 +13,12 @@ above cost. The best of ``--repeat`` runs is kept. ``--json`` prints the figures
 time by area: the simulator (``Simulation.advance``: physics, sensors and the ALFA cycles),
 the fact base (the Rust ``FactBase``'s methods), the sequencer, vision, navigation, the
 planners (clingo and the task and corridor planners' Python), the situation process, the
-deliberative layer and the missions layer. ``--until`` cuts every run short.
+deliberative layer and the missions layer. ``--until`` cuts every run short; ``--seed``
+runs every mission under another seed than its file's (a long seed of rocks and martians).
 
     python benchmarks/missions.py [--repeat 3] [--only look_and_plan] [--json]
     python benchmarks/missions.py --only rocks_and_martians --repeat 1 --profile
+    python benchmarks/missions.py --only rocks_and_martians --repeat 1 --seed 4
 """
 
 from __future__ import annotations
@@ -46,9 +48,16 @@ def _own_seconds(times: dict[str, Any]) -> dict[str, float]:
     return seconds
 
 
-def measure_mission(name: str, until: float | None = None) -> dict[str, Any]:
-    """One run of a shipped mission, timed by layer; and the simulator alone over its time."""
+def _mission(name: str, seed: int | None) -> Mission:
     mission = Mission.from_file(name)
+    return mission if seed is None else mission.with_seed(seed)
+
+
+def measure_mission(
+    name: str, until: float | None = None, seed: int | None = None
+) -> dict[str, Any]:
+    """One run of a shipped mission, timed by layer; and the simulator alone over its time."""
+    mission = _mission(name, seed)
     began = time.perf_counter()
     run = start_run(mission, until=until)
     setup = time.perf_counter() - began
@@ -57,6 +66,7 @@ def measure_mission(name: str, until: float | None = None) -> dict[str, Any]:
     simulated = float(run.sequencer.now)
     figures: dict[str, Any] = {
         "mission": name,
+        "seed": mission.spec.mission.seed,
         "stopped_by": run.stopped_by,
         "simulated_seconds": simulated,
         "cycles": run.cycles,
@@ -113,12 +123,14 @@ AREAS: tuple[tuple[str, Any], ...] = (
 )
 
 
-def profile_mission(name: str, until: float | None = None) -> dict[str, float]:
+def profile_mission(
+    name: str, until: float | None = None, seed: int | None = None
+) -> dict[str, float]:
     """Own wall seconds by area of one profiled run (cProfile's overhead included)."""
     import cProfile
     import pstats
 
-    mission = Mission.from_file(name)
+    mission = _mission(name, seed)
     run = start_run(mission, until=until)
     profiler = cProfile.Profile()
     profiler.enable()
@@ -144,6 +156,7 @@ def main() -> None:
     )
     ap.add_argument("--until", type=float, help="simulated seconds at most, each run")
     ap.add_argument("--profile", action="store_true", help="own time by area, under cProfile")
+    ap.add_argument("--seed", type=int, help="run under this seed, not the mission file's")
     args = ap.parse_args()
     names = shipped_missions()
     if args.quick:
@@ -153,28 +166,32 @@ def main() -> None:
     results = []
     for name in names:
         try:
-            runs = [measure_mission(name, args.until) for _ in range(max(args.repeat, 1))]
+            runs = [
+                measure_mission(name, args.until, args.seed) for _ in range(max(args.repeat, 1))
+            ]
         except AtlantisError as err:
             print(f"{name}: cannot be run: {err}", file=sys.stderr)
             continue
         best = min(runs, key=lambda r: r["wall_seconds"])
         if args.profile:
             best["profile_seconds"] = {
-                k: round(v, 3) for k, v in profile_mission(name, args.until).items()
+                k: round(v, 3) for k, v in profile_mission(name, args.until, args.seed).items()
             }
         results.append(best)
     if args.json:
         print(json.dumps(results, indent=2))
         return
     header = (
-        f"{'mission':24} {'sim s':>7} {'wall s':>7} {'x real':>8} {'sim alone':>10} {'ratio':>6}"
+        f"{'mission':24} {'seed':>4} {'sim s':>7} {'wall s':>7} {'x real':>8} "
+        f"{'sim alone':>10} {'ratio':>6}"
     )
     print(header + "".join(f" {k[:9]:>9}" for k in LAYERS))
     for r in results:
         alone = r.get("simulator_alone_speed")
         ratio = r.get("ratio_to_simulator_alone")
         line = (
-            f"{r['mission']:24} {r['simulated_seconds']:7.1f} {r['wall_seconds']:7.3f} "
+            f"{r['mission']:24} {r['seed']:4} {r['simulated_seconds']:7.1f} "
+            f"{r['wall_seconds']:7.3f} "
             f"{r['speed'] or 0:8.0f} {alone if alone is not None else '-':>10} "
             f"{ratio if ratio is not None else '-':>6}"
         )

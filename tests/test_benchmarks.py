@@ -49,3 +49,11 @@ def test_the_py_trees_reference_ticks_its_leaves() -> None:
     for with_condition in (False, True):
         seconds = sequencer_cycle.py_trees_tick_seconds(10, 3, with_condition)
         assert seconds is not None and seconds > 0.0
+
+
+def test_the_missions_benchmark_runs_the_seed_it_is_given() -> None:
+    import missions
+
+    figures = missions.measure_mission("robbie/look_and_plan", until=5.0, seed=3)
+    assert figures["seed"] == 3 and figures["simulated_seconds"] <= 5.5
+    assert missions.measure_mission("robbie/look_and_plan", until=5.0)["seed"] == 1  # its file's
