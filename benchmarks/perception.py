@@ -333,22 +333,37 @@ def _truth_report(what: str, rows: np.ndarray) -> None:
                 f" boulders on the obstacle together ({np.mean(several[of]):.0%} of posts had"
                 f" several); margin mean {margin[of].mean():.2f} m"
             )
+            alone = of & ~several
+            if alone.any():
+                print(
+                    f"    alone on their obstacle: {int(alone.sum())} posts, held"
+                    f" {np.mean(held[alone]):6.1%}, margin mean {margin[alone].mean():.2f} m,"
+                    f" median {np.median(margin[alone]):.2f} m"
+                )
 
 
 def mission_truth(seeds: range, until: float) -> None:
     """(3), in robbie/navigate: every boulder post against the true circle or small polygon
-    (at most 3 m across: larger ones are cut into wall pieces) nearest its centre."""
+    (at most 3 m across: larger ones are cut into wall pieces) nearest its centre. A post
+    nearest a larger polygon or a martian (a 0.5 m ball the cameras see too, moving) is not
+    judged: against the small obstacle beside it, it would count as a miss that is not one."""
     from atlantis.missions import run_mission
 
     rows = []
     for seed in seeds:
         track: list[tuple[float, ...]] = []
+        martians: list[np.ndarray] = []
 
-        def record(run: object, track: list[tuple[float, ...]] = track) -> None:
+        def record(
+            run: object,
+            track: list[tuple[float, ...]] = track,
+            martians: list[np.ndarray] = martians,
+        ) -> None:
             sim = run.assembly.simulation  # type: ignore[attr-defined]
             face = sim.robot
             believed = (face.sensor("_odo_x"), face.sensor("_odo_y"), face.sensor("_odo_heading"))
             track.append((sim.time, *sim.world.pose(), *believed))
+            martians.append(np.asarray(sim.world.martians(), dtype=float)[:, :2].copy())
 
         run = run_mission("robbie/navigate", seed=seed, until=until, on_cycle=record)
         spec = tomllib.loads(
@@ -362,10 +377,14 @@ def mission_truth(seeds: range, until: float) -> None:
         for c in spec.get("circle", []):
             circle = (*c["center"], c["radius"])
             obstacles.append((circle, _circle_outline(circle)))
+        # The larger polygons' outlines: matched, never judged.
+        large: list[np.ndarray] = []
         for p in spec.get("polygon", []):
             v = np.asarray(p["points"], dtype=float)
             if np.ptp(v, axis=0).max() <= 3.0:
                 obstacles.append((None, _polygon_outline(v)))
+            else:
+                large.append(_polygon_outline(v)[0])
         poses = np.array(track)
         # What the fact base holds after each of vision's posts: the first replaces every
         # boulder, later ones retract some by name and post the new or moved ones.
@@ -408,6 +427,10 @@ def mission_truth(seeds: range, until: float) -> None:
                 j = int(np.argmin(gaps))
                 if gaps[j] > r + 1.0:
                     continue  # a phantom or a piece of a wall
+                others = [float(np.hypot(*(o - (x, y)).T).min()) for o in large]
+                others += (np.hypot(*(martians[k] - (x, y)).T) - 0.5).tolist()
+                if others and min(others) < gaps[j]:
+                    continue  # a larger polygon's or a martian's
                 posted.append((j, x, y, r, margins.get(name, 0.0)))
             for j, x, y, r, margin in posted:
                 circle, outline = obstacles[j]

@@ -190,3 +190,35 @@ def test_a_piece_of_a_wall_may_reach_the_wall_round_it_but_no_further_than_a_bou
         within = reach <= mapper.wall_length
         assert np.all(reach[within] <= b.radius + margins[b.name] + 1e-9), b
         assert margins[b.name] <= mapper.wall_length - b.radius + 1e-9, b
+
+
+def test_boulders_merged_by_the_noise_are_cut_apart_where_they_touch() -> None:
+    # Three boulders close enough that range noise joins their points into one cluster longer
+    # than a wall. Cut at the necks between them (where the rays leave a gap in bearing),
+    # the parts are boulders with margins of their own, far smaller than those of the grid
+    # pieces the same frames give without necks (each "perhaps part of something wall_length
+    # long"), and the circles grown by their margins still hold every boulder's near side.
+    circles = [(9.0, -1.0, 0.6), (9.4, 0.45, 0.7), (9.3, 1.85, 0.5)]
+    a = np.linspace(0.0, 2.0 * math.pi, 180, endpoint=False)
+    medians: dict[float, list[float]] = {0.05: [], 0.0: []}
+    for seed in range(4):
+        for neck in medians:
+            rng = np.random.default_rng(seed)
+            mapper = BoulderMapper(neck=neck)
+            for k in range(6):
+                pose = (0.5 * k, 0.0, 0.0)
+                mapper.add_frame(scene_frame(pose, circles, [], rng), pose, 0.0)
+            found, margins = mapper.boulders(), mapper.margins()
+            medians[neck].append(float(np.median(list(margins.values()))))
+            for cx, cy, r in circles:
+                side = np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
+                near = side[(side[:, 0] - cx) < 0.0]  # the side facing the robot, west
+                inside = np.zeros(len(near), dtype=bool)
+                for b in found:
+                    inside |= np.hypot(near[:, 0] - b.x, near[:, 1] - b.y) <= (
+                        b.radius + margins[b.name] + 1e-9
+                    )
+                assert inside.all(), (seed, neck, (cx, cy, r), found, margins)
+    cut, grid = medians[0.05], medians[0.0]
+    assert sum(c < 0.5 * g for c, g in zip(cut, grid, strict=True)) >= 2, (cut, grid)
+    assert all(c <= g + 1e-9 for c, g in zip(cut, grid, strict=True)), (cut, grid)

@@ -412,6 +412,12 @@ class BoulderMapper:
     - ``occlusion_step``: a point beside a column where the frame saw something nearer by
       more than this (m) and three of its sigmas lies where its silhouette may be hidden, not
       ended, as at the view's edge (negative: only the view's edges count).
+    - ``neck``: a cluster to be cut as a wall is first cut apart where it is thin (where
+      boulders merged by the noise touch): where its points are at most this fraction as
+      dense as on either side (:meth:`_necks`); each part that is one boulder's size is then a
+      whole boulder with its own margin. 0 (the default): no such cuts. At 0.05 the margins
+      in robbie/navigate shrink (median 2.40 -> 1.01 m) but polygons' near sides are held in
+      84 % of posts, not 95 % (docs/deliberative.md, "Necks"), so it is not the default.
     - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
       functions of this module): the same clusters and, to rounding, the same fits.
     - ``regroup_below``: with fewer points kept than this, every point is grouped again each
@@ -442,6 +448,7 @@ class BoulderMapper:
     kernel: Kernel = "rust"
     regroup_below: int = 4096
     occlusion_step: float = 0.5
+    neck: float = 0.0
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -500,8 +507,9 @@ class BoulderMapper:
     )
 
     # The last call's wall cuts by the arrivals of the cluster's points (bytes of ``_seq``),
-    # each piece as places among the cluster's members.
-    _cuts: dict[bytes, list[npt.NDArray[np.int64]]] = field(
+    # each piece as places among the cluster's members, with the places of the points it may
+    # reach across its cut (None for a whole boulder).
+    _cuts: dict[bytes, list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64] | None]]] = field(
         default_factory=dict, repr=False, compare=False
     )
 
@@ -825,7 +833,7 @@ class BoulderMapper:
         pieces: list[tuple[npt.NDArray[np.int64], int, npt.NDArray[np.int64] | None]] = []
         # A cluster whose points are the very same as at the last call is cut the same way:
         # only the few a frame changed are cut again (a point's arrival names it for good).
-        cuts: dict[bytes, list[npt.NDArray[np.int64]]] = {}
+        cuts: dict[bytes, list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64] | None]]] = {}
         for members, belief, _ in self._groups():
             if len(members) < self.min_points:
                 continue
@@ -834,13 +842,20 @@ class BoulderMapper:
             key = seq[members].tobytes()
             cut = self._cuts.get(key)
             if cut is None:
-                parts = self._pieces(xy, view, sigma, members)
-                cut = [np.searchsorted(members, part) for part in parts]
+                split = self._split(xy, view, sigma, members)
+                cut = [
+                    (
+                        np.searchsorted(members, part),
+                        None if mates is None else np.searchsorted(members, mates),
+                    )
+                    for part, mates in split
+                ]
             else:
-                parts = [members[at] for at in cut]
+                split = [
+                    (members[at], None if mates is None else members[mates]) for at, mates in cut
+                ]
             cuts[key] = cut
-            whole = members if len(parts) > 1 else None
-            pieces += [(part, belief, whole) for part in parts]
+            pieces += [(part, belief, mates) for part, mates in split]
         self._cuts = cuts
         if pieces:
             # Each piece's centroid and its first and last arrival, all pieces at once (a long
@@ -946,6 +961,76 @@ class BoulderMapper:
             cut_reach=self.wall_length / 2,
             mates=mates,
         )
+
+    def _split(
+        self, xy: FloatArray, view: FloatArray, sigma: FloatArray, members: npt.NDArray[np.int64]
+    ) -> list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64] | None]]:
+        """A cluster as boulders, each with the points it may reach across a cut (None when it
+        is a whole boulder): first cut apart at its necks (:meth:`_necks`, where boulders the
+        noise merged touch), then each part that is still a wall into its grid pieces
+        (:meth:`_pieces`), whose margins reach only their own part's points."""
+        parts = self._pieces(xy, view, sigma, members)
+        if len(parts) == 1:
+            return [(parts[0], None)]
+        groups = self._necks(xy, view, members) if self.neck > 0.0 else [members]
+        if len(groups) == 1:
+            return [(part, members) for part in parts]
+        out: list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64] | None]] = []
+        for group in groups:
+            sub = self._pieces(xy, view, sigma, group)
+            if len(sub) == 1:
+                out.append((sub[0], None))
+            else:
+                out += [(part, group) for part in sub]
+        return out
+
+    def _necks(
+        self, xy: FloatArray, view: FloatArray, members: npt.NDArray[np.int64]
+    ) -> list[npt.NDArray[np.int64]]:
+        """A cluster cut where it is thin: across the mean line of sight (rays are exact in
+        direction, so two boulders side by side leave a gap in bearing that range noise does
+        not fill) or along its main axis, at the place where the points are sparsest, when
+        there they are at most ``neck`` times as dense as on either side and each side has
+        ``min_points``; each side is cut again the same way. Members stay ascending."""
+        pts = xy[members]
+        n = len(pts)
+        if n < 2 * self.min_points:
+            return [members]
+        centre = pts.mean(axis=0)
+        views = view[members]
+        sight = pts - views
+        rho = np.maximum(np.hypot(sight[:, 0], sight[:, 1]), 1e-9)
+        to_centre = centre - views
+        # Where each ray passes the cluster's centre, across it: exact, as the rays are, and
+        # the same for a place on the boulder from viewpoints near one another.
+        across = (to_centre[:, 0] * sight[:, 1] - to_centre[:, 1] * sight[:, 0]) / rho
+        centred = pts - centre
+        _, _, main = np.linalg.svd(centred, full_matrices=False)
+        # Half the window a neck is looked for in: a quarter cell (narrower ones, about a
+        # column at the range seen, cut single polygons apart in robbie/navigate).
+        half = self.cell / 4.0
+        best: tuple[float, npt.NDArray[np.bool_]] | None = None
+        for along in (across, centred @ main[0]):
+            s = np.sort(along)
+            lo, hi = s[self.min_points - 1], s[n - self.min_points]
+            if hi - lo <= 2.0 * half:
+                continue
+            at = np.arange(lo + half, hi - half + 1e-12, half / 2.0)
+            inside = np.searchsorted(s, at + half) - np.searchsorted(s, at - half)
+            left = np.searchsorted(s, at)
+            p5, p95 = np.percentile(s, [5.0, 95.0])
+            # Each side's density over its own extent (a few strays past 5 and 95 % aside).
+            side = np.minimum(
+                left / np.maximum(at - p5, half), (n - left) / np.maximum(p95 - at, half)
+            )
+            ratio = (inside / (2.0 * half)) / np.maximum(side, 1e-9)
+            k = int(np.argmin(ratio))
+            if ratio[k] <= self.neck and (best is None or ratio[k] < best[0]):
+                best = (float(ratio[k]), along < at[k])
+        if best is None:
+            return [members]
+        below = best[1]
+        return self._necks(xy, view, members[below]) + self._necks(xy, view, members[~below])
 
     def _pieces(
         self, xy: FloatArray, view: FloatArray, sigma: FloatArray, members: npt.NDArray[np.int64]
