@@ -674,9 +674,12 @@ impl Rays {
         total + wide * wide
     }
 
-    /// The normal equations' matrix and gradient, J^T J and J^T r, at `p`.
-    fn normal(&self, p: &Vector3<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+    /// The normal equations' matrix and gradient, J^T J and J^T r, at `p`, with the cost
+    /// there ([`Rays::cost`], to the last bit): a step the fit takes needs both, so the rays
+    /// are gone over once for them.
+    fn normal(&self, p: &Vector3<f64>) -> (Matrix3<f64>, Vector3<f64>, f64) {
         let r = p[2];
+        let mut total = 0.0;
         let mut m = [0.0f64; 6]; // xx, xy, xr, yy, yr, rr
         let mut g = [0.0f64; 3];
         let mut add = |row: [f64; 3], e: f64| {
@@ -709,10 +712,10 @@ impl Rays {
             };
             let depth = along - inside.max(0.0).sqrt();
             let sw = ray.root_weight;
-            add(
-                [-(u[0] - ds_dx) * sw, -(u[1] - ds_dy) * sw, ds_dr * sw],
-                (ray.range - depth) * sw,
-            );
+            let e = (ray.range - depth) * sw;
+            let miss = (off.abs() - r).max(0.0) / RAY_MISS;
+            total += e * e + miss * miss;
+            add([-(u[0] - ds_dx) * sw, -(u[1] - ds_dy) * sw, ds_dr * sw], e);
             if off.abs() > r {
                 let sign = off.signum();
                 add(
@@ -727,6 +730,8 @@ impl Rays {
         }
         let (k, far, off) = widest;
         let excess = r - far - RAY_SLACK;
+        let wide = excess.max(0.0) / RAY_MISS;
+        total += wide * wide;
         if excess > 0.0 {
             let sign = if off == 0.0 { 0.0 } else { off.signum() };
             let u = self.0[k].dir;
@@ -740,7 +745,7 @@ impl Rays {
             );
         }
         let a = Matrix3::new(m[0], m[1], m[2], m[1], m[3], m[4], m[2], m[4], m[5]);
-        (a, Vector3::new(g[0], g[1], g[2]))
+        (a, Vector3::new(g[0], g[1], g[2]), total)
     }
 }
 
@@ -779,10 +784,9 @@ fn ray_fit(
     }
     // Levenberg-Marquardt (three unknowns).
     let mut p = Vector3::new(0.0, 0.0, start.2);
-    let mut cost = rays.cost(&p);
+    let (mut a, mut g, mut cost) = rays.normal(&p);
     let mut lam: f64 = 1e-3;
     for _ in 0..iterations {
-        let (a, g) = rays.normal(&p);
         let mut step;
         loop {
             let mut damped = a;
@@ -791,7 +795,21 @@ fn ray_fit(
             }
             step = solve3(damped, -g)?;
             let q = p + step;
-            let cq = rays.cost(&q);
+            // A step tried first is nearly always taken: its normal equations come with its
+            // cost, for the next step; a refused one costs the cost alone.
+            let cq = if lam <= 1e-3 {
+                let (qa, qg, cq) = rays.normal(&q);
+                if cq < cost {
+                    (a, g) = (qa, qg);
+                }
+                cq
+            } else {
+                let cq = rays.cost(&q);
+                if cq < cost {
+                    (a, g, _) = rays.normal(&q);
+                }
+                cq
+            };
             if cq < cost {
                 p = q;
                 cost = cq;
