@@ -158,7 +158,7 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
                 ratio = f"{value:6.1f}x" if plain.complete else f"> {value:.1f}x (plain cut)"
             costs = [r.cost for r in runs if r.cost is not None]
             cost = min(costs) if costs else known.cost
-            roots = root_bounds(instance, known)
+            roots = root_bounds(instance, cost)
             print(
                 f"{n:>6} {seed:>4} " + " ".join(f"{c:>24}" for c in cells) + f" {ratio:>8}  {cost}"
                 f"  root: radial {roots[0]:.0f} walk {roots[1]:.0f} trip {roots[2]:.0f} s",
@@ -185,13 +185,14 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
     return 0
 
 
-def root_bounds(instance: TaskInstance, known: TaskPlan) -> tuple[float, float, float]:
-    """The search's time bounds at the root, towards ``known``: the larger of the per-visit
-    and radial bounds, the walk relaxation's (tuned as the search tunes it) and the whole-trip
-    count's (``-inf`` where it does not apply: the best plan leaves rocks undelivered)."""
-    search = _Search(instance, known.cost, None, None, time.perf_counter)
+def root_bounds(instance: TaskInstance, cost: tuple[int, int]) -> tuple[float, float, float]:
+    """The search's time bounds at the root, towards the best plan's ``cost``: the larger of
+    the per-visit and radial bounds, the walk relaxation's (tuned as the search tunes it) and
+    the whole-trip count's (``-inf`` where no time bound applies: that plan leaves rocks
+    undelivered)."""
+    search = _Search(instance, cost, None, None, time.perf_counter)
     most, work, radial = search.outlook(search.need0, search.load0, search.stock0)
-    if most > known.delivered:
+    if most > -cost[0]:
         return (-math.inf, -math.inf, -math.inf)
     search.start_walk_bound()
     walk = -math.inf
