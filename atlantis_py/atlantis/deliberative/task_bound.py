@@ -14,6 +14,7 @@ rocks it carries), which the per-visit and per-rock bounds are not, and needs no
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Iterator, Mapping, Sequence
 
@@ -421,8 +422,6 @@ class TripCount:
                 break
             if qmask & ~useful:
                 continue  # a quarry that brings nothing owed: the same trip without it is cheaper
-            if any(m > v for m, v in zip(counts, visits, strict=True)):
-                continue
             if first_site >= 0 and not counts[first_site]:
                 continue
             if first_owed and not qmask & first_owed:
@@ -434,7 +433,7 @@ class TripCount:
             visits2 = tuple(v - m for v, m in zip(visits, counts, strict=True))
             take = min(room, sum(home[c] for c in wanted))
             at_least = wanted.index(first_colour) if first_colour >= 0 else -1
-            for amounts in _shares([home[c] for c in wanted], take):
+            for amounts in _shares_of(tuple(home[c] for c in wanted), take):
                 if at_least >= 0 and not amounts[at_least]:
                     continue
                 home2 = list(home)
@@ -475,6 +474,12 @@ class TripCount:
             return self.rest(home, visits, owed)
         options = self._trips(reach, _INF, visits)
         return self._step(options, home, visits, owed, room, False)
+
+
+@functools.lru_cache(maxsize=65536)
+def _shares_of(limits: tuple[int, ...], total: int) -> tuple[tuple[int, ...], ...]:
+    """:func:`_shares` remembered: the search asks for the same few again and again."""
+    return tuple(_shares(limits, total))
 
 
 def _shares(limits: Sequence[int], total: int) -> Iterator[tuple[int, ...]]:
