@@ -97,9 +97,12 @@ EXPERIMENTS = (
         "no mission yet",
         "all three goals before the tank runs dry at 9,000 s on every seed: seed 1 tells the "
         "whole story (B, A dropped for C, C, A at 6,039 s); seeds 2-4 reach B, report A blocked, "
-        "reach C, and report A blocked every 1,000-3,500 s until the tank runs dry (the "
-        "thousands of failures are the navigation primitive's out-of-fuel report, every 2.5 s "
-        "from the fuel gauge's low mark on); 8 of 14 contacts near a fitted circle",
+        "reach C, and report A blocked every 1,000-3,500 s until the tank runs dry (the way "
+        "from C is planned through an unseen gap in the gully, and the robot dithers 1,000-"
+        "3,000 s in the clutter short of it; then round the south end into the field south of "
+        "A until the reserve halts it; the thousands of failures are the navigation "
+        "primitive's out-of-fuel report, every 2.5 s from the fuel gauge's low mark on); 8 of "
+        "14 contacts near a fitted circle",
         seeds=(("robbie/arroyo", "1-4"),),
         seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
         "the shared machine",
