@@ -179,8 +179,8 @@ def _trip_count_at_root(inst: TaskInstance, cost: tuple[int, int]) -> float | No
 
 def test_the_trip_count_is_often_the_optimum_itself() -> None:
     # The law above can fail: on these seeded instances the count is the optimum's time
-    # exactly on some (7 of 22 here, 70 of 150 in seeds 0-79 of both sizes), so a count raised by one second would cut
-    # the optimum there, and it is never above it.
+    # exactly on some (7 of 22 here, 70 of 150 in seeds 0-79 of both sizes), so a count
+    # raised by one second would cut the optimum there, and it is never above it.
     tight = checked = 0
     for seed in range(0, 40):
         inst = generate_small_instance(seed, 2)
