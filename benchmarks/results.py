@@ -129,16 +129,14 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: swept as 1-8 and 9-20, 17 of 20 complete their "
-        "orders with no outage and 3 (seeds 3, 8, 13) each run dry once on the way home from "
-        "green_source, the navigator taking hours over it (seed 3 is led east, away from "
-        "home); at most one outage in 20 is the claim; seeds 7 and 13 each have one "
-        "unreported contact; orders "
-        "arriving during the run are built ([[order]] tables, tested with one more order at "
-        "300 s), the shipped mission gives the appendix's orders at the start",
-        seeds=(("robbie/rocks_and_martians", "1-4"),),
-        seeds_why="a run takes 15-112 s of wall time on the shared machine (1-20 about 25 "
-        "minutes, swept apart for the figures above); the issue's claim is over 1-20",
+        "the claim over 20 seeds: 16 of 20 complete their orders with no outage; 4 (seeds "
+        "2, 3, 8, 13) each run dry once, all on the way home from green_source, the "
+        "navigator taking hours in open ground east of it (seed 3: 4,000 s within a few metres "
+        "of (4, -10), reporting nav-blocked every half second); at most one outage in 20 is "
+        "the claim; seeds 7 and 13 each have one unreported contact; 77 of 166 contacts are "
+        "within 0.5 m of a circle vision had fitted (28 inside one); orders arriving during the "
+        "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
+        "mission gives the appendix's orders at the start",
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
@@ -150,7 +148,7 @@ EXPERIMENTS = (
         "to the rock, and the way home from it takes the southern passage with the corridor "
         "memory (1,423-1,530 s, 47-51 m) and goes round the north without it (2,160-3,224 s, "
         "71-105 m); without the memory seeds 2 and 3 each touch the central obstacle once "
-        "(reported; whether inside a circle vision had fitted is not measured)",
+        "(reported; both within 0.5 m of a circle vision had fitted, one inside it)",
         seeds=(("robbie/corridors", "1-4"), ("robbie/corridors_without_memory", "1-4")),
         seeds_why="a run takes about a minute of wall time on the shared machine",
     ),

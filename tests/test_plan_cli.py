@@ -41,9 +41,11 @@ def test_plan_task_json_and_baseline_agree_on_small_instances(
     status, out, _ = run(capsys, "plan", "task", path, "--json", "-q")
     assert status == 0
     asp = json.loads(out)
-    # clingo proves the trip model's optimum; the exact search then finds more rocks than it
-    # (15 against 11) but cannot prove that optimal within its node limit, so no claim.
-    assert not asp["optimal"] and asp["violations"] == []
+    # clingo proves the trip model's optimum (11 rocks); the exact search then finds more (15)
+    # and, with the whole-trip count among its bounds, proves that optimal within its node
+    # limit: the claim is for the problem, not the trip model.
+    assert asp["optimal"] and asp["violations"] == []
+    assert asp["delivered"] == 15 and asp["statistics"]["cost"][0] == -11
     assert asp["statistics"]["result"] == "optimum"
     status, out, _ = run(capsys, "plan", "task", path, "--baseline", "--json", "-q")
     assert status == 0
