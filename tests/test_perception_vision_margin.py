@@ -22,22 +22,7 @@ def stereo(
     pose: tuple[float, float, float], boulder: tuple[float, float, float], rng: np.random.Generator
 ) -> np.ndarray:
     """A frame of one boulder as core_rs/sim's stereo model makes it (no phantoms)."""
-    x, y, h = pose
-    cx, cy, r = boulder
-    a = -FOV / 2 + FOV * (np.arange(COLUMNS) + 0.5) / COLUMNS
-    ux, uy = np.cos(h + a), np.sin(h + a)
-    dx, dy = cx - x, cy - y
-    along = dx * ux + dy * uy
-    off2 = dx * dx + dy * dy - along * along
-    hit = (along > 0) & (off2 < r * r)
-    best = np.where(hit, along - np.sqrt(np.maximum(r * r - off2, 0.0)), np.inf)
-    seen = np.isfinite(best) & (best >= 2.0) & (best <= 20.0)
-    true = np.repeat(best[seen], ROWS)
-    angle = np.repeat(a[seen], ROWS)
-    rho = true + rng.normal(0.0, 0.05 * true)
-    kept = rng.random(len(rho)) >= np.minimum(0.04 * true, 1.0)
-    rho, angle = rho[kept], angle[kept]
-    return np.column_stack([rho * np.cos(angle), rho * np.sin(angle), np.full(len(rho), 0.5)])
+    return scene_frame(pose, [boulder], [], rng)
 
 
 def near_side_outside(

@@ -214,27 +214,30 @@ def test_the_trip_count_sees_that_five_rocks_take_two_trips() -> None:
     assert short.bound(None, 4, (1,), (), (1,)) == float("inf")
 
 
-def test_the_trip_count_is_tighter_than_the_other_bounds_at_ten_orders() -> None:
-    # At 10 orders, seed 1 (13 rocks for home: 5 green, 5 red, 3 blue), the count at the
-    # root (3,426 s) is above the radial bound (3,104 s) and the walk relaxation (3,036 s).
-    inst = generate_task_instance(orders=10, seed=1)
-    known = plan_tasks(inst, proof_nodes=0)
-    search = _Search(inst, known.cost, None, None, time.perf_counter)
-    _, work, radial = search.outlook(search.need0, search.load0, search.stock0)
-    search.start_walk_bound()
-    walk = search.walk_more("start", None, search.need0, search.load0)
-    trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
-    assert max(walk, search.least_more("start", work, radial)) < trip <= known.cost[1]
-
-
-def test_the_walk_bound_is_tighter_than_the_radial_one_at_ten_orders() -> None:
-    # A relaxation over whole trips: at 10 orders, seed 2, its root bound is above the
-    # larger of the per-visit and radial bounds (5,523 s against 4,866 s), within the plan.
-    inst = generate_task_instance(orders=10, seed=2)
+def _root_bounds_at_ten_orders(seed: int) -> tuple[float, float, float, int]:
+    """The exact search's bounds at the root of a 10-order instance (the larger of the
+    per-visit and radial ones, the walk relaxation's, the trip count's) and the time of the
+    trip model's plan."""
+    inst = generate_task_instance(orders=10, seed=seed)
     known = plan_tasks(inst, proof_nodes=0)
     search = _Search(inst, known.cost, None, None, time.perf_counter)
     _, work, radial = search.outlook(search.need0, search.load0, search.stock0)
     search.start_walk_bound()
     assert search.relaxation is not None
     walk = search.walk_more("start", None, search.need0, search.load0)
-    assert search.least_more("start", work, radial) < walk <= known.cost[1]
+    trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
+    return search.least_more("start", work, radial), walk, trip, known.cost[1]
+
+
+def test_the_trip_count_is_tighter_than_the_other_bounds_at_ten_orders() -> None:
+    # At 10 orders, seed 1 (13 rocks for home: 5 green, 5 red, 3 blue), the count at the
+    # root (3,426 s) is above the radial bound (3,104 s) and the walk relaxation (3,036 s).
+    least, walk, trip, plan = _root_bounds_at_ten_orders(1)
+    assert max(walk, least) < trip <= plan
+
+
+def test_the_walk_bound_is_tighter_than_the_radial_one_at_ten_orders() -> None:
+    # A relaxation over whole trips: at 10 orders, seed 2, its root bound is above the
+    # larger of the per-visit and radial bounds (5,523 s against 4,866 s), within the plan.
+    least, walk, _, plan = _root_bounds_at_ten_orders(2)
+    assert least < walk <= plan
