@@ -99,7 +99,7 @@ class SituationConfig:
     ``reserve_from_map``: whether the way home is measured over the believed boulders (a grid
     A* of ``way_cell`` metres inside ``bounds``, again each ``way_step`` metres the robot
     moves, or when the boulders, read at most every ``way_period`` seconds, have changed) for
-    the planner's travel estimate home and the fuel reserve.;
+    the planner's travel estimate home and the fuel reserve;
     ``stuck_after`` and ``stuck_move``: seconds away from home and from the next stop without
     the odometry moving that far, after which ``(stuck ?since)`` is posted (the sequencer backs
     off: a robot tilted on a rock the navigator cannot plan past moves no more); 0 never;
