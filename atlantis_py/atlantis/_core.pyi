@@ -47,11 +47,15 @@ __all__ = [
     "read_sexp",
     "robot_from_toml",
     "suggest_spins",
+    "vision_bound",
     "vision_clusters",
     "vision_clusters_seen",
     "vision_fit_boulder",
     "vision_fit_circle",
+    "vision_margin",
     "vision_pieces",
+    "vision_rescan",
+    "vision_silhouette_cut",
     "world_from_toml",
 ]
 
@@ -412,6 +416,20 @@ def vision_clusters(xy: npt.NDArray[np.float64], cell: float) -> list[npt.NDArra
 def vision_clusters_seen(
     xy: npt.NDArray[np.float64], frame: npt.NDArray[np.int64], cell: float
 ) -> tuple[list[npt.NDArray[np.int64]], list[int], list[int]]: ...
+def vision_bound(
+    xy: npt.NDArray[np.float64],
+    frame: npt.NDArray[np.int64],
+    sigma: npt.NDArray[np.float64],
+    seq: npt.NDArray[np.int64],
+    *,
+    cell: float,
+    cluster_points: int,
+    min_frames: int,
+    patience: int,
+    newest_frame: int,
+) -> tuple[
+    npt.NDArray[np.int64] | None, list[npt.NDArray[np.int64]], list[int], list[int]
+]: ...
 def vision_pieces(
     xy: npt.NDArray[np.float64],
     views: npt.NDArray[np.float64],
@@ -421,6 +439,50 @@ def vision_pieces(
     wall_length: float,
     piece: float,
 ) -> list[npt.NDArray[np.int64]]: ...
+def vision_margin(
+    xy: npt.NDArray[np.float64],
+    view: npt.NDArray[np.float64],
+    sigma: npt.NDArray[np.float64],
+    edge: npt.NDArray[np.bool_],
+    frame: npt.NDArray[np.int64],
+    part: npt.NDArray[np.int64],
+    circle: tuple[float, float, float],
+    cluster: npt.NDArray[np.int64] | None = None,
+    *,
+    column: float,
+    cut_reach: float,
+    wall_length: float,
+    sigmas: float = 2.0,
+    share: float = 99.0,
+) -> float: ...
+def vision_rescan(
+    local: npt.NDArray[np.float64],
+    ranges: npt.NDArray[np.float64],
+    xy: npt.NDArray[np.float64],
+    sigma: npt.NDArray[np.float64],
+    pose: tuple[float, float, float],
+    *,
+    pan: float,
+    fov: float,
+    width: float,
+    bins: int,
+    clear_range: float,
+    min_range: float,
+    noise: float,
+) -> npt.NDArray[np.int64]: ...
+def vision_silhouette_cut(
+    every: npt.NDArray[np.float64],
+    ranges: npt.NDArray[np.float64],
+    kept: npt.NDArray[np.float64],
+    kept_ranges: npt.NDArray[np.float64],
+    *,
+    pan: float,
+    fov: float,
+    column: float,
+    columns: int,
+    occlusion_step: float,
+    noise: float,
+) -> npt.NDArray[np.bool_]: ...
 def vision_fit_circle(
     xy: npt.NDArray[np.float64],
     weights: npt.NDArray[np.float64] | None = None,

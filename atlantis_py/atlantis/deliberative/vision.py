@@ -704,12 +704,25 @@ class BoulderMapper:
         view, or beside a column where the frame (``every`` point, ``ranges``) saw something
         nearer by more than ``occlusion_step`` and three of the point's sigmas, a boulder in
         front that may hide the rest of this one."""
+        columns = max(round(self.fov / self.column), 1)
+        if self.kernel == "rust":
+            return _core.vision_silhouette_cut(
+                np.ascontiguousarray(every),
+                ranges,
+                np.ascontiguousarray(kept),
+                kept_ranges,
+                pan=pan,
+                fov=self.fov,
+                column=self.column,
+                columns=columns,
+                occlusion_step=self.occlusion_step,
+                noise=self.noise,
+            )
         bearing = np.arctan2(kept[:, 1], kept[:, 0]) - pan
         bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
         edge = np.abs(bearing) >= self.fov / 2 - self.column
         if self.occlusion_step < 0.0 or not len(kept):
             return np.asarray(edge, dtype=bool)
-        columns = max(round(self.fov / self.column), 1)
         nearest = np.full(columns + 2, np.inf)
         all_bearing = np.arctan2(every[:, 1], every[:, 0]) - pan
         all_bearing = (all_bearing + math.pi) % (2 * math.pi) - math.pi
@@ -731,6 +744,27 @@ class BoulderMapper:
         direction = heading + pan
         bins = max(math.ceil(math.degrees(self.fov)), 1)
         width = self.fov / bins
+        if self.kernel == "rust":
+            gone_at = _core.vision_rescan(
+                np.ascontiguousarray(local),
+                rng,
+                self._xy,
+                self._sigma,
+                pose,
+                pan=pan,
+                fov=self.fov,
+                width=width,
+                bins=bins,
+                clear_range=self.clear_range,
+                min_range=self.min_range,
+                noise=self.noise,
+            )
+            if len(gone_at):
+                gone = np.zeros(len(self._xy), dtype=bool)
+                gone[gone_at] = True
+                self._forgotten += len(gone_at)
+                self._keep(~gone)
+            return
         # The nearest range the frame saw in each bearing bin, inf where it saw nothing.
         nearest = np.full(bins + 2, np.inf)
         if len(local):
@@ -786,6 +820,31 @@ class BoulderMapper:
         """Hold the state to its bound: the best ``cluster_points`` points of each cluster, and
         no unconfirmed cluster older than ``patience`` frames."""
         if not len(self._xy):
+            return
+        if self.kernel == "rust" and self._grouped is None and len(self._xy) < self.regroup_below:
+            # One kernel call groups the points, cuts them to the bound and groups what is
+            # left, as the loop below and the next _groups() would (the same points kept, the
+            # same groups), without a Python step a cluster.
+            kept, groups, frames_seen, newest_frames = _core.vision_bound(
+                self._xy,
+                self._frame,
+                self._sigma,
+                self._seq,
+                cell=self.cell,
+                cluster_points=self.cluster_points,
+                min_frames=self.min_frames,
+                patience=self.patience,
+                newest_frame=self._frames - 1,
+            )
+            self._label = np.full(len(self._xy), -1, dtype=np.int64)
+            self._group_key = self._group_seen = self._group_newest = np.empty(0, np.int64)
+            self._dirty = set()
+            if kept is not None:
+                mask = np.zeros(len(self._xy), dtype=bool)
+                mask[kept] = True
+                self._keep(mask)
+                self._dirty = set()
+            self._grouped = list(zip(groups, frames_seen, newest_frames, strict=True))
             return
         mask = np.ones(len(self._xy), dtype=bool)
         for members, seen, newest in self._groups():
@@ -947,6 +1006,20 @@ class BoulderMapper:
         may be part of a boulder that goes on across the cut: it may reach the cluster's
         points within ``wall_length`` of its centre (a boulder reported as one is at most
         that long)."""
+        if self.kernel == "rust":
+            return _core.vision_margin(
+                self._xy,
+                self._view,
+                self._sigma,
+                self._edge,
+                self._frame,
+                part,
+                circle,
+                cluster,
+                column=self.column,
+                cut_reach=self.wall_length / 2,
+                wall_length=self.wall_length,
+            )
         mates = None
         if cluster is not None:
             near = np.take(self._xy, cluster, axis=0)

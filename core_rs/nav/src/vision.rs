@@ -235,14 +235,431 @@ pub fn clusters_seen(
         .collect())
 }
 
-/// NumPy's default (linear) percentile of sorted values, `q` in [0, 100], computed as NumPy
-/// computes it so the two agree to the last bit.
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    let h = (sorted.len() - 1) as f64 * q / 100.0;
-    let lo = h.floor();
-    let t = h - lo;
-    let i = lo as usize;
-    let (a, b) = (sorted[i], sorted[(i + 1).min(sorted.len() - 1)]);
+/// The limits a mapper's state is held to (see `BoulderMapper._bound`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundParams {
+    /// The grid cell points are grouped by (m).
+    pub cell: f64,
+    /// The most points a cluster keeps.
+    pub cluster_points: usize,
+    /// The distinct frames a cluster needs to be believed.
+    pub min_frames: usize,
+    /// How many frames an unbelieved cluster is kept without a new point.
+    pub patience: i64,
+    /// The number of the newest frame.
+    pub newest_frame: i64,
+}
+
+/// The state after [`bound`]: the points kept (ascending indices; `None` when every point
+/// is), and the clusters of the kept points, as [`clusters_seen`] groups them, with indices
+/// among the kept points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bounded {
+    /// The points kept, or `None` for all of them.
+    pub kept: Option<Vec<usize>>,
+    /// The kept points' clusters.
+    pub groups: Vec<Cluster>,
+}
+
+/// The mapper's state held to its bound in one call: the points grouped, each unbelieved
+/// cluster with no new point for `patience` frames dropped, each cluster over
+/// `cluster_points` cut to its [`choose`]n points, and the points that are left grouped
+/// again (a cut can split a cluster), as `BoulderMapper._bound` followed by `_groups` does
+/// it in NumPy.
+pub fn bound(
+    xy: &[[f64; 2]],
+    frame: &[i64],
+    sigma: &[f64],
+    seq: &[i64],
+    params: &BoundParams,
+) -> Result<Bounded, VisionError> {
+    for (what, got) in [("sigma", sigma.len()), ("seq", seq.len())] {
+        if got != xy.len() {
+            return Err(VisionError::LengthMismatch {
+                what,
+                got,
+                expected: xy.len(),
+            });
+        }
+    }
+    let groups = clusters_seen(xy, frame, params.cell)?;
+    let mut keep = vec![true; xy.len()];
+    let mut cut = false;
+    for g in &groups {
+        if g.frames < params.min_frames && params.newest_frame - g.newest >= params.patience {
+            for &i in &g.members {
+                keep[i] = false;
+            }
+            cut = true;
+        } else if g.members.len() > params.cluster_points {
+            for &i in &g.members {
+                keep[i] = false;
+            }
+            for i in choose(&g.members, sigma, seq, params.cluster_points) {
+                keep[i] = true;
+            }
+            cut = true;
+        }
+    }
+    if !cut {
+        return Ok(Bounded { kept: None, groups });
+    }
+    let kept: Vec<usize> = (0..xy.len()).filter(|&i| keep[i]).collect();
+    let left: Vec<[f64; 2]> = kept.iter().map(|&i| xy[i]).collect();
+    let left_frames: Vec<i64> = kept.iter().map(|&i| frame[i]).collect();
+    let groups = clusters_seen(&left, &left_frames, params.cell)?;
+    Ok(Bounded {
+        kept: Some(kept),
+        groups,
+    })
+}
+
+/// At most `limit` of a cluster's `members` (ascending), as `BoulderMapper._choose` picks
+/// them: half the ones with the smallest `sigma` (ties to the latest `seq`), and of the rest
+/// an even spread in order, the positions NumPy's `linspace` truncated would give.
+pub fn choose(members: &[usize], sigma: &[f64], seq: &[i64], limit: usize) -> Vec<usize> {
+    let n = members.len();
+    if n <= limit {
+        return members.to_vec();
+    }
+    let best = limit / 2;
+    // As NumPy's (stable) lexsort orders them: by sigma, then the latest arrival first, then
+    // by place; the keys gathered once, so that the sort compares them in place.
+    let mut order: Vec<(f64, i64, usize)> = members
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| (sigma[i], -seq[i], k))
+        .collect();
+    let by_key = |a: &(f64, i64, usize), b: &(f64, i64, usize)| {
+        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
+    };
+    if best > 0 {
+        order.select_nth_unstable_by(best - 1, by_key);
+    }
+    let mut keep = vec![false; n];
+    for &(_, _, k) in &order[..best] {
+        keep[k] = true;
+    }
+    let mut rest: Vec<usize> = order[best..].iter().map(|&(_, _, k)| k).collect();
+    rest.sort_unstable();
+    let count = limit - best;
+    if count == 1 {
+        keep[rest[0]] = true;
+    } else if count > 1 {
+        let last = rest.len() - 1;
+        let step = last as f64 / (count - 1) as f64;
+        for k in 0..count - 1 {
+            keep[rest[(k as f64 * step) as usize]] = true;
+        }
+        keep[rest[last]] = true;
+    }
+    (0..n).filter(|&k| keep[k]).map(|k| members[k]).collect()
+}
+
+/// An angle into [-pi, pi) as the mapper's NumPy code wraps one, `(a + pi) % (2 pi) - pi`,
+/// with NumPy's floored remainder (the sign of the divisor, +0 for an exact multiple).
+fn wrap(a: f64) -> f64 {
+    let turn = 2.0 * PI;
+    let m = (a + PI) % turn;
+    let m = if m == 0.0 {
+        0.0
+    } else if m < 0.0 {
+        m + turn
+    } else {
+        m
+    };
+    m - PI
+}
+
+/// Where a frame looks: the head's `pan` (rad, from the heading), its field of view `fov` and
+/// the width of a bin of bearings (rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// The head's pan from the robot's heading (rad).
+    pub pan: f64,
+    /// The horizontal field of view (rad).
+    pub fov: f64,
+    /// How wide a bin of bearings is (rad).
+    pub width: f64,
+    /// How many bins span the view.
+    pub bins: usize,
+}
+
+impl View {
+    /// The nearest range the frame saw in each bin, padded with one bin either side (inf
+    /// where it saw nothing), from its points `local` (robot frame) and their `ranges`.
+    fn nearest(&self, local: &[[f64; 2]], ranges: &[f64]) -> Vec<f64> {
+        let mut nearest = vec![f64::INFINITY; self.bins + 2];
+        for (p, &r) in local.iter().zip(ranges) {
+            let bearing = wrap(p[1].atan2(p[0]) - self.pan);
+            let k = ((bearing + self.fov / 2.0) / self.width).floor() as i64 + 1;
+            if k >= 1 && k <= self.bins as i64 {
+                let slot = &mut nearest[k as usize];
+                *slot = slot.min(r);
+            }
+        }
+        nearest
+    }
+}
+
+/// What a rescan needs besides the frame: the robot's estimated pose, how far an empty
+/// column counts as seen empty, the nearest range kept and the range noise per metre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rescan {
+    /// The robot's estimated pose (x, y, heading).
+    pub pose: [f64; 3],
+    /// How far (m) a column that shows nothing counts as seen empty.
+    pub clear_range: f64,
+    /// Points nearer than this (m) are not judged.
+    pub min_range: f64,
+    /// Range noise per metre of range.
+    pub noise: f64,
+}
+
+/// The kept points (world `xy`, range errors `sigma`) that a frame (its points `local` in
+/// the robot frame, `ranges`) shows to be empty space, ascending, as
+/// `BoulderMapper._rescan` finds them: in view, and in front of what the frame saw along the
+/// same bearing by three sigmas of the two errors, or within `clear_range` where it saw
+/// nothing.
+pub fn rescan(
+    local: &[[f64; 2]],
+    ranges: &[f64],
+    xy: &[[f64; 2]],
+    sigma: &[f64],
+    view: &View,
+    how: &Rescan,
+) -> Result<Vec<usize>, VisionError> {
+    if ranges.len() != local.len() {
+        return Err(VisionError::LengthMismatch {
+            what: "ranges",
+            got: ranges.len(),
+            expected: local.len(),
+        });
+    }
+    if sigma.len() != xy.len() {
+        return Err(VisionError::LengthMismatch {
+            what: "sigma",
+            got: sigma.len(),
+            expected: xy.len(),
+        });
+    }
+    if view.bins == 0 || view.width.is_nan() || view.width <= 0.0 {
+        return Err(VisionError::NotPositive {
+            what: "width",
+            value: view.width,
+        });
+    }
+    let [x, y, heading] = how.pose;
+    let direction = heading + view.pan;
+    let nearest = view.nearest(local, ranges);
+    // A bin is judged by itself and its neighbours (a column lost to myopia at a boulder's
+    // edge must not make the edge look empty).
+    let guard: Vec<f64> = (0..view.bins)
+        .map(|k| nearest[k].min(nearest[k + 1]).min(nearest[k + 2]))
+        .collect();
+    let farthest = nearest
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let reach = how
+        .clear_range
+        .max(if farthest.is_finite() { farthest } else { 0.0 });
+    let half = view.fov / 2.0 - view.width / 2.0;
+    let mut gone = Vec::new();
+    for (i, (p, &own)) in xy.iter().zip(sigma).enumerate() {
+        let (dx, dy) = (p[0] - x, p[1] - y);
+        if !(dx.abs() <= reach && dy.abs() <= reach) {
+            continue;
+        }
+        let rho = dx.hypot(dy);
+        let rel = wrap(dy.atan2(dx) - direction);
+        if !(rel.abs() <= half && rho >= how.min_range) {
+            continue;
+        }
+        let kb = ((rel + view.fov / 2.0) / view.width).floor() as i64;
+        let hit = guard[kb.clamp(0, view.bins as i64 - 1) as usize];
+        let empty = if hit.is_finite() {
+            rho + 3.0 * own.hypot(how.noise * hit) < hit
+        } else {
+            rho + 3.0 * own <= how.clear_range
+        };
+        if empty {
+            gone.push(i);
+        }
+    }
+    Ok(gone)
+}
+
+/// Which of a frame's `kept` points (robot frame, `kept_ranges`) may lie where their
+/// boulder's silhouette is cut rather than ended, as `BoulderMapper._silhouette_cut` finds
+/// them: in a column at the edge of the view, or (with `occlusion_step` >= 0) beside a column
+/// where the frame (`every` point, `ranges`; `view.width` a column) saw something nearer by
+/// more than `occlusion_step` and three of the point's sigmas.
+pub fn silhouette_cut(
+    every: &[[f64; 2]],
+    ranges: &[f64],
+    kept: &[[f64; 2]],
+    kept_ranges: &[f64],
+    view: &View,
+    occlusion_step: f64,
+    noise: f64,
+) -> Result<Vec<bool>, VisionError> {
+    for (what, got, expected) in [
+        ("ranges", ranges.len(), every.len()),
+        ("kept_ranges", kept_ranges.len(), kept.len()),
+    ] {
+        if got != expected {
+            return Err(VisionError::LengthMismatch {
+                what,
+                got,
+                expected,
+            });
+        }
+    }
+    if view.bins == 0 || view.width.is_nan() || view.width <= 0.0 {
+        return Err(VisionError::NotPositive {
+            what: "column",
+            value: view.width,
+        });
+    }
+    let bearings: Vec<f64> = kept
+        .iter()
+        .map(|p| wrap(p[1].atan2(p[0]) - view.pan))
+        .collect();
+    let mut out: Vec<bool> = bearings
+        .iter()
+        .map(|b| b.abs() >= view.fov / 2.0 - view.width)
+        .collect();
+    if occlusion_step < 0.0 || kept.is_empty() {
+        return Ok(out);
+    }
+    let nearest = view.nearest(every, ranges);
+    for ((cut, &bearing), &range) in out.iter_mut().zip(&bearings).zip(kept_ranges) {
+        let own = ((bearing + view.fov / 2.0) / view.width).floor() as i64 + 1;
+        let own = own.clamp(1, view.bins as i64) as usize;
+        let beside = nearest[own - 1].min(nearest[own + 1]);
+        let sigma = (noise * range).max(0.01);
+        if beside < range - occlusion_step - 3.0 * sigma {
+            *cut = true;
+        }
+    }
+    Ok(out)
+}
+
+/// How a margin is reckoned (see `atlantis.deliberative.vision.boulder_margin`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MarginParams {
+    /// The angle between two of a frame's columns (rad).
+    pub column: f64,
+    /// How many sigmas a range is good to.
+    pub sigmas: f64,
+    /// The percentile of the points' reach that counts as evidence outside.
+    pub share: f64,
+    /// How far a boulder cut by the view or a wall cut may go on beyond (m).
+    pub cut_reach: f64,
+    /// The farthest from the circle's centre a wall piece's cluster mates count (m).
+    pub wall_length: f64,
+}
+
+/// What a margin is reckoned from: the mapper's whole state and which of its points count.
+pub struct MarginPoints<'a> {
+    /// Every point kept (world frame).
+    pub xy: &'a [[f64; 2]],
+    /// Where each was seen from.
+    pub view: &'a [[f64; 2]],
+    /// Each one's range error (m).
+    pub sigma: &'a [f64],
+    /// Whether each lies where its silhouette may be cut.
+    pub edge: &'a [bool],
+    /// Each one's frame number.
+    pub frame: &'a [i64],
+}
+
+/// How far (m) beyond `circle` the boulder of the points `part` (indices into `points`) may
+/// reach, as `atlantis.deliberative.vision.boulder_margin` reckons it, step for step (so to
+/// the last bit); `cluster`: the points of the cluster a wall piece was cut from, of which
+/// those within `wall_length` of the centre are its mates.
+pub fn margin(
+    points: &MarginPoints<'_>,
+    part: &[usize],
+    circle: Circle,
+    cluster: Option<&[[f64; 2]]>,
+    params: &MarginParams,
+) -> Result<f64, VisionError> {
+    let n = points.xy.len();
+    for (what, got) in [
+        ("view", points.view.len()),
+        ("sigma", points.sigma.len()),
+        ("edge", points.edge.len()),
+        ("frame", points.frame.len()),
+    ] {
+        if got != n {
+            return Err(VisionError::LengthMismatch {
+                what,
+                got,
+                expected: n,
+            });
+        }
+    }
+    if part.is_empty() {
+        return Err(VisionError::NoPoints);
+    }
+    let (cx, cy, r) = circle;
+    let mut reach = Vec::with_capacity(part.len());
+    let mut nearest = f64::INFINITY;
+    let mut tightest = f64::INFINITY;
+    let mut frames: Vec<(i64, bool)> = Vec::with_capacity(part.len());
+    for &i in part {
+        let (p, v) = (points.xy[i], points.view[i]);
+        let (sx, sy) = (p[0] - v[0], p[1] - v[1]);
+        let rho = (sx * sx + sy * sy).sqrt();
+        let inv = 1.0 / rho.max(1e-9);
+        let (dx, dy) = (cx - v[0], cy - v[1]);
+        let depth = (dx * sx + dy * sy) * inv;
+        let off = (dx * sy - dy * sx) * inv;
+        let gap = ((rho - depth).abs() - params.sigmas * points.sigma[i]).max(0.0);
+        reach.push((off * off + gap * gap).sqrt());
+        nearest = nearest.min(rho);
+        tightest = tightest.min(points.sigma[i]);
+        frames.push((points.frame[i], points.edge[i]));
+    }
+    let m = reach.len();
+    let h = (m - 1) as f64 * params.share / 100.0;
+    let low = h.floor();
+    let (a, b) = ranks(&mut reach, low as usize);
+    let at = a + (b - a) * (h - low);
+    let own = (at - r).max(0.0);
+    let mut outside = own;
+    if let Some(cluster) = cluster {
+        let mut farthest: Option<f64> = None;
+        for p in cluster {
+            let d = (p[0] - cx).hypot(p[1] - cy);
+            if d <= params.wall_length {
+                farthest = Some(farthest.map_or(d, |f: f64| f.max(d)));
+            }
+        }
+        if let Some(f) = farthest {
+            outside = own.max(f - r);
+        }
+    }
+    let columns = params.column * nearest * (1.0 + nearest / 5.0);
+    // Whether some frame gave three points or more, none at an edge of its view.
+    frames.sort_unstable_by_key(|f| f.0);
+    let whole = frames
+        .chunk_by(|a, b| a.0 == b.0)
+        .any(|run| run.len() >= 3 && run.iter().all(|f| !f.1));
+    let depth_error = params.sigmas * tightest / (m as f64).sqrt();
+    let cut = if whole { 0.0 } else { r.max(params.cut_reach) };
+    let mut margin = outside + columns + depth_error + cut;
+    if cluster.is_some() && params.cut_reach > 0.0 {
+        margin = margin.min((2.0 * params.cut_reach - r).max(own + columns + depth_error));
+    }
+    Ok(margin)
+}
+
+/// NumPy's linear interpolation between two neighbouring ranks, `t` of the way.
+fn interpolate(a: f64, b: f64, t: f64) -> f64 {
     let diff = b - a;
     if t >= 0.5 {
         b - diff * (1.0 - t)
@@ -251,19 +668,36 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     }
 }
 
+/// The values of ranks `i` and `i + 1` (the last rank when `i` is it), as a sort by
+/// `total_cmp` would place them, without sorting the rest.
+fn ranks(values: &mut [f64], i: usize) -> (f64, f64) {
+    let (_, at, above) = values.select_nth_unstable_by(i, f64::total_cmp);
+    let at = *at;
+    let next = above.iter().copied().min_by(f64::total_cmp).unwrap_or(at);
+    (at, next)
+}
+
+/// NumPy's default (linear) percentile, `q` in [0, 100], computed as NumPy computes it so the
+/// two agree to the last bit; only the two ranks it reads are selected, not the values sorted.
+fn select_percentile(values: &mut [f64], q: f64) -> f64 {
+    let h = (values.len() - 1) as f64 * q / 100.0;
+    let lo = h.floor();
+    let (a, b) = ranks(values, lo as usize);
+    interpolate(a, b, h - lo)
+}
+
 /// How far the middle 90 % of the values spread: a few strays do not make a wall.
 fn span(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    percentile(&values, 95.0) - percentile(&values, 5.0)
+    select_percentile(&mut values, 95.0) - select_percentile(&mut values, 5.0)
 }
 
 fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
     let n = values.len();
+    let (low, high) = ranks(&mut values, (n - 1) / 2);
     if n % 2 == 1 {
-        values[n / 2]
+        low
     } else {
-        (values[n / 2 - 1] + values[n / 2]) / 2.0
+        (low + high) / 2.0
     }
 }
 
@@ -873,6 +1307,25 @@ mod tests {
         let views = vec![[0.0, 0.0]; pts.len()];
         let (x, y, r) = fit_circle(&pts, None, Some(&views), &PARAMS).unwrap();
         assert!((x - 5.0).abs() < 0.01 && y.abs() < 0.01 && (r - 0.5).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_cut_cluster_keeps_its_limit_and_its_nearest_half() {
+        let members: Vec<usize> = (0..10).collect();
+        let sigma: Vec<f64> = (0..10).map(|k| 0.1 * (10 - k) as f64).collect();
+        let seq: Vec<i64> = (0..10).collect();
+        let kept = choose(&members, &sigma, &seq, 4);
+        // The two smallest errors (8, 9), and an even spread of the rest's ends (0, 7).
+        assert_eq!(kept, vec![0, 7, 8, 9]);
+        assert_eq!(choose(&members, &sigma, &seq, 20), members);
+    }
+
+    #[test]
+    fn angles_wrap_as_numpy_wraps_them() {
+        assert_eq!(wrap(PI), -PI);
+        assert_eq!(wrap(-PI), -PI);
+        assert!((wrap(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
+        assert_eq!(wrap(0.25), 0.25);
     }
 
     #[test]

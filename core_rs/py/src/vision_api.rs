@@ -1,7 +1,9 @@
 //! The vision mapper's kernels (`core_rs/nav/src/vision.rs`) for `atlantis.deliberative.vision`:
 //! grid clusters and circle fits over NumPy arrays of world points.
 
-use nav::vision::{self, FitParams, VisionError};
+use nav::vision::{
+    self, BoundParams, FitParams, MarginParams, MarginPoints, Rescan, View, VisionError,
+};
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -12,6 +14,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vision_fit_boulder, m)?)?;
     m.add_function(wrap_pyfunction!(vision_clusters_seen, m)?)?;
     m.add_function(wrap_pyfunction!(vision_pieces, m)?)?;
+    m.add_function(wrap_pyfunction!(vision_bound, m)?)?;
+    m.add_function(wrap_pyfunction!(vision_rescan, m)?)?;
+    m.add_function(wrap_pyfunction!(vision_margin, m)?)?;
+    m.add_function(wrap_pyfunction!(vision_silhouette_cut, m)?)?;
     Ok(())
 }
 
@@ -172,4 +178,218 @@ fn vision_pieces<'py>(
         .into_iter()
         .map(|p| PyArray1::from_iter(py, p.into_iter().map(|i| chosen[i] as i64)))
         .collect())
+}
+
+/// The mapper's state held to its bound (`BoulderMapper._bound`): `(kept, groups, frames,
+/// newest)`, `kept` the indices of the points kept (None: all of them) and the groups those
+/// of the kept points, with indices among them.
+#[pyfunction]
+#[pyo3(signature = (xy, frame, sigma, seq, *, cell, cluster_points, min_frames, patience, newest_frame))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn vision_bound<'py>(
+    py: Python<'py>,
+    xy: PyReadonlyArray2<'py, f64>,
+    frame: PyReadonlyArray1<'py, i64>,
+    sigma: PyReadonlyArray1<'py, f64>,
+    seq: PyReadonlyArray1<'py, i64>,
+    cell: f64,
+    cluster_points: usize,
+    min_frames: usize,
+    patience: i64,
+    newest_frame: i64,
+) -> PyResult<(
+    Option<Bound<'py, PyArray1<i64>>>,
+    Vec<Bound<'py, PyArray1<i64>>>,
+    Vec<usize>,
+    Vec<i64>,
+)> {
+    let points = pairs(&xy, "xy")?;
+    let frame = frame.as_array().to_vec();
+    let sigma = sigma.as_array().to_vec();
+    let seq = seq.as_array().to_vec();
+    let params = BoundParams {
+        cell,
+        cluster_points,
+        min_frames,
+        patience,
+        newest_frame,
+    };
+    let bounded = py
+        .detach(|| vision::bound(&points, &frame, &sigma, &seq, &params))
+        .map_err(refused)?;
+    let kept = bounded
+        .kept
+        .map(|k| PyArray1::from_iter(py, k.into_iter().map(|i| i as i64)));
+    let frames = bounded.groups.iter().map(|g| g.frames).collect();
+    let newest = bounded.groups.iter().map(|g| g.newest).collect();
+    let members = bounded
+        .groups
+        .into_iter()
+        .map(|g| PyArray1::from_iter(py, g.members.into_iter().map(|i| i as i64)))
+        .collect();
+    Ok((kept, members, frames, newest))
+}
+
+/// The kept points a frame shows to be empty space (`BoulderMapper._rescan`): their indices,
+/// ascending.
+#[pyfunction]
+#[pyo3(signature = (local, ranges, xy, sigma, pose, *, pan, fov, width, bins, clear_range, min_range, noise))]
+#[allow(clippy::too_many_arguments)]
+fn vision_rescan<'py>(
+    py: Python<'py>,
+    local: PyReadonlyArray2<'py, f64>,
+    ranges: PyReadonlyArray1<'py, f64>,
+    xy: PyReadonlyArray2<'py, f64>,
+    sigma: PyReadonlyArray1<'py, f64>,
+    pose: (f64, f64, f64),
+    pan: f64,
+    fov: f64,
+    width: f64,
+    bins: usize,
+    clear_range: f64,
+    min_range: f64,
+    noise: f64,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let local = pairs(&local, "local")?;
+    let ranges = ranges.as_array().to_vec();
+    let xy = pairs(&xy, "xy")?;
+    let sigma = sigma.as_array().to_vec();
+    let view = View {
+        pan,
+        fov,
+        width,
+        bins,
+    };
+    let how = Rescan {
+        pose: [pose.0, pose.1, pose.2],
+        clear_range,
+        min_range,
+        noise,
+    };
+    let gone = py
+        .detach(|| vision::rescan(&local, &ranges, &xy, &sigma, &view, &how))
+        .map_err(refused)?;
+    Ok(PyArray1::from_iter(py, gone.into_iter().map(|i| i as i64)))
+}
+
+/// Which of a frame's kept points may lie where their silhouette is cut rather than ended
+/// (`BoulderMapper._silhouette_cut`).
+#[pyfunction]
+#[pyo3(signature = (every, ranges, kept, kept_ranges, *, pan, fov, column, columns, occlusion_step, noise))]
+#[allow(clippy::too_many_arguments)]
+fn vision_silhouette_cut<'py>(
+    py: Python<'py>,
+    every: PyReadonlyArray2<'py, f64>,
+    ranges: PyReadonlyArray1<'py, f64>,
+    kept: PyReadonlyArray2<'py, f64>,
+    kept_ranges: PyReadonlyArray1<'py, f64>,
+    pan: f64,
+    fov: f64,
+    column: f64,
+    columns: usize,
+    occlusion_step: f64,
+    noise: f64,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let every = pairs(&every, "every")?;
+    let ranges = ranges.as_array().to_vec();
+    let kept = pairs(&kept, "kept")?;
+    let kept_ranges = kept_ranges.as_array().to_vec();
+    let view = View {
+        pan,
+        fov,
+        width: column,
+        bins: columns,
+    };
+    let cut = py
+        .detach(|| {
+            vision::silhouette_cut(
+                &every,
+                &ranges,
+                &kept,
+                &kept_ranges,
+                &view,
+                occlusion_step,
+                noise,
+            )
+        })
+        .map_err(refused)?;
+    Ok(PyArray1::from_vec(py, cut))
+}
+
+fn indices(array: &PyReadonlyArray1<'_, i64>, n: usize, what: &str) -> PyResult<Vec<usize>> {
+    array
+        .as_array()
+        .iter()
+        .map(|&m| match usize::try_from(m) {
+            Ok(i) if i < n => Ok(i),
+            _ => Err(PyValueError::new_err(format!(
+                "{what}: {m} is not a point's index (0..{n})"
+            ))),
+        })
+        .collect()
+}
+
+/// A boulder's margin (`atlantis.deliberative.vision.boulder_margin`) from the points `part`
+/// of the mapper's state, and, for a wall piece, the `cluster` it was cut from.
+#[pyfunction]
+#[pyo3(signature = (xy, view, sigma, edge, frame, part, circle, cluster=None, *, column, cut_reach, wall_length, sigmas=2.0, share=99.0))]
+#[allow(clippy::too_many_arguments)]
+fn vision_margin(
+    py: Python<'_>,
+    xy: PyReadonlyArray2<'_, f64>,
+    view: PyReadonlyArray2<'_, f64>,
+    sigma: PyReadonlyArray1<'_, f64>,
+    edge: PyReadonlyArray1<'_, bool>,
+    frame: PyReadonlyArray1<'_, i64>,
+    part: PyReadonlyArray1<'_, i64>,
+    circle: (f64, f64, f64),
+    cluster: Option<PyReadonlyArray1<'_, i64>>,
+    column: f64,
+    cut_reach: f64,
+    wall_length: f64,
+    sigmas: f64,
+    share: f64,
+) -> PyResult<f64> {
+    // Only the piece's own rows (and its cluster's places) are read: the arrays are the
+    // mapper's whole state.
+    let (xy, view, sigma) = (xy.as_array(), view.as_array(), sigma.as_array());
+    let (edge, frame) = (edge.as_array(), frame.as_array());
+    let n = xy.nrows();
+    if xy.ncols() != 2
+        || view.ncols() != 2
+        || view.nrows() != n
+        || sigma.len() != n
+        || edge.len() != n
+        || frame.len() != n
+    {
+        return Err(PyValueError::new_err(
+            "xy and view must be (n, 2), sigma, edge and frame (n,), one row a point",
+        ));
+    }
+    let part = indices(&part, n, "part")?;
+    let cluster = cluster.map(|c| indices(&c, n, "cluster")).transpose()?;
+    let row = |a: &numpy::ndarray::ArrayView2<'_, f64>, i: usize| [a[(i, 0)], a[(i, 1)]];
+    let own_xy: Vec<[f64; 2]> = part.iter().map(|&i| row(&xy, i)).collect();
+    let own_view: Vec<[f64; 2]> = part.iter().map(|&i| row(&view, i)).collect();
+    let own_sigma: Vec<f64> = part.iter().map(|&i| sigma[i]).collect();
+    let own_edge: Vec<bool> = part.iter().map(|&i| edge[i]).collect();
+    let own_frame: Vec<i64> = part.iter().map(|&i| frame[i]).collect();
+    let mates: Option<Vec<[f64; 2]>> = cluster.map(|c| c.iter().map(|&i| row(&xy, i)).collect());
+    let points = MarginPoints {
+        xy: &own_xy,
+        view: &own_view,
+        sigma: &own_sigma,
+        edge: &own_edge,
+        frame: &own_frame,
+    };
+    let local: Vec<usize> = (0..part.len()).collect();
+    let params = MarginParams {
+        column,
+        sigmas,
+        share,
+        cut_reach,
+        wall_length,
+    };
+    py.detach(|| vision::margin(&points, &local, circle, mates.as_deref(), &params))
+        .map_err(refused)
 }
