@@ -165,6 +165,28 @@ def _num(x: float) -> str:
     return repr(round(float(x), 3))
 
 
+#: The facts the plan's next stop is read from (``Situation._plan``).
+_PLAN_PREDICATES = (
+    "plan-made",
+    "plan-next",
+    "plan-next-at",
+    "plan-next-eta",
+    "plan-next-part",
+    "plan-step",
+)
+
+
+def _generation(facts: Any, *predicates: str) -> int | None:
+    """What changes when the facts of ``predicates`` do (the fact base's ``generation_of``,
+    else its ``generation``, which changes with every fact); None for a base that does not
+    count its changes."""
+    of = getattr(facts, "generation_of", None)
+    if of is not None:
+        return int(of(*predicates))
+    generation = getattr(facts, "generation", None)
+    return None if generation is None else int(generation)
+
+
 class Situation:
     """The situation's state across updates (one per mission: the robot remembers)."""
 
@@ -199,6 +221,7 @@ class Situation:
         self.posted_rate: float | None = None
         self.place_at: dict[str, tuple[int, Point]] = {}  # place -> (stock, where posted)
         self.way_generation: int | None = None
+        self.way_boulders_generation: int | None = None
         self.way_read_at = -math.inf
         self.way_boulders: tuple[tuple[float, float, float], ...] = ()
         self.way_from: Point | None = None
@@ -445,7 +468,9 @@ class Situation:
     def _plan(self, facts: Any, now: float) -> dict[str, Any] | None:
         """The plan's next stop, read once a plan (its facts are posted together), and asked
         again only when the fact base has changed since."""
-        generation = getattr(facts, "generation", None)
+        # The robot's position, its fuel and vision's boulders change the base every few
+        # cycles; the plan's facts change only when a planner posts.
+        generation = _generation(facts, *_PLAN_PREDICATES)
         if generation is not None and generation == self.plan_generation:
             return self.plan_cache[1] if self.plan_cache is not None else None
         self.plan_generation = generation
@@ -674,13 +699,18 @@ class Situation:
             generation is None or generation != self.way_generation
         ):
             self.way_generation, self.way_read_at = generation, now
-            rows = facts.query("(boulder ?b ?x ?y ?r)", now)
-            boulders = tuple(
-                (float(str(r["x"])), float(str(r["y"])), float(str(r["r"]))) for r in rows
-            )
-            if boulders != self.way_boulders:
-                self.way_boulders = boulders
-                self.way_from = None
+            # Read again only when the boulders' facts have changed since: the whole map,
+            # which grows with the run.
+            of_boulders = _generation(facts, "boulder")
+            if of_boulders is None or of_boulders != self.way_boulders_generation:
+                self.way_boulders_generation = of_boulders
+                rows = facts.query("(boulder ?b ?x ?y ?r)", now)
+                boulders = tuple(
+                    (float(str(r["x"])), float(str(r["y"])), float(str(r["r"]))) for r in rows
+                )
+                if boulders != self.way_boulders:
+                    self.way_boulders = boulders
+                    self.way_from = None
         if (
             self.way_from is not None
             and math.dist(self.way_from, here) < c.way_step

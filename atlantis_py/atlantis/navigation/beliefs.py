@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
 __all__ = [
+    "BELIEF_PREDICATES",
     "BOULDER_QUERY",
     "IMPASSABLE_QUERY",
     "MARGIN_QUERY",
@@ -92,11 +93,17 @@ def given_spins(facts: FactsLike) -> dict[str, Spin]:
     return spins
 
 
+#: The predicates the beliefs are read from: a change of any other fact leaves them.
+BELIEF_PREDICATES = ("boulder", "impassable", "spin", "boulder-margin")
+
+
 class BeliefReader:
-    """The beliefs above, read again only when the fact base has changed (its ``generation``):
-    the navigator asks for them twice a second and they change only when vision posts or a
-    mark is made, so most reads would rebuild the same hundred boulders. A fact base that
-    does not count its changes is read every time."""
+    """The beliefs above, read again only when their facts have changed (the fact base's
+    ``generation_of`` their predicates, else its ``generation``): the navigator asks for them
+    twice a second and they change only when vision posts, a mark is made or the corridor
+    planner spins a boulder, while the robot's position changes the base every few cycles; a
+    rebuild of every boulder believed costs more as the map grows. A fact base that does not
+    count its changes is read every time."""
 
     def __init__(self) -> None:
         self._source: FactsLike | None = None
@@ -106,10 +113,18 @@ class BeliefReader:
         self._spins: dict[str, Spin] | None = None
 
     def _current(self, facts: FactsLike) -> None:
-        generation = getattr(facts, "generation", None)
+        of = getattr(facts, "generation_of", None)
+        generation = (
+            of(*BELIEF_PREDICATES) if of is not None else getattr(facts, "generation", None)
+        )
         if generation is None or facts is not self._source or generation != self._generation:
             self._source, self._generation = facts, generation
             self._boulders = self._margins = self._spins = None
+
+    def version(self, facts: FactsLike) -> int | None:
+        """What changes whenever the beliefs' facts do; None for a base that does not say."""
+        self._current(facts)
+        return self._generation
 
     def boulders(self, facts: FactsLike) -> list[Boulder]:
         """``believed_boulders(facts)``."""

@@ -18,6 +18,7 @@ what it decided as facts.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import logging
 import math
@@ -194,6 +195,10 @@ def _segment_distance(
     return math.hypot(point[0] - (a[0] + t * dx), point[1] - (a[1] + t * dy))
 
 
+def _name_of(b: Boulder) -> str:
+    return b.name
+
+
 def side_of_path(path: list[tuple[float, float]], point: tuple[float, float]) -> Spin:
     """The spin that passes ``point`` the way ``path`` does: counter-clockwise (keep it on the
     left) when it lies left of the path's nearest segment."""
@@ -293,6 +298,9 @@ class Navigator:
         self.martian_tracks: dict[str, MartianTrack] = {}
         # The goal the last update drove to (with ``plan_ahead``, a new one is planned for).
         self.last_goal: tuple[float, float] | None = None
+        # ``obstacles`` but the martians, by margin cap: (what they were built from, by name,
+        # in name order).
+        self._still: dict[float, tuple[object, dict[str, Boulder], list[Boulder]]] = {}
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -524,19 +532,34 @@ class Navigator:
         its own impassable marks."""
         c = self.config
         cap = c.max_margin if max_margin is None else max_margin
-        margins = self.beliefs.margins(facts) if cap > 0.0 else {}
-        seen = {}
-        for b in self.beliefs.boulders(facts):
-            # Vision's margin is an upper bound (as large as the radius again while a boulder
-            # runs out of the view): kept out of up to the cap, or no gap stays open.
-            margin = min(margins.get(b.name, 0.0), cap)
-            extra = 0.0 if b.sensed else margin + self.growth.get(b.name, 0.0)
-            seen[b.name] = b if extra <= 0.0 else replace(b, radius=b.radius + extra)
-        for m in self.marks:
-            seen.setdefault(m.name, m)
+        # All but the martians change only when the beliefs, the growth or the marks do, and
+        # they are the whole map, which grows with the run: kept until then.
+        version = self.beliefs.version(facts)
+        key = (version, tuple(self.growth.items()), tuple(self.marks))
+        kept = self._still.get(cap)
+        if version is None or kept is None or kept[0] != key:
+            margins = self.beliefs.margins(facts) if cap > 0.0 else {}
+            seen = {}
+            for b in self.beliefs.boulders(facts):
+                # Vision's margin is an upper bound (as large as the radius again while a
+                # boulder runs out of the view): kept out of up to the cap, or no gap stays
+                # open.
+                margin = min(margins.get(b.name, 0.0), cap)
+                extra = 0.0 if b.sensed else margin + self.growth.get(b.name, 0.0)
+                seen[b.name] = b if extra <= 0.0 else replace(b, radius=b.radius + extra)
+            for m in self.marks:
+                seen.setdefault(m.name, m)
+            kept = (key, seen, [seen[k] for k in sorted(seen)])
+            self._still[cap] = kept
+        _, still, ordered = kept
+        moving: dict[str, Boulder] = {}
         for m in self.martians():
-            seen.setdefault(m.name, m)
-        return [seen[k] for k in sorted(seen)]
+            if m.name not in still:
+                moving.setdefault(m.name, m)
+        out = list(ordered)
+        for name in sorted(moving):
+            bisect.insort(out, moving[name], key=_name_of)
+        return out
 
     def martians(self) -> list[Boulder]:
         """The martians to keep out of (with ``martian_clearance``): where the orbiter's last

@@ -9,7 +9,9 @@
 //! A query's answer at `now` depends only on the stored facts and on which of them are live, so
 //! [`FactBase::generation`] (bumped by every change that can alter some answer) and
 //! [`FactBase::next_expiry`] (the next instant a fact goes stale) tell a caller that re-asks the
-//! same query whether its answer can have changed, without asking it.
+//! same query whether its answer can have changed, without asking it. [`FactBase::generation_of`]
+//! does the same for a query that reads only some predicates, so that a reader of boulders is not
+//! sent back to them by every change of the robot's position.
 
 use crate::error::{at, read_forms, FactError};
 use crate::query::{parse_pattern, Pattern, RESERVED};
@@ -75,6 +77,8 @@ pub(crate) struct PredIndex {
     pub(crate) entries: Vec<Entry>,
     pub(crate) args: Vec<Value>,
     pub(crate) by_first: FastMap<Value, Vec<u32>>,
+    /// The base's generation at this predicate's last change.
+    pub(crate) changed: u64,
 }
 
 impl PredIndex {
@@ -102,6 +106,9 @@ pub struct FactBase {
     lookup: FastMap<(Sym, Box<[Value]>), u32>,
     pub(crate) preds: FastMap<Sym, PredIndex>,
     generation: u64,
+    /// The generation of the last `clear`: what [`FactBase::generation_of`] says for a
+    /// predicate with no index (no fact stored).
+    cleared: u64,
     /// The finite expiries of the stored facts (key: [`expiry_key`]), with how many share each.
     expiries: BTreeMap<u64, u32>,
 }
@@ -152,6 +159,7 @@ impl FactBase {
         let generation = self.generation + 1;
         *self = FactBase::default();
         self.generation = generation;
+        self.cleared = generation;
     }
 
     /// A number that changes whenever a change of the stored facts can alter the answer of some
@@ -161,6 +169,20 @@ impl FactBase {
     /// [`next_expiry`]: FactBase::next_expiry
     pub fn generation(&self) -> u64 {
         self.generation
+    }
+
+    /// A number that changes whenever a change of the stored facts of one of `preds` can alter
+    /// the answer of a query that reads only those predicates (the largest of their last
+    /// changes' [`generation`]s): while it stays the same, such a query's answer changes only
+    /// when time passes a [`next_expiry`]. Changes of other predicates leave it as it is.
+    ///
+    /// [`generation`]: FactBase::generation
+    /// [`next_expiry`]: FactBase::next_expiry
+    pub fn generation_of(&self, preds: &[Sym]) -> u64 {
+        preds
+            .iter()
+            .map(|p| self.preds.get(p).map_or(self.cleared, |i| i.changed))
+            .fold(self.cleared, u64::max)
     }
 
     /// The earliest expiry at or after `now` of a stored fact (infinity when none will expire):
@@ -248,6 +270,9 @@ impl FactBase {
                 // Answers read only liveness: a refresh that keeps the expiry changes none.
                 if old.to_bits() != expires.to_bits() {
                     self.generation += 1;
+                    if let Some(i) = self.preds.get_mut(&pred) {
+                        i.changed = self.generation;
+                    }
                     self.drop_expiry(old);
                     self.add_expiry(expires);
                 }
@@ -256,7 +281,9 @@ impl FactBase {
         }
         let id = self.facts.len() as u32;
         let (pred, args) = key;
+        self.generation += 1;
         let index = self.preds.entry(pred).or_default();
+        index.changed = self.generation;
         let pos = index.entries.len() as u32;
         index.entries.push(Entry {
             expires,
@@ -280,7 +307,6 @@ impl FactBase {
             pos,
         }));
         self.live += 1;
-        self.generation += 1;
         self.add_expiry(expires);
         true
     }
@@ -397,12 +423,11 @@ impl FactBase {
             if let Some(stored) = slot.take() {
                 self.generation += 1;
                 let expires = stored.fact.expires;
-                if let Some(e) = self
-                    .preds
-                    .get_mut(&stored.fact.pred)
-                    .and_then(|i| i.entries.get_mut(stored.pos as usize))
-                {
-                    e.expires = f64::NAN;
+                if let Some(i) = self.preds.get_mut(&stored.fact.pred) {
+                    i.changed = self.generation;
+                    if let Some(e) = i.entries.get_mut(stored.pos as usize) {
+                        e.expires = f64::NAN;
+                    }
                 }
                 self.lookup.remove(&(stored.fact.pred, stored.fact.args));
                 self.live -= 1;
@@ -443,6 +468,9 @@ impl FactBase {
             return;
         }
         let old = std::mem::take(&mut self.facts);
+        // A compaction changes no answer: each predicate keeps the generation of its last
+        // change. One it drops has no facts left, and `cleared` stands for it as for any predicate without facts.
+        let changed: FastMap<Sym, u64> = self.preds.iter().map(|(p, i)| (*p, i.changed)).collect();
         self.lookup.clear();
         self.preds.clear();
         self.expiries.clear();
@@ -450,6 +478,11 @@ impl FactBase {
         for s in old.into_iter().flatten() {
             let f = s.fact;
             self.assert_unchecked(f.pred, f.args, f.time, f.lifetime);
+        }
+        for (pred, index) in self.preds.iter_mut() {
+            if let Some(&at) = changed.get(pred) {
+                index.changed = at;
+            }
         }
     }
 }
@@ -592,6 +625,52 @@ mod tests {
         db.assert_text("(z 0)", "<t>", -0.0, Some(-0.0)).unwrap();
         assert_eq!(db.next_expiry(0.0), 0.0, "-0 expiries are found from 0");
         assert_eq!(db.next_expiry(f64::NEG_INFINITY), 0.0);
+    }
+
+    #[test]
+    fn generation_of_moves_with_its_predicates_only() {
+        let mut db = FactBase::new();
+        let (boulder, robot) = (intern("boulder"), intern("robot-at"));
+        let g0 = db.generation_of(&[boulder]);
+        db.assert_text("(boulder b1 1 2 0.5)", "<t>", 0.0, None)
+            .unwrap();
+        let g1 = db.generation_of(&[boulder]);
+        assert!(g1 > g0, "a new fact is a change of its predicate");
+        for i in 0..200 {
+            db.retract_text("(robot-at ?_ ?_)", "<t>").unwrap();
+            db.assert_text(&format!("(robot-at {i} 0)"), "<t>", f64::from(i), None)
+                .unwrap();
+        }
+        assert_eq!(
+            db.generation_of(&[boulder]),
+            g1,
+            "another predicate's changes (and the compactions they bring) leave it"
+        );
+        assert!(
+            db.generation_of(&[boulder, robot]) > g1,
+            "the largest of the two"
+        );
+        db.assert_text("(boulder b1 1 2 0.5)", "<t>", 5.0, None)
+            .unwrap();
+        assert_eq!(
+            db.generation_of(&[boulder]),
+            g1,
+            "a refresh that changes no answer"
+        );
+        db.assert_text("(boulder b1 1 2 0.5)", "<t>", 5.0, Some(1.0))
+            .unwrap();
+        let g2 = db.generation_of(&[boulder]);
+        assert!(g2 > g1, "a refresh that moves the expiry");
+        assert_eq!(db.expire(10.0), 1);
+        let g3 = db.generation_of(&[boulder]);
+        assert!(g3 > g2, "an expired fact dropped");
+        db.assert_text("(boulder b2 0 0 1)", "<t>", 0.0, None)
+            .unwrap();
+        db.clear();
+        let g4 = db.generation_of(&[boulder]);
+        assert!(g4 > g3, "clear changes every predicate");
+        assert_eq!(db.generation_of(&[intern("never-asserted")]), g4);
+        assert_eq!(db.generation_of(&[]), g4);
     }
 
     #[test]

@@ -283,6 +283,17 @@ impl FactBase {
         self.db.generation()
     }
 
+    /// Like `generation`, for the queries that read only these predicates: it changes whenever
+    /// a change of their facts can alter such a query's answer, and not for other predicates'.
+    #[pyo3(signature = (*predicates))]
+    fn generation_of(&self, predicates: Vec<String>) -> u64 {
+        let syms: Vec<Sym> = predicates
+            .iter()
+            .map(|p| facts::value::intern(&p.to_lowercase()))
+            .collect();
+        self.db.generation_of(&syms)
+    }
+
     /// The earliest expiry at or after `now` of a stored fact (inf when none expires): with the
     /// same `generation`, every query answers at any time up to it as it answers at `now`.
     fn next_expiry(&self, now: f64) -> f64 {
