@@ -22,6 +22,7 @@ import bisect
 import itertools
 import logging
 import math
+import operator
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
@@ -301,6 +302,16 @@ class Navigator:
         # ``obstacles`` but the martians, by margin cap: (what they were built from, by name,
         # in name order).
         self._still: dict[float, tuple[object, dict[str, Boulder], list[Boulder]]] = {}
+        # ``field``'s last boulders, the spins then (its own and the given) and their modifiers.
+        self._field_memo: (
+            tuple[
+                tuple[Boulder, ...],
+                dict[str, Spin],
+                dict[str, Spin],
+                list[tuple[float, float, float, int]],
+            ]
+            | None
+        ) = None
 
     # ------------------------------------------------------------------ what the robot knows
 
@@ -592,7 +603,23 @@ class Navigator:
         """The NaT field: the goal (or the recovery path) with every boulder and its spin."""
         c = self.config
         given = self.beliefs.spins(facts)
-        fresh = [b for b in boulders if b.name not in self.spins and b.name not in given]
+        # The map but the martians is the same objects from one update to the next (see
+        # ``obstacles``), and with the same spins it gives the same modifiers: only the
+        # boulders that are new objects (the martians, each update) are looked at again.
+        memo = self._field_memo
+        same = (
+            memo is not None
+            and len(memo[0]) == len(boulders)
+            and memo[2] == given
+            and memo[1] == self.spins
+        )
+        changed = (
+            list(itertools.compress(range(len(boulders)), map(operator.is_not, boulders, memo[0])))
+            if same and memo is not None
+            else []
+        )
+        candidates = [boulders[i] for i in changed] if same else boulders
+        fresh = [b for b in candidates if b.name not in self.spins and b.name not in given]
         if fresh:
             from atlantis._core import assign_spins
 
@@ -607,10 +634,18 @@ class Navigator:
             )
             for b, (sign, _reason) in zip(fresh, chosen, strict=True):
                 self.spins[b.name] = spin_name(sign)
-        spins = [given.get(b.name, self.spins.get(b.name, "clockwise")) for b in boulders]
-        modifiers = [
-            (b.x, b.y, b.radius, spin_sign(s)) for b, s in zip(boulders, spins, strict=True)
-        ]
+        if same and not fresh and memo is not None:
+            modifiers = list(memo[3])
+            for i in changed:
+                b = boulders[i]
+                s = given.get(b.name, self.spins.get(b.name, "clockwise"))
+                modifiers[i] = (b.x, b.y, b.radius, spin_sign(s))
+        else:
+            spins = [given.get(b.name, self.spins.get(b.name, "clockwise")) for b in boulders]
+            modifiers = [
+                (b.x, b.y, b.radius, spin_sign(s)) for b, s in zip(boulders, spins, strict=True)
+            ]
+        self._field_memo = (tuple(boulders), dict(self.spins), given, modifiers)
         if self.recovery is not None and self.recovery_goal == goal:
             return NatField(
                 modifiers,
