@@ -13,8 +13,10 @@ above cost. The best of ``--repeat`` runs is kept. ``--json`` prints the figures
 time by area: the simulator (``Simulation.advance``: physics, sensors and the ALFA cycles),
 the fact base (the Rust ``FactBase``'s methods), the sequencer, vision, navigation, the
 planners (clingo and the task and corridor planners' Python), the situation process, the
-deliberative layer and the missions layer. ``--until`` cuts every run short; ``--seed``
-runs every mission under another seed than its file's (a long seed of rocks and martians).
+deliberative layer and the missions layer. The wall seconds of each process are printed too
+(the ``deliberative`` column holds the navigator's as well as the situation's). ``--until``
+cuts every run short; ``--seed`` runs every mission under another seed than its file's (a long
+seed of rocks and martians).
 
     python benchmarks/missions.py [--repeat 3] [--only look_and_plan] [--json]
     python benchmarks/missions.py --only rocks_and_martians --repeat 1 --profile
@@ -74,6 +76,7 @@ def measure_mission(
         "wall_seconds": round(wall, 4),
         "speed": round(simulated / wall, 1) if wall > 0 else None,
         "layer_seconds": {k: round(v, 4) for k, v in _own_seconds(run.times.as_json()).items()},
+        "process_seconds": {k: round(v, 4) for k, v in sorted(run.times.processes.items())},
     }
     if run.assembly.simulation is not None:
         alone = _simulator_alone(mission, run.cycles)
@@ -197,6 +200,11 @@ def main() -> None:
         )
         print(line + "".join(f" {r['layer_seconds'].get(k, 0.0):9.4f}" for k in LAYERS))
     print("(layer columns: wall seconds; 'sequencer' excludes the calls it makes into the others)")
+    for r in results:
+        spent = sorted(r.get("process_seconds", {}).items(), key=lambda kv: -kv[1])
+        if spent:
+            said = ", ".join(f"{name} {seconds:.2f}" for name, seconds in spent)
+            print(f"{r['mission']}: wall seconds by process: {said}")
     for r in results:
         areas = r.get("profile_seconds")
         if not areas:

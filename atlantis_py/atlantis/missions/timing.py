@@ -32,15 +32,22 @@ def layer_of_process(name: str) -> str:
 
 @dataclass
 class LayerTimes:
-    """Wall seconds spent in each layer, and the number of calls."""
+    """Wall seconds spent in each layer, and the number of calls; and each process's wall
+    seconds by name (a layer holds several: the navigator and the situation are both counted
+    under ``deliberative``)."""
 
     seconds: dict[str, float] = field(default_factory=dict)
     calls: dict[str, int] = field(default_factory=dict)
+    processes: dict[str, float] = field(default_factory=dict)
 
     def add(self, layer: str, seconds: float) -> None:
         """Count ``seconds`` of one call to ``layer``."""
         self.seconds[layer] = self.seconds.get(layer, 0.0) + seconds
         self.calls[layer] = self.calls.get(layer, 0) + 1
+
+    def add_process(self, name: str, seconds: float) -> None:
+        """Count ``seconds`` of one call to process ``name`` (besides its layer's)."""
+        self.processes[name] = self.processes.get(name, 0.0) + seconds
 
     def as_json(self) -> dict[str, Any]:
         """The seconds by layer, rounded to microseconds, and the calls."""
@@ -54,6 +61,7 @@ class LayerTimes:
 class _Handle:
     layer: str
     inner: object
+    name: str = ""
 
 
 class TimedPrimitives:
@@ -118,10 +126,11 @@ class TimedProcesses:
         layer = layer_of_process(name)
         began = time.perf_counter()
         try:
-            handle = _Handle(layer, self.inner.start(name, args, now))
+            handle = _Handle(layer, self.inner.start(name, args, now), name)
         finally:
             spent = time.perf_counter() - began
             self.times.add(layer, spent)
+            self.times.add_process(name, spent)
         self._spent[id(handle)] = spent
         self._names[id(handle)] = (name, handle)
         return handle
@@ -135,6 +144,7 @@ class TimedProcesses:
         finally:
             spent = time.perf_counter() - began
             self.times.add(handle.layer, spent)
+            self.times.add_process(handle.name, spent)
             self._spent[id(handle)] = self._spent.get(id(handle), 0.0) + spent
         if out is not None and out.final:
             self._end(handle)
@@ -147,7 +157,9 @@ class TimedProcesses:
         try:
             self.inner.stop(handle.inner, now)
         finally:
-            self.times.add(handle.layer, time.perf_counter() - began)
+            spent = time.perf_counter() - began
+            self.times.add(handle.layer, spent)
+            self.times.add_process(handle.name, spent)
         self._end(handle)
 
     def _end(self, handle: _Handle) -> None:
