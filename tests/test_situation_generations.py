@@ -153,6 +153,8 @@ _change = st.one_of(
     st.tuples(st.just("mark"), st.sampled_from(["b1", "bump1", "martian-m1"]), st.floats(-5, 5)),
     st.tuples(st.just("martian"), st.sampled_from(["m1", "m2", "b2"]), st.floats(-10, 10)),
     st.tuples(st.just("forget-marks")),
+    st.tuples(st.just("turn"), st.sampled_from(["b0", "b1", "martian-m1"]), st.booleans()),
+    st.tuples(st.just("given"), st.sampled_from(["b0", "b1"]), st.booleans()),
 )
 
 
@@ -189,6 +191,14 @@ def test_the_navigators_kept_map_is_the_map_built_afresh(
             now += 30.0
             face.reports = [r for r in face.reports if r[0] != change[1]]
             face.reports.append((change[1], change[2], -1.0, now))
+        elif kind == "turn":
+            # The strategic planner, or a recovery path, turns a spin the navigator chose.
+            nav.spins[change[1]] = "clockwise" if change[2] else "counterclockwise"
+        elif kind == "given":
+            facts.retract(f"(spin {change[1]} ?_)")
+            facts.assert_fact(
+                f"(spin {change[1]} {'clockwise' if change[2] else 'counterclockwise'})"
+            )
         else:
             nav.marks = nav.marks[1:]
         nav.last_update = now
@@ -196,8 +206,20 @@ def test_the_navigators_kept_map_is_the_map_built_afresh(
             fresh = Navigator(face, config)
             fresh.growth, fresh.marks = dict(nav.growth), list(nav.marks)
             fresh.martian_tracks, fresh.last_update = dict(nav.martian_tracks), now
+            fresh.spins = dict(nav.spins)
             kept = nav.obstacles(facts, margin)
             built = fresh.obstacles(facts, margin)
             assert kept == built
             assert [b.name for b in kept] == sorted(b.name for b in kept)
             assert all(math.isfinite(b.radius) for b in kept)
+            # The field over the kept map, its modifiers partly kept from the last call, pulls
+            # as the one built afresh does, to the last bit.
+            pose, goal = (-12.0, 0.5, 0.0), (12.0, 0.0)
+            field_kept = nav.field(pose, goal, kept, facts)
+            field_built = fresh.field(pose, goal, built, facts)
+            assert nav.spins == fresh.spins
+            near = [(b.x + b.radius + 0.4, b.y + 0.2) for b in kept]
+            for x, y in [(-12.0, 0.5), (0.0, 3.0), (5.0, -3.0), *near]:
+                # repr: the same bits, NaN (inside a boulder) included
+                pulled = field_kept.gradient(x, y, 0.0)
+                assert repr(pulled) == repr(field_built.gradient(x, y, 0.0))
