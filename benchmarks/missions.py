@@ -63,7 +63,9 @@ def measure_mission(
     began = time.perf_counter()
     run = start_run(mission, until=until)
     setup = time.perf_counter() - began
+    cpu_began = time.process_time()
     run.run()
+    cpu = time.process_time() - cpu_began
     wall = run.wall_seconds
     simulated = float(run.sequencer.now)
     figures: dict[str, Any] = {
@@ -75,6 +77,9 @@ def measure_mission(
         "setup_seconds": round(setup, 4),
         "wall_seconds": round(wall, 4),
         "speed": round(simulated / wall, 1) if wall > 0 else None,
+        # On a shared machine the wall time grows with the load; the CPU time much less.
+        "cpu_seconds": round(cpu, 4),
+        "cpu_speed": round(simulated / cpu, 1) if cpu > 0 else None,
         "layer_seconds": {k: round(v, 4) for k, v in _own_seconds(run.times.as_json()).items()},
         "process_seconds": {k: round(v, 4) for k, v in sorted(run.times.processes.items())},
     }
@@ -185,7 +190,7 @@ def main() -> None:
         print(json.dumps(results, indent=2))
         return
     header = (
-        f"{'mission':24} {'seed':>4} {'sim s':>7} {'wall s':>7} {'x real':>8} "
+        f"{'mission':24} {'seed':>4} {'sim s':>7} {'wall s':>7} {'x real':>8} {'x CPU':>8} "
         f"{'sim alone':>10} {'ratio':>6}"
     )
     print(header + "".join(f" {k[:9]:>9}" for k in LAYERS))
@@ -195,11 +200,15 @@ def main() -> None:
         line = (
             f"{r['mission']:24} {r['seed']:4} {r['simulated_seconds']:7.1f} "
             f"{r['wall_seconds']:7.3f} "
-            f"{r['speed'] or 0:8.0f} {alone if alone is not None else '-':>10} "
+            f"{r['speed'] or 0:8.0f} {r['cpu_speed'] or 0:8.0f} "
+            f"{alone if alone is not None else '-':>10} "
             f"{ratio if ratio is not None else '-':>6}"
         )
         print(line + "".join(f" {r['layer_seconds'].get(k, 0.0):9.4f}" for k in LAYERS))
-    print("(layer columns: wall seconds; 'sequencer' excludes the calls it makes into the others)")
+    print(
+        "(x CPU: simulated seconds per CPU second of the run; layer columns: wall seconds; "
+        "'sequencer' excludes the calls it makes into the others)"
+    )
     for r in results:
         spent = sorted(r.get("process_seconds", {}).items(), key=lambda kv: -kv[1])
         if spent:
