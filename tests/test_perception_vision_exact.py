@@ -80,9 +80,15 @@ def test_the_rust_path_posts_the_references_facts_byte_for_byte(
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
-@given(st.integers(0, 2**32 - 1), st.integers(3, 300), st.booleans(), st.floats(0.0, 2.0))
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(3, 300),
+    st.booleans(),
+    st.floats(0.0, 2.0),
+    st.sampled_from([1.0, 1.5, 2.0]),
+)
 def test_the_rust_margin_is_the_numpy_margin_to_the_last_bit(
-    seed: int, n: int, piece: bool, cut_reach: float
+    seed: int, n: int, piece: bool, cut_reach: float, depth_ratio: float
 ) -> None:
     from atlantis.deliberative.vision import boulder_margin
 
@@ -110,6 +116,7 @@ def test_the_rust_margin_is_the_numpy_margin_to_the_last_bit(
         column=math.radians(30.0 / 48),
         cut_reach=cut_reach,
         mates=mates,
+        depth_ratio=depth_ratio,
     )
     got = _core.vision_margin(
         xy,
@@ -123,5 +130,6 @@ def test_the_rust_margin_is_the_numpy_margin_to_the_last_bit(
         column=math.radians(30.0 / 48),
         cut_reach=cut_reach,
         wall_length=wall_length,
+        depth_ratio=depth_ratio,
     )
     assert got == want

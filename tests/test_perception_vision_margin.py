@@ -86,7 +86,7 @@ def test_a_circle_and_its_margin_hold_the_near_side_in_95_percent_of_frames(seed
 def test_a_boulder_cut_by_the_view_keeps_its_radius_as_margin_until_seen_whole() -> None:
     rng = np.random.default_rng(3)
     boulder = (6.0, 0.0, 1.0)
-    mapper = BoulderMapper()
+    mapper = BoulderMapper(depth_ratio=1.0)  # the view's cut alone, without the unseen depth
     # Heading 13 degrees off: the boulder (9.6 degrees half-width) runs past the view's edge.
     for _ in range(2):
         pose = (0.0, 0.0, math.radians(13.0))
@@ -97,6 +97,35 @@ def test_a_boulder_cut_by_the_view_keeps_its_radius_as_margin_until_seen_whole()
     mapper.add_frame(stereo(pose, boulder, rng), pose, 0.0)
     (b,) = mapper.boulders()
     assert mapper.margins()[b.name] < b.radius
+
+
+def test_a_boulder_seen_from_one_side_allows_for_its_unseen_depth_until_seen_from_aside() -> None:
+    # The same frames into two mappers, one allowing a rock 1.25 times as deep as wide, one
+    # none: seen from one side the first margin is larger by 0.25 diameters of the fit (the
+    # fits are the same); once the robot has driven round to see it from 0.6 rad aside, more
+    # than spread_seen, its depth has been seen and the margins are the same again.
+    boulder = (8.0, 0.0, 0.6)
+    deep, flat = BoulderMapper(depth_ratio=1.25), BoulderMapper(depth_ratio=1.0)
+    rng = np.random.default_rng(9)
+    for _ in range(3):
+        pose = (0.0, 0.0, 0.0)
+        frame = stereo(pose, boulder, rng)
+        deep.add_frame(frame, pose, 0.0)
+        flat.add_frame(frame, pose, 0.0)
+    (b,) = deep.boulders()
+    assert flat.boulders() == [b]
+    extra = deep.margins()[b.name] - flat.margins()[b.name]
+    assert math.isclose(extra, 0.25 * 2.0 * b.radius, rel_tol=1e-9)
+    aside = 0.6
+    for _ in range(2):
+        x, y = 8.0 - 8.0 * math.cos(aside), -8.0 * math.sin(aside)
+        pose = (x, y, math.atan2(-y, 8.0 - x))
+        frame = stereo(pose, boulder, rng)
+        deep.add_frame(frame, pose, 0.0)
+        flat.add_frame(frame, pose, 0.0)
+    (b,) = deep.boulders()
+    assert flat.boulders() == [b]
+    assert deep.margins() == flat.margins()
 
 
 def scene_frame(
@@ -142,7 +171,7 @@ def test_a_boulder_half_hidden_behind_a_nearer_one_keeps_a_cut_margin() -> None:
     margins = {}
     for step in (0.5, -1.0):
         rng = np.random.default_rng(5)
-        mapper = BoulderMapper(occlusion_step=step)
+        mapper = BoulderMapper(occlusion_step=step, depth_ratio=1.0)
         for _ in range(3):
             pose = (0.0, 0.0, 0.0)
             mapper.add_frame(scene_frame(pose, [near, far], [], rng), pose, 0.0)

@@ -455,6 +455,8 @@ def vision_margin(
     wall_length: float,
     sigmas: float = 2.0,
     share: float = 99.0,
+    depth_ratio: float = 1.0,
+    spread_seen: float = 0.5,
 ) -> float: ...
 def vision_rescan(
     local: npt.NDArray[np.float64],

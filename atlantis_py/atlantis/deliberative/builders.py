@@ -116,6 +116,9 @@ _MAPPER_OPTIONS = (
     "cluster_points",
     "wall_length",
     "piece",
+    "neck",
+    "depth_ratio",
+    "spread_seen",
 )
 
 

@@ -418,6 +418,10 @@ class BoulderMapper:
       whole boulder with its own margin. 0 (the default): no such cuts. At 0.05 the margins
       in robbie/navigate shrink (median 2.40 -> 1.01 m) but polygons' near sides are held in
       84 % of posts, not 95 % (docs/deliberative.md, "Necks"), so it is not the default.
+    - ``depth_ratio``, ``spread_seen``: a boulder seen from one side may be this many times
+      as deep along the line of sight as it is wide across it, so its margin allows for the
+      depth behind its face until its views' bearings spread by ``spread_seen`` rad
+      (:func:`boulder_margin`, "the unseen depth"); 1 allows none.
     - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
       functions of this module): the same clusters and, to rounding, the same fits.
     - ``regroup_below``: with fewer points kept than this, every point is grouped again each
@@ -451,6 +455,8 @@ class BoulderMapper:
     regroup_below: int = 8192
     occlusion_step: float = 0.5
     neck: float = 0.0
+    depth_ratio: float = 1.25
+    spread_seen: float = 0.5
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -526,6 +532,8 @@ class BoulderMapper:
             raise ValueError("need cluster_points >= min_points, wall_length and piece > 0")
         if not 0 <= self.refit < 1 or self.fit_points < 3:
             raise ValueError("need 0 <= refit < 1 and fit_points >= 3")
+        if self.depth_ratio < 1.0 or not self.spread_seen > 0.0:
+            raise ValueError("need depth_ratio >= 1 and spread_seen > 0")
         if self.kernel not in ("rust", "numpy"):
             raise ValueError(f"kernel must be 'rust' or 'numpy', not {self.kernel!r}")
 
@@ -1019,6 +1027,8 @@ class BoulderMapper:
                 column=self.column,
                 cut_reach=self.wall_length / 2,
                 wall_length=self.wall_length,
+                depth_ratio=self.depth_ratio,
+                spread_seen=self.spread_seen,
             )
         mates = None
         if cluster is not None:
@@ -1035,6 +1045,8 @@ class BoulderMapper:
             column=self.column,
             cut_reach=self.wall_length / 2,
             mates=mates,
+            depth_ratio=self.depth_ratio,
+            spread_seen=self.spread_seen,
         )
 
     def _split(
@@ -1237,6 +1249,8 @@ def boulder_margin(
     share: float = 99.0,
     cut_reach: float = 0.0,
     mates: FloatArray | None = None,
+    depth_ratio: float = 1.0,
+    spread_seen: float = 0.5,
 ) -> float:
     """How far (m) beyond the fitted ``circle`` the boulder its points show may reach: what
     the fit leaves out, so that the circle grown by it holds the boulder's near side.
@@ -1262,7 +1276,15 @@ def boulder_margin(
     - *a piece of a wall* (``mates``: the points of the cluster it was cut from within
       ``2 * cut_reach`` of its centre): the boulder may go on across the cut, so the margin
       reaches those points too, but never farther than ``2 * cut_reach`` from the centre,
-      the most a boulder reported as one can reach (unless the piece's own points say more).
+      the most a boulder reported as one can reach (unless the piece's own points say more);
+    - *the unseen depth* (``depth_ratio`` above 1): the cameras see a face, never what lies
+      behind it, and a rock may be deeper along the line of sight than it is wide across it
+      (up to ``depth_ratio`` times: 90 % of the Mars worlds' rocks are at most 1.46 times as
+      deep as wide in their deepest direction), so a boulder seen from one side may reach
+      ``(depth_ratio - 1) * 2 * radius`` behind the circle; the term fades as the views'
+      bearings from the centre spread, gone at ``spread_seen`` (rad), where its depth has
+      been seen from the side. It stands with the view's cut, the larger of the two counting
+      (a boulder cut by the view is allowed the radius again already).
     """
     cx, cy, r = circle
     sx, sy = xy[:, 0] - view[:, 0], xy[:, 1] - view[:, 1]
@@ -1294,7 +1316,17 @@ def boulder_margin(
     # The near side's depth is about the mean of the ranges: its error, the nearest sigma over
     # the square root of the points.
     depth_error = sigmas * float(sigma.min()) / math.sqrt(len(sigma))
-    margin = outside + columns + depth_error + (0.0 if whole else max(r, cut_reach))
+    unseen = 0.0
+    if depth_ratio > 1.0:
+        # The views' bearings from the centre, from the first point's view (a spread needs no
+        # mean, and stays the same in the Rust kernel to the last bit).
+        ux, uy = float(view[0, 0]) - cx, float(view[0, 1]) - cy
+        vx, vy = view[:, 0] - cx, view[:, 1] - cy
+        turn = np.arctan2(ux * vy - uy * vx, ux * vx + uy * vy)
+        spread = float(turn.max()) - float(turn.min())
+        unseen = (depth_ratio - 1.0) * 2.0 * r * max(0.0, 1.0 - spread / spread_seen)
+    view_cut = 0.0 if whole else max(r, cut_reach)
+    margin = outside + columns + depth_error + max(view_cut, unseen)
     if mates is not None and cut_reach > 0.0:
         # A boulder reported as one is at most twice ``cut_reach`` long: one that holds the
         # piece's centre reaches at most that far from it, cut by the view or not (unless the

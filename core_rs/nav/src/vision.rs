@@ -560,6 +560,10 @@ pub struct MarginParams {
     pub cut_reach: f64,
     /// The farthest from the circle's centre a wall piece's cluster mates count (m).
     pub wall_length: f64,
+    /// How many times as deep as wide a boulder seen from one side may be.
+    pub depth_ratio: f64,
+    /// The spread of the views' bearings (rad) at which a boulder's depth counts as seen.
+    pub spread_seen: f64,
 }
 
 /// What a margin is reckoned from: the mapper's whole state and which of its points count.
@@ -650,8 +654,24 @@ pub fn margin(
         .chunk_by(|a, b| a.0 == b.0)
         .any(|run| run.len() >= 3 && run.iter().all(|f| !f.1));
     let depth_error = params.sigmas * tightest / (m as f64).sqrt();
+    let mut unseen = 0.0;
+    if params.depth_ratio > 1.0 {
+        // The views' bearings from the centre, from the first point's view.
+        let first = points.view[part[0]];
+        let (ux, uy) = (first[0] - cx, first[1] - cy);
+        let (mut low, mut high) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &i in part {
+            let (vx, vy) = (points.view[i][0] - cx, points.view[i][1] - cy);
+            let turn = (ux * vy - uy * vx).atan2(ux * vx + uy * vy);
+            low = low.min(turn);
+            high = high.max(turn);
+        }
+        let spread = high - low;
+        unseen =
+            (params.depth_ratio - 1.0) * 2.0 * r * (1.0 - spread / params.spread_seen).max(0.0);
+    }
     let cut = if whole { 0.0 } else { r.max(params.cut_reach) };
-    let mut margin = outside + columns + depth_error + cut;
+    let mut margin = outside + columns + depth_error + cut.max(unseen);
     if cluster.is_some() && params.cut_reach > 0.0 {
         margin = margin.min((2.0 * params.cut_reach - r).max(own + columns + depth_error));
     }

@@ -332,7 +332,7 @@ fn indices(array: &PyReadonlyArray1<'_, i64>, n: usize, what: &str) -> PyResult<
 /// A boulder's margin (`atlantis.deliberative.vision.boulder_margin`) from the points `part`
 /// of the mapper's state, and, for a wall piece, the `cluster` it was cut from.
 #[pyfunction]
-#[pyo3(signature = (xy, view, sigma, edge, frame, part, circle, cluster=None, *, column, cut_reach, wall_length, sigmas=2.0, share=99.0))]
+#[pyo3(signature = (xy, view, sigma, edge, frame, part, circle, cluster=None, *, column, cut_reach, wall_length, sigmas=2.0, share=99.0, depth_ratio=1.0, spread_seen=0.5))]
 #[allow(clippy::too_many_arguments)]
 fn vision_margin(
     py: Python<'_>,
@@ -349,6 +349,8 @@ fn vision_margin(
     wall_length: f64,
     sigmas: f64,
     share: f64,
+    depth_ratio: f64,
+    spread_seen: f64,
 ) -> PyResult<f64> {
     // Only the piece's own rows (and its cluster's places) are read: the arrays are the
     // mapper's whole state.
@@ -389,6 +391,8 @@ fn vision_margin(
         share,
         cut_reach,
         wall_length,
+        depth_ratio,
+        spread_seen,
     };
     py.detach(|| vision::margin(&points, &local, circle, mates.as_deref(), &params))
         .map_err(refused)
