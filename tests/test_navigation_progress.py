@@ -457,6 +457,44 @@ def test_a_touch_ahead_that_goes_on_while_it_backs_away_is_reported_again_soon()
     assert any(f.startswith("(nav-contact 2 rear") for f in out.asserts) and nav.manoeuvre is None
 
 
+def _backing_from_a_lasting_touch(config: NavigatorConfig) -> tuple[Navigator, list[str]]:
+    """A touch ahead reported, the primitive restarted 20 s later (rocks and martians looks
+    again that long) with the bumper still on, and the retreat's first 4 s: what it posted."""
+    face = Face()
+    nav = Navigator(face, config)
+    db = FactBase()
+    nav.start(0.0)
+    face.sensors["_bump_front"] = 1.0
+    nav.update(0.5, db)
+    face.channels["nav-status"] = 0.0
+    nav.start(21.0)
+    assert nav.update(21.5, db).manoeuvre == "retreat"
+    posted: list[str] = []
+    for k in range(1, 9):
+        face.sensors["_odo_x"] = -0.03 * k
+        posted += nav.update(21.5 + 0.5 * k, db).asserts
+    return nav, posted
+
+
+def test_with_away_repeat_a_touch_it_backs_from_is_reported_again_after_a_restart() -> None:
+    # Rocks and martians seeds 7 and 13: the retreat's first move broke and remade the touch
+    # 0.5-0.9 s after the restart, a new contact to the world, the bumper on throughout; with
+    # contact_repeat 0 it was never reported.
+    _nav, posted = _backing_from_a_lasting_touch(NavigatorConfig(away_repeat=True))
+    contacts = [f for f in posted if f.startswith("(nav-contact")]
+    assert len(contacts) == 1 and contacts[0].startswith("(nav-contact 2 front")
+    assert contacts[0].endswith(" 23.500)")  # away_quiet (2.5 s) after the restart
+    # Without it, once only (the default, kept where a mission does not ask).
+    _nav, posted = _backing_from_a_lasting_touch(NavigatorConfig())
+    assert not any(f.startswith("(nav-contact") for f in posted)
+    # Standing against it (not moving away), away_repeat never reports it again.
+    face = Face(_bump_rear=1.0, _bump_front=1.0)
+    nav = Navigator(face, NavigatorConfig(away_repeat=True))
+    nav.start(0.0)
+    posted = drive_in_place(nav, FactBase(), 0.5, 60.0)
+    assert len([f for f in posted if f.startswith("(nav-contact")]) == 1
+
+
 class MartianFace(Face):
     """A face whose orbiter reports one martian, as set."""
 

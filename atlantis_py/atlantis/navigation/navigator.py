@@ -82,13 +82,16 @@ class NavigatorConfig:
     does, reporting again kept the robot from backing free), and ``away_quiet`` seconds after it
     while the robot moves away from it: the restart's first move breaks and remakes the touch
     within a second (a new contact to the world the bumpers, read twice a second, never see
-    end). With ``martian_clearance`` above 0, each martian the orbiter's feed reports (where its
-    last two reports put it now) is kept out of as a circle of the martian's radius and that
-    much more: the martians move faster than Robbie, and stereo sees one as an obstacle in the
-    way (they pass through the robot in the simulator, so they no longer shove it; off by
-    default: a chase must come near). With ``blocked_retreat`` (off by default: on
-    ``robbie/navigate`` it made the dithering worse), when no motion the tactical planner tries
-    is clear, the robot backs along the way it came instead of following the gradient unchecked.
+    end). With ``away_repeat`` a lasting contact is reported again ``away_quiet`` seconds
+    after each restart while the robot moves away from it even where ``contact_repeat`` is 0
+    (and never while it does not). With ``martian_clearance`` above 0, each martian the
+    orbiter's feed reports (where its last two reports put it now) is kept out of as a circle
+    of the martian's radius and that much more: the martians move faster than Robbie, and
+    stereo sees one as an obstacle in the way (they pass through the robot in the simulator,
+    so they no longer shove it; off by default: a chase must come near). With
+    ``blocked_retreat`` (off by default: on ``robbie/navigate`` it made the dithering worse),
+    when no motion the tactical planner tries is clear, the robot backs along the way it came
+    instead of following the gradient unchecked.
     A retreat, or the drive on after a touch behind, goes no further than the believed map
     leaves clear. With ``plan_ahead`` (off by default; on in the Arroyo) a new goal gets a grid
     path at once (5.3.3: the planner's path is the substrate NaT), and the path is planned again
@@ -135,6 +138,7 @@ class NavigatorConfig:
     retreat: float = 1.5
     contact_repeat: float = 0.0
     away_quiet: float = 2.5
+    away_repeat: bool = False
     blocked_retreat: bool = False
     martian_clearance: float = 0.0
     plan_ahead: bool = False
@@ -725,11 +729,7 @@ class Navigator:
             self._report_contact(now, pose, fresh, facts, out)
             return out
         touching = sensed - {"tilted"}
-        if (
-            touching
-            and c.contact_repeat > 0.0
-            and now - self.reported_at >= self._quiet_time(touching)
-        ):
+        if touching and now - self.reported_at >= self._quiet_time(touching):
             # Still touching: the bumpers and the drive current are read twice a second, and
             # a touch that breaks and comes back between two readings is a new contact to
             # the world; a contact that lasts is reported again, so none goes unreported.
@@ -890,11 +890,16 @@ class Navigator:
         """The seconds after a restart before a lasting contact is reported again:
         ``away_quiet`` while the robot moves away from it (on robbie/navigate seeds 4 and 8
         the touch broke and came back within a second of the move away beginning, and went
-        on for 3 to 15 s; 45 s of quiet hid those new contacts), else ``contact_repeat``."""
+        on for 3 to 15 s; 45 s of quiet hid those new contacts), else ``contact_repeat``
+        (never, with ``contact_repeat`` 0; with ``away_repeat`` still ``away_quiet`` while it
+        moves away)."""
         c = self.config
-        return (
-            min(c.away_quiet, c.contact_repeat) if self._moving_away(touching) else c.contact_repeat
-        )
+        away = self._moving_away(touching)
+        if c.contact_repeat > 0.0:
+            return min(c.away_quiet, c.contact_repeat) if away else c.contact_repeat
+        # Reported once, unless ``away_repeat``: then again while it moves away (rocks and
+        # martians seeds 7 and 13, 0.5 to 0.9 s into the first move after a restart).
+        return c.away_quiet if c.away_repeat and away else math.inf
 
     def _moving_away(self, touching: frozenset[str]) -> bool:
         """Whether the robot is moving away from what touches it: backing up from a touch
