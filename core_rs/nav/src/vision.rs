@@ -952,6 +952,18 @@ pub fn fit_boulder(
 
 fn surrounds(views: &[[f64; 2]], circle: Circle) -> bool {
     // No gap of half a turn between the viewpoints' bearings from the centre: seen all round.
+    // Views all well inside the half-plane facing the first one leave a gap wider than half a
+    // turn, whatever the bearings' rounding: the usual one-sided view needs no bearings.
+    let first = [views[0][0] - circle.0, views[0][1] - circle.1];
+    let first_norm = first[0].hypot(first[1]);
+    if first_norm > 0.0
+        && views.iter().all(|v| {
+            let d = [v[0] - circle.0, v[1] - circle.1];
+            d[0] * first[0] + d[1] * first[1] > 1e-9 * first_norm * d[0].hypot(d[1])
+        })
+    {
+        return false;
+    }
     let mut bearings: Vec<f64> = views
         .iter()
         .map(|v| (v[1] - circle.1).atan2(v[0] - circle.0))
@@ -1158,13 +1170,20 @@ impl Rays {
             }
             // Near a tangent the square root's slope is held to that of a tenth of the radius.
             let inside = r * r - off * off;
-            let root = inside.max((0.1 * r) * (0.1 * r)).sqrt();
+            let floor = (0.1 * r) * (0.1 * r);
+            let root = inside.max(floor).sqrt();
             let (ds_dx, ds_dy, ds_dr) = if inside > 0.0 {
                 (-off * u[1] / root, off * u[0] / root, r / root)
             } else {
                 (0.0, 0.0, 0.0)
             };
-            let depth = along - inside.max(0.0).sqrt();
+            // Above the floor the two square roots are of the same number.
+            let depth = along
+                - if inside >= floor {
+                    root
+                } else {
+                    inside.max(0.0).sqrt()
+                };
             let sw = ray.root_weight;
             let e = (ray.range - depth) * sw;
             let miss = (off.abs() - r).max(0.0) / RAY_MISS;
