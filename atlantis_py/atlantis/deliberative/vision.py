@@ -812,8 +812,10 @@ class BoulderMapper:
 
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
         self._grouped = None
-        lost = self._label[~mask]
-        self._dirty.update(int(g) for g in np.unique(lost[lost >= 0]))
+        if len(self._group_key):
+            # Only a partial regroup's clusters have labels (without them, every label is -1).
+            lost = self._label[~mask]
+            self._dirty.update(int(g) for g in np.unique(lost[lost >= 0]))
         # The kept indices once, not the mask's nonzero entries again for each array; and
         # np.take for the (n, 2) arrays, which NumPy's fancy indexing copies about ten times
         # slower.
