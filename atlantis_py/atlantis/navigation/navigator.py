@@ -306,6 +306,10 @@ class Navigator:
         # ``obstacles`` but the martians, by margin cap: (what they were built from, by name,
         # in name order).
         self._still: dict[float, tuple[object, dict[str, Boulder], list[Boulder]]] = {}
+        # The last field ``field`` made, with its substrate (goal or path) and parameters.
+        self._field_made: tuple[object, NatField] | None = None
+        # The boulders the tactical map was last checked against (``update``).
+        self._checked: tuple[Boulder, ...] | None = None
         # ``field``'s last boulders, the spins then (its own and the given) and their modifiers.
         self._field_memo: (
             tuple[
@@ -639,7 +643,7 @@ class Navigator:
             for b, (sign, _reason) in zip(fresh, chosen, strict=True):
                 self.spins[b.name] = spin_name(sign)
         if same and not fresh and memo is not None:
-            modifiers = list(memo[3])
+            modifiers = list(memo[3]) if changed else memo[3]
             for i in changed:
                 b = boulders[i]
                 s = given.get(b.name, self.spins.get(b.name, "clockwise"))
@@ -650,8 +654,18 @@ class Navigator:
                 (b.x, b.y, b.radius, spin_sign(s)) for b, s in zip(boulders, spins, strict=True)
             ]
         self._field_memo = (tuple(boulders), dict(self.spins), given, modifiers)
-        if self.recovery is not None and self.recovery_goal == goal:
-            return NatField(
+        along = self.recovery is not None and self.recovery_goal == goal
+        substrate = (
+            tuple(self.recovery) if along and self.recovery is not None else goal,
+            along,
+            (c.clearance, c.influence, c.lookahead),
+        )
+        made = self._field_made
+        if same and not fresh and not changed and made is not None and made[0] == substrate:
+            # The same modifiers and substrate: the same field (NatField is immutable).
+            return made[1]
+        if along:
+            nat = NatField(
                 modifiers,
                 trajectory=self.recovery,
                 trajectory_lookahead=2.0,
@@ -659,13 +673,16 @@ class Navigator:
                 influence=c.influence,
                 lookahead=c.lookahead,
             )
-        return NatField(
-            modifiers,
-            goal=goal,
-            clearance=c.clearance,
-            influence=c.influence,
-            lookahead=c.lookahead,
-        )
+        else:
+            nat = NatField(
+                modifiers,
+                goal=goal,
+                clearance=c.clearance,
+                influence=c.influence,
+                lookahead=c.lookahead,
+            )
+        self._field_made = (substrate, nat)
+        return nat
 
     def plan_recovery(
         self,
@@ -744,11 +761,20 @@ class Navigator:
         in_check = (
             boulders if c.check_margin == c.max_margin else self.obstacles(facts, c.check_margin)
         )
-        circles = [(b.x, b.y, b.radius) for b in in_check]
-        changed = circles != self.last_map
+        # The same boulder objects as at the last update (the kept map) are the same circles.
+        checked = self._checked
+        changed = (
+            checked is None
+            or len(checked) != len(in_check)
+            or not all(map(operator.is_, in_check, checked))
+        )
         if changed:
-            self.map.replace(circles)
-            self.last_map = circles
+            self._checked = tuple(in_check)
+            circles = [(b.x, b.y, b.radius) for b in in_check]
+            changed = circles != self.last_map
+            if changed:
+                self.map.replace(circles)
+                self.last_map = circles
         if c.plan_ahead and goal != self.last_goal:
             # 5.3.3: the path planner's output is the substrate NaT. A goal chosen among
             # several lies anywhere, often beyond what the robot has seen blocks (the Arroyo's
