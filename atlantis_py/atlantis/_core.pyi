@@ -542,6 +542,9 @@ def grid_path(
     margin: float = 0.6,
     soft_cost: float = 4.0,
     start_escape: float = 2.0,
+    known: list[tuple[int, int]] | None = None,
+    known_cell: float = 1.0,
+    unknown_cost: float = 1.0,
 ) -> list[tuple[float, float]]: ...
 
 # --- the corridor planner's ways over unknown ground (core_rs/nav/src/corridor_graph.rs) -----

@@ -3,12 +3,14 @@
 //! 8-connected grid where the boulders the robot believes in and the areas it has marked
 //! impassable are grown by its half width. Cells within a further margin cost more, so the path
 //! keeps its distance where it can; the path comes back pruned to the corners a straight line
-//! cannot cut.
+//! cannot cut. Ground the robot has not scanned may cost more ([`Known`]): a gap in what vision
+//! has seen of a line of shrubs is as likely closed as open, and the way over ground already
+//! seen is the surer one.
 
 use crate::error::{finite, positive, NavError};
 use nalgebra::Point2;
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
+use std::collections::{BinaryHeap, HashSet};
 
 /// The most cells the planner searches.
 pub const MAX_CELLS: usize = 4_000_000;
@@ -38,6 +40,29 @@ pub struct GridParams {
     /// Impassable cells this near the start are passable (at the soft cost): the robot that
     /// has just bumped into something must be able to leave.
     pub start_escape: f64,
+}
+
+/// The ground the robot has scanned, as square cells of its own size (the camera record's,
+/// `atlantis.navigation.aiming.ScannedAreas`), and what a grid cell outside it costs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Known {
+    /// The side of a scanned cell, m.
+    pub cell: f64,
+    /// The scanned cells, `(floor(x / cell), floor(y / cell))`.
+    pub cells: HashSet<(i64, i64)>,
+    /// A grid cell whose centre is in no scanned cell costs this many times as much (at
+    /// least 1, so the search's straight-line estimate stays a lower bound).
+    pub unknown_cost: f64,
+}
+
+impl Known {
+    fn holds(&self, p: &Point2<f64>) -> bool {
+        let key = (
+            (p.x / self.cell).floor() as i64,
+            (p.y / self.cell).floor() as i64,
+        );
+        self.cells.contains(&key)
+    }
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -74,6 +99,9 @@ struct Grid {
     y0: f64,
     cell: f64,
     cost: Vec<f64>,
+    // Cells outside every obstacle's soft margin (whatever the ground's cost): the pruned
+    // path's straight lines keep to them.
+    open: Vec<bool>,
 }
 
 impl Grid {
@@ -100,7 +128,7 @@ impl Grid {
         (0..=n).all(|k| {
             let p = a + (b - a) * (k as f64 / n as f64);
             match self.index(&p) {
-                Some(i) => self.cost[i] == 1.0,
+                Some(i) => self.open[i],
                 None => false,
             }
         })
@@ -114,6 +142,18 @@ pub fn plan_path(
     goal: &Point2<f64>,
     obstacles: &[Obstacle],
     params: &GridParams,
+) -> Result<Vec<Point2<f64>>, NavError> {
+    plan_path_known(start, goal, obstacles, params, None)
+}
+
+/// [`plan_path`], with the ground outside `known`'s scanned cells costing its `unknown_cost`
+/// times as much.
+pub fn plan_path_known(
+    start: &Point2<f64>,
+    goal: &Point2<f64>,
+    obstacles: &[Obstacle],
+    params: &GridParams,
+    known: Option<&Known>,
 ) -> Result<Vec<Point2<f64>>, NavError> {
     let [xmin, ymin, xmax, ymax] = params.bounds;
     for (v, what) in [
@@ -131,6 +171,17 @@ pub fn plan_path(
         finite(p.x, "a path end's x")?;
         finite(p.y, "a path end's y")?;
     }
+    if let Some(k) = known {
+        positive(k.cell, "the scanned cell")?;
+        finite(k.unknown_cost, "the unknown ground's cost")?;
+        if k.unknown_cost < 1.0 {
+            // Below 1 the search's straight-line estimate would overestimate.
+            return Err(NavError::NotPositive {
+                what: "the unknown ground's cost less 1".into(),
+                value: k.unknown_cost - 1.0,
+            });
+        }
+    }
     let nx = ((xmax - xmin) / params.cell).ceil() as usize;
     let ny = ((ymax - ymin) / params.cell).ceil() as usize;
     let cells = nx.saturating_mul(ny);
@@ -147,6 +198,7 @@ pub fn plan_path(
         y0: ymin,
         cell: params.cell,
         cost: vec![1.0; cells],
+        open: vec![true; cells],
     };
     for o in obstacles {
         finite(o.center.x, "an obstacle's x")?;
@@ -168,8 +220,12 @@ pub fn plan_path(
                 let d = (grid.center(i) - o.center).norm();
                 if d <= hard {
                     grid.cost[i] = f64::INFINITY;
-                } else if d <= soft && grid.cost[i] < params.soft_cost {
-                    grid.cost[i] = params.soft_cost;
+                    grid.open[i] = false;
+                } else if d <= soft {
+                    if grid.cost[i] < params.soft_cost {
+                        grid.cost[i] = params.soft_cost;
+                    }
+                    grid.open[i] = false;
                 }
             }
         }
@@ -190,6 +246,15 @@ pub fn plan_path(
     for i in 0..cells {
         if grid.cost[i].is_infinite() && (grid.center(i) - start).norm() <= escape {
             grid.cost[i] = params.soft_cost;
+        }
+    }
+    if let Some(k) = known {
+        if k.unknown_cost > 1.0 {
+            for i in 0..cells {
+                if grid.cost[i].is_finite() && !k.holds(&grid.center(i)) {
+                    grid.cost[i] *= k.unknown_cost;
+                }
+            }
         }
     }
     let goal_c = grid.center(g);
@@ -331,6 +396,52 @@ mod tests {
         )
         .unwrap();
         assert_eq!(*path.last().unwrap(), Point2::new(6.0, 0.0));
+    }
+
+    #[test]
+    fn unscanned_ground_costs_more_so_the_way_over_seen_ground_is_taken() {
+        // A wall across x = 0 from y = -8 to 8 with a gap at y = 0..2 that nobody has seen:
+        // the straight way goes through the gap; with the gap's ground unscanned and every
+        // other cell scanned, round the wall's south end instead.
+        let wall: Vec<Obstacle> = (-8..=8)
+            .filter(|&k| !(0..=1).contains(&k))
+            .map(|k| Obstacle {
+                center: Point2::new(0.0, k as f64),
+                radius: 0.5,
+            })
+            .collect();
+        let mut p = params();
+        p.bounds = [-12.0, -12.0, 12.0, 12.0];
+        p.clearance = 0.5;
+        p.margin = 0.2;
+        let (start, goal) = (Point2::new(-5.0, 1.0), Point2::new(5.0, 1.0));
+        let through = plan_path(&start, &goal, &wall, &p).unwrap();
+        let crosses_gap = |path: &[Point2<f64>]| {
+            path.windows(2).any(|w| {
+                let t = -w[0].x / (w[1].x - w[0].x);
+                (0.0..=1.0).contains(&t) && (w[0].y + t * (w[1].y - w[0].y)).abs() < 3.0
+            })
+        };
+        assert!(crosses_gap(&through), "{through:?}");
+        let cells: HashSet<(i64, i64)> = (-12..12)
+            .flat_map(|i| (-12..12).map(move |j| (i, j)))
+            .filter(|&(i, j)| !((-3..3).contains(&i) && (-2..4).contains(&j)))
+            .collect();
+        let mut known = Known {
+            cell: 1.0,
+            cells,
+            unknown_cost: 1.0,
+        };
+        let same = plan_path_known(&start, &goal, &wall, &p, Some(&known)).unwrap();
+        assert_eq!(same, through);
+        known.unknown_cost = 4.0;
+        let round = plan_path_known(&start, &goal, &wall, &p, Some(&known)).unwrap();
+        assert!(!crosses_gap(&round), "{round:?}");
+        assert!(round.iter().any(|q| q.y.abs() > 8.0), "{round:?}");
+        known.unknown_cost = 0.5;
+        let e = plan_path_known(&start, &goal, &wall, &p, Some(&known)).unwrap_err();
+        assert_eq!(e.code(), "not_positive");
+        assert!(e.to_string().contains("unknown ground"), "{e}");
     }
 
     #[test]

@@ -7,7 +7,7 @@
 use crate::errors::AtlantisError;
 use nalgebra::Point2;
 use nav::geometry::{Footprint, Pose};
-use nav::grid::{GridParams, Obstacle};
+use nav::grid::{GridParams, Known, Obstacle};
 use nav::nat::{Boulder, NatField as Field, Spin, Substrate};
 use nav::spin::{SpinParams, SpinReason};
 use nav::tactical::{ExactCheck, Manoeuvre, TacticalParams};
@@ -393,8 +393,10 @@ fn suggest_spins(
 
 /// A recovery path `[(x, y), ...]` from `start` to `goal` around the circles `obstacles`
 /// (`(x, y, radius)`), by A* on a grid over `bounds` (`(xmin, ymin, xmax, ymax)`).
+/// With `known` (the scanned cells `(i, j)`, `known_cell` m square), ground outside them costs
+/// `unknown_cost` times as much.
 #[pyfunction]
-#[pyo3(signature = (start, goal, obstacles, bounds, *, cell=0.25, clearance=0.8, margin=0.6, soft_cost=4.0, start_escape=2.0))]
+#[pyo3(signature = (start, goal, obstacles, bounds, *, cell=0.25, clearance=0.8, margin=0.6, soft_cost=4.0, start_escape=2.0, known=None, known_cell=1.0, unknown_cost=1.0))]
 #[allow(clippy::too_many_arguments)]
 fn grid_path(
     py: Python<'_>,
@@ -407,6 +409,9 @@ fn grid_path(
     margin: f64,
     soft_cost: f64,
     start_escape: f64,
+    known: Option<Vec<(i64, i64)>>,
+    known_cell: f64,
+    unknown_cost: f64,
 ) -> PyResult<Vec<(f64, f64)>> {
     let obs: Vec<Obstacle> = obstacles
         .into_iter()
@@ -423,13 +428,19 @@ fn grid_path(
         soft_cost,
         start_escape,
     };
+    let known = known.map(|cells| Known {
+        cell: known_cell,
+        cells: cells.into_iter().collect(),
+        unknown_cost,
+    });
     let path = py
         .detach(|| {
-            nav::grid::plan_path(
+            nav::grid::plan_path_known(
                 &Point2::new(start.0, start.1),
                 &Point2::new(goal.0, goal.1),
                 &obs,
                 &params,
+                known.as_ref(),
             )
         })
         .map_err(|e| nav_error(py, &e))?;
