@@ -1,6 +1,7 @@
 """The ways the Arroyo's robot takes when a goal lies beyond what it has seen (Gat 1991, 5.3.3
 and 5.3.6): the grid planner's unscanned ground may cost more, so that a gap in a line of
-shrubs nobody has looked at is not taken for a way. Small scenes."""
+shrubs nobody has looked at is not taken for a way; a goal blocked with every other goal
+blocked too is tried again in turn. Small scenes."""
 
 from __future__ import annotations
 
@@ -10,6 +11,22 @@ import math
 import pytest
 
 from atlantis._core import NavigationError, grid_path
+
+
+def test_with_every_goal_left_blocked_the_one_blocked_longest_ago_is_tried_again() -> None:
+    from atlantis.navigation.goals import GoalSelector
+
+    # C is the nearer: before, blocking both sent the robot back to C every time.
+    selector = GoalSelector({"A": (20.0, 0.0), "C": (-10.0, 0.0)})
+    assert selector.update((0.0, 0.0), []).goal == "C"
+    assert selector.block("C", (0.0, 0.0), []).other == "A"
+    assert selector.block("A", (0.0, 0.0), []).other == "C"
+    assert selector.block("C", (0.0, 0.0), []).other == "A"
+    assert selector.update((0.0, 0.0), []).goal == "A"
+    assert selector.block("A", (0.0, 0.0), []).other == "C"
+    # Reaching a goal clears the record; the other is chosen, blocked or not.
+    assert selector.update((-10.0, 0.0), []).kind == "reached"
+    assert selector.update((-10.0, 0.0), []).goal == "A"
 
 
 def test_the_grid_planner_keeps_to_scanned_ground_when_unscanned_ground_costs_more() -> None:

@@ -27,7 +27,9 @@ posts ``(goal-chosen g)``, ``(goal-reached g)`` and ``(goal-abandoned g for h)``
 the next), and posts ``(all-goals-reached)`` when it is done. When the navigator reports the
 goal it is driving to blocked (``(nav-goal-blocked x y t)``: no progress toward it for a long
 while), the goal is set aside (``(goal-blocked g)``) for the easiest of the others, and
-becomes a candidate again once another goal is reached.
+becomes a candidate again once another goal is reached; with every goal left blocked, the one
+blocked longest ago is tried again, so that blocked goals are tried in turn from wherever the
+last attempt left the robot.
 """
 
 from __future__ import annotations
@@ -175,19 +177,25 @@ class GoalSelector:
         return {n: p for n, p in self.goals.items() if n not in self.visited}
 
     def candidates(self) -> dict[str, Point]:
-        """The goals not visited yet and not set aside as blocked (all of them again when
-        every one left is blocked: there is nothing else to try)."""
+        """The goals not visited yet and not set aside as blocked; when every one left is
+        blocked, the one blocked longest ago (tried again in turn: on the Arroyo, with A and C
+        both blocked, the easier C was chosen again and again where A had a way round)."""
         pending = self.pending()
         open_goals = {n: p for n, p in pending.items() if n not in self.blocked}
-        return open_goals or pending
+        if open_goals or not pending:
+            return open_goals
+        oldest = next(n for n in self.blocked if n in pending)
+        return {oldest: pending[oldest]}
 
     def block(
         self, name: str, position: Point, boulders: Sequence[tuple[float, float, float]]
     ) -> Decision:
         """The navigator found no way to goal ``name``: set it aside and choose the easiest
         of the others (it comes back to ``name`` once another goal is reached)."""
-        if name not in self.blocked:
-            self.blocked.append(name)
+        # In the order they were blocked, the newest last.
+        if name in self.blocked:
+            self.blocked.remove(name)
+        self.blocked.append(name)
         if self.current == name:
             self.current = None
         best, costs = easiest_goal(position, self.candidates(), boulders, self.settings)
