@@ -479,9 +479,10 @@ def test_anytime_plans_improve_and_end_with_the_result() -> None:
         assert_valid_plan(inst, p)
     assert seen[-1].trips == plan.trips
     assert seen[-1].cost == plan.cost
-    # The last model is found before clingo proves it optimal, so only the result says so;
-    # here the exact search then finds a better plan than the trip model's optimum.
-    assert not seen[-1].optimal
+    # Here the exact search finds a better plan than the trip model's optimum and, with the
+    # fuel-free relaxation, proves it within the default steps: the last plan passed on is
+    # the result, optimal.
+    assert seen[-1].optimal and plan.optimal
     assert [c for c, _ in plan.improvements] == [p.cost for p in seen]
 
 

@@ -120,7 +120,8 @@ def test_ctrl_c_stops_the_search_and_keeps_the_best_plan_so_far() -> None:
             raise KeyboardInterrupt
         return 0.0
 
-    found = exact_search(inst, known=known, time_limit=1e9, clock=clock)
+    # (without the fuel-free bound, which proves this instance within 512 steps)
+    found = exact_search(inst, known=known, time_limit=1e9, clock=clock, fuel_free_bound=False)
     assert found.interrupted and not found.complete
     if found.plan is not None:
         assert_valid_plan(inst, found.plan)
@@ -158,6 +159,11 @@ def test_the_bounds_never_cut_the_reference_optimum(seed: int, max_count: int) -
         assert done + search.least_more(origin, work, radial, meet[1]) <= best.cost[1]
         walk = search.walk_more(origin, meet[1], search.need0, search.load0)
         assert done + walk <= best.cost[1] + 1e-6
+    # The fuel-free relaxation (atlantis-plan), from the start.
+    search.start_fuel_free_bound()
+    if best.plan.photo_value == 0:
+        assert search.fuel_free_root is not None
+        assert search.fuel_free_root <= best.cost[1]
     # The whole-trip count (TripCount), from the same place.
     if best.plan.photo_value == 0:
         trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
@@ -175,6 +181,28 @@ def _trip_count_at_root(inst: TaskInstance, cost: tuple[int, int]) -> float | No
     if most > -cost[0]:
         return None
     return search.trip_more("start", None, search.need0, search.load0, search.stock0)
+
+
+def test_the_fuel_free_relaxation_is_mostly_the_optimum_itself() -> None:
+    # The law above can fail: where fuel does not bind, the relaxation is the optimum's time
+    # exactly, so raised by one second it would cut the optimum there; never above it.
+    tight = checked = 0
+    for seed in range(0, 30):
+        inst = generate_small_instance(seed, 2)
+        try:
+            best = reference_optimum(inst, node_limit=300_000)
+        except PlannerError:
+            continue
+        search = _Search(inst, best.cost, None, None, time.perf_counter)
+        most, _, _ = search.outlook(search.need0, search.load0, search.stock0)
+        if best.plan.photo_value or most > best.delivered:
+            continue
+        search.start_fuel_free_bound()
+        assert search.fuel_free_root is not None
+        checked += 1
+        assert search.fuel_free_root <= best.cost[1]
+        tight += search.fuel_free_root == best.cost[1]
+    assert checked >= 15 and tight >= checked // 2, (checked, tight)
 
 
 def test_the_trip_count_is_often_the_optimum_itself() -> None:

@@ -17,6 +17,7 @@ __all__ = [
     "AtlantisError",
     "CProgram",
     "FactBase",
+    "FuelFreeRelaxation",
     "NatField",
     "NavigationError",
     "Node",
@@ -555,3 +556,35 @@ def corridor_route_ways(
     clearance: float,
     seconds: float | None = None,
 ) -> npt.NDArray[np.float64]: ...
+
+# --- the task planner's fuel-free relaxation (core_rs/plan/src/relaxed.rs) ---------------------
+
+@final
+class FuelFreeRelaxation:
+    def __new__(
+        cls,
+        travel: list[list[int]],
+        start: int,
+        home: int,
+        quarries: list[tuple[int, list[int], int | None]],
+        sites: list[tuple[int, int]],
+        group_dest: list[int],
+        group_colour: list[int],
+        home_dest: int,
+        dests: int,
+        storage: int,
+        durations: tuple[int, int, int],
+        need: list[int],
+        limit: int,
+        guided: bool = True,
+    ) -> FuelFreeRelaxation: ...
+    def value(
+        self,
+        at: int,
+        need: list[int],
+        load: list[int],
+        stock: list[int],
+        budget: int | None = None,
+    ) -> int | None: ...
+    @property
+    def states(self) -> int: ...

@@ -9,10 +9,11 @@ what the quarries and orders still allow) or, when it must deliver all of those 
 by time (every remaining collect, delivery and the way home costs at least its action and the
 quickest way into its place; or, by the radial bound, every trip home brings a storage of rocks
 for home at most, and a trip that collects a rock travels at least the round trip to its
-colour's nearest quarry; the larger of the two). A situation reached no sooner and with no
-more fuel than before, with the same rocks and stock, is cut too. Only dominated choices are
-never tried: a delivery hands over every rock aboard for its site and an unload at home every
-rock for home.
+colour's nearest quarry; the larger of the two; and the fuel-free relaxation, the least
+time to finish from the situation with every rule but fuel, by a dynamic programme in Rust).
+A situation reached no sooner and with no more fuel than before, with the same rocks and
+stock, is cut too. Only dominated choices are never tried: a delivery hands over every rock
+aboard for its site and an unload at home every rock for home.
 
 It is written apart from :mod:`atlantis.deliberative.reference` (a dynamic programme over the
 situations at home), which the tests compare it with.
@@ -30,11 +31,20 @@ import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
+from atlantis._core import FuelFreeRelaxation
 from atlantis.deliberative.task_bound import TripCount, WalkRelaxation
 from atlantis.deliberative.task_instance import HOME, TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_from_stops
 
-__all__ = ["SearchResult", "exact_search"]
+__all__ = ["FUEL_FREE_STATES", "SearchResult", "exact_search"]
+
+FUEL_FREE_STATES = 20_000_000
+"""The most situations the fuel-free relaxation remembers (about 0.6 GB; some 6 million at
+10 orders); past it the search goes on without that bound."""
+
+FUEL_FREE_PER_NODE = 20
+"""With a node limit, the relaxation's situations are limited to this many per node too, so
+that a short proof (``plan_tasks``' 50,000 steps) does not wait for a large programme."""
 
 Step = tuple[
     str, str, tuple[int, ...]
@@ -179,6 +189,13 @@ class _Search:
         ] = {}
         self.trip_values: dict[tuple[object, ...], float] = {}
         self.trip_reach: dict[str, list[int]] = {}
+        # The fuel-free relaxation (atlantis-plan, in Rust): the least time to finish from a
+        # situation with every rule but fuel, by dynamic programming over the situations.
+        self.fuel_free_bound = True
+        self.fuel_free: FuelFreeRelaxation | None = None
+        self.fuel_free_index = {p: i for i, p in enumerate(places)}
+        self.fuel_free_root: float | None = None
+        self.fuel_free_guided = False  # the projections' guidance: slower here (measured)
         self.total0 = sum(self.need0) + sum(self.load0)
         self.best_cost = bound
         self.best_steps: list[Step] | None = None
@@ -337,6 +354,65 @@ class _Search:
         if self.walk_root > -float("inf"):
             self.relaxation = relaxation
 
+    def start_fuel_free_bound(self, limit: int = FUEL_FREE_STATES) -> None:
+        """Solve the fuel-free relaxation from the root (every situation it leads to is
+        remembered, so a node's bound is then a look-up). Past ``limit`` situations it is left
+        out: the search goes on with the other bounds."""
+        if not self.fuel_free_bound:
+            return
+        d = self.inst.durations
+        places = self.walk_places
+        index = self.fuel_free_index
+        colours = {c: i for i, c in enumerate(sorted(set(self.colour)))}
+        try:
+            relaxation = FuelFreeRelaxation(
+                # the shortest ways: the projections it is guided by skip stops
+                [[self.walk_ways[a, b] for b in places] for a in places],
+                index["start"],
+                index[HOME],
+                [
+                    (index[q.name], gs, q.rocks if b else None)
+                    for q, gs, b in zip(self.quarries, self.qgroups, self.bounded, strict=True)
+                ],
+                [(index[s], self.walk_dests.index(s)) for s in self.sites],
+                self.group_dest,
+                [colours[c] for c in self.colour],
+                self.walk_dests.index(HOME),
+                len(self.walk_dests),
+                self.inst.storage,
+                (d.collect, d.deliver, d.refuel),
+                list(self.need0),
+                limit,
+                self.fuel_free_guided,
+            )
+            root = relaxation.value(
+                index["start"], list(self.need0), self.dest_load(self.load0), list(self.stock0)
+            )
+        except (MemoryError, ValueError, OverflowError):
+            return  # too many situations (or counts beyond 32 bits): not this bound
+        self.fuel_free = relaxation
+        self.fuel_free_root = float("inf") if root is None else float(root)
+
+    def fuel_free_more(
+        self,
+        at: str,
+        need: tuple[int, ...],
+        load: tuple[int, ...],
+        stock: tuple[int, ...],
+        budget: int | None = None,
+    ) -> float:
+        """Seconds still to spend at least, by the fuel-free relaxation (infinite where no
+        plan can deliver what is left): exact below ``budget``, else at least ``budget``."""
+        assert self.fuel_free is not None
+        value = self.fuel_free.value(
+            self.fuel_free_index[at],
+            list(need),
+            self.dest_load(load),
+            list(stock),
+            None if budget is None else max(0, budget),
+        )
+        return float("inf") if value is None else float(value)
+
     def priced_need(self, need: tuple[int, ...]) -> list[int]:
         """The rocks still wanted of the groups the relaxation prices (0 for the others)."""
         return [n if p else 0 for n, p in zip(need, self.priced, strict=True)]
@@ -487,6 +563,10 @@ class _Search:
                 return
             # to draw level it must deliver all it can: then the time can be bounded too
             if -most == self.best_cost[0]:
+                if self.fuel_free is not None and point is None:
+                    more = self.fuel_free_more(at, need, load, stock)
+                    if t - photo + more >= self.best_cost[1]:
+                        return
                 if t - photo + self.least_more(at, work, radial, point) >= self.best_cost[1]:
                     return
                 if self.relaxation is not None:
@@ -577,6 +657,11 @@ class _Search:
                 roots.append((m.name, meet[1], done, m.value))
         roots.append(("start", None, 0, 0))
         self.start_walk_bound()
+        # a count, like the node limit, so that a loaded machine gives the same answer
+        states = FUEL_FREE_STATES
+        if self.node_limit is not None:
+            states = min(states, FUEL_FREE_PER_NODE * self.node_limit)
+        self.start_fuel_free_bound(states)
         # the photographs first: a valuable one gives a good bound early
         for name, point, done, value in sorted(roots, key=lambda r: -r[3]):
             steps: list[Step] = [] if point is None else [(name, "photo", ())]
@@ -638,14 +723,16 @@ def exact_search(
     radial_bound: bool = True,
     walk_bound: bool = True,
     trip_bound: bool = True,
+    fuel_free_bound: bool = True,
 ) -> SearchResult:
     """The optimal plan for the problem as documented, by branch and bound from ``known`` (a
     valid plan, whose cost is the first bound). ``plan`` is None when nothing beats ``known``:
     then, if ``complete``, ``known`` is optimal. Stopped by ``time_limit`` or ``node_limit``,
     the result is the best found, with ``complete`` False. ``radial_bound=False`` leaves the
     radial bound out, ``walk_bound=False`` the walk relaxation (:class:`WalkRelaxation`) and
-    ``trip_bound=False`` the whole-trip count (:class:`TripCount`): all three off is the plain
-    search the benchmarks compare with."""
+    ``trip_bound=False`` the whole-trip count (:class:`TripCount`), ``fuel_free_bound=False``
+    the fuel-free relaxation (``atlantis._core.FuelFreeRelaxation``): all four off is the
+    plain search the benchmarks compare with."""
     began = clock()
     bound = None
     if known is not None:
@@ -655,6 +742,7 @@ def exact_search(
     search.radial_bound = radial_bound
     search.walk_bound = walk_bound
     search.trip_bound = trip_bound
+    search.fuel_free_bound = fuel_free_bound
     complete = True
     interrupted = False
     try:

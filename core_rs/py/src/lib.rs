@@ -6,6 +6,7 @@ mod corridor_api;
 mod errors;
 mod facts_api;
 mod nav_api;
+mod plan_api;
 mod sexp_api;
 mod sim_api;
 mod vision_api;
@@ -23,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     nav_api::register(m)?;
     vision_api::register(m)?;
     corridor_api::register(m)?;
+    plan_api::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
