@@ -132,8 +132,11 @@ EXPERIMENTS = (
         "the claim over 20 seeds: 16 of 20 complete their orders with no outage; 4 (seeds "
         "2, 3, 8, 13) each run dry once, all on the way home from green_source, the "
         "navigator taking hours in open ground east of it (seed 3: 4,000 s within a few metres "
-        "of (4, -10), reporting nav-blocked every half second); at most one outage in 20 is "
-        "the claim; seeds 7 and 13 each have one unreported contact; 77 of 166 contacts are "
+        "of (4, -10), reporting nav-blocked every half second, after the gradient circled a "
+        "mark just behind it and led it off its recovery path); at most one outage in 20 is "
+        "the claim; seeds 7 and 13 each have one unreported contact (a touch remade by the "
+        "first move after a restart; the mission now sets away_repeat, not yet swept over 20 "
+        "seeds); 77 of 166 contacts are "
         "within 0.5 m of a circle vision had fitted (28 inside one); orders arriving during the "
         "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
         "mission gives the appendix's orders at the start",
