@@ -168,13 +168,13 @@ class SensorSamples:
             chosen = [c for c in self.assembly.channels if c in readings]
             chosen += sorted(n for n in readings if n not in chosen)
             names = chosen[:MAX_CHANNELS]
-        else:
-            names = list(self.values)
-        for name in names:
-            self.values.setdefault(name, [float("nan")] * len(self.times))
+            # Made once, at the first sample: a list built per sample as setdefault's
+            # argument made every sample cost the run's length (an eight-hour run: 12 s).
+            for name in names:
+                self.values[name] = [math.nan] * len(self.times)
+        for name, column in self.values.items():
             value = readings.get(name)
-            number = float(value) if isinstance(value, bool | int | float) else math.nan
-            self.values[name].append(number)
+            column.append(float(value) if isinstance(value, bool | int | float) else math.nan)
         self.times.append(now)
 
     def finish(self, end: dict[str, Any]) -> None:
