@@ -95,14 +95,16 @@ EXPERIMENTS = (
         "replans on the fly when a goal turns out to be blocked",
         ("robbie/arroyo",),
         "no mission yet",
-        "all three goals before the tank runs dry at 9,000 s on every seed: seed 1 tells the "
-        "whole story (B, A dropped for C, C, A at 6,039 s); seeds 2-4 reach B, report A blocked, "
-        "reach C, and report A blocked every 1,000-3,500 s until the tank runs dry (the way "
-        "from C is planned through an unseen gap in the gully, and the robot dithers 1,000-"
-        "3,000 s in the clutter short of it; then round the south end into the field south of "
-        "A until the reserve halts it; the thousands of failures are the navigation "
-        "primitive's out-of-fuel report, every 2.5 s from the fuel gauge's low mark on); 8 of "
-        "14 contacts near a fitted circle",
+        "all three goals before the tank runs dry at 9,000 s on every seed: swept at "
+        "2026-12-24 01:10 (4ec44ca), seeds 3 and 4 complete (A at 7,792 and 7,849 s, "
+        "each after A was reported blocked) and seeds 1 and 2 do not: seed 1 no longer tells "
+        "the story (A reported blocked at 2,326 s instead of dropped for C, so "
+        "tests/test_robbie_missions.py's Arroyo test fails), and both report A blocked after C "
+        "every 1,000-4,000 s until the reserve halts the robot (the ways to A through gaps in "
+        "the gully fit Robbie on paper, not with its turning radius, and the progress watch "
+        "measures the straight distance while the way goes round; the thousands of failures "
+        "are the navigation primitive's out-of-fuel report, every 2.5 s from the fuel gauge's "
+        "low mark on); 6 of 15 contacts near a fitted circle",
         seeds=(("robbie/arroyo", "1-4"),),
         seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
         "the shared machine",
