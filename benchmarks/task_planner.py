@@ -115,14 +115,24 @@ def check(count: int, max_counts: list[int]) -> int:
     return 1 if wrong else 0
 
 
-def proof(sizes: list[int], seeds: int, limit: float) -> int:
+def proof(sizes: list[int], seeds: int, limit: float, pair: bool = False) -> int:
     """Print, per instance, how long the exact search takes to a proof with every bound (the
-    whole-trip count, the walk relaxation and the radial bound), without the trip count,
-    with the radial bound alone, and with none (the plain depth-first branch and bound), all
-    the same Python search from the same plan, each within ``limit`` seconds; the root's
-    bounds; and the plain search's time over the full one's, where the plain one did not
-    finish a lower bound on it ("> x (plain cut at the limit)")."""
-    names = ("trip + walk + radial", "walk + radial", "radial", "plain")
+    fuel-free relaxation, the whole-trip count, the walk relaxation and the radial bound),
+    without the fuel-free relaxation, without the trip count too, with the radial bound
+    alone, and with none (the plain depth-first branch and bound), all the same search from
+    the same plan, each within ``limit`` seconds (``pair``: every bound and none only); the
+    root's bounds; and the plain search's time over the full one's, where the plain one did
+    not finish a lower bound on it ("> x (plain cut at the limit)")."""
+    configs = [
+        ("fuel-free + trip + walk + radial", (True, True, True, True)),
+        ("trip + walk + radial", (True, True, True, False)),
+        ("walk + radial", (True, True, False, False)),
+        ("radial", (True, False, False, False)),
+        ("plain", (False, False, False, False)),
+    ]
+    if pair:
+        configs = [configs[0], configs[-1]]
+    names = tuple(n for n, _ in configs)
     print(f"{'orders':>6} {'seed':>4} " + " ".join(f"{n:>24}" for n in names) + "    ratio  cost")
     ratios: dict[int, list[tuple[float, bool]]] = {}
     for n in sizes:
@@ -130,12 +140,7 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
             instance = generate_task_instance(orders=n, seed=seed)
             known = plan_tasks(instance, time_limit=limit, proof_nodes=0)
             runs = []
-            for radial, walk, trip in (
-                (True, True, True),
-                (True, True, False),
-                (True, False, False),
-                (False, False, False),
-            ):
+            for _, (radial, walk, trip, fuel_free) in configs:
                 runs.append(
                     exact_search(
                         instance,
@@ -144,13 +149,14 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
                         radial_bound=radial,
                         walk_bound=walk,
                         trip_bound=trip,
+                        fuel_free_bound=fuel_free,
                     )
                 )
             cells = []
             for found in runs:
                 state = f"{found.seconds:7.2f} s" if found.complete else f"> {limit:.0f} s"
                 cells.append(f"{state} {found.nodes:>9} st.")
-            fast, plain = runs[0], runs[3]
+            fast, plain = runs[0], runs[-1]
             ratio = "-"
             if fast.complete:
                 value = (plain.seconds if plain.complete else limit) / max(fast.seconds, 1e-9)
@@ -161,12 +167,13 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
             roots = root_bounds(instance, cost)
             print(
                 f"{n:>6} {seed:>4} " + " ".join(f"{c:>24}" for c in cells) + f" {ratio:>8}  {cost}"
-                f"  root: radial {roots[0]:.0f} walk {roots[1]:.0f} trip {roots[2]:.0f} s",
+                f"  root: radial {roots[0]:.0f} walk {roots[1]:.0f} trip {roots[2]:.0f} "
+                f"fuel-free {roots[3]:.0f} s",
                 flush=True,
             )
     print(
-        "all four are the Python task_search.exact_search (trip_bound, walk_bound, radial_bound "
-        f"on or off), each given {limit:g} s; ratio = plain / trip + walk + radial, "
+        "all are task_search.exact_search (fuel_free_bound, trip_bound, walk_bound, "
+        f"radial_bound on or off), each given {limit:g} s; ratio = plain / every bound, "
         "'> x (plain cut)' where the plain search did not finish: a lower bound, its limit over "
         "the full search's time; root: each time bound at the root (the larger is used)"
     )
@@ -185,21 +192,23 @@ def proof(sizes: list[int], seeds: int, limit: float) -> int:
     return 0
 
 
-def root_bounds(instance: TaskInstance, cost: tuple[int, int]) -> tuple[float, float, float]:
+def root_bounds(instance: TaskInstance, cost: tuple[int, int]) -> tuple[float, float, float, float]:
     """The search's time bounds at the root, towards the best plan's ``cost``: the larger of
-    the per-visit and radial bounds, the walk relaxation's (tuned as the search tunes it) and
-    the whole-trip count's (``-inf`` where no time bound applies: that plan leaves rocks
-    undelivered)."""
+    the per-visit and radial bounds, the walk relaxation's (tuned as the search tunes it),
+    the whole-trip count's and the fuel-free relaxation's (``-inf`` where no time bound
+    applies: that plan leaves rocks undelivered, or the relaxation outgrows its limit)."""
     search = _Search(instance, cost, None, None, time.perf_counter)
     most, work, radial = search.outlook(search.need0, search.load0, search.stock0)
     if most > -cost[0]:
-        return (-math.inf, -math.inf, -math.inf)
+        return (-math.inf, -math.inf, -math.inf, -math.inf)
     search.start_walk_bound()
     walk = -math.inf
     if search.relaxation is not None:
         walk = search.walk_more("start", None, search.need0, search.load0)
     trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
-    return (float(search.least_more("start", work, radial)), walk, trip)
+    search.start_fuel_free_bound()
+    fuel_free = -math.inf if search.fuel_free_root is None else search.fuel_free_root
+    return (float(search.least_more("start", work, radial)), walk, trip, fuel_free)
 
 
 def first_plans(sizes: list[int], seeds: int) -> int:
@@ -278,6 +287,11 @@ def main(argv: list[str] | None = None) -> int:
         "within --limit each",
     )
     ap.add_argument(
+        "--pair",
+        action="store_true",
+        help="with --proof: only every bound against the plain search",
+    )
+    ap.add_argument(
         "--first",
         action="store_true",
         help="instead: only the time to the first plan, for each size and seed (five repeats, "
@@ -287,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         return check(args.check, [2, 3])
     if args.proof:
-        return proof(args.sizes, args.seeds, args.limit)
+        return proof(args.sizes, args.seeds, args.limit, args.pair)
     if args.first:
         return first_plans(args.sizes, args.seeds)
     sizes = [5, 8] if args.quick else args.sizes

@@ -385,6 +385,9 @@ class _Search:
                 limit,
                 self.fuel_free_guided,
             )
+            if self.deadline is not None:
+                # at most half the time left: where it cannot finish, the search still runs
+                relaxation.give_up_after((self.deadline - self.clock()) / 2)
             root = relaxation.value(
                 index["start"], list(self.need0), self.dest_load(self.load0), list(self.stock0)
             )

@@ -154,6 +154,8 @@ pub struct Relaxation {
     projections: Vec<Projection>,
     limit: usize,
     full: bool,
+    /// When to give up as if past the limit (None: only the count of situations).
+    stop_at: Option<std::time::Instant>,
     /// Whether a collect may follow a collect at the same quarry (in the projections: where
     /// the whole plan went elsewhere and came back for more, the projection may stay).
     again: bool,
@@ -272,6 +274,7 @@ impl Relaxation {
             projections: Vec::new(),
             limit,
             full: false,
+            stop_at: None,
             again: false,
         })
     }
@@ -399,6 +402,20 @@ impl Relaxation {
         Ok(v)
     }
 
+    /// Give up after ``seconds`` of computing from now, as past the limit (the search that
+    /// asks has a time limit of its own; without one, only the count limits it).
+    pub fn give_up_after(&mut self, seconds: f64) {
+        self.stop_at = std::time::Duration::try_from_secs_f64(seconds.max(0.0))
+            .ok()
+            .and_then(|d| std::time::Instant::now().checked_add(d));
+    }
+
+    fn late(&self) -> bool {
+        // the clock is read once every 65,536 situations
+        self.memo.len().is_multiple_of(65_536)
+            && self.stop_at.is_some_and(|t| std::time::Instant::now() >= t)
+    }
+
     fn too_large(&self) -> RelaxError {
         RelaxError::TooLarge {
             states: self.limit as u64,
@@ -503,7 +520,7 @@ impl Relaxation {
             }
             return (lower, false);
         }
-        if self.full || self.memo.len() >= self.limit {
+        if self.full || self.memo.len() >= self.limit || self.late() {
             self.full = true;
             return (0, false);
         }

@@ -92,6 +92,11 @@ impl FuelFreeRelaxation {
         Ok((v != plan::relaxed::UNREACHABLE).then_some(v))
     }
 
+    /// Give up (as past the limit of situations) after this many seconds from now.
+    fn give_up_after(&mut self, seconds: f64) {
+        self.inner.give_up_after(seconds);
+    }
+
     /// How many situations are remembered.
     #[getter]
     fn states(&self) -> usize {
