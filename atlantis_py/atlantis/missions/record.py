@@ -21,6 +21,10 @@ from atlantis.sequencer.taskbin import Event
 __all__ = ["EventSink", "JsonLines", "Transcript", "end_line", "open_for_writing"]
 
 
+#: One encoder for every line: ``json.dumps`` with an option builds a new one each call.
+_SORTED_KEYS = json.JSONEncoder(sort_keys=True)
+
+
 class EventSink(Protocol):
     """Where a run's events go, a cycle at a time."""
 
@@ -96,9 +100,8 @@ class JsonLines:
     def write(self, events: Sequence[Event]) -> None:
         """Write the cycle's events, and flush."""
         if events:
-            self.stream.write(
-                "".join(json.dumps(e.as_json(), sort_keys=True) + "\n" for e in events)
-            )
+            encode = _SORTED_KEYS.encode
+            self.stream.write("".join(encode(e.as_json()) + "\n" for e in events))
             self.stream.flush()
 
     def finish(self, end: dict[str, Any]) -> None:

@@ -199,7 +199,9 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
     simulation = run.assembly.simulation
     poses: list[list[float]] = []
     if simulation is not None:
-        poses = thin([tuple(p) for p in simulation.world.poses()])
+        # Thinned as the array it is: its rows as tuples first cost a second a long run
+        # (the true path is kept at 50 Hz), for the 4,000 of them the page keeps.
+        poses = thin(simulation.world.poses())
     boulders, goals = beliefs(run.sequencer.facts, run.sequencer.now)
     count = max((len(where) for _, where in run.martians), default=0)
     martians = [
