@@ -477,6 +477,12 @@ class BoulderMapper:
     _frames: int = field(default=0, repr=False)
     _forgotten: int = field(default=0, repr=False)
     _named: dict[str, Boulder] = field(default_factory=dict, repr=False)
+    # The last call's boulders by their place, (x, y) -> names, and each one's name's number:
+    # the naming's index of what has not moved (:meth:`_name`).
+    _at: dict[tuple[float, float], list[str]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
+    _numbers: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
     _belief: dict[str, int] = field(default_factory=dict, repr=False)
     _margins: dict[str, float] = field(default_factory=dict, repr=False)
     # The clusters of the points as they are now, or None once they have changed.
@@ -895,6 +901,7 @@ class BoulderMapper:
         """The boulders the frames so far show, in the order of their names' numbers."""
         if not len(self._xy):
             self._named, self._belief = {}, {}
+            self._at, self._numbers = {}, {}
             return []
         xy, view, sigma, seq = self._xy, self._view, self._sigma, self._seq
         found: list[tuple[int, float, float, float, float, int]] = []
@@ -1188,6 +1195,81 @@ class BoulderMapper:
         return fit(inliers)
 
     def _name(self, found: list[tuple[int, float, float, float, float, int]]) -> list[Boulder]:
+        """Name the boulders ``found`` (first arrival, circle, margin, belief; in order of first
+        arrival) after the last call's, as :meth:`_name_plain` does, at the cost of what
+        changed: a long run reports hundreds of boulders a frame, nearly all of them at the
+        very place they were named at, which an index by place finds; only the few that moved
+        are matched against all the last call's boulders (at once, in NumPy), and an unmoved
+        boulder keeps its ``Boulder`` and its name's number."""
+        taken: set[str] = set()
+        named: dict[str, Boulder] = {}
+        belief: dict[str, int] = {}
+        margins: dict[str, float] = {}
+        numbers: dict[str, int] = {}
+        last, last_numbers, at = self._named, self._numbers, self._at
+        olds: list[Boulder] | None = None
+        places = np.empty((0, 3))
+        for _, x, y, r, margin, frames in found:
+            name: str | None = None
+            here = at.get((x, y))
+            if here is not None:
+                free = [n for n in here if n not in taken]
+                if free:
+                    name = min(free)
+            if name is None:
+                if olds is None:
+                    # The last call's boulders as arrays, made once a call and only when a
+                    # boulder has moved: a few do in a frame, so each looks at all at once.
+                    olds = list(last.values())
+                    places = np.array([(b.x, b.y, b.radius) for b in olds], dtype=np.float64)
+                    places = places.reshape(-1, 3)
+                best: tuple[float, str] | None = None
+                dx, dy = places[:, 0] - x, places[:, 1] - y
+                # A hair wider than the reach: the exact test (math.hypot) is the one below.
+                reach = self.match + places[:, 2] + 1e-6
+                for k in np.flatnonzero(dx * dx + dy * dy <= reach * reach).tolist():
+                    old = olds[k]
+                    if old.name in taken:
+                        continue
+                    d = math.hypot(x - old.x, y - old.y)
+                    if d > self.match + old.radius:
+                        continue
+                    if best is None or (d, old.name) < best:
+                        best = (d, old.name)
+                if best is None:
+                    name = f"{self.prefix}{self._next}"
+                    numbers[name] = self._next
+                    self._next += 1
+                else:
+                    name = best[1]
+            taken.add(name)
+            was = last.get(name)
+            if was is not None and was.x == x and was.y == y and was.radius == r:
+                named[name] = was
+            else:
+                named[name] = Boulder(name, x, y, r)
+            if name not in numbers:
+                number = last_numbers.get(name)
+                numbers[name] = int(name[len(self.prefix) :]) if number is None else number
+            belief[name] = frames
+            margins[name] = margin
+        index: dict[tuple[float, float], list[str]] = {}
+        for b in named.values():
+            if self.match + b.radius >= 0.0:
+                index.setdefault((b.x, b.y), []).append(b.name)
+        # Boulders not seen this time are forgotten for naming only after a call without them.
+        self._named, self._numbers, self._at = named, numbers, index
+        self._belief = belief
+        self._margins = margins
+        return [named[n] for n in sorted(named, key=numbers.__getitem__)]
+
+    def _name_plain(
+        self, found: list[tuple[int, float, float, float, float, int]]
+    ) -> list[Boulder]:
+        """The naming :meth:`_name` does, by its definition: each boulder found takes the name
+        of the nearest unclaimed boulder of the last call within ``match`` plus its radius (an
+        old boulder at the very same place first), else a fresh name (the reference for the
+        fast path's tests)."""
         taken: set[str] = set()
         named: dict[str, Boulder] = {}
         belief: dict[str, int] = {}
@@ -1235,6 +1317,11 @@ class BoulderMapper:
         self._named = named
         self._belief = belief
         self._margins = margins
+        self._numbers = {n: int(n[len(self.prefix) :]) for n in named}
+        self._at = {}
+        for b in named.values():
+            if self.match + b.radius >= 0.0:
+                self._at.setdefault((b.x, b.y), []).append(b.name)
         return sorted(named.values(), key=lambda b: int(b.name[len(self.prefix) :]))
 
 
