@@ -1213,9 +1213,13 @@ class BoulderMapper:
             name: str | None = None
             here = at.get((x, y))
             if here is not None:
-                free = [n for n in here if n not in taken]
-                if free:
-                    name = min(free)
+                if len(here) == 1:  # nearly always: one boulder named at a place
+                    if here[0] not in taken:
+                        name = here[0]
+                else:
+                    free = [n for n in here if n not in taken]
+                    if free:
+                        name = min(free)
             if name is None:
                 if olds is None:
                     # The last call's boulders as arrays, made once a call and only when a
