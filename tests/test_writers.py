@@ -15,7 +15,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from atlantis.missions.record import JsonLines
-from atlantis.missions.replay import MAX_CHANNELS, SensorSamples, thin
+from atlantis.missions.replay import (
+    MAX_CHANNELS,
+    MAX_POINTS,
+    SENSOR_POINTS,
+    SensorSamples,
+    martian_tracks,
+    thin,
+)
 from atlantis.sequencer.records import Event
 
 # ---------------------------------------------------------------- sensor samples
@@ -115,6 +122,53 @@ def test_the_sensor_columns_are_the_plain_ways(
         "NaN", "null"
     )
     assert all(len(column) == len(times) for column in sampler.values.values())
+
+
+_COLUMN = st.lists(st.one_of(st.floats(-1e3, 1e3), st.just(math.nan)), max_size=40)
+
+
+@given(
+    st.dictionaries(st.sampled_from(_NAMES), _COLUMN, max_size=3),
+    st.sampled_from([0, SENSOR_POINTS - 10, SENSOR_POINTS + 7, 3 * SENSOR_POINTS]),
+)
+def test_the_thinned_channels_are_the_readable_samples_thinned(
+    columns: dict[str, list[float]], pad: int
+) -> None:
+    # Long enough, at times, that the channels are thinned: ``pad`` samples more, every
+    # third unreadable.
+    length = min((len(c) for c in columns.values()), default=0)
+    sampler = SensorSamples(None)
+    sampler.times = [0.5 * k for k in range(length + pad)]
+    sampler.values = {
+        name: column[:length] + [math.nan if k % 3 == 0 else 0.25 * k for k in range(pad)]
+        for name, column in columns.items()
+    }
+    plain = {
+        name: thin(
+            [(t, v) for t, v in zip(sampler.times, values, strict=True) if math.isfinite(v)],
+            SENSOR_POINTS,
+        )
+        for name, values in sampler.values.items()
+    }
+    assert sampler.channels() == plain
+
+
+_WHERE = st.tuples(st.floats(-50, 50), st.floats(-50, 50))
+
+
+@given(
+    st.lists(st.lists(_WHERE, max_size=3), max_size=60),
+    st.sampled_from([0, MAX_POINTS - 10, MAX_POINTS + 7, 3 * MAX_POINTS]),
+)
+def test_the_martian_tracks_are_each_martians_samples_thinned(
+    wheres: list[list[tuple[float, float]]], pad: int
+) -> None:
+    # Long enough, at times, that the tracks are thinned: ``pad`` samples of two martians.
+    samples = [(0.5 * k, where) for k, where in enumerate(wheres)]
+    samples += [(1e3 + k, [(1.0 * k, 2.0), (3.0, -1.0 * k)]) for k in range(pad)]
+    count = max((len(where) for _, where in samples), default=0)
+    plain = [thin([(t, *where[k]) for t, where in samples if len(where) > k]) for k in range(count)]
+    assert martian_tracks(samples) == plain
 
 
 # ---------------------------------------------------------------- the true path

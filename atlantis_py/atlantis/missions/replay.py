@@ -37,6 +37,7 @@ __all__ = [
     "REPLAY",
     "SENSOR_POINTS",
     "SensorSamples",
+    "martian_tracks",
     "render",
     "replay_data",
     "thin",
@@ -79,13 +80,32 @@ _WORLD_KEYS = (
 def thin(rows: Sequence[Sequence[float]], limit: int = MAX_POINTS) -> list[list[float]]:
     """At most ``limit`` of ``rows``, evenly spaced, the first and the last always kept;
     each value rounded to the millimetre (the millisecond), so equal runs give equal bytes."""
+    return [_rounded(rows[k]) for k in _picks(len(rows), limit)]
+
+
+def _picks(count: int, limit: int) -> Sequence[int]:
+    """The indices :func:`thin` keeps of ``count`` rows: chosen before any row is built, so
+    a long run's track costs the rows kept, not the rows it had."""
     if limit < 2:
         raise MissionError(f"a track needs at least 2 points, not {limit}")
-    count = len(rows)
     if count <= limit:
-        return [_rounded(row) for row in rows]
+        return range(count)
     step = (count - 1) / (limit - 1)
-    return [_rounded(rows[round(k * step)]) for k in range(limit)]
+    return [round(k * step) for k in range(limit)]
+
+
+def martian_tracks(
+    martians: Sequence[tuple[float, Sequence[tuple[float, float]]]],
+) -> list[list[list[float]]]:
+    """The k-th martian's thinned ``[t, x, y]`` track for each k, from ``(t, where)`` samples
+    (``where``: each martian's ``(x, y)``; a sample that has no k-th martian is left out)."""
+    count = max((len(where) for _, where in martians), default=0)
+    tracks: list[list[list[float]]] = []
+    for k in range(count):
+        seen = [i for i, (_, where) in enumerate(martians) if len(where) > k]
+        kept = (seen[j] for j in _picks(len(seen), MAX_POINTS))
+        tracks.append([_rounded((martians[i][0], *martians[i][1][k])) for i in kept])
+    return tracks
 
 
 def _rounded(row: Sequence[float]) -> list[float]:
@@ -183,9 +203,11 @@ class SensorSamples:
     def channels(self) -> dict[str, list[list[float]]]:
         """Each channel as thinned ``[t, value]`` rows (unreadable samples left out)."""
         out: dict[str, list[list[float]]] = {}
+        times = self.times
         for name, values in self.values.items():
-            rows = [(t, v) for t, v in zip(self.times, values, strict=True) if math.isfinite(v)]
-            out[name] = thin(rows, SENSOR_POINTS)
+            readable = [i for i, v in enumerate(values) if math.isfinite(v)]
+            kept = (readable[j] for j in _picks(len(readable), SENSOR_POINTS))
+            out[name] = [_rounded((times[i], values[i])) for i in kept]
         return out
 
 
@@ -203,10 +225,7 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
         # (the true path is kept at 50 Hz), for the 4,000 of them the page keeps.
         poses = thin(simulation.world.poses())
     boulders, goals = beliefs(run.sequencer.facts, run.sequencer.now)
-    count = max((len(where) for _, where in run.martians), default=0)
-    martians = [
-        thin([(t, *where[k]) for t, where in run.martians if len(where) > k]) for k in range(count)
-    ]
+    martians = martian_tracks(run.martians)
     end = run.end_record()
     samplers = [sink for sink in run.sinks if isinstance(sink, SensorSamples)]
     return {
