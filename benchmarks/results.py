@@ -137,8 +137,10 @@ EXPERIMENTS = (
         "of (4, -10), reporting nav-blocked every half second, after the gradient circled a "
         "mark just behind it and led it off its recovery path); at most one outage in 20 is "
         "the claim; seeds 7 and 13 each have one unreported contact (a touch remade by the "
-        "first move after a restart; the mission now sets away_repeat, not yet swept over 20 "
-        "seeds); 77 of 166 contacts are "
+        "first move after a restart; the mission now sets away_repeat: on seeds 1-13 and 15, "
+        "swept on a clean copy, no unreported contact and 2 outages (3, 12) against 4, but "
+        "170 contacts against 115 and the default seed 17,253 s against 8,986 s; not yet "
+        "swept over 20); 77 of 166 contacts are "
         "within 0.5 m of a circle vision had fitted (28 inside one); orders arriving during the "
         "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
         "mission gives the appendix's orders at the start",
