@@ -183,6 +183,29 @@ def _trip_count_at_root(inst: TaskInstance, cost: tuple[int, int]) -> float | No
     return search.trip_more("start", None, search.need0, search.load0, search.stock0)
 
 
+def test_ctrl_c_stops_the_fuel_free_programme_inside_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    # At 10 orders the root programme visits millions of situations, detached from the
+    # interpreter; a Ctrl-C must stop it there (nothing remembered), not once it has finished.
+    import _thread
+    import threading
+
+    import atlantis.deliberative.task_search as task_search
+    from atlantis._core import FuelFreeRelaxation as real
+
+    made = []
+
+    def relaxation_then_ctrl_c(*args: object) -> object:
+        made.append(real(*args))  # type: ignore[arg-type]
+        threading.Timer(0.2, _thread.interrupt_main).start()
+        return made[-1]
+
+    monkeypatch.setattr(task_search, "FuelFreeRelaxation", relaxation_then_ctrl_c)
+    inst = generate_task_instance(orders=10, seed=1)
+    found = exact_search(inst, time_limit=1e9, radial_bound=False, walk_bound=False)
+    assert found.interrupted and not found.complete
+    assert len(made) == 1 and made[0].states == 0
+
+
 def test_the_fuel_free_relaxation_is_mostly_the_optimum_itself() -> None:
     # The law above can fail: where fuel does not bind, the relaxation is the optimum's time
     # exactly, so raised by one second it would cut the optimum there; never above it.

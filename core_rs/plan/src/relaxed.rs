@@ -71,6 +71,8 @@ pub enum RelaxError {
     OutOfRange { what: String, value: u32, most: u32 },
     /// The situations do not fit a 64-bit key, or more than the limit were reached.
     TooLarge { states: u64, limit: u64 },
+    /// The probe set by `Relaxation::stop_when` asked to stop (a Ctrl-C, for the binding).
+    Interrupted,
 }
 
 impl fmt::Display for RelaxError {
@@ -84,6 +86,7 @@ impl fmt::Display for RelaxError {
                 f,
                 "relaxation: {states} situations or more, beyond the limit of {limit}"
             ),
+            RelaxError::Interrupted => write!(f, "relaxation: interrupted"),
         }
     }
 }
@@ -156,6 +159,10 @@ pub struct Relaxation {
     full: bool,
     /// When to give up as if past the limit (None: only the count of situations).
     stop_at: Option<std::time::Instant>,
+    /// Asked when the clock is read: true stops the programme (the binding's Ctrl-C check,
+    /// since a programme of millions of situations would otherwise outlast the user's patience).
+    stop_probe: Option<Box<dyn FnMut() -> bool + Send>>,
+    interrupted: bool,
     /// Whether a collect may follow a collect at the same quarry (in the projections: where
     /// the whole plan went elsewhere and came back for more, the projection may stay).
     again: bool,
@@ -275,6 +282,8 @@ impl Relaxation {
             limit,
             full: false,
             stop_at: None,
+            stop_probe: None,
+            interrupted: false,
             again: false,
         })
     }
@@ -397,6 +406,11 @@ impl Relaxation {
         if self.full {
             // values reached while filling are partial: keep none of them
             self.memo.clear();
+            if std::mem::take(&mut self.interrupted) {
+                // not full after all: a later call may start again
+                self.full = false;
+                return Err(RelaxError::Interrupted);
+            }
             return Err(self.too_large());
         }
         Ok(v)
@@ -410,10 +424,21 @@ impl Relaxation {
             .and_then(|d| std::time::Instant::now().checked_add(d));
     }
 
-    fn late(&self) -> bool {
-        // the clock is read once every 65,536 situations
-        self.memo.len().is_multiple_of(65_536)
-            && self.stop_at.is_some_and(|t| std::time::Instant::now() >= t)
+    /// Ask ``probe`` every 65,536 situations whether to stop; a stop is `RelaxError::Interrupted`.
+    pub fn stop_when(&mut self, probe: Box<dyn FnMut() -> bool + Send>) {
+        self.stop_probe = Some(probe);
+    }
+
+    fn late(&mut self) -> bool {
+        // the clock (and the probe) is read once every 65,536 situations
+        if !self.memo.len().is_multiple_of(65_536) {
+            return false;
+        }
+        if self.stop_probe.as_mut().is_some_and(|probe| probe()) {
+            self.interrupted = true;
+            return true;
+        }
+        self.stop_at.is_some_and(|t| std::time::Instant::now() >= t)
     }
 
     fn too_large(&self) -> RelaxError {
@@ -764,6 +789,21 @@ mod tests {
         );
         // nothing wanted, at the start which is home: nothing to do
         assert_eq!(r.value(0, &[0], &[0, 0], &[0]).unwrap(), 0);
+    }
+
+    #[test]
+    fn a_probe_that_says_stop_interrupts_and_a_later_call_starts_again() {
+        let mut r = Relaxation::new(triangle(vec![3], vec![1]), 1000).unwrap();
+        r.stop_when(Box::new(|| true));
+        assert_eq!(
+            r.value(0, &[3], &[0, 0], &[0]),
+            Err(RelaxError::Interrupted)
+        );
+        r.stop_when(Box::new(|| false));
+        assert_eq!(
+            r.value(0, &[3], &[0, 0], &[0]).unwrap(),
+            2 * (200 + 30 + 60)
+        );
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The task planner's fuel-free relaxation (`atlantis-plan`), a bound for the exact search.
 
 use plan::{Problem, Quarry, RelaxError, Relaxation};
-use pyo3::exceptions::{PyMemoryError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -12,6 +12,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 fn err(e: &RelaxError) -> PyErr {
     match e {
         RelaxError::TooLarge { .. } => PyMemoryError::new_err(e.to_string()),
+        RelaxError::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
 }
@@ -67,7 +68,12 @@ impl FuelFreeRelaxation {
             refuel: durations.2,
             need,
         };
-        let inner = Relaxation::guided(problem, limit, guided).map_err(|e| err(&e))?;
+        let mut inner = Relaxation::guided(problem, limit, guided).map_err(|e| err(&e))?;
+        // The programme runs detached from the interpreter, so Ctrl-C is looked for here: a
+        // signal handler that raises stops it (the search keeps its best plan so far).
+        inner.stop_when(Box::new(|| {
+            Python::attach(|py| py.check_signals().is_err())
+        }));
         Ok(FuelFreeRelaxation { inner })
     }
 
