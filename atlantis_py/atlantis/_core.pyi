@@ -429,9 +429,7 @@ def vision_bound(
     min_frames: int,
     patience: int,
     newest_frame: int,
-) -> tuple[
-    npt.NDArray[np.int64] | None, list[npt.NDArray[np.int64]], list[int], list[int]
-]: ...
+) -> tuple[npt.NDArray[np.int64] | None, list[npt.NDArray[np.int64]], list[int], list[int]]: ...
 def vision_pieces(
     xy: npt.NDArray[np.float64],
     views: npt.NDArray[np.float64],
