@@ -25,15 +25,7 @@ class ReferenceWithRustFit(BoulderMapper):
     def _fit(
         self, xy: np.ndarray, view: np.ndarray, sigma: np.ndarray
     ) -> tuple[float, float, float] | None:
-        return _core.vision_fit_boulder(
-            np.ascontiguousarray(xy),
-            np.ascontiguousarray(view),
-            np.ascontiguousarray(sigma),
-            outlier=self.outlier,
-            min_points=self.min_points,
-            min_radius=self.min_radius,
-            max_radius=self.max_radius,
-        )
+        return self._rust_fit(xy, view, sigma)
 
 
 @settings(max_examples=12, deadline=None, derandomize=True)

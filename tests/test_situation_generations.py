@@ -10,6 +10,7 @@ from typing import Any
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_navigation import Face
 
 from atlantis.facts import FactBase
 from atlantis.navigation import Navigator
@@ -107,37 +108,12 @@ def test_the_map_is_not_read_again_for_the_robots_moves() -> None:
     assert len(reader.boulders(facts)) == 301 and facts.boulder_reads == 2
 
 
-class _Face:
-    """A robot face for the navigator with an orbiter feed of martians."""
+class _Face(Face):
+    """The navigation tests' robot face, with an orbiter feed of martians."""
 
     def __init__(self) -> None:
-        self.sensors = {
-            "_odo_x": 0.0,
-            "_odo_y": 0.0,
-            "_odo_heading": 0.0,
-            "_drive_current": 0.0,
-            "_pitch": 0.0,
-            "_roll": 0.0,
-            "_bump_front": 0.0,
-            "_bump_rear": 0.0,
-        }
-        self.channels: dict[str, float] = {"goal-x": 20.0, "goal-y": 0.0}
+        super().__init__()
         self.reports: list[tuple[str, float, float, float]] = []
-
-    def sensor(self, interface: str) -> float:
-        return self.sensors[interface]
-
-    def read(self, name: str) -> float:
-        return self.channels[name]
-
-    def set_parameter(self, name: str, value: float) -> None:
-        self.channels[name] = value
-
-    def enable(self, module: str) -> None:
-        pass
-
-    def disable(self, module: str) -> None:
-        pass
 
     def martians(self) -> list[tuple[str, float, float, float]]:
         return list(self.reports)

@@ -1162,19 +1162,25 @@ class BoulderMapper:
         parts = [members[inverse == k] for k in range(int(inverse.max()) + 1)]
         return [p for p in parts if len(p) >= 3]
 
+    def _rust_fit(
+        self, xy: FloatArray, view: FloatArray, sigma: FloatArray
+    ) -> tuple[float, float, float] | None:
+        """The circle fit in Rust (core_rs/nav), with this mapper's limits."""
+        return _core.vision_fit_boulder(
+            np.ascontiguousarray(xy),
+            np.ascontiguousarray(view),
+            np.ascontiguousarray(sigma),
+            outlier=self.outlier,
+            min_points=self.min_points,
+            min_radius=self.min_radius,
+            max_radius=self.max_radius,
+        )
+
     def _fit(
         self, xy: FloatArray, view: FloatArray, sigma: FloatArray
     ) -> tuple[float, float, float] | None:
         if self.kernel == "rust":
-            return _core.vision_fit_boulder(
-                np.ascontiguousarray(xy),
-                np.ascontiguousarray(view),
-                np.ascontiguousarray(sigma),
-                outlier=self.outlier,
-                min_points=self.min_points,
-                min_radius=self.min_radius,
-                max_radius=self.max_radius,
-            )
+            return self._rust_fit(xy, view, sigma)
         w = 1.0 / sigma**2
 
         def fit(mask: npt.NDArray[np.bool_]) -> tuple[float, float, float]:
