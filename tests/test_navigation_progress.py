@@ -640,3 +640,29 @@ def test_two_goals_that_each_lose_their_path_now_and_then_do_not_make_it_flip() 
     assert selector.held == selector.patience
     selector.goals["B"] = (0.0, 5.0)
     assert selector.update((0.0, 0.0), []).kind == "abandoned" and selector.current == "B"
+
+
+def test_a_tilted_robot_backs_off_the_rock_rather_than_skid_turning_on_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # HALT holds a tilted robot against every drive but BACK-UP, so a skid turn on the rock
+    # stands still for its whole length, then the next: rocks and martians seed 12 stood
+    # 1,000 s on a rock that way, skid turn after skid turn, and ran dry on its way home.
+    face = Face()
+    nav = Navigator(face)
+    db = FactBase()
+    nav.start(0.0)
+    face.sensors["_roll"] = 0.12
+    first = nav.update(0.5, db)
+    assert face.channels["nav-status"] == Navigator.STATUS_TILTED, first.asserts
+    face.channels["nav-status"] = 0.0
+    nav.start(21.0)
+    monkeypatch.setattr(nav, "_tactical", lambda nat, pose: ("skid-turn", 0.0, True))
+    out = nav.update(21.5, db)
+    assert out.manoeuvre == "retrace" and "skid-turn" not in face.enabled
+    assert "back-up" in face.enabled
+    # Off the rock, the skid turn the tactical planner chose is taken.
+    face.sensors["_roll"] = 0.0
+    face.enabled.clear()
+    nav.manoeuvre = None
+    assert nav.update(40.0, db).manoeuvre == "skid-turn" and "skid-turn" in face.enabled

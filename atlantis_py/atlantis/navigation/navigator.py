@@ -854,6 +854,11 @@ class Navigator:
             # Still against what it met (or on the rock): the way ahead is not open whatever
             # the map says, and HALT holds a tilted robot; back away first.
             kind = "retrace"
+        elif "tilted" in sensed and kind == "skid-turn":
+            # HALT holds a tilted robot against every drive but BACK-UP: a skid turn on the
+            # rock stands still to its end, then the next (rocks and martians seed 12 stood
+            # 1,000 s so on its way home, and ran dry).
+            kind = "retrace"
         out.manoeuvre = kind
         if kind == "forward":
             self.face.set_parameter(c.status_parameter, self.STATUS_OK)
