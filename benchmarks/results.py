@@ -95,16 +95,14 @@ EXPERIMENTS = (
         "replans on the fly when a goal turns out to be blocked",
         ("robbie/arroyo",),
         "no mission yet",
-        "all three goals before the tank runs dry at 9,000 s on every seed: swept at "
-        "2026-12-24 01:10 (4ec44ca), seeds 3 and 4 complete (A at 7,792 and 7,849 s, "
-        "each after A was reported blocked) and seeds 1 and 2 do not: seed 1 no longer tells "
-        "the story (A reported blocked at 2,326 s instead of dropped for C, so "
-        "tests/test_robbie_missions.py's Arroyo test fails), and both report A blocked after C "
-        "every 1,000-4,000 s until the reserve halts the robot (the ways to A through gaps in "
-        "the gully fit Robbie on paper, not with its turning radius, and the progress watch "
-        "measures the straight distance while the way goes round; the thousands of failures "
-        "are the navigation primitive's out-of-fuel report, every 2.5 s from the fuel gauge's "
-        "low mark on); 6 of 15 contacts near a fitted circle",
+        "all three goals before the tank runs dry at 9,000 s on every seed: over seeds 1-4 "
+        "seed 1 tells the story (B, A dropped for C, C, A at 6,041 s) and seeds 2-4 report A "
+        "blocked after C every 1,000-4,000 s until the reserve halts the robot and the tank "
+        "runs dry (the ways to A through gaps in the gully fit Robbie on paper, not with its "
+        "turning radius, and the progress watch measures the straight distance while the way "
+        "goes round; the thousands of failures are the navigation primitive's out-of-fuel "
+        "report, every 2.5 s from the fuel gauge's low mark on); 8 of 14 contacts near a "
+        "fitted circle (4 inside one)",
         seeds=(("robbie/arroyo", "1-4"),),
         seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
         "the shared machine",
@@ -116,11 +114,12 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen: on `navigate` 16 of 44 contacts over seeds "
+        "never touching a boulder vision had seen: on `navigate` 21 of 50 contacts over seeds "
         "1-20 are within 0.5 m of a circle vision had fitted (4 inside one), most of them "
-        "behind, backing up, and seed 14 does not arrive within 5,400 s; `mars_goals`: 5 of 12 "
-        "contacts near a fitted circle (2 inside, seed 4); on seed 1 of `mars_goals` no goal "
-        "turns out blocked",
+        "behind, backing up, and seeds 13 and 14 do not arrive within 5,400 s (seed 13 backs "
+        "off a rock into what is behind it, eight times); `mars_goals`: 5 of 12 contacts near "
+        "a fitted circle (2 inside, seed 4); on seed 1 of `mars_goals` no goal turns out "
+        "blocked",
         seeds=(("robbie/mars_goals", "1-4"),),
         seeds_why="a run takes up to 7,200 simulated seconds with three goals",
     ),
@@ -131,17 +130,14 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: 16 of 20 complete their orders with no outage; 4 (seeds "
-        "2, 3, 8, 13) each run dry once, all on the way home from green_source, the "
-        "navigator taking hours in open ground east of it (seed 3: 4,000 s within a few metres "
-        "of (4, -10), reporting nav-blocked every half second, after the gradient circled a "
-        "mark just behind it and led it off its recovery path); at most one outage in 20 is "
-        "the claim; seeds 7 and 13 each have one unreported contact (a touch remade by the "
-        "first move after a restart; the mission now sets away_repeat: on seeds 1-13 and 15, "
-        "swept on a clean copy, no unreported contact and 2 outages (3, 12) against 4, but "
-        "170 contacts against 115 and the default seed 17,253 s against 8,986 s; not yet "
-        "swept over 20); 77 of 166 contacts are "
-        "within 0.5 m of a circle vision had fitted (28 inside one); orders arriving during the "
+        "the claim over 20 seeds: 15 of 20 complete their orders with no outage; 3 (seeds "
+        "3, 16, 18) run dry once, and 2 (seeds 2 and 8) neither complete nor run dry in the "
+        "eight hours, the navigator taking hours to find a way through the clutter (seed 3: "
+        "the gradient circling a mark just behind the robot led it off its recovery path); at "
+        "most one outage in 20 is the claim; seed 16 has 3 unreported contacts (touches remade "
+        "behind the robot 1-2 s after a restart, where it had touched before, not diagnosed); "
+        "99 of 223 contacts are within 0.5 m of a circle vision had fitted "
+        "(27 inside one); orders arriving during the "
         "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
         "mission gives the appendix's orders at the start",
     ),
