@@ -734,10 +734,11 @@ def test_the_fuel_reserve_is_the_way_home_over_the_believed_boulders() -> None:
 def test_an_order_that_arrives_during_the_run_is_planned_for_and_delivered() -> None:
     # The appendix's red order at the start, one more red rock ordered 300 s into the run: the
     # order feed's arrival is posted by the situation process, the planner replans with it,
-    # and both orders are delivered on one trip.
+    # and both orders are delivered on one trip. (By 10,277 s: the way to red_source crosses
+    # small rocks that tilt Robbie, and it backs off them and goes round; 12,000 s leaves room.)
     mission = Mission.from_file(MISSION)
     facts = [f for f in mission.spec.mission.facts if not f.startswith("(order ")]
-    mission = mission.replace(facts=[*facts, "(order red_rocks red 3 home)"], until=8000.0)
+    mission = mission.replace(facts=[*facts, "(order red_rocks red 3 home)"], until=12000.0)
     late = {"name": "red_extra", "colour": "red", "count": 1, "arrives": 300.0}
     run = run_mission(mission.with_orders([late]))
     text = run.transcript(cycles=False)
