@@ -40,14 +40,12 @@ class LayerTimes:
     calls: dict[str, int] = field(default_factory=dict)
     processes: dict[str, float] = field(default_factory=dict)
 
-    def add(self, layer: str, seconds: float) -> None:
-        """Count ``seconds`` of one call to ``layer``."""
+    def add(self, layer: str, seconds: float, process: str | None = None) -> None:
+        """Count ``seconds`` of one call to ``layer`` (and to ``process``, if a process's)."""
         self.seconds[layer] = self.seconds.get(layer, 0.0) + seconds
         self.calls[layer] = self.calls.get(layer, 0) + 1
-
-    def add_process(self, name: str, seconds: float) -> None:
-        """Count ``seconds`` of one call to process ``name`` (besides its layer's)."""
-        self.processes[name] = self.processes.get(name, 0.0) + seconds
+        if process is not None:
+            self.processes[process] = self.processes.get(process, 0.0) + seconds
 
     def as_json(self) -> dict[str, Any]:
         """The seconds by layer, rounded to microseconds, and the calls."""
@@ -61,7 +59,7 @@ class LayerTimes:
 class _Handle:
     layer: str
     inner: object
-    name: str = ""
+    name: str
 
 
 class TimedPrimitives:
@@ -119,7 +117,7 @@ class TimedProcesses:
         self.finished: list[tuple[str, float]] = []
         self._spent: dict[int, float] = {}
         # Handles by id, kept so that an id is not reused while its process runs.
-        self._names: dict[int, tuple[str, _Handle]] = {}
+        self._running: dict[int, _Handle] = {}
 
     def start(self, name: str, args: tuple[Value, ...], now: float) -> object:
         """Start it, timed."""
@@ -129,10 +127,9 @@ class TimedProcesses:
             handle = _Handle(layer, self.inner.start(name, args, now), name)
         finally:
             spent = time.perf_counter() - began
-            self.times.add(layer, spent)
-            self.times.add_process(name, spent)
+            self.times.add(layer, spent, name)
         self._spent[id(handle)] = spent
-        self._names[id(handle)] = (name, handle)
+        self._running[id(handle)] = handle
         return handle
 
     def poll(self, handle: object, now: float) -> Outcome | None:
@@ -143,8 +140,7 @@ class TimedProcesses:
             out = self.inner.poll(handle.inner, now)
         finally:
             spent = time.perf_counter() - began
-            self.times.add(handle.layer, spent)
-            self.times.add_process(handle.name, spent)
+            self.times.add(handle.layer, spent, handle.name)
             self._spent[id(handle)] = self._spent.get(id(handle), 0.0) + spent
         if out is not None and out.final:
             self._end(handle)
@@ -157,16 +153,14 @@ class TimedProcesses:
         try:
             self.inner.stop(handle.inner, now)
         finally:
-            spent = time.perf_counter() - began
-            self.times.add(handle.layer, spent)
-            self.times.add_process(handle.name, spent)
+            self.times.add(handle.layer, time.perf_counter() - began, handle.name)
         self._end(handle)
 
     def _end(self, handle: _Handle) -> None:
-        entry = self._names.pop(id(handle), None)
+        running = self._running.pop(id(handle), None)
         spent = self._spent.pop(id(handle), 0.0)
-        if entry is not None:
-            self.finished.append((entry[0], spent))
+        if running is not None:
+            self.finished.append((running.name, spent))
 
     def close(self) -> None:
         """Close the back end."""
