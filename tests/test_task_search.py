@@ -10,6 +10,7 @@ martians) every plan the planner calls optimal costs what the reference's optimu
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -18,7 +19,7 @@ from hypothesis import strategies as st
 from atlantis.deliberative.asp import PlannerError
 from atlantis.deliberative.baseline import plan_by_orderings
 from atlantis.deliberative.plan_checker import assert_valid_plan
-from atlantis.deliberative.reference import reference_optimum
+from atlantis.deliberative.reference import ReferenceOptimum, reference_optimum
 from atlantis.deliberative.task_bound import TripCount
 from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
 from atlantis.deliberative.task_instance import TaskInstance, load_task_instance
@@ -206,16 +207,22 @@ def test_ctrl_c_stops_the_fuel_free_programme_inside_it(monkeypatch: pytest.Monk
     assert len(made) == 1 and made[0].states == 0
 
 
+def _small_optima(seeds: range) -> Iterator[tuple[TaskInstance, ReferenceOptimum]]:
+    """Each seed's small instance (up to 2 rocks an order) with the reference's optimum,
+    where the reference can give one."""
+    for seed in seeds:
+        inst = generate_small_instance(seed, 2)
+        try:
+            yield inst, reference_optimum(inst, node_limit=300_000)
+        except PlannerError:
+            continue
+
+
 def test_the_fuel_free_relaxation_is_mostly_the_optimum_itself() -> None:
     # The law above can fail: where fuel does not bind, the relaxation is the optimum's time
     # exactly, so raised by one second it would cut the optimum there; never above it.
     tight = checked = 0
-    for seed in range(0, 30):
-        inst = generate_small_instance(seed, 2)
-        try:
-            best = reference_optimum(inst, node_limit=300_000)
-        except PlannerError:
-            continue
+    for inst, best in _small_optima(range(0, 30)):
         search = _Search(inst, best.cost, None, None, time.perf_counter)
         most, _, _ = search.outlook(search.need0, search.load0, search.stock0)
         if best.plan.photo_value or most > best.delivered:
@@ -233,12 +240,7 @@ def test_the_trip_count_is_often_the_optimum_itself() -> None:
     # exactly on some (7 of 22 here, 70 of 150 in seeds 0-79 of both sizes), so a count
     # raised by one second would cut the optimum there, and it is never above it.
     tight = checked = 0
-    for seed in range(0, 40):
-        inst = generate_small_instance(seed, 2)
-        try:
-            best = reference_optimum(inst, node_limit=300_000)
-        except PlannerError:
-            continue
+    for inst, best in _small_optima(range(0, 40)):
         if best.plan.photo_value:
             continue
         count = _trip_count_at_root(inst, best.cost)
