@@ -39,8 +39,21 @@ order, that of the facts' insertion. Every solution binds every variable outside
 A malformed fact or query raises :class:`atlantis.errors.QueryError` with its line and column.
 """
 
+from typing import Any
+
 from atlantis._core import FactBase, Query, QueryError, compile_query
 
 compile = compile_query
 
-__all__ = ["FactBase", "Query", "QueryError", "compile"]
+__all__ = ["FactBase", "Query", "QueryError", "compile", "generation_of"]
+
+
+def generation_of(facts: Any, *predicates: str) -> int | None:
+    """What changes when the facts of ``predicates`` do: the base's ``generation_of``, else
+    its ``generation`` (which changes with every fact); None for a base (a test's stand-in)
+    that does not count its changes. What is read from a few predicates is kept until then."""
+    of = getattr(facts, "generation_of", None)
+    if of is not None:
+        return int(of(*predicates))
+    generation = getattr(facts, "generation", None)
+    return None if generation is None else int(generation)

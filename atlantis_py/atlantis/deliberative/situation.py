@@ -56,6 +56,7 @@ from atlantis._core import grid_path
 from atlantis.deliberative.dead_reckoning import DeadReckoning
 from atlantis.deliberative.process import Post
 from atlantis.engines import UpdateComputation
+from atlantis.facts import generation_of
 from atlantis.martian_tracks import MartianTrack
 
 __all__ = ["Situation", "SituationComputation", "SituationConfig", "situation_factory"]
@@ -174,17 +175,6 @@ _PLAN_PREDICATES = (
     "plan-next-part",
     "plan-step",
 )
-
-
-def _generation(facts: Any, *predicates: str) -> int | None:
-    """What changes when the facts of ``predicates`` do (the fact base's ``generation_of``,
-    else its ``generation``, which changes with every fact); None for a base that does not
-    count its changes."""
-    of = getattr(facts, "generation_of", None)
-    if of is not None:
-        return int(of(*predicates))
-    generation = getattr(facts, "generation", None)
-    return None if generation is None else int(generation)
 
 
 class Situation:
@@ -470,7 +460,7 @@ class Situation:
         again only when the fact base has changed since."""
         # The robot's position, its fuel and vision's boulders change the base every few
         # cycles; the plan's facts change only when a planner posts.
-        generation = _generation(facts, *_PLAN_PREDICATES)
+        generation = generation_of(facts, *_PLAN_PREDICATES)
         if generation is not None and generation == self.plan_generation:
             return self.plan_cache[1] if self.plan_cache is not None else None
         self.plan_generation = generation
@@ -701,7 +691,7 @@ class Situation:
             self.way_generation, self.way_read_at = generation, now
             # Read again only when the boulders' facts have changed since: the whole map,
             # which grows with the run.
-            of_boulders = _generation(facts, "boulder")
+            of_boulders = generation_of(facts, "boulder")
             if of_boulders is None or of_boulders != self.way_boulders_generation:
                 self.way_boulders_generation = of_boulders
                 rows = facts.query("(boulder ?b ?x ?y ?r)", now)

@@ -9,6 +9,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
+from atlantis.facts import generation_of
+
 __all__ = [
     "BELIEF_PREDICATES",
     "BOULDER_QUERY",
@@ -113,10 +115,7 @@ class BeliefReader:
         self._spins: dict[str, Spin] | None = None
 
     def _current(self, facts: FactsLike) -> None:
-        of = getattr(facts, "generation_of", None)
-        generation = (
-            of(*BELIEF_PREDICATES) if of is not None else getattr(facts, "generation", None)
-        )
+        generation = generation_of(facts, *BELIEF_PREDICATES)
         if generation is None or facts is not self._source or generation != self._generation:
             self._source, self._generation = facts, generation
             self._boulders = self._margins = self._spins = None
