@@ -334,7 +334,8 @@ def test_plot_world_draws_every_world(path: Path, tmp_path: Path) -> None:
     table = load_world_table(path)
     ax = plot_world(path)
     drawn = len(entries(table, "polygon")) + len(entries(table, "circle"))
-    assert len(ax.patches) >= drawn + 1  # the obstacles and the bounds at least
+    shapes = len(ax.patches) + sum(len(c.get_paths()) for c in ax.collections)
+    assert shapes >= drawn + 1  # the obstacles and the bounds at least
     assert ax.get_aspect() == 1.0
     assert legend_labels(ax)
     xmin, ymin, xmax, ymax = table["world"]["bounds"]

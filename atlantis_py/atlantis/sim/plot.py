@@ -61,6 +61,15 @@ def load_world_table(world: WorldSource) -> dict[str, Any]:
 
 def plot_world(world: WorldSource, ax: Axes | None = None) -> Axes:
     """Draw a world (its file, TOML text or parsed table) on ``ax``: equal aspect, a legend."""
+    ax, legend = _draw_world(world, ax)
+    if legend:
+        _legend(ax, legend)
+    return ax
+
+
+def _draw_world(world: WorldSource, ax: Axes | None) -> tuple[Axes, dict[str, Artist]]:
+    """The world drawn, and its legend's entries: the legend itself is made once, by the
+    caller that draws last (each one costs a deep copy of every handle)."""
     from matplotlib.patches import Rectangle
 
     table = load_world_table(world)
@@ -87,18 +96,24 @@ def plot_world(world: WorldSource, ax: Axes | None = None) -> Axes:
         ax.set_title(str(info["name"]))
     if bounds is None:
         ax.autoscale_view()
-    if legend:
-        _legend(ax, legend)
-    return ax
+    return ax, legend
 
 
 def plot_run(world: WorldSource, poses: npt.ArrayLike, ax: Axes | None = None) -> Axes:
     """Draw a world and a robot's path: ``poses`` is (n, 4) of t, x, y, heading (radians)."""
+    ax, legend = _draw_run(world, poses, ax)
+    _legend(ax, legend)
+    return ax
+
+
+def _draw_run(
+    world: WorldSource, poses: npt.ArrayLike, ax: Axes | None
+) -> tuple[Axes, dict[str, Artist]]:
+    """The world and the path drawn, and the legend's entries (see :func:`_draw_world`)."""
     track = np.asarray(poses, dtype=float)
     if track.ndim != 2 or track.shape[1] < 4:
         raise ValueError(f"poses must be an (n, 4) array of t, x, y, heading, not {track.shape}")
-    ax = plot_world(world, ax)
-    legend = _legend_entries(ax)
+    ax, legend = _draw_world(world, ax)
     if len(track):
         (line,) = ax.plot(track[:, 1], track[:, 2], color=PATH, lw=1.5, zorder=6)
         legend["path"] = line
@@ -115,8 +130,7 @@ def plot_run(world: WorldSource, poses: npt.ArrayLike, ax: Axes | None = None) -
             )
         t0, t1 = track[0, 0], track[-1, 0]
         ax.set_title(f"{ax.get_title()}  t = {t0:g} .. {t1:g} s".strip())
-    _legend(ax, legend)
-    return ax
+    return ax, legend
 
 
 def plot_mission(
@@ -135,8 +149,7 @@ def plot_mission(
     track of t, x, y each, dotted, ending in a ring)."""
     from matplotlib.patches import Circle
 
-    ax = plot_run(world, poses, ax)
-    legend = _legend_entries(ax)
+    ax, legend = _draw_run(world, poses, ax)
     if legend.get("path") is not None:
         legend["true path"] = legend.pop("path")
     if believed is not None:
@@ -144,10 +157,10 @@ def plot_mission(
         if track.ndim == 2 and track.shape[1] >= 3 and len(track):
             (line,) = ax.plot(track[:, 1], track[:, 2], color=BELIEVED, lw=1.2, ls="--", zorder=6)
             legend["believed path (odometry)"] = line
-    for x, y, radius in boulders:
-        ring = Circle((x, y), radius, fill=False, ec=BELIEVED_BOULDER, lw=1.2, ls="--", zorder=8)
-        ax.add_patch(ring)
-        legend["boulders believed"] = ring
+    rings = [Circle((x, y), radius) for x, y, radius in boulders]
+    if rings:
+        style = {"fill": False, "ec": BELIEVED_BOULDER, "lw": 1.2, "ls": "--"}
+        legend["boulders believed"] = _add_patches(ax, rings, style, zorder=8)
     for sampled in martians:
         path = np.asarray(sampled, dtype=float)
         if path.ndim != 2 or path.shape[1] < 3 or not len(path):
@@ -198,16 +211,6 @@ def _legend(ax: Axes, entries: Mapping[str, Artist]) -> None:
         fontsize="small",
         frameon=False,
     )
-
-
-def _legend_entries(ax: Axes) -> dict[str, Artist]:
-    """The handles of the legend plot_world made, so that plot_run can extend it."""
-    made = ax.get_legend()
-    if made is None:
-        return {}
-    handles = made.legend_handles
-    labels = [text.get_text() for text in made.get_texts()]
-    return {label: handle for label, handle in zip(labels, handles, strict=True) if handle}
 
 
 def _pair(value: Sequence[float]) -> tuple[float, float]:
@@ -265,28 +268,44 @@ def _draw_walls(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -
 def _draw_obstacles(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -> None:
     from matplotlib.patches import Circle, Polygon
 
-    patch: Patch
-    for poly in table.get("polygon", []):
-        patch = Polygon(
-            [_pair(p) for p in poly["points"]], closed=True, fc=OBSTACLE, ec="0.3", lw=0.5
-        )
-        patch.set_zorder(3)
-        ax.add_patch(patch)
-        legend.setdefault("obstacle", patch)
-    for circle in table.get("circle", []):
-        patch = Circle(
-            _pair(circle["center"]), float(circle["radius"]), fc=OBSTACLE, ec="0.3", lw=0.5
-        )
-        patch.set_zorder(3)
-        ax.add_patch(patch)
-        legend.setdefault("obstacle", patch)
-    for rock in table.get("rock", []):
-        patch = Circle(
-            _pair(rock["center"]), float(rock["radius"]), fc=ROCK, ec="0.45", lw=0.4, hatch="..."
-        )
-        patch.set_zorder(2)
-        ax.add_patch(patch)
-        legend.setdefault("low rock (drive over)", patch)
+    solid: list[Patch] = [
+        Polygon([_pair(p) for p in poly["points"]], closed=True)
+        for poly in table.get("polygon", [])
+    ]
+    solid += [Circle(_pair(c["center"]), float(c["radius"])) for c in table.get("circle", [])]
+    if solid:
+        style = {"fc": OBSTACLE, "ec": "0.3", "lw": 0.5}
+        legend["obstacle"] = _add_patches(ax, solid, style, zorder=3)
+    rocks: list[Patch] = [
+        Circle(_pair(r["center"]), float(r["radius"])) for r in table.get("rock", [])
+    ]
+    if rocks:
+        style = {"fc": ROCK, "ec": "0.45", "lw": 0.4, "hatch": "..."}
+        legend["low rock (drive over)"] = _add_patches(ax, rocks, style, zorder=2)
+
+
+def _add_patches(
+    ax: Axes, patches: Sequence[Patch], style: Mapping[str, Any], zorder: float
+) -> Patch:
+    """Many shapes of one style as one collection (a Mars world's 240 patches added one by one
+    cost most of a run's figure), and a patch of that style, not drawn, for the legend."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    kwargs = dict(style)
+    fill = kwargs.pop("fill", True)
+    hatch = kwargs.pop("hatch", None)
+    collection = PatchCollection(
+        patches,
+        facecolor=kwargs["fc"] if fill else "none",
+        edgecolor=kwargs["ec"],
+        linewidth=kwargs["lw"],
+        linestyle=kwargs.get("ls", "solid"),
+        hatch=hatch,
+        zorder=zorder,
+    )
+    ax.add_collection(collection, autolim=True)
+    return Rectangle((0.0, 0.0), 1.0, 1.0, fill=fill, hatch=hatch, **kwargs)
 
 
 def _draw_sites(ax: Axes, table: Mapping[str, Any], legend: dict[str, Artist]) -> None:
