@@ -95,7 +95,14 @@ class NavigatorConfig:
     A retreat, or the drive on after a touch behind, goes no further than the believed map
     leaves clear. With ``plan_ahead`` (off by default; on in the Arroyo) a new goal gets a grid
     path at once (5.3.3: the planner's path is the substrate NaT), and the path is planned again
-    whenever what vision reports blocks it."""
+    whenever what vision reports blocks it.
+    Replanning where it cannot help (both 0, off, by default; on in rocks and martians): with
+    ``goal_slack`` a goal that has moved less than that from where the recovery path was
+    planned for (a chased martian, a few centimetres an update) keeps the path, its end moved
+    to the goal, rather than a grid search every update; with ``blocked_replan_move`` a
+    tactical check that finds nothing clear asks for a new path only once the robot has moved
+    that far from where the last one was planned, or what it believes has changed since (the
+    same map from nearly the same place gives nearly the same path)."""
 
     length: float = 3.0
     width: float = 1.5
@@ -142,6 +149,8 @@ class NavigatorConfig:
     blocked_retreat: bool = False
     martian_clearance: float = 0.0
     plan_ahead: bool = False
+    goal_slack: float = 0.0
+    blocked_replan_move: float = 0.0
 
 
 @dataclass
@@ -256,6 +265,11 @@ class Navigator:
         self.beliefs = BeliefReader()
         self.recovery: list[tuple[float, float]] | None = None
         self.recovery_goal: tuple[float, float] | None = None
+        # Where the recovery path was planned from and for, over which map (``goal_slack``,
+        # ``blocked_replan_move``).
+        self.planned_for: tuple[float, float] | None = None
+        self.planned_from: tuple[float, float] | None = None
+        self.planned_over: object = None
         self.said_no_path = False
         self.manoeuvre: _Manoeuvre | None = None
         self.last_strategic = -math.inf
@@ -746,7 +760,7 @@ class Navigator:
             self._report_contact(now, pose, fresh, facts, out)
             return out
         touching = sensed - {"tilted"}
-        if touching and now - self.reported_at >= self._quiet_time(touching):
+        if touching and now - self.reported_at >= self._quiet_time(touching, sensed):
             # Still touching: the bumpers and the drive current are read twice a second, and
             # a touch that breaks and comes back between two readings is a new contact to
             # the world; a contact that lasts is reported again, so none goes unreported.
@@ -794,6 +808,11 @@ class Navigator:
             out.asserts.append(f"(nav-path-blocked {_fmt(now)})")
             self.replan = True
         self.last_goal = goal
+        if self.recovery is not None and self.recovery_goal != goal and self._slack_holds(goal):
+            # The goal has crept (a chased martian): the path still leads there; its end
+            # follows the goal.
+            self.recovery = [*self.recovery[:-1], goal]
+            self.recovery_goal = goal
         if self.replan or (self.recovery is not None and self.recovery_goal != goal):
             self.replan = False
             self._replan(pose, goal, boulders, out)
@@ -910,14 +929,37 @@ class Navigator:
             # meanwhile back along the way it came (clear: the robot has just been there)
             # rather than drive on into what the check found (once it has come a metre).
             out.asserts.append(f"(nav-blocked {_fmt(now)})")
-            self.replan = True
+            self.replan = self.replan or self._plan_stale(pose)
             if c.blocked_retreat and self._trail_length() >= 1.0:
                 self.retreat_curvature = self._trail_curvature(pose)
                 if not self._retreat(now, pose, out):
                     out.manoeuvre = "blocked"
         return out
 
-    def _quiet_time(self, touching: frozenset[str]) -> float:
+    def _slack_holds(self, goal: tuple[float, float]) -> bool:
+        """Whether ``goal`` is within ``goal_slack`` of the goal the recovery path was planned
+        for (a martian chased walks a few centimetres an update; each grid search cost 14 ms,
+        every update, on rocks and martians seed 2)."""
+        slack = self.config.goal_slack
+        return (
+            slack > 0.0
+            and self.planned_for is not None
+            and math.dist(goal, self.planned_for) <= slack
+        )
+
+    def _plan_stale(self, pose: Pose) -> bool:
+        """Whether a new grid path could differ from the one followed: the robot has moved
+        ``blocked_replan_move`` from where it was planned, or the map has changed since (with
+        ``blocked_replan_move`` 0, always)."""
+        move = self.config.blocked_replan_move
+        return (
+            move <= 0.0
+            or self.planned_from is None
+            or self.planned_over is not self.last_map
+            or math.dist(pose[:2], self.planned_from) >= move
+        )
+
+    def _quiet_time(self, touching: frozenset[str], sensed: frozenset[str]) -> float:
         """The seconds after a restart before a lasting contact is reported again:
         ``away_quiet`` while the robot moves away from it (on robbie/navigate seeds 4 and 8
         the touch broke and came back within a second of the move away beginning, and went
@@ -925,24 +967,31 @@ class Navigator:
         (never, with ``contact_repeat`` 0; with ``away_repeat`` still ``away_quiet`` while it
         moves away)."""
         c = self.config
-        away = self._moving_away(touching)
+        away = self._moving_away(touching, sensed)
         if c.contact_repeat > 0.0:
             return min(c.away_quiet, c.contact_repeat) if away else c.contact_repeat
         # Reported once, unless ``away_repeat``: then again while it moves away (rocks and
         # martians seeds 7 and 13, 0.5 to 0.9 s into the first move after a restart).
         return c.away_quiet if c.away_repeat and away else math.inf
 
-    def _moving_away(self, touching: frozenset[str]) -> bool:
+    def _moving_away(self, touching: frozenset[str], sensed: frozenset[str]) -> bool:
         """Whether the robot is moving away from what touches it: backing up from a touch
-        ahead, or driving on from one behind. Reporting that lasting contact again would stop
-        the move that ends it (on robbie/mars_goals seed 1 a touch ahead was reported every
-        6 s for 80 s, each report cutting the retreat short, while the body slid 2.5 m
-        sideways along the boulder, a slide the wheels do not count)."""
+        ahead, or driving on from one behind (committed to a clear run; with ``away_repeat``
+        also uncommitted, since with no manoeuvre a touch behind always drives on, unless
+        HALT holds a tilted robot). Reporting that lasting
+        contact again would stop the move that ends it (on robbie/mars_goals seed 1 a touch
+        ahead was reported every 6 s for 80 s, each report cutting the retreat short, while
+        the body slid 2.5 m sideways along the boulder, a slide the wheels do not count).
+        (Driving on from a touch behind counted only when committed to a clear run ahead:
+        rocks and martians seed 16 drove on uncommitted, what it knew ahead too near for a
+        commitment, with the rear bumper on for 10 s, and the world's touch, broken and remade
+        1.75 s after the restart, went unreported, three times.)"""
         m = self.manoeuvre
         if "front" in touching and "rear" not in touching:
             return m is not None and m.kind == "back-up"
         if "rear" in touching and "front" not in touching:
-            return m is None and self.commit is not None
+            uncommitted = self.config.away_repeat and "tilted" not in sensed
+            return m is None and (self.commit is not None or uncommitted)
         return False
 
     def _free_run(self, pose: Pose, curvature: float, backwards: bool, distance: float) -> float:
@@ -1179,6 +1228,9 @@ class Navigator:
         self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder], out: Update
     ) -> None:
         older = self.marks[: self.newest_marks]
+        # A search that found no way is as stale as one that found a way.
+        self.planned_from = (pose[0], pose[1])
+        self.planned_over = self.last_map
         try:
             # The wider grid only once no older mark is left to forget: forgetting opens the
             # near way more often than a long way round does.
@@ -1209,6 +1261,7 @@ class Navigator:
             path = [(pose[0], pose[1]), *path]
         self.recovery = path
         self.recovery_goal = goal
+        self.planned_for = goal
         self.said_no_path = False
         self.path_serial += 1
         # The path says which way round each boulder it passes: the spins follow it, so that

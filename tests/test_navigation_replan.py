@@ -1,0 +1,130 @@
+"""The navigator does not search the grid again where the answer cannot change
+(atlantis/navigation/navigator.py, ``goal_slack`` and ``blocked_replan_move``): a goal that
+creeps (a chased martian) keeps its recovery path, and a tactical check that finds nothing
+clear replans only once the robot has moved or the map has changed. Rocks and martians seed 2
+searched the grid every update for minutes at a time. Small scenes on a face of dicts."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from test_navigation import Face
+
+from atlantis.facts import FactBase
+from atlantis.navigation import Navigator, NavigatorConfig
+
+
+def _wall(db: FactBase) -> None:
+    """A wall across the way east, from y = -6 to 6 at x = 8: the way round is a path."""
+    for k in range(16):
+        db.assert_fact(f"(boulder w{k} 8.0 {-6.0 + k * 0.8:.1f} 0.6)", time=0.0, lifetime=None)
+
+
+def _paths(posted: list[str]) -> int:
+    return sum(f.startswith("(recovery-path ") for f in posted)
+
+
+def _chase(config: NavigatorConfig, steps: int, creep: float) -> tuple[Navigator, list[str]]:
+    """A robot with a recovery path round the wall whose goal moves ``creep`` m north an
+    update for ``steps`` updates: the navigator and what it posted meanwhile."""
+    face = Face()
+    nav = Navigator(face, config)
+    db = FactBase()
+    _wall(db)
+    nav.start(0.0)
+    nav.replan = True
+    nav.update(0.5, db)
+    assert nav.recovery is not None
+    posted: list[str] = []
+    for k in range(1, steps + 1):
+        face.channels["goal-y"] = k * creep
+        posted += nav.update(0.5 + 0.5 * k, db).asserts
+    return nav, posted
+
+
+def test_a_goal_that_creeps_keeps_its_path_with_the_end_moved_to_it() -> None:
+    nav, posted = _chase(NavigatorConfig(goal_slack=1.0), 30, 0.03)
+    assert _paths(posted) == 0
+    assert nav.recovery is not None and nav.recovery[-1] == nav.recovery_goal
+    assert nav.recovery_goal == pytest.approx((20.0, 0.9))
+    # Beyond the slack from where the path was planned for: planned again, once.
+    nav.face.channels["goal-y"] = 1.2  # type: ignore[attr-defined]
+    assert _paths(nav.update(20.0, FactBase()).asserts + nav.update(20.5, FactBase()).asserts)
+    # Without the slack, every update searches again.
+    _off, every = _chase(NavigatorConfig(), 30, 0.03)
+    assert _paths(every) == 30
+
+
+def _hemmed_in(config: NavigatorConfig) -> tuple[Face, Navigator, FactBase]:
+    """A robot with boulders ahead and close on both sides: no checked motion."""
+    face = Face()
+    nav = Navigator(face, config)
+    db = FactBase()
+    for name, x, y in (("f", 2.4, 0.0), ("l", 0.6, 1.55), ("r", 0.6, -1.55)):
+        db.assert_fact(f"(boulder {name} {x} {y} 0.6)", time=0.0, lifetime=None)
+    db.assert_fact("(boulder l2 -0.6 1.55 0.6)", time=0.0, lifetime=None)
+    db.assert_fact("(boulder r2 -0.6 -1.55 0.6)", time=0.0, lifetime=None)
+    nav.start(0.0)
+    return face, nav, db
+
+
+def test_with_nothing_clear_it_replans_only_once_it_has_moved_or_the_map_changed() -> None:
+    face, nav, db = _hemmed_in(NavigatorConfig(blocked_replan_move=0.5))
+    posted: list[str] = []
+    t = 0.5
+    for _ in range(20):
+        posted += nav.update(t, db).asserts
+        t += 0.5
+    assert sum(f.startswith("(nav-blocked ") for f in posted) == 20
+    assert _paths(posted) == 1
+    # Crept 0.3 m: the same path still.
+    face.sensors["_odo_x"] = 0.3
+    posted = nav.update(t, db).asserts + nav.update(t + 0.5, db).asserts
+    assert _paths(posted) == 0
+    # 0.5 m from where it was planned: planned again.
+    face.sensors["_odo_x"] = 0.5
+    posted = nav.update(t + 1.0, db).asserts + nav.update(t + 1.5, db).asserts
+    assert _paths(posted) == 1
+    # A boulder vision reports changes the map: planned again where it stands.
+    db.assert_fact("(boulder n -3.0 3.0 0.5)", time=t, lifetime=None)
+    posted = nav.update(t + 2.0, db).asserts + nav.update(t + 2.5, db).asserts
+    assert _paths(posted) == 1
+    # Without the rule, every update that finds nothing clear searches again.
+    _face, off, db_off = _hemmed_in(NavigatorConfig())
+    every: list[str] = []
+    for k in range(20):
+        every += off.update(0.5 + 0.5 * k, db_off).asserts
+    assert _paths(every) >= 19
+    assert math.isfinite(nav.progress_best)
+
+
+def _driving_on_from_a_lasting_touch(config: NavigatorConfig) -> list[str]:
+    """A touch behind reported, the primitive restarted 20 s later with the bumper still on,
+    a boulder so near ahead that the drive on is not committed to, and the first 4 s of
+    driving on: what it posted (rocks and martians seed 16 at 17,761.5 s)."""
+    face = Face()
+    nav = Navigator(face, config)
+    db = FactBase()
+    db.assert_fact("(boulder near 2.2 0.0 0.3)", time=0.0, lifetime=None)
+    nav.start(0.0)
+    face.sensors["_bump_rear"] = 1.0
+    nav.update(0.5, db)
+    face.channels["nav-status"] = 0.0
+    nav.start(21.0)
+    posted = nav.update(21.5, db).asserts
+    assert nav.commit is None and nav.manoeuvre is None
+    for k in range(1, 9):
+        face.sensors["_odo_x"] = 0.015 * k
+        posted += nav.update(21.5 + 0.5 * k, db).asserts
+    return posted
+
+
+def test_with_away_repeat_a_touch_behind_it_drives_on_from_is_reported_again() -> None:
+    posted = _driving_on_from_a_lasting_touch(NavigatorConfig(away_repeat=True))
+    contacts = [f for f in posted if f.startswith("(nav-contact")]
+    assert len(contacts) == 1 and contacts[0].startswith("(nav-contact 2 rear")
+    assert contacts[0].endswith(" 23.500)")  # away_quiet (2.5 s) after the restart
+    # Without away_repeat, once only.
+    posted = _driving_on_from_a_lasting_touch(NavigatorConfig())
+    assert not any(f.startswith("(nav-contact") for f in posted)
