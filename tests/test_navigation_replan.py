@@ -128,3 +128,25 @@ def test_with_away_repeat_a_touch_behind_it_drives_on_from_is_reported_again() -
     # Without away_repeat, once only.
     posted = _driving_on_from_a_lasting_touch(NavigatorConfig())
     assert not any(f.startswith("(nav-contact") for f in posted)
+
+
+def test_grid_paths_stay_inside_the_world_it_is_told_of() -> None:
+    # Rocks and martians seed 20: the way home was planned outside the world's corner, where
+    # nothing is believed, and the robot followed it until the tank ran dry.
+    from atlantis._core import NavigationError
+
+    db = FactBase()
+    _wall(db)
+    free = Navigator(Face())
+    wall = free.obstacles(db)
+    around = free.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), wall)
+    assert max(abs(y) for _x, y in around) > 6.0
+    # The world 9 m either side of the way: round the wall's end, 1 m (the planner's
+    # clearance) inside the edge.
+    told = Navigator(Face(), NavigatorConfig(world_bounds=(-5.0, -9.0, 30.0, 9.0)))
+    inside = told.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), wall)
+    assert all(abs(y) <= 8.0 + 1e-9 and -4.0 - 1e-9 <= x <= 29.0 + 1e-9 for x, y in inside)
+    # The wall from edge to edge: no way at all, rather than one outside the world.
+    shut = Navigator(Face(), NavigatorConfig(world_bounds=(-5.0, -5.0, 30.0, 5.0)))
+    with pytest.raises(NavigationError):
+        shut.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), wall)

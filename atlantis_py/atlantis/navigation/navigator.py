@@ -102,7 +102,11 @@ class NavigatorConfig:
     to the goal, rather than a grid search every update; with ``blocked_replan_move`` a
     tactical check that finds nothing clear asks for a new path only once the robot has moved
     that far from where the last one was planned, or what it believes has changed since (the
-    same map from nearly the same place gives nearly the same path)."""
+    same map from nearly the same place gives nearly the same path).
+    With ``world_bounds`` (x0, y0, x1, y1; none by default) the grid planner's box stays inside
+    the world the robot is told of, its centre kept the planner's clearance from the edge:
+    beyond the walls nothing is believed, and a way round the clutter planned out there can
+    never be driven."""
 
     length: float = 3.0
     width: float = 1.5
@@ -151,6 +155,7 @@ class NavigatorConfig:
     plan_ahead: bool = False
     goal_slack: float = 0.0
     blocked_replan_move: float = 0.0
+    world_bounds: tuple[float, float, float, float] | None = None
 
 
 @dataclass
@@ -716,7 +721,12 @@ class Navigator:
         obstacles = [(b.x, b.y, b.radius) for b in boulders if not _covers(b, goal, clearance)]
         borders = (c.grid_border, 3.0 * c.grid_border) if wide else (c.grid_border,)
         for border in borders:
-            bounds = (min(xs) - border, min(ys) - border, max(xs) + border, max(ys) + border)
+            bounds = self._inside_world(
+                (min(xs) - border, min(ys) - border, max(xs) + border, max(ys) + border),
+                xs,
+                ys,
+                clearance,
+            )
             try:
                 return grid_path(
                     (pose[0], pose[1]),
@@ -732,6 +742,29 @@ class Navigator:
                 if border == borders[-1]:
                     raise
         raise AssertionError("unreachable")  # pragma: no cover
+
+    def _inside_world(
+        self,
+        box: tuple[float, float, float, float],
+        xs: tuple[float, float],
+        ys: tuple[float, float],
+        clearance: float,
+    ) -> tuple[float, float, float, float]:
+        """``box`` cut to ``world_bounds`` less ``clearance`` (the robot's centre no nearer a
+        wall than the planner keeps it from a boulder), never so far that the robot or the
+        goal falls outside it. Rocks and martians seed 20's way home from the green quarry
+        was planned round the clutter outside the world's south-west corner, (-30.6, -3.5)
+        among its points, and the robot followed it east until the tank ran dry."""
+        world = self.config.world_bounds
+        if world is None:
+            return box
+        wx0, wy0, wx1, wy1 = world
+        return (
+            min(max(box[0], wx0 + clearance), min(xs)),
+            min(max(box[1], wy0 + clearance), min(ys)),
+            max(min(box[2], wx1 - clearance), max(xs)),
+            max(min(box[3], wy1 - clearance), max(ys)),
+        )
 
     def update(self, now: float, facts: FactsLike) -> Update:
         """One period of the navigation activity: the gradient, the tactical check, the
