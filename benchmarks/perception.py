@@ -448,6 +448,130 @@ def mission_truth(seeds: range, until: float) -> None:
     )
 
 
+def record_frames(mission: str, seed: int, until: float, path: Path) -> None:
+    """Run ``mission`` to ``until`` and keep every frame its vision process took (points,
+    pose, time, pan) in ``path`` (.npz), with the vision mapper's parameters, for ``--long``
+    to replay: the mission takes minutes, its replay a fraction of that."""
+    import dataclasses
+    import json
+
+    from atlantis.deliberative import vision
+    from atlantis.missions import run_mission
+
+    frames: list[vision.Frame] = []
+    params: dict[str, object] = {}
+    plain = vision.vision_process
+
+    def recording(source: vision.FrameSource, **kwargs: object) -> object:
+        mapper = kwargs.get("mapper")
+        if isinstance(mapper, BoulderMapper):
+            params.update(
+                (f.name, getattr(mapper, f.name))
+                for f in dataclasses.fields(mapper)
+                if not f.name.startswith("_")
+            )
+
+        def tap() -> vision.Frame | None:
+            frame = source()
+            if frame is not None:
+                frames.append(frame)
+            return frame
+
+        return plain(tap, **kwargs)  # type: ignore[arg-type]
+
+    vision.vision_process = recording  # type: ignore[assignment]
+    try:
+        run_mission(mission, seed=seed, until=until)
+    finally:
+        vision.vision_process = plain
+    sizes = np.array([len(f.points) for f in frames], dtype=np.int64)
+    np.savez_compressed(
+        path,
+        points=np.concatenate([f.points.reshape(-1, 3) for f in frames]),
+        sizes=sizes,
+        poses=np.array([f.pose for f in frames], dtype=np.float64).reshape(-1, 3),
+        times=np.array([f.time for f in frames], dtype=np.float64),
+        pans=np.array([np.nan if f.pan is None else f.pan for f in frames], dtype=np.float64),
+        params=np.array(json.dumps(params)),
+    )
+    print(f"recorded {len(frames)} frames ({int(sizes.sum())} points) of {mission} seed {seed}")
+
+
+def long_benchmark(path: Path, repeats: int = 3, hour: float = 3600.0) -> None:
+    """(4) A long run's frames replayed through the vision process's steps (``add_frame``,
+    ``boulders``, ``margins`` and the :class:`ChangePoster`): CPU ms a frame by hour of
+    simulated time (each frame's least over ``repeats`` replays, which a shared machine's load
+    stretches least), with the map's size, on the mapper as the run had it and, beside it,
+    with nothing shelved (``shelve=False``: every frame works on the whole map). Bounded
+    means the last hour costs about what the first does, though the map has grown. The two
+    must post the same facts, and do (checked)."""
+    import json
+
+    from atlantis.deliberative.vision import ChangePoster
+
+    data = np.load(path)
+    params = json.loads(str(data["params"]))
+    bounds = np.concatenate([[0], np.cumsum(data["sizes"])])
+    points, poses, times, pans = data["points"], data["poses"], data["times"], data["pans"]
+    hours = (times // hour).astype(int)
+
+    def replay(shelve: bool) -> tuple[np.ndarray, list[tuple[int, int, int]], list[object]]:
+        mapper = BoulderMapper(**{**params, "shelve": shelve})
+        post = ChangePoster()
+        spent = np.empty(len(times))
+        sizes: list[tuple[int, int, int]] = []
+        posts: list[object] = []
+        for k in range(len(times)):
+            pts = points[bounds[k] : bounds[k + 1]]
+            pan = None if math.isnan(pans[k]) else float(pans[k])
+            began = time.process_time()
+            mapper.add_frame(pts, tuple(poses[k]), pan)
+            posted = post(mapper.boulders(), mapper.margins())
+            spent[k] = (time.process_time() - began) * 1e3
+            posts.append(posted)
+            sizes.append((len(mapper.margins()), mapper.points, mapper.points - mapper.shelved))
+        return spent, sizes, posts
+
+    runs = {}
+    for shelve in (True, False):
+        best = None
+        for _ in range(repeats):
+            spent, sizes, posts = replay(shelve)
+            best = spent if best is None else np.minimum(best, spent)
+        runs[shelve] = (best, sizes, posts)
+    assert runs[True][2] == runs[False][2], "shelving changed what vision posts"
+    print(
+        f"a long run's {len(times)} frames replayed ({path.name}; the same"
+        f" {sum(len(a) + len(r) for a, r in runs[True][2])} facts and retracts posted"
+        f" either way): CPU ms a frame by hour, each frame's least of {repeats} replays"
+    )
+    print(
+        "  hour  frames  shelved: mean  median   whole map: mean  median"
+        "   boulders  points kept  in the arrays (hour's end)"
+    )
+    ratio = {}
+    for shelve in (True, False):
+        per = [runs[shelve][0][hours == h] for h in range(hours.max() + 1)]
+        ratio[shelve] = per
+    for h in range(hours.max() + 1):
+        a, b = ratio[True][h], ratio[False][h]
+        if not len(a):
+            continue
+        last = int(np.flatnonzero(hours == h)[-1])
+        n_boulders, kept, active = runs[True][1][last]
+        print(
+            f"  {h:4d}  {len(a):6d}  {a.mean():13.2f}  {np.median(a):6.2f}"
+            f"  {b.mean():16.2f}  {np.median(b):6.2f}   {n_boulders:8d}  {kept:11d}  {active:13d}"
+        )
+    for shelve, what in ((True, "shelved"), (False, "whole map")):
+        per = [p for p in ratio[shelve] if len(p)]
+        print(
+            f"  {what:9s}: last hour / first hour {per[-1].mean() / per[0].mean():.2f}x mean,"
+            f" {np.median(per[-1]) / np.median(per[0]):.2f}x median;"
+            f" all frames {runs[shelve][0].sum() / 1e3:.2f} s CPU"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (CI)")
@@ -456,7 +580,25 @@ def main(argv: list[str] | None = None) -> int:
         "--truth", metavar="A-B", help="also compare with the truth over robbie/navigate seeds A-B"
     )
     parser.add_argument("--until", type=float, default=1500.0, help="seconds of each --truth run")
+    parser.add_argument(
+        "--long",
+        metavar="FRAMES.npz",
+        type=Path,
+        help="only replay a long run's recorded frames (recorded first when the file is missing)",
+    )
+    parser.add_argument(
+        "--record",
+        metavar="MISSION:SEED:UNTIL",
+        default="robbie/rocks_and_martians:2:28800",
+        help="what --long records when its file is missing (default %(default)s)",
+    )
     args = parser.parse_args(argv)
+    if args.long is not None:
+        if not args.long.exists():
+            mission, seed, until = args.record.rsplit(":", 2)
+            record_frames(mission, int(seed), float(until), args.long)
+        long_benchmark(args.long)
+        return 0
     rng = np.random.default_rng(args.seed)
     synthetic_truth(60 if args.quick else 300, args.seed)
     if args.truth:

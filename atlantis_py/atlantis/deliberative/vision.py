@@ -26,6 +26,7 @@ and the margin says by how much at most (95 % of frames in the tests). See the s
 
 from __future__ import annotations
 
+import heapq
 import math
 import threading
 from collections import deque
@@ -63,6 +64,8 @@ __all__ = [
 Pose = tuple[float, float, float]
 # A boulder's fit: its circle (x, y, radius) and its margin, metres.
 _Fitted = tuple[float, float, float, float]
+# A boulder found, to be named: its first point's arrival, its fit and its belief.
+_Found = tuple[int, float, float, float, float, int]
 FloatArray = npt.NDArray[np.float64]
 
 Kernel = Literal["rust", "numpy"]
@@ -360,6 +363,89 @@ def _geometric(
     return float(c[0]), float(c[1]), abs(r)
 
 
+@dataclass(frozen=True)
+class _Cut:
+    """A cluster as :meth:`BoulderMapper.boulders` keeps it while its points are the same: its
+    pieces and each one's reach across the cut (places among the cluster's members, None for a
+    whole boulder), and each piece's size, sum of points, first and last arrival, and the
+    arrivals of all pieces, piece after piece (each ascending)."""
+
+    parts: list[npt.NDArray[np.int64]]
+    mates: list[npt.NDArray[np.int64] | None]
+    sizes: npt.NDArray[np.int64]
+    totals: FloatArray
+    firsts: npt.NDArray[np.int64]
+    lasts: npt.NDArray[np.int64]
+    arrivals: npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class _Shelved:
+    """A cluster :meth:`BoulderMapper.add_frame` has taken out of the mapper's arrays because
+    no frame can reach it from where the robot is (it is believed in and at most
+    ``cluster_points`` strong, so the bound leaves it alone too): its points (the mapper's
+    per-point arrays, in order of arrival), its first cell's key (the groups' order), its
+    belief and newest frame, its cut (None when it is too small or too little believed to be
+    reported), and the box ``lo``-``hi`` its points lie in."""
+
+    _xy: FloatArray
+    _view: FloatArray
+    _sigma: FloatArray
+    _frame: npt.NDArray[np.int64]
+    _seq: npt.NDArray[np.int64]
+    _edge: npt.NDArray[np.bool_]
+    _cell: npt.NDArray[np.int64]
+    _key: npt.NDArray[np.int64]
+    key: int
+    belief: int
+    newest: int
+    cut: _Cut | None
+    lo: tuple[float, float]
+    hi: tuple[float, float]
+
+
+class _Points(Protocol):
+    """Whose points a fit reads: the mapper's arrays, or a shelved cluster's."""
+
+    @property
+    def _xy(self) -> FloatArray: ...
+    @property
+    def _view(self) -> FloatArray: ...
+    @property
+    def _sigma(self) -> FloatArray: ...
+    @property
+    def _frame(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def _seq(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def _edge(self) -> npt.NDArray[np.bool_]: ...
+
+
+def _near_pairs(
+    here: FloatArray, there: FloatArray, within: float
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """The pairs ``(i, k)`` of places ``here[i]`` and ``there[k]`` whose squared distance is
+    at most ``within`` squared, ordered by ``i`` then ``k``: each place looks only at the grid
+    cells round it (cells a hair wider than ``within``, so rounding loses no pair)."""
+    side = within * (1.0 + 1e-9)
+    keys = _cell_key(np.floor(there / side).astype(np.int64))
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    asked = (_cell_key(np.floor(here / side).astype(np.int64))[:, None] + _NEIGHBOUR_KEYS).ravel()
+    lo = np.searchsorted(sorted_keys, asked, side="left")
+    hits = np.searchsorted(sorted_keys, asked, side="right") - lo
+    first = np.repeat(lo, hits)
+    step = np.arange(len(first)) - np.repeat(np.cumsum(hits) - hits, hits)
+    i = np.repeat(np.repeat(np.arange(len(here), dtype=np.int64), len(_NEIGHBOUR_KEYS)), hits)
+    k = order[first + step]
+    dx = here[i, 0] - there[k, 0]
+    dy = here[i, 1] - there[k, 1]
+    close = dx * dx + dy * dy <= within**2
+    i, k = i[close], k[close]
+    ranked = np.lexsort((k, i))
+    return i[ranked], k[ranked]
+
+
 @dataclass
 class BoulderMapper:
     """Keeps a bounded summary of the stereo frames in the world frame and reports the boulders
@@ -422,6 +508,13 @@ class BoulderMapper:
       as deep along the line of sight as it is wide across it, so its margin allows for the
       depth behind its face until its views' bearings spread by ``spread_seen`` rad
       (:func:`boulder_margin`, "the unseen depth"); 1 allows none.
+    - ``shelve``: after each frame, every cluster the bound will leave alone (believed in,
+      at most ``cluster_points`` strong) is *shelved*: taken out of the arrays frames work on,
+      with its cut, and put back, each point in its place in order of arrival, when a frame
+      may change it (its box meets the box of what the frame can rescan, or lies within two
+      cells of the frame's new points). So a frame costs what it touches, not what the whole
+      map holds, and the boulders are the same as without shelving (False: the reference of
+      the tests).
     - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
       functions of this module): the same clusters and, to rounding, the same fits.
     - ``regroup_below``: with fewer points kept than this, every point is grouped again each
@@ -457,6 +550,7 @@ class BoulderMapper:
     neck: float = 0.0
     depth_ratio: float = 1.25
     spread_seen: float = 0.5
+    shelve: bool = True
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -483,6 +577,10 @@ class BoulderMapper:
         default_factory=dict, repr=False, compare=False
     )
     _numbers: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+    # The places more than one boulder was named at, and what the last call found (first
+    # arrival, circle, margin, belief) with the name each took (:meth:`_name_changes`).
+    _shared: set[tuple[float, float]] = field(default_factory=set, repr=False, compare=False)
+    _found_names: dict[_Found, str] = field(default_factory=dict, repr=False, compare=False)
     _belief: dict[str, int] = field(default_factory=dict, repr=False)
     _margins: dict[str, float] = field(default_factory=dict, repr=False)
     # The clusters of the points as they are now, or None once they have changed.
@@ -520,6 +618,27 @@ class BoulderMapper:
         default_factory=list, repr=False, compare=False
     )
 
+    # The new path's (:meth:`boulders`) fits of the last call, piece by piece in its order: the
+    # centroid each was made for, its points and newest arrival then, and the fit.
+    _fit_place: FloatArray = field(
+        default_factory=lambda: np.empty((0, 2)), repr=False, compare=False
+    )
+    _fit_count: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
+    )
+    _fit_newest: npt.NDArray[np.int64] = field(
+        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
+    )
+    _fitted: list[_Fitted | None] = field(default_factory=list, repr=False, compare=False)
+    # The last call's clusters by the arrivals of their points (bytes of ``_seq``): each one's
+    # cut into pieces and its pieces' sums (:class:`_Cut`), the same while its points are.
+    _memo: dict[bytes, _Cut] = field(default_factory=dict, repr=False, compare=False)
+    # The shelved clusters, by their first cell's key.
+    _shelf: list[_Shelved] = field(default_factory=list, repr=False, compare=False)
+    # Their boxes (x0, y0, x1, y1), made again when the shelf changes.
+    _shelf_box: FloatArray = field(
+        default_factory=lambda: np.empty((0, 4)), repr=False, compare=False
+    )
     # The last call's wall cuts by the arrivals of the cluster's points (bytes of ``_seq``),
     # each piece as places among the cluster's members, with the places of the points it may
     # reach across its cut (None for a whole boulder).
@@ -638,8 +757,13 @@ class BoulderMapper:
 
     @property
     def points(self) -> int:
-        """Points kept now (bounded: see ``cluster_points`` and ``patience``)."""
-        return len(self._xy)
+        """Points kept now (bounded: see ``cluster_points`` and ``patience``), shelved or not."""
+        return len(self._xy) + sum(len(c._seq) for c in self._shelf)
+
+    @property
+    def shelved(self) -> int:
+        """Of the points kept, those shelved (``shelve``): out of the arrays frames work on."""
+        return sum(len(c._seq) for c in self._shelf)
 
     @property
     def forgotten(self) -> int:
@@ -673,14 +797,16 @@ class BoulderMapper:
         self._frames += 1
         rng = np.hypot(pts[:, 0], pts[:, 1])
         finite = np.isfinite(rng)
-        if pan is not None and len(self._xy):
-            self._rescan(pts[finite, :2], rng[finite], (x, y, heading), float(pan))
         keep = finite & (rng >= self.min_range) & (rng <= self.max_range)
         local = pts[keep, :2]
         c, s = math.cos(heading), math.sin(heading)
         world = np.column_stack(
             [x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1]]
         )
+        if self._shelf:
+            self._unshelve(world, pts[finite, :2], rng[finite], (x, y, heading), pan)
+        if pan is not None and len(self._xy):
+            self._rescan(pts[finite, :2], rng[finite], (x, y, heading), float(pan))
         n = len(world)
         if n:
             self._grouped = None
@@ -703,7 +829,152 @@ class BoulderMapper:
             self._label = np.concatenate([self._label, np.full(n, -1, dtype=np.int64)])
             self._arrived += n
         self._bound()
+        if self.shelve:
+            self._shelve()
         return len(pts)
+
+    def _reaches(
+        self, world: FloatArray, ranges: FloatArray, pose: Pose, pan: float | None
+    ) -> list[tuple[float, float, float, float]]:
+        """Boxes ``(x0, y0, x1, y1)`` outside which a frame changes nothing: round its new
+        points (``world``), two cells wide (a point groups with the cells beside its own),
+        and, with a known pan, round the sector it can rescan (its field of view, out to its
+        farthest point or the clear range; ``ranges`` are its points' ranges)."""
+        boxes = []
+        if len(world):
+            pad = 2.0 * self.cell + 1e-6
+            lo, hi = world.min(axis=0), world.max(axis=0)
+            boxes.append(
+                (float(lo[0]) - pad, float(lo[1]) - pad, float(hi[0]) + pad, float(hi[1]) + pad)
+            )
+        if pan is not None:
+            x, y, heading = pose
+            reach = max(self.clear_range, float(ranges.max()) if len(ranges) else 0.0)
+            a0, a1 = heading + pan - self.fov / 2, heading + pan + self.fov / 2
+            turns = range(math.ceil(a0 / (math.pi / 2)), math.floor(a1 / (math.pi / 2)) + 1)
+            angles = [a0, a1, *(k * math.pi / 2 for k in turns)]
+            xs = [x, *(x + reach * math.cos(a) for a in angles)]
+            ys = [y, *(y + reach * math.sin(a) for a in angles)]
+            # A centimetre over: the rescan's own rounding never reaches past it.
+            boxes.append((min(xs) - 0.01, min(ys) - 0.01, max(xs) + 0.01, max(ys) + 0.01))
+        return boxes
+
+    def _shelve(self) -> None:
+        """Shelve every cluster the bound will leave alone: believed in and within
+        ``cluster_points`` (nothing but a frame that reaches it can change it)."""
+        groups = self._groups()
+        if not groups:
+            return
+        sizes = np.array([len(m) for m, _, _ in groups], dtype=np.int64)
+        seen = np.array([b for _, b, _ in groups], dtype=np.int64)
+        newest = np.array([n for _, _, n in groups], dtype=np.int64)
+        # A cluster in view is likely to be reached by the next frame too: it is shelved once
+        # no frame has added to it for a few frames, which spares putting it back at once.
+        idle = newest <= self._frames - 1 - _SHELVE_IDLE
+        stable = (seen >= self.min_frames) & (sizes <= self.cluster_points)
+        pick = np.flatnonzero(stable & idle).tolist()
+        if not pick:
+            return
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        flat = np.concatenate([m for m, _, _ in groups])
+        at = np.take(self._xy, flat, axis=0)
+        lo = np.minimum.reduceat(at, starts, axis=0)
+        hi = np.maximum.reduceat(at, starts, axis=0)
+        if not pick:
+            return
+        mask = np.ones(len(self._xy), dtype=bool)
+        keys = np.minimum.reduceat(self._key[flat], starts)
+        for g in pick:
+            members, belief, last_frame = groups[g]
+            cut = None
+            if len(members) >= self.min_points and belief >= self.min_frames:
+                cut = self._memo.get(self._seq[members].tobytes()) or self._cut(members)
+            self._shelf.append(
+                _Shelved(
+                    np.take(self._xy, members, axis=0),
+                    np.take(self._view, members, axis=0),
+                    self._sigma[members],
+                    self._frame[members],
+                    self._seq[members],
+                    self._edge[members],
+                    np.take(self._cell, members, axis=0),
+                    self._key[members],
+                    int(keys[g]),
+                    belief,
+                    last_frame,
+                    cut,
+                    (float(lo[g, 0]), float(lo[g, 1])),
+                    (float(hi[g, 0]), float(hi[g, 1])),
+                )
+            )
+            mask[members] = False
+        self._shelf.sort(key=lambda c: c.key)
+        self._shelf_box = np.empty((0, 4))
+        self._keep(mask)
+
+    def _unshelve(
+        self,
+        world: FloatArray,
+        local: FloatArray,
+        rng: FloatArray,
+        pose: Pose,
+        pan: float | None,
+    ) -> None:
+        """Put back, each point in its place in order of arrival, the shelved clusters the
+        frame changes: those with a cell beside one of its new points (``world``), and those
+        with a point its rescan forgets (its points ``local`` in the robot frame, ranges
+        ``rng``, seen from ``pose`` with the head at ``pan``). Only the clusters whose box
+        meets the frame's reach (:meth:`_reaches`) are asked."""
+        boxes = self._reaches(world, rng, pose, pan)
+        if len(self._shelf_box) != len(self._shelf):
+            self._shelf_box = np.array(
+                [(*c.lo, *c.hi) for c in self._shelf], dtype=np.float64
+            ).reshape(-1, 4)
+        box = self._shelf_box
+        meets = np.zeros(len(self._shelf), dtype=bool)
+        for x0, y0, x1, y1 in boxes:
+            meets |= (box[:, 0] <= x1) & (box[:, 2] >= x0) & (box[:, 1] <= y1) & (box[:, 3] >= y0)
+        asked = [self._shelf[i] for i in np.flatnonzero(meets).tolist()]
+        if not asked:
+            return
+        sizes = [len(c._seq) for c in asked]
+        owner = np.repeat(np.arange(len(asked)), sizes)
+        changed = np.zeros(len(asked), dtype=bool)
+        if len(world):
+            new_keys = _cell_key(np.floor(world / self.cell).astype(np.int64))
+            around = (np.unique(new_keys)[:, None] + _NEIGHBOUR_KEYS[None, :]).reshape(-1)
+            keys = np.concatenate([c._key for c in asked])
+            changed[owner[np.isin(keys, around)]] = True
+        if pan is not None:
+            xy = np.concatenate([c._xy for c in asked])
+            sigma = np.concatenate([c._sigma for c in asked])
+            changed[owner[self._empty(xy, sigma, local, rng, pose, float(pan))]] = True
+        back = [c for c, yes in zip(asked, changed.tolist(), strict=True) if yes]
+        if not back:
+            return
+        going = {id(c) for c in back}
+        self._shelf = [c for c in self._shelf if id(c) not in going]
+        self._shelf_box = np.empty((0, 4))
+        seq = np.concatenate([c._seq for c in back])
+        order = np.argsort(seq, kind="stable")
+        at = np.searchsorted(self._seq, seq[order])
+
+        def put(mine: npt.NDArray[Any], theirs: list[npt.NDArray[Any]]) -> npt.NDArray[Any]:
+            return np.insert(mine, at, np.concatenate(theirs)[order], axis=0)
+
+        self._xy = put(self._xy, [c._xy for c in back])
+        self._view = put(self._view, [c._view for c in back])
+        self._sigma = put(self._sigma, [c._sigma for c in back])
+        self._frame = put(self._frame, [c._frame for c in back])
+        self._edge = put(self._edge, [c._edge for c in back])
+        self._cell = put(self._cell, [c._cell for c in back])
+        self._key = put(self._key, [c._key for c in back])
+        self._label = np.insert(self._label, at, np.full(len(seq), -1, dtype=np.int64))
+        self._seq = np.insert(self._seq, at, seq[order])
+        for c in back:
+            if c.cut is not None:
+                self._memo[c._seq.tobytes()] = c.cut
+        self._grouped = None
 
     def _silhouette_cut(
         self,
@@ -754,16 +1025,35 @@ class BoulderMapper:
     def _rescan(self, local: FloatArray, rng: FloatArray, pose: Pose, pan: float) -> None:
         """Forget the kept points that this frame (its points ``local`` in the robot frame,
         ranges ``rng``) shows to be empty space."""
+        gone_at = self._empty(self._xy, self._sigma, local, rng, pose, pan)
+        if len(gone_at):
+            gone = np.zeros(len(self._xy), dtype=bool)
+            gone[gone_at] = True
+            self._forgotten += len(gone_at)
+            self._keep(~gone)
+
+    def _empty(
+        self,
+        xy: FloatArray,
+        own_sigma: FloatArray,
+        local: FloatArray,
+        rng: FloatArray,
+        pose: Pose,
+        pan: float,
+    ) -> npt.NDArray[np.int64]:
+        """Which of the points ``xy`` (errors ``own_sigma``) the frame (its points ``local``
+        in the robot frame, ranges ``rng``, seen from ``pose`` with the head at ``pan``)
+        shows to be empty space, ascending: each point is judged by itself and the frame."""
         x, y, heading = pose
         direction = heading + pan
         bins = max(math.ceil(math.degrees(self.fov)), 1)
         width = self.fov / bins
         if self.kernel == "rust":
-            gone_at = _core.vision_rescan(
+            return _core.vision_rescan(
                 np.ascontiguousarray(local),
                 rng,
-                self._xy,
-                self._sigma,
+                xy,
+                own_sigma,
                 pose,
                 pan=pan,
                 fov=self.fov,
@@ -773,12 +1063,6 @@ class BoulderMapper:
                 min_range=self.min_range,
                 noise=self.noise,
             )
-            if len(gone_at):
-                gone = np.zeros(len(self._xy), dtype=bool)
-                gone[gone_at] = True
-                self._forgotten += len(gone_at)
-                self._keep(~gone)
-            return
         # The nearest range the frame saw in each bearing bin, inf where it saw nothing.
         nearest = np.full(bins + 2, np.inf)
         if len(local):
@@ -795,9 +1079,9 @@ class BoulderMapper:
         # that reach, and they are left alone without the trigonometry.
         finite = nearest[np.isfinite(nearest)]
         reach = max(self.clear_range, float(finite.max()) if len(finite) else 0.0)
-        dx, dy = self._xy[:, 0] - x, self._xy[:, 1] - y
+        dx, dy = xy[:, 0] - x, xy[:, 1] - y
         near = np.flatnonzero((np.abs(dx) <= reach) & (np.abs(dy) <= reach))
-        dx, dy, own = dx[near], dy[near], self._sigma[near]
+        dx, dy, own = dx[near], dy[near], own_sigma[near]
         rho = np.hypot(dx, dy)
         rel = (np.arctan2(dy, dx) - direction + math.pi) % (2 * math.pi) - math.pi
         half = self.fov / 2 - width / 2
@@ -809,12 +1093,7 @@ class BoulderMapper:
         both = 3.0 * np.hypot(own, self.noise * seen)
         empty_column = ~np.isfinite(hit) & (rho + 3.0 * own <= self.clear_range)
         in_front = np.isfinite(hit) & (rho + both < hit)
-        gone_near = in_view & (empty_column | in_front)
-        if gone_near.any():
-            gone = np.zeros(len(self._xy), dtype=bool)
-            gone[near[gone_near]] = True
-            self._forgotten += int(gone_near.sum())
-            self._keep(~gone)
+        return np.asarray(near[in_view & (empty_column | in_front)], dtype=np.int64)
 
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
         self._grouped = None
@@ -880,7 +1159,9 @@ class BoulderMapper:
         gone = count - (len(ids) - new)
         return new + max(gone, 0) <= self.refit * max(count, 1)
 
-    def _choose(self, members: npt.NDArray[np.int64], limit: int) -> npt.NDArray[np.int64]:
+    def _choose(
+        self, members: npt.NDArray[np.int64], limit: int, store: _Points | None = None
+    ) -> npt.NDArray[np.int64]:
         """At most ``limit`` of a cluster's points: half of them the ones with the smallest
         error (seen from nearest; ties to the latest), and of the rest an even spread in order
         of arrival, so that the views from every side stay represented (the silhouette fit
@@ -888,8 +1169,9 @@ class BoulderMapper:
         if len(members) <= limit:
             return members
         best = limit // 2
+        points = self if store is None else store
         # Smallest error first, then the latest: lexsort's last key is the primary.
-        order = np.lexsort((-self._seq[members], self._sigma[members]))
+        order = np.lexsort((-points._seq[members], points._sigma[members]))
         rest = np.sort(order[best:])  # members are ascending, and so in order of arrival
         spread = rest[np.linspace(0, len(rest) - 1, limit - best).astype(np.int64)]
         keep = np.zeros(len(members), dtype=bool)
@@ -898,10 +1180,211 @@ class BoulderMapper:
         return members[keep]
 
     def boulders(self) -> list[Boulder]:
-        """The boulders the frames so far show, in the order of their names' numbers."""
+        """The boulders the frames so far show, in the order of their names' numbers.
+
+        What :meth:`_boulders_plain` computes, at the cost of what changed: a long run keeps
+        hundreds of boulders, nearly all out of view and the same from frame to frame. A
+        cluster whose points are the same as at the last call keeps its cut and its pieces'
+        sums (:class:`_Cut`), and the last call's fits are matched to the pieces by place all
+        at once (:meth:`_matched_fits`), so only the few clusters a frame changed are cut and
+        fitted in Python."""
+        if not len(self._xy) and not self._shelf:
+            self._named, self._belief = {}, {}
+            self._at, self._numbers = {}, {}
+            self._found_names, self._shared = {}, set()
+            self._fit_place, self._fitted = np.empty((0, 2)), []
+            self._fit_count = self._fit_newest = np.empty(0, dtype=np.int64)
+            return []
+        seq = self._seq
+        reach = 2 * self.cell
+        memo: dict[bytes, _Cut] = {}
+        # Each cluster reported: its points (indices into ``store``, its own arrays' for a
+        # shelved cluster), its belief, its cut, and whose points they are (None: the mapper's).
+        clusters: list[tuple[npt.NDArray[np.int64], int, _Cut, _Shelved | None]] = []
+        groups = self._groups() if len(self._xy) else []
+        if self._shelf:
+            # The shelved clusters take their places in the groups' order (of first cells).
+            group_firsts = [int(self._key[m].min()) for m, _, _ in groups]
+            shelf_keys = [c.key for c in self._shelf]
+            slots = np.searchsorted(np.asarray(group_firsts, dtype=np.int64), shelf_keys).tolist()
+        else:
+            slots = []
+        walk: list[tuple[npt.NDArray[np.int64], int, _Shelved | None]] = []
+        shelved = 0
+        for g, (members, belief, _) in enumerate(groups):
+            while shelved < len(slots) and slots[shelved] <= g:
+                walk.append((_NO_POINTS, 0, self._shelf[shelved]))
+                shelved += 1
+            walk.append((members, belief, None))
+        walk += [(_NO_POINTS, 0, c) for c in self._shelf[shelved:]]
+        for members, belief, store in walk:
+            if store is not None:
+                if store.cut is not None and len(store.cut.sizes):
+                    local = np.arange(len(store._seq), dtype=np.int64)
+                    clusters.append((local, store.belief, store.cut, store))
+                continue
+            if len(members) < self.min_points or belief < self.min_frames:
+                continue
+            key = seq[members].tobytes()
+            cut = self._memo.get(key)
+            if cut is None:
+                cut = self._cut(members)
+            memo[key] = cut
+            if len(cut.sizes):
+                clusters.append((members, belief, cut, None))
+        self._memo = memo
+        if not clusters:
+            self._fit_place, self._fitted = np.empty((0, 2)), []
+            self._fit_count = self._fit_newest = np.empty(0, dtype=np.int64)
+            return self._name([])
+        counts = [len(c.sizes) for _, _, c, _ in clusters]
+        sizes = np.concatenate([c.sizes for _, _, c, _ in clusters])
+        totals = np.concatenate([c.totals for _, _, c, _ in clusters])
+        firsts = np.concatenate([c.firsts for _, _, c, _ in clusters])
+        lasts = np.concatenate([c.lasts for _, _, c, _ in clusters])
+        arrivals = np.concatenate([c.arrivals for _, _, c, _ in clusters])
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        centres = totals / sizes[:, None]
+        choice = self._matched_fits(centres, sizes, starts, arrivals, firsts, lasts, reach)
+        reused = choice >= 0
+        fitted: list[_Fitted | None] = [
+            self._fitted[k] if k >= 0 else None for k in choice.tolist()
+        ]
+        beliefs = np.repeat(np.array([b for _, b, _, _ in clusters], dtype=np.int64), counts)
+        if not reused.all():
+            owner = np.repeat(np.arange(len(clusters)), counts)
+            local = np.arange(len(sizes)) - np.repeat(np.cumsum(counts) - counts, counts)
+            for p in np.flatnonzero(~reused).tolist():
+                members, _, cut, store = clusters[int(owner[p])]
+                points: _Points = self if store is None else store
+                j = int(local[p])
+                part = members[cut.parts[j]]
+                mates = cut.mates[j]
+                cluster = None if mates is None else members[mates]
+                chosen = self._choose(part, self.fit_points, points)
+                circle = self._fit(
+                    np.take(points._xy, chosen, axis=0),
+                    np.take(points._view, chosen, axis=0),
+                    points._sigma[chosen],
+                )
+                fitted[p] = (
+                    None
+                    if circle is None
+                    else (*circle, self._margin(part, circle, cluster, points))
+                )
+        if len(self._fitted):
+            k = np.maximum(choice, 0)
+            self._fit_place = np.where(reused[:, None], self._fit_place[k], centres)
+            self._fit_count = np.where(reused, self._fit_count[k], sizes)
+            self._fit_newest = np.where(reused, self._fit_newest[k], lasts)
+        else:
+            self._fit_place, self._fit_count, self._fit_newest = centres, sizes, lasts
+        self._fitted = fitted
+        # Earliest point first: the order of first sighting, which fixes the fresh names (the
+        # pieces share no point, so no two have the same first arrival).
+        order = np.argsort(firsts, kind="stable").tolist()
+        first_list, belief_list = firsts.tolist(), beliefs.tolist()
+        found = [
+            (first_list[p], *fit, belief_list[p]) for p in order if (fit := fitted[p]) is not None
+        ]
+        return self._name(found)
+
+    def _cut(self, members: npt.NDArray[np.int64]) -> _Cut:
+        """A cluster (its points ``members``) cut into the boulders it stands for
+        (:meth:`_split`), with its pieces' sizes, sums and arrivals."""
+        xy, seq = self._xy, self._seq
+        split = self._split(xy, self._view, self._sigma, members)
+        parts = [np.searchsorted(members, part) for part, _ in split]
+        mates = [None if m is None else np.searchsorted(members, m) for _, m in split]
+        if not parts:
+            empty = np.empty(0, dtype=np.int64)
+            return _Cut(parts, mates, empty, np.empty((0, 2)), empty, empty, empty)
+        sizes = np.array([len(part) for part in parts], dtype=np.int64)
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        flat = members[np.concatenate(parts)]
+        arrivals = seq[flat]
+        totals = np.add.reduceat(np.take(xy, flat, axis=0), starts, axis=0)
+        return _Cut(
+            parts,
+            mates,
+            sizes,
+            totals,
+            np.minimum.reduceat(arrivals, starts),
+            np.maximum.reduceat(arrivals, starts),
+            arrivals,
+        )
+
+    def _matched_fits(
+        self,
+        centres: FloatArray,
+        sizes: npt.NDArray[np.int64],
+        starts: npt.NDArray[np.int64],
+        arrivals: npt.NDArray[np.int64],
+        firsts: npt.NDArray[np.int64],
+        lasts: npt.NDArray[np.int64],
+        reach: float,
+    ) -> npt.NDArray[np.int64]:
+        """For each piece (its centroid, size, arrivals ``arrivals[start:start + size]``,
+        ascending, the first and the last of them), the last call's fit it takes again, -1
+        for none: as :meth:`_boulders_plain` chooses, each piece in turn the first unused fit,
+        in the last call's order, within ``reach`` of its centroid that it still fits. The
+        pairs near one another come from a grid of the fits' places, so the cost follows the
+        pieces, not their square; when no two pieces' first candidates are the same fit, the
+        turns change nothing and are not taken one by one."""
+        choice = np.full(len(sizes), -1, dtype=np.int64)
+        if not len(self._fitted):
+            return choice
+        old, count, newest = self._fit_place, self._fit_count, self._fit_newest
+        piece, fit = _near_pairs(centres, old, reach + 1e-6)
+        # How many of the piece's arrivals come up to the fit's newest: all when its last
+        # came no later (a piece out of view and its own fit), none when its first came
+        # after; for the others, one search of their arrivals (piece by piece, the piece's
+        # number above them), gathered from the pieces concerned alone.
+        then = newest[fit]
+        upto = np.where(lasts[piece] <= then, sizes[piece], 0)
+        split = np.flatnonzero((lasts[piece] > then) & (firsts[piece] <= then))
+        if len(split):
+            which, turn = np.unique(piece[split], return_inverse=True)
+            lengths = sizes[which]
+            base = np.cumsum(lengths) - lengths
+            gather = np.repeat(starts[which] - base, lengths) + np.arange(int(lengths.sum()))
+            owner = np.repeat(np.arange(len(which), dtype=np.int64), lengths)
+            ordered = (owner << 40) | arrivals[gather]
+            asked = (turn.astype(np.int64) << 40) | then[split]
+            upto[split] = np.searchsorted(ordered, asked, side="right") - base[turn]
+        new = sizes[piece] - upto
+        gone = count[fit] - (sizes[piece] - new)
+        still = new + np.maximum(gone, 0) <= self.refit * np.maximum(count[fit], 1)
+        piece, fit = piece[still], fit[still]
+        dx, dy = old[fit, 0] - centres[piece, 0], old[fit, 1] - centres[piece, 1]
+        distance = np.hypot(dx, dy)
+        # math.hypot is the plain path's test: asked again where the two might differ.
+        near = distance <= reach
+        for i in np.flatnonzero(np.abs(distance - reach) <= 1e-9).tolist():
+            near[i] = math.hypot(float(dx[i]), float(dy[i])) <= reach
+        piece, fit = piece[near], fit[near]
+        if not len(piece):
+            return choice
+        heads = np.flatnonzero(np.concatenate([[True], piece[1:] != piece[:-1]]))
+        if len(np.unique(fit[heads])) == len(heads):
+            choice[piece[heads]] = fit[heads]
+            return choice
+        taken: set[int] = set()
+        chosen: dict[int, int] = {}
+        for p, k in zip(piece.tolist(), fit.tolist(), strict=True):
+            if p not in chosen and k not in taken:
+                chosen[p] = k
+                taken.add(k)
+        choice[list(chosen)] = list(chosen.values())
+        return choice
+
+    def _boulders_plain(self) -> list[Boulder]:
+        """The boulders :meth:`boulders` reports, computed with every cluster's pieces and all
+        fits against all pieces each call (the reference for its tests)."""
         if not len(self._xy):
             self._named, self._belief = {}, {}
             self._at, self._numbers = {}, {}
+            self._found_names, self._shared = {}, set()
             return []
         xy, view, sigma, seq = self._xy, self._view, self._sigma, self._seq
         found: list[tuple[int, float, float, float, float, int]] = []
@@ -1017,19 +1500,21 @@ class BoulderMapper:
         part: npt.NDArray[np.int64],
         circle: tuple[float, float, float],
         cluster: npt.NDArray[np.int64] | None = None,
+        store: _Points | None = None,
     ) -> float:
-        """How far (m) beyond ``circle`` the boulder of the points ``part`` may reach, as
-        :func:`boulder_margin` reckons it from them. A piece of a ``cluster`` cut as a wall
-        may be part of a boulder that goes on across the cut: it may reach the cluster's
-        points within ``wall_length`` of its centre (a boulder reported as one is at most
-        that long)."""
+        """How far (m) beyond ``circle`` the boulder of the points ``part`` (of ``store``, the
+        mapper's own by default) may reach, as :func:`boulder_margin` reckons it from them. A
+        piece of a ``cluster`` cut as a wall may be part of a boulder that goes on across the
+        cut: it may reach the cluster's points within ``wall_length`` of its centre (a boulder
+        reported as one is at most that long)."""
+        points = self if store is None else store
         if self.kernel == "rust":
             return _core.vision_margin(
-                self._xy,
-                self._view,
-                self._sigma,
-                self._edge,
-                self._frame,
+                points._xy,
+                points._view,
+                points._sigma,
+                points._edge,
+                points._frame,
                 part,
                 circle,
                 cluster,
@@ -1041,15 +1526,15 @@ class BoulderMapper:
             )
         mates = None
         if cluster is not None:
-            near = np.take(self._xy, cluster, axis=0)
+            near = np.take(points._xy, cluster, axis=0)
             off = np.hypot(near[:, 0] - circle[0], near[:, 1] - circle[1])
             mates = near[off <= self.wall_length]
         return boulder_margin(
-            np.take(self._xy, part, axis=0),
-            np.take(self._view, part, axis=0),
-            self._sigma[part],
-            self._edge[part],
-            self._frame[part],
+            np.take(points._xy, part, axis=0),
+            np.take(points._view, part, axis=0),
+            points._sigma[part],
+            points._edge[part],
+            points._frame[part],
             circle,
             column=self.column,
             cut_reach=self.wall_length / 2,
@@ -1200,7 +1685,128 @@ class BoulderMapper:
             return cx, cy, r
         return fit(inliers)
 
-    def _name(self, found: list[tuple[int, float, float, float, float, int]]) -> list[Boulder]:
+    def _name(self, found: list[_Found]) -> list[Boulder]:
+        """Name the boulders ``found`` as :meth:`_name_loop` does, at the cost of what changed
+        since the last call (:meth:`_name_changes`) when it can tell that the rest keep their
+        names."""
+        named = self._name_changes(found)
+        return named if named is not None else self._name_loop(found)
+
+    def _name_changes(self, found: list[_Found]) -> list[Boulder] | None:
+        """:meth:`_name_loop`'s names, or None when most boulders changed (the loop is then as
+        cheap). A boulder found exactly as at the last call (first arrival, circle, margin,
+        belief), alone at its place, takes its last name again in the loop unless one before
+        it took that name first: so only the others are named, in their turns (by first
+        arrival, from a heap), each against what the loop would have taken by then (the
+        unchanged boulders before it and those named before it), and an unchanged boulder
+        whose name one of them takes joins them in its own turn."""
+        last_found = self._found_names
+        if not last_found:
+            return None
+        kept: dict[str, int] = {}
+        kept_found: dict[str, _Found] = {}
+        fresh: list[_Found] = []
+        shared = self._shared
+        for f in found:
+            n = last_found.get(f)
+            if n is None or (shared and (f[1], f[2]) in shared):
+                fresh.append(f)
+            else:
+                kept[n] = f[0]
+                kept_found[n] = f
+        if len(fresh) * 4 > len(found):
+            return None
+        last, last_numbers, at = self._named, self._numbers, self._at
+        claimed: dict[str, _Found] = {}
+        next_number = self._next
+        numbers_new: dict[str, int] = {}
+        olds: list[Boulder] | None = None
+        places = np.empty((0, 3))
+        turns = list(fresh)  # in order of first arrival, so already a heap
+        while turns:
+            f = heapq.heappop(turns)
+            first, x, y, r, _, _ = f
+
+            def taken(n: str, first: int = first) -> bool:
+                return n in claimed or kept.get(n, first) < first
+
+            name: str | None = None
+            here = at.get((x, y))
+            if here is not None:
+                free = [n for n in here if not taken(n)]
+                if free:
+                    name = min(free)
+            if name is None:
+                if olds is None:
+                    olds = list(last.values())
+                    places = np.array([(b.x, b.y, b.radius) for b in olds], dtype=np.float64)
+                    places = places.reshape(-1, 3)
+                best: tuple[float, str] | None = None
+                dx, dy = places[:, 0] - x, places[:, 1] - y
+                reach = self.match + places[:, 2] + 1e-6
+                for k in np.flatnonzero(dx * dx + dy * dy <= reach * reach).tolist():
+                    old = olds[k]
+                    if taken(old.name):
+                        continue
+                    d = math.hypot(x - old.x, y - old.y)
+                    if d > self.match + old.radius:
+                        continue
+                    if best is None or (d, old.name) < best:
+                        best = (d, old.name)
+                if best is None:
+                    name = f"{self.prefix}{next_number}"
+                    numbers_new[name] = next_number
+                    next_number += 1
+                else:
+                    name = best[1]
+            if name in kept:
+                # An unchanged boulder after this one loses its name to it: it is named in
+                # its own turn, as the loop would.
+                del kept[name]
+                heapq.heappush(turns, kept_found.pop(name))
+            claimed[name] = f
+        named = {n: last[n] for n in kept}
+        numbers = {n: last_numbers[n] for n in kept}
+        belief = {n: self._belief[n] for n in kept}
+        margins = {n: self._margins[n] for n in kept}
+        for name, (_, x, y, r, margin, frames) in claimed.items():
+            was = last.get(name)
+            if was is not None and was.x == x and was.y == y and was.radius == r:
+                named[name] = was
+            else:
+                named[name] = Boulder(name, x, y, r)
+            number = numbers_new.get(name)
+            if number is None:
+                number = last_numbers.get(name)
+            numbers[name] = int(name[len(self.prefix) :]) if number is None else number
+            belief[name] = frames
+            margins[name] = margin
+        self._next = next_number
+        self._found_names = {f: n for f, n in last_found.items() if n in kept}
+        self._found_names.update((f, n) for n, f in claimed.items())
+        self._keep_names(named, numbers, belief, margins)
+        return [named[n] for n in sorted(named, key=numbers.__getitem__)]
+
+    def _keep_names(
+        self,
+        named: dict[str, Boulder],
+        numbers: dict[str, int],
+        belief: dict[str, int],
+        margins: dict[str, float],
+    ) -> None:
+        """Keep a call's names for the next: the boulders by name and by place (the places
+        that more than one holds apart), their names' numbers, beliefs and margins."""
+        index: dict[tuple[float, float], list[str]] = {}
+        for b in named.values():
+            if self.match + b.radius >= 0.0:
+                index.setdefault((b.x, b.y), []).append(b.name)
+        # Boulders not seen this time are forgotten for naming only after a call without them.
+        self._named, self._numbers, self._at = named, numbers, index
+        self._shared = {place for place, names in index.items() if len(names) > 1}
+        self._belief = belief
+        self._margins = margins
+
+    def _name_loop(self, found: list[_Found]) -> list[Boulder]:
         """Name the boulders ``found`` (first arrival, circle, margin, belief; in order of first
         arrival) after the last call's, as :meth:`_name_plain` does, at the cost of what
         changed: a long run reports hundreds of boulders a frame, nearly all of them at the
@@ -1215,7 +1821,9 @@ class BoulderMapper:
         last, last_numbers, at = self._named, self._numbers, self._at
         olds: list[Boulder] | None = None
         places = np.empty((0, 3))
-        for _, x, y, r, margin, frames in found:
+        given: dict[_Found, str] = {}
+        for f in found:
+            _, x, y, r, margin, frames = f
             name: str | None = None
             here = at.get((x, y))
             if here is not None:
@@ -1263,14 +1871,9 @@ class BoulderMapper:
                 numbers[name] = int(name[len(self.prefix) :]) if number is None else number
             belief[name] = frames
             margins[name] = margin
-        index: dict[tuple[float, float], list[str]] = {}
-        for b in named.values():
-            if self.match + b.radius >= 0.0:
-                index.setdefault((b.x, b.y), []).append(b.name)
-        # Boulders not seen this time are forgotten for naming only after a call without them.
-        self._named, self._numbers, self._at = named, numbers, index
-        self._belief = belief
-        self._margins = margins
+            given[f] = name
+        self._found_names = given
+        self._keep_names(named, numbers, belief, margins)
         return [named[n] for n in sorted(named, key=numbers.__getitem__)]
 
     def _name_plain(
@@ -1328,6 +1931,7 @@ class BoulderMapper:
         self._belief = belief
         self._margins = margins
         self._numbers = {n: int(n[len(self.prefix) :]) for n in named}
+        self._found_names = {}
         self._at = {}
         for b in named.values():
             if self.match + b.radius >= 0.0:
@@ -1433,6 +2037,11 @@ def boulder_margin(
         margin = min(margin, max(2.0 * cut_reach - r, own + columns + depth_error))
     return margin
 
+
+_NO_POINTS = np.empty(0, dtype=np.int64)
+# Frames without new points after which a cluster is shelved (the cost alone: any number
+# gives the same boulders).
+_SHELVE_IDLE = 3
 
 #: What a cell's key (:func:`_cell_key`) changes by to each of its eight neighbours, and itself.
 _NEIGHBOUR_KEYS = np.array(
@@ -1550,6 +2159,10 @@ def boulder_retracts(name: str) -> tuple[str, str]:
     return (f"(boulder {name} ?_ ?_ ?_)", f"(boulder-margin {name} ?_)")
 
 
+# A posted boulder: its circle and margin as posted, its facts' texts, the Boulder itself.
+_Posted = tuple[float, float, float, float | None, tuple[str, ...], Boulder]
+
+
 class ChangePoster:
     """What the vision process posts after a frame: the first time, every boulder and margin,
     retracting all earlier ones (:data:`BOULDER_PATTERN`, :data:`MARGIN_PATTERN`: a fact base
@@ -1569,9 +2182,9 @@ class ChangePoster:
             raise ValueError(f"the posting tolerance must be >= 0 m, not {tolerance}")
         self.tolerance = tolerance
         self._write = _FactWriter(digits)
-        # Each posted boulder: its circle and margin as posted, and its facts' texts.
-        self._posted: dict[str, tuple[float, float, float, float | None, tuple[str, ...]]] | None
-        self._posted = None
+        # Each posted boulder: its circle and margin as posted, its facts' texts, and the
+        # mapper's Boulder it was posted for (the mapper keeps an unmoved boulder's).
+        self._posted: dict[str, _Posted] | None = None
 
     def __call__(
         self, boulders: Sequence[Boulder], margins: dict[str, float]
@@ -1580,7 +2193,7 @@ class ChangePoster:
         ``margins`` now."""
         first = self._posted is None
         old = self._posted or {}
-        posted: dict[str, tuple[float, float, float, float | None, tuple[str, ...]]] = {}
+        posted: dict[str, _Posted] = {}
         changed: list[Boulder] = []
         retracts: list[str] = []
         tol = self.tolerance
@@ -1588,7 +2201,11 @@ class ChangePoster:
             margin = margins.get(b.name)
             was = old.get(b.name)
             if was is not None and not first:
-                x, y, r, m, texts = was
+                x, y, r, m, texts, same = was
+                if same is b and m == margin:
+                    # The very boulder posted, with its margin: nothing to compare.
+                    posted[b.name] = was
+                    continue
                 same_margin = (m is None) == (margin is None) and (
                     m is None or margin is None or abs(m - margin) <= tol
                 )
@@ -1617,7 +2234,7 @@ class ChangePoster:
             texts = (boulder_text[b.name],) + (
                 (margin_text[b.name],) if b.name in margin_text else ()
             )
-            posted[b.name] = (b.x, b.y, b.radius, margins.get(b.name), texts)
+            posted[b.name] = (b.x, b.y, b.radius, margins.get(b.name), texts, b)
         self._posted = posted
         return facts, tuple(retracts)
 
