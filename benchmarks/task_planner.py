@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
@@ -115,14 +116,24 @@ def check(count: int, max_counts: list[int]) -> int:
     return 1 if wrong else 0
 
 
-def proof(sizes: list[int], seeds: int, limit: float, pair: bool = False) -> int:
+def proof(
+    sizes: list[int],
+    seeds: int,
+    limit: float,
+    pair: bool = False,
+    plain_limit: float | None = None,
+    plain_factor: float | None = None,
+) -> int:
     """Print, per instance, how long the exact search takes to a proof with every bound (the
     fuel-free relaxation, the whole-trip count, the walk relaxation and the radial bound),
     without the fuel-free relaxation, without the trip count too, with the radial bound
     alone, and with none (the plain depth-first branch and bound), all the same search from
     the same plan, each within ``limit`` seconds (``pair``: every bound and none only); the
     root's bounds; and the plain search's time over the full one's, where the plain one did
-    not finish a lower bound on it ("> x (plain cut at the limit)")."""
+    not finish a lower bound on it ("> x (plain cut at the limit)"). The plain search may have
+    a limit of its own: ``plain_limit`` seconds, or ``plain_factor`` times the full search's
+    time where that proved (so a cut plain search still shows that ratio); the load average
+    is printed with each row, as the two cores are shared."""
     configs = [
         ("fuel-free + trip + walk + radial", (True, True, True, True)),
         ("trip + walk + radial", (True, True, True, False)),
@@ -140,26 +151,34 @@ def proof(sizes: list[int], seeds: int, limit: float, pair: bool = False) -> int
             instance = generate_task_instance(orders=n, seed=seed)
             known = plan_tasks(instance, time_limit=limit, proof_nodes=0)
             runs = []
-            for _, (radial, walk, trip, fuel_free) in configs:
+            loads = [os.getloadavg()[0]]
+            for name, (radial, walk, trip, fuel_free) in configs:
+                own = limit
+                if name == "plain" and plain_limit is not None:
+                    own = plain_limit
+                elif name == "plain" and plain_factor is not None and runs[0].complete:
+                    own = plain_factor * runs[0].seconds
                 runs.append(
                     exact_search(
                         instance,
                         known=known,
-                        time_limit=limit,
+                        time_limit=own,
                         radial_bound=radial,
                         walk_bound=walk,
                         trip_bound=trip,
                         fuel_free_bound=fuel_free,
                     )
                 )
+                loads.append(os.getloadavg()[0])
             cells = []
             for found in runs:
-                state = f"{found.seconds:7.2f} s" if found.complete else f"> {limit:.0f} s"
+                state = f"{found.seconds:7.2f} s" if found.complete else f"> {found.seconds:.0f} s"
                 cells.append(f"{state} {found.nodes:>9} st.")
             fast, plain = runs[0], runs[-1]
             ratio = "-"
             if fast.complete:
-                value = (plain.seconds if plain.complete else limit) / max(fast.seconds, 1e-9)
+                # a cut plain search ran its whole limit: its seconds are that limit's
+                value = plain.seconds / max(fast.seconds, 1e-9)
                 ratios.setdefault(n, []).append((value, plain.complete))
                 ratio = f"{value:6.1f}x" if plain.complete else f"> {value:.1f}x (plain cut)"
             costs = [r.cost for r in runs if r.cost is not None]
@@ -168,12 +187,19 @@ def proof(sizes: list[int], seeds: int, limit: float, pair: bool = False) -> int
             print(
                 f"{n:>6} {seed:>4} " + " ".join(f"{c:>24}" for c in cells) + f" {ratio:>8}  {cost}"
                 f"  root: radial {roots[0]:.0f} walk {roots[1]:.0f} trip {roots[2]:.0f} "
-                f"fuel-free {roots[3]:.0f} s",
+                f"fuel-free {roots[3]:.0f} s; load {min(loads):.1f}-{max(loads):.1f}",
                 flush=True,
             )
     print(
         "all are task_search.exact_search (fuel_free_bound, trip_bound, walk_bound, "
-        f"radial_bound on or off), each given {limit:g} s; ratio = plain / every bound, "
+        f"radial_bound on or off), each given {limit:g} s"
+        + (f" (the plain search {plain_limit:g} s)" if plain_limit is not None else "")
+        + (
+            f" (the plain search {plain_factor:g}x the full search's time)"
+            if plain_factor is not None
+            else ""
+        )
+        + "; ratio = plain / every bound, "
         "'> x (plain cut)' where the plain search did not finish: a lower bound, its limit over "
         "the full search's time; root: each time bound at the root (the larger is used)"
     )
@@ -292,6 +318,19 @@ def main(argv: list[str] | None = None) -> int:
         help="with --proof: only every bound against the plain search",
     )
     ap.add_argument(
+        "--plain-limit",
+        type=float,
+        metavar="S",
+        help="with --proof: the plain search's own time limit, seconds (else --limit)",
+    )
+    ap.add_argument(
+        "--plain-factor",
+        type=float,
+        metavar="F",
+        help="with --proof: the plain search's limit is F times the full search's time where "
+        "that proved (so a plain search cut at its limit shows a ratio of > F)",
+    )
+    ap.add_argument(
         "--first",
         action="store_true",
         help="instead: only the time to the first plan, for each size and seed (five repeats, "
@@ -301,7 +340,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         return check(args.check, [2, 3])
     if args.proof:
-        return proof(args.sizes, args.seeds, args.limit, args.pair)
+        return proof(
+            args.sizes, args.seeds, args.limit, args.pair, args.plain_limit, args.plain_factor
+        )
     if args.first:
         return first_plans(args.sizes, args.seeds)
     sizes = [5, 8] if args.quick else args.sizes

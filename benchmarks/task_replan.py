@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import statistics
 import sys
 import time
@@ -76,10 +77,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--orders", type=int, default=10)
     ap.add_argument("--seeds", type=int, default=3, help="instances (3)")
-    ap.add_argument("--repeats", type=int, default=2, help="replans of each change (2)")
+    ap.add_argument("--repeats", type=int, default=3, help="replans of each change (3)")
     ap.add_argument("--limit", type=float, default=5.0, help="seconds for a proof (5)")
     args = ap.parse_args(argv)
     rows: dict[str, list[tuple[float, ...]]] = {}
+    loads: list[float] = [os.getloadavg()[0]]
     limit = args.limit
     for seed in range(1, args.seeds + 1):
         inst = generate_task_instance(orders=args.orders, seed=seed)
@@ -100,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"seed {seed}, {change}: replan {plan.cost} != scratch {fresh.cost}")
                     return 1
                 nan = float("nan")
+                loads.append(os.getloadavg()[0])
                 rows.setdefault(change, []).append(
                     (
                         s_first,
@@ -110,6 +113,17 @@ def main(argv: list[str] | None = None) -> int:
                         r_cpu,
                     )
                 )
+    print("Each replan's first plan against the solve from scratch (seed, repeat: wall ratio):")
+    for change, values in rows.items():
+        each = ", ".join(
+            f"{1 + i // args.repeats}.{1 + i % args.repeats}: {v[0] / v[1]:.1f}x"
+            for i, v in enumerate(values)
+        )
+        ratios = [v[0] / v[1] for v in values]
+        print(
+            f"  {change}: {each}; median {statistics.median(ratios):.1f}x, worst {min(ratios):.1f}x"
+        )
+    print(f"load average {min(loads):.1f}-{max(loads):.1f} over the run")
     print(
         f"{args.orders} orders, seeds 1-{args.seeds}, {args.repeats} repeats; medians, ms "
         f"(nan: an optimum not proven within {args.limit:g} s); speed-ups as the ratio of "

@@ -174,6 +174,45 @@ def test_the_bounds_never_cut_the_reference_optimum(seed: int, max_count: int) -
         assert done + trip <= best.cost[1] + 1e-6
 
 
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 100_000), st.sampled_from([2, 3]))
+def test_the_fuel_free_bound_holds_at_every_stop_of_the_optimum(seed: int, max_count: int) -> None:
+    # Not only at the root: at each stop of the reference's optimal plan (after a collect at a
+    # quarry too, where the programme lets more rocks be taken for free), the time gone plus
+    # the relaxation's value of the situation there is at most the optimum's time. Where it
+    # is tight (most of these instances), a value raised by a second fails here.
+    inst = generate_small_instance(seed, max_count)
+    try:
+        best = reference_optimum(inst, node_limit=300_000)
+    except PlannerError:
+        return
+    search = _Search(inst, best.cost, None, None, time.perf_counter)
+    most, _, _ = search.outlook(search.need0, search.load0, search.stock0)
+    if best.plan.photo_value or most > best.delivered:
+        return
+    search.start_fuel_free_bound()
+    assert search.fuel_free is not None
+    group = {o: g for g, names in enumerate(search.group_orders) for o in names}
+    quarry = {q.name: i for i, q in enumerate(search.quarries)}
+    need, load, stock = list(search.need0), list(search.load0), list(search.stock0)
+    for trip in best.plan.trips:
+        for stop in trip.stops:
+            if stop.action == "collect":
+                for o, k in stop.rocks:
+                    need[group[o]] -= k
+                    load[group[o]] += k
+                    if search.bounded[quarry[stop.place]]:
+                        stock[quarry[stop.place]] -= k
+            elif stop.action in ("deliver", "unload"):
+                for g in range(search.n):
+                    if search.dest[g] == stop.place:
+                        load[g] = 0
+            else:
+                continue
+            more = search.fuel_free_more(stop.place, tuple(need), tuple(load), tuple(stock))
+            assert stop.depart + more <= best.cost[1], (stop, more)
+
+
 def _trip_count_at_root(inst: TaskInstance, cost: tuple[int, int]) -> float | None:
     """The whole-trip count at the root towards ``cost`` (None where the optimum leaves rocks
     undelivered or starts with a photograph: then it is not the bound that applies)."""

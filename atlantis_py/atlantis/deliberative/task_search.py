@@ -38,9 +38,10 @@ from atlantis.deliberative.task_planner import TaskPlan, plan_from_stops
 
 __all__ = ["FUEL_FREE_STATES", "SearchResult", "exact_search"]
 
-FUEL_FREE_STATES = 20_000_000
-"""The most situations the fuel-free relaxation remembers (about 0.6 GB; some 6 million at
-10 orders); past it the search goes on without that bound."""
+FUEL_FREE_STATES = 40_000_000
+"""The most situations the fuel-free relaxation remembers (16 bytes a slot, at most 70% full:
+about 1 GB, 1.5 GB while its table grows; 4.4-28.4 million at 10 orders); past it the search
+goes on without that bound."""
 
 FUEL_FREE_PER_NODE = 20
 """With a node limit, the relaxation's situations are limited to this many per node too, so
@@ -659,12 +660,19 @@ class _Search:
             if inst.fuel - done >= inst.seconds_between(meet[1], inst.home):
                 roots.append((m.name, meet[1], done, m.value))
         roots.append(("start", None, 0, 0))
-        self.start_walk_bound()
         # a count, like the node limit, so that a loaded machine gives the same answer
         states = FUEL_FREE_STATES
         if self.node_limit is not None:
             states = min(states, FUEL_FREE_PER_NODE * self.node_limit)
         self.start_fuel_free_bound(states)
+        if self.fuel_free is not None and len(roots) == 1:
+            # The walk relaxation and the trip count are for where the fuel-free relaxation
+            # is left out: beside it they cut some 5% of the steps at 10 orders and doubled
+            # the time (the trip count's programme at the nodes it does not cut). Where a
+            # plan may start at a martian, whose step the fuel-free bound does not price,
+            # they stay.
+            self.walk_bound = self.trip_bound = False
+        self.start_walk_bound()
         # the photographs first: a valuable one gives a good bound early
         for name, point, done, value in sorted(roots, key=lambda r: -r[3]):
             steps: list[Step] = [] if point is None else [(name, "photo", ())]
@@ -735,7 +743,9 @@ def exact_search(
     radial bound out, ``walk_bound=False`` the walk relaxation (:class:`WalkRelaxation`) and
     ``trip_bound=False`` the whole-trip count (:class:`TripCount`), ``fuel_free_bound=False``
     the fuel-free relaxation (``atlantis._core.FuelFreeRelaxation``): all four off is the
-    plain search the benchmarks compare with."""
+    plain search the benchmarks compare with. Where the fuel-free relaxation is built and no
+    martian can be photographed first, the walk relaxation and the trip count are not used
+    (beside it they cost more than they cut)."""
     began = clock()
     bound = None
     if known is not None:

@@ -2,21 +2,22 @@
 //!
 //! A situation is the place the robot is at, the rocks still wanted per group (a colour and a
 //! destination), the rocks aboard per destination and the stock left in each quarry that can
-//! run short. Its steps are the exact search's: collect at a quarry other than the one it is
-//! at (1 to the room aboard of the groups its colour serves, within its stock), deliver at a
-//! site other than the one it is at (every rock aboard for it), go home (unload every rock for
-//! home and refuel; free from the start where the start is home and nothing is unloaded). Each
-//! costs the travel there and its action. The plan is done when nothing is aboard and every
-//! colour is either wanted no more or out of stock (so it has delivered the most it can), and
-//! it then ends at home.
+//! run short (keyed as no more than its groups still want: no plan takes more there). Its steps
+//! are the exact search's, a collect taken one rock at a time: go to a quarry other than the
+//! one it is at and take a rock of a group its colour serves (the travel and a collect), take
+//! one more where it is (free: the collect is paid), deliver at a site other than the one it is
+//! at (every rock aboard for it, the travel and a delivery), go home (unload every rock for home
+//! and refuel; free from the start where the start is home and nothing is unloaded). The plan
+//! is done when nothing is aboard and every colour is either wanted no more or out of stock (so
+//! it has delivered the most it can), and it then ends at home.
 //!
 //! Fuel is the one rule left out. So every plan of the problem is a walk of this relaxation of
-//! the same cost or more, and the least cost of finishing from a situation is at most what any
-//! plan from it still takes.
+//! the same cost or more (a collect of k rocks is k takes at one collect's cost), and the least
+//! cost of finishing from a situation is at most what any plan from it still takes. At a
+//! quarry, the value allows taking more there, which the search's step after a collect does
+//! not: so it is at most the search's, a bound all the same.
 
-use std::collections::HashMap;
 use std::fmt;
-use std::hash::{BuildHasherDefault, Hasher};
 
 /// A quarry the search may collect at: its place, the groups its colour serves, and its
 /// stock where it can run short (None: it holds all that is wanted of its colour).
@@ -93,24 +94,107 @@ impl fmt::Display for RelaxError {
 
 impl std::error::Error for RelaxError {}
 
-/// A hasher for the packed situations: a multiply and a fold (splitmix64's finaliser).
-#[derive(Default)]
-struct Mix(u64);
+/// The remembered values: an open-addressed table of packed situations, each slot its key
+/// (plus one: 0 is an empty slot), value and exactness side by side, so that a look-up is one
+/// cache line where a general map reads a control byte and an entry apart. The programme is
+/// bound by these look-ups (some 90% of its time at 10 orders).
+struct Memo {
+    slots: Vec<(u64, u32, bool)>,
+    len: usize,
+}
 
-impl Hasher for Mix {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
+impl Memo {
+    fn new() -> Self {
+        Memo {
+            slots: vec![(0, 0, false); 1 << 10],
+            len: 0,
         }
     }
-    fn write_u64(&mut self, v: u64) {
-        let mut x = v.wrapping_add(0x9E37_79B9_7F4A_7C15);
+
+    fn slot(&self, key: u64) -> usize {
+        // splitmix64's finaliser: the packed keys are dense in their low digits
+        let mut x = key.wrapping_add(0x9E37_79B9_7F4A_7C15);
         x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        self.0 = x ^ (x >> 31);
+        (x ^ (x >> 31)) as usize & (self.slots.len() - 1)
+    }
+
+    /// Ask the processor to bring a key's slot into the cache, so that the look-ups of a
+    /// situation's children wait for memory together rather than one after another.
+    fn prefetch(&self, key: u64) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let slot: *const (u64, u32, bool) = &self.slots[self.slot(key)];
+            // SAFETY: a prefetch is a hint that reads nothing and cannot fault; the address
+            // is of a slot of the table, and every x86_64 processor has SSE.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(slot.cast::<i8>()) };
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = key;
+    }
+
+    fn get(&self, key: u64) -> Option<(u32, bool)> {
+        let stored = key + 1;
+        let mask = self.slots.len() - 1;
+        let mut i = self.slot(key);
+        loop {
+            let (k, v, exact) = self.slots[i];
+            if k == stored {
+                return Some((v, exact));
+            }
+            if k == 0 {
+                return None;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+
+    fn insert(&mut self, key: u64, value: (u32, bool)) {
+        // at most 70% full: linear probing stays short
+        if (self.len + 1) * 10 > self.slots.len() * 7 {
+            self.grow(self.slots.len() * 2);
+        }
+        let stored = key + 1;
+        let mask = self.slots.len() - 1;
+        let mut i = self.slot(key);
+        loop {
+            let k = self.slots[i].0;
+            if k == stored || k == 0 {
+                if k == 0 {
+                    self.len += 1;
+                }
+                self.slots[i] = (stored, value.0, value.1);
+                return;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+
+    fn grow(&mut self, size: usize) {
+        let old = std::mem::replace(&mut self.slots, vec![(0, 0, false); size]);
+        self.len = 0;
+        for (k, v, exact) in old {
+            if k != 0 {
+                self.insert(k - 1, (v, exact));
+            }
+        }
+    }
+
+    /// Room for ``n`` situations without growing.
+    fn reserve(&mut self, n: usize) {
+        let size = (n * 10 / 7 + 1).next_power_of_two();
+        if size > self.slots.len() {
+            self.grow(size);
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    fn clear(&mut self) {
+        *self = Memo::new();
     }
 }
 
@@ -153,7 +237,7 @@ pub struct Relaxation {
     colours: Vec<(Vec<usize>, Vec<usize>, bool)>,
     /// Each situation's value and whether it is exact (else a lower bound: its search was
     /// cut at a budget).
-    memo: HashMap<u64, (u32, bool), BuildHasherDefault<Mix>>,
+    memo: Memo,
     projections: Vec<Projection>,
     limit: usize,
     full: bool,
@@ -163,9 +247,14 @@ pub struct Relaxation {
     /// since a programme of millions of situations would otherwise outlast the user's patience).
     stop_probe: Option<Box<dyn FnMut() -> bool + Send>>,
     interrupted: bool,
-    /// Whether a collect may follow a collect at the same quarry (in the projections: where
-    /// the whole plan went elsewhere and came back for more, the projection may stay).
-    again: bool,
+    /// The stocks a collect clamped (quarry, stock before), restored after its child.
+    clamped: Vec<(usize, u32)>,
+    /// The children of the situations being expanded, a stack: (step, key, seconds, what
+    /// the memo held for it).
+    children: Vec<Pending>,
+    /// Whether stocks beyond what their groups want are keyed as that (off only in a test
+    /// that holds it to the unclamped programme).
+    saturate: bool,
 }
 
 fn check(ok: bool, what: &str) -> Result<(), RelaxError> {
@@ -195,7 +284,7 @@ impl Relaxation {
         if projections {
             r.projections = r.project(limit)?;
         }
-        r.memo.reserve(limit.min(1 << 22));
+        r.memo.reserve(limit.min(1 << 16));
         Ok(r)
     }
 
@@ -277,14 +366,16 @@ impl Relaxation {
             load_weight,
             stock_weight,
             colours,
-            memo: HashMap::default(),
+            memo: Memo::new(),
             projections: Vec::new(),
             limit,
             full: false,
             stop_at: None,
             stop_probe: None,
             interrupted: false,
-            again: false,
+            clamped: Vec::new(),
+            children: Vec::new(),
+            saturate: true,
         })
     }
 
@@ -292,10 +383,9 @@ impl Relaxation {
     /// only the colours in full supply. Dropping rocks wanted or aboard only makes finishing
     /// cheaper: a plan for the whole, with its collects of dropped rocks left out (and a stop
     /// with nothing left to do skipped, which the triangle inequality makes no dearer, and
-    /// two collects at one quarry made one), is a plan for the projection; every colour
-    /// kept must be wanted no more when the whole plan is done, as in the projection. Two
-    /// collects at one quarry with the whole plan's stops between them left out cannot be
-    /// made one after the first is done, so a projection may collect again where it is.
+    /// two collects at one quarry made one: the second's rocks are free takes there), is a
+    /// plan for the projection; every colour kept must be wanted no more when the whole plan
+    /// is done, as in the projection.
     fn project(&self, limit: usize) -> Result<Vec<Projection>, RelaxError> {
         let p = &self.p;
         let mut full_supply = vec![false; p.need.len()];
@@ -343,8 +433,7 @@ impl Relaxation {
                 refuel: p.refuel,
                 need: groups.iter().map(|&g| p.need[g]).collect(),
             };
-            let mut relaxation = Self::bare(sub, limit)?;
-            relaxation.again = true;
+            let relaxation = Self::bare(sub, limit)?;
             out.push(Projection {
                 relaxation,
                 groups,
@@ -387,8 +476,9 @@ impl Relaxation {
         stock: &[u32],
         budget: u32,
     ) -> Result<u32, RelaxError> {
+        let stock = &self.saturated(need, stock);
         let key = self.pack(at, need, load, stock)?;
-        if let Some(&(v, exact)) = self.memo.get(&key) {
+        if let Some((v, exact)) = self.memo.get(key) {
             if exact || v >= budget {
                 return Ok(v);
             }
@@ -489,6 +579,41 @@ impl Relaxation {
         Ok(key)
     }
 
+    /// A quarry's stock as the programme keys it: no more than its groups still want, since
+    /// no plan collects more of them there, so stocks beyond that are one situation.
+    fn saturated(&self, need: &[u32], stock: &[u32]) -> Vec<u32> {
+        stock
+            .iter()
+            .zip(&self.p.quarries)
+            .map(|(&k, q)| {
+                if q.stock.is_some() && self.saturate {
+                    let wanted: u32 = q.groups.iter().filter_map(|&g| need.get(g)).sum();
+                    k.min(wanted)
+                } else {
+                    k
+                }
+            })
+            .collect()
+    }
+
+    /// Clamp the stocks of the quarries sharing quarry ``qi``'s groups to what those groups
+    /// still want (as :meth:`saturated`), pushing what they were onto ``clamped``; the key
+    /// changed to match.
+    fn clamp_stocks(&mut self, s: &mut Situation, qi: usize, mut key: u64) -> u64 {
+        let groups = &self.p.quarries[qi].groups;
+        let wanted: u32 = groups.iter().map(|&g| s.need[g]).sum();
+        for (qj, q) in self.p.quarries.iter().enumerate() {
+            if q.stock.is_none() || s.stock[qj] <= wanted || q.groups != *groups {
+                continue;
+            }
+            let before = s.stock[qj];
+            key -= u64::from(before - wanted) * self.stock_weight[qj];
+            s.stock[qj] = wanted;
+            self.clamped.push((qj, before));
+        }
+        key
+    }
+
     fn finished(&self, s: &Situation) -> bool {
         s.load.iter().all(|&k| k == 0)
             && self.colours.iter().all(|(gs, qs, bounded)| {
@@ -519,7 +644,7 @@ impl Relaxation {
     }
 
     fn solve(&mut self, s: &mut Situation, key: u64, budget: u32) -> (u32, bool) {
-        let known = self.memo.get(&key).copied();
+        let known = self.memo.get(key);
         if let Some((v, exact)) = known {
             if exact || v >= budget {
                 return (v, exact);
@@ -584,8 +709,21 @@ impl Relaxation {
         way.saturating_add(if free { 0 } else { self.p.refuel })
     }
 
-    /// One child's value, within what could still improve on the best so far.
-    fn visit(&mut self, s: &mut Situation, key: u64, spent: u64, budget: u32, found: &mut Found) {
+    /// One child's value, within what could still improve on the best so far; ``known`` is
+    /// what the memo held for it when its siblings were looked up together (None: not
+    /// asked, or nothing then), which settles most children without applying them.
+    #[allow(clippy::too_many_arguments)]
+    fn visit(
+        &mut self,
+        s: &mut Situation,
+        child: Child,
+        place_key: u64,
+        key: u64,
+        spent: u64,
+        budget: u32,
+        known: Option<(u32, bool)>,
+        found: &mut Found,
+    ) {
         let cap = found.exact.min(u64::from(budget));
         if spent >= cap {
             found.bound = found.bound.min(spent);
@@ -593,12 +731,22 @@ impl Relaxation {
         }
         // with no budget every value is computed exactly, once: a cut child's bound would
         // have it searched again from each parent that reaches it
-        let child = if budget == UNREACHABLE {
+        let child_budget = if budget == UNREACHABLE {
             UNREACHABLE
         } else {
             (cap - spent) as u32
         };
-        let (v, exact) = self.solve(s, key, child);
+        let (v, exact) = match known {
+            Some((v, exact)) if exact || v >= child_budget => (v, exact),
+            _ => {
+                let at = s.at;
+                let (applied, undo) = self.apply(s, child, place_key);
+                debug_assert_eq!(applied, key);
+                let result = self.solve(s, key, child_budget);
+                self.undo(s, child, undo, at);
+                result
+            }
+        };
         if exact {
             if v != UNREACHABLE {
                 found.exact = found.exact.min(spent + u64::from(v));
@@ -608,9 +756,75 @@ impl Relaxation {
         }
     }
 
+    /// Change the situation (at the place of ``place_key``, the key less its place digit) to
+    /// the child's; its key, and what `undo` needs (the mark of the stocks clamped, or the
+    /// rocks unloaded).
+    fn apply(&mut self, s: &mut Situation, child: Child, place_key: u64) -> (u64, u32) {
+        match child {
+            Child::Take { quarry, group } => {
+                let (qi, g) = (quarry as usize, group as usize);
+                let to = self.p.quarries[qi].place;
+                let d = self.p.group_dest[g];
+                s.at = to;
+                s.need[g] -= 1;
+                s.load[d] += 1;
+                let mut key = place_key + to as u64 - self.need_weight[g] + self.load_weight[d];
+                if self.p.quarries[qi].stock.is_some() {
+                    s.stock[qi] -= 1;
+                    key -= self.stock_weight[qi];
+                }
+                let mark = self.clamped.len() as u32;
+                if self.saturate {
+                    key = self.clamp_stocks(s, qi, key);
+                }
+                (key, mark)
+            }
+            Child::Deliver { site } => {
+                let (place, d) = self.p.sites[site as usize];
+                let k = s.load[d];
+                s.at = place;
+                s.load[d] = 0;
+                (
+                    place_key + place as u64 - u64::from(k) * self.load_weight[d],
+                    k,
+                )
+            }
+            Child::Home => {
+                let (home, d) = (self.p.home, self.p.home_dest);
+                let k = s.load[d];
+                s.at = home;
+                s.load[d] = 0;
+                (
+                    place_key + home as u64 - u64::from(k) * self.load_weight[d],
+                    k,
+                )
+            }
+        }
+    }
+
+    fn undo(&mut self, s: &mut Situation, child: Child, undo: u32, at: usize) {
+        match child {
+            Child::Take { quarry, group } => {
+                let (qi, g) = (quarry as usize, group as usize);
+                while self.clamped.len() > undo as usize {
+                    if let Some((qj, before)) = self.clamped.pop() {
+                        s.stock[qj] = before;
+                    }
+                }
+                if self.p.quarries[qi].stock.is_some() {
+                    s.stock[qi] += 1;
+                }
+                s.load[self.p.group_dest[g]] -= 1;
+                s.need[g] += 1;
+            }
+            Child::Deliver { site } => s.load[self.p.sites[site as usize].1] = undo,
+            Child::Home => s.load[self.p.home_dest] = undo,
+        }
+        s.at = at;
+    }
+
     fn expand(&mut self, s: &mut Situation, key: u64, budget: u32) -> Found {
-        let (home, start) = (self.p.home, self.p.start);
-        let home_dest = self.p.home_dest;
+        let home = self.p.home;
         let mut found = Found {
             exact: u64::from(UNREACHABLE),
             bound: u64::MAX,
@@ -619,128 +833,86 @@ impl Relaxation {
         let room = self.p.storage.saturating_sub(aboard);
         let at = s.at;
         let place_key = key - at as u64;
-        for qi in 0..self.p.quarries.len() {
-            let q = &self.p.quarries[qi];
-            if (q.place == at && !self.again) || room == 0 {
-                continue;
-            }
-            let have = if q.stock.is_some() { s.stock[qi] } else { room };
-            if have == 0 || !q.groups.iter().any(|&g| s.need[g] > 0) {
-                continue;
-            }
-            let spent = u64::from(self.p.travel[at][q.place]) + u64::from(self.p.collect);
-            let to = q.place;
-            s.at = to;
-            self.splits(
-                s,
-                place_key + to as u64,
-                qi,
-                0,
-                room.min(have),
-                0,
-                spent,
-                budget,
-                &mut found,
-            );
-            s.at = at;
-            if self.full {
-                return found;
+        let mark = self.children.len();
+        // One rock at a time: at the quarry it is at, each more is free (a collect already
+        // paid for); elsewhere, the way there and a collect. So a situation at a quarry may
+        // still take more there, and a load of k rocks is k steps, not one of every split.
+        if room > 0 {
+            for here in [true, false] {
+                for qi in 0..self.p.quarries.len() {
+                    let q = &self.p.quarries[qi];
+                    if (q.place == at) != here || q.stock.is_some() && s.stock[qi] == 0 {
+                        continue;
+                    }
+                    let spent = if here {
+                        0
+                    } else {
+                        u64::from(self.p.travel[at][q.place]) + u64::from(self.p.collect)
+                    };
+                    for &g in &q.groups {
+                        if s.need[g] > 0 {
+                            let child = Child::Take {
+                                quarry: qi as u32,
+                                group: g as u32,
+                            };
+                            self.children.push((child, 0, spent, None));
+                        }
+                    }
+                }
             }
         }
-        for si in 0..self.p.sites.len() {
-            let (place, d) = self.p.sites[si];
-            let k = s.load[d];
-            if place == at || k == 0 {
-                continue;
-            }
-            let spent = u64::from(self.p.travel[at][place]) + u64::from(self.p.deliver);
-            s.at = place;
-            s.load[d] = 0;
-            let child = place_key + place as u64 - u64::from(k) * self.load_weight[d];
-            self.visit(s, child, spent, budget, &mut found);
-            s.load[d] = k;
-            s.at = at;
-            if self.full {
-                return found;
+        for (si, &(place, d)) in self.p.sites.iter().enumerate() {
+            if place != at && s.load[d] > 0 {
+                let spent = u64::from(self.p.travel[at][place]) + u64::from(self.p.deliver);
+                let child = Child::Deliver { site: si as u32 };
+                self.children.push((child, 0, spent, None));
             }
         }
         if at != home {
-            let k = s.load[home_dest];
+            let k = s.load[self.p.home_dest];
             let way = self.p.travel[at][home];
-            let free = at == start && way == 0 && k == 0;
+            let free = at == self.p.start && way == 0 && k == 0;
             let spent = u64::from(way) + if free { 0 } else { u64::from(self.p.refuel) };
-            s.at = home;
-            s.load[home_dest] = 0;
-            let child = place_key + home as u64 - u64::from(k) * self.load_weight[home_dest];
-            self.visit(s, child, spent, budget, &mut found);
-            s.load[home_dest] = k;
-            s.at = at;
+            self.children.push((Child::Home, 0, spent, None));
         }
+        // every child's key, then the memo asked for all of them in one sweep: the look-ups
+        // are independent, so their cache misses overlap rather than wait one by one
+        for i in mark..self.children.len() {
+            let child = self.children[i].0;
+            let (child_key, undo) = self.apply(s, child, place_key);
+            self.undo(s, child, undo, at);
+            self.children[i].1 = child_key;
+        }
+        for i in mark..self.children.len() {
+            self.memo.prefetch(self.children[i].1);
+        }
+        for i in mark..self.children.len() {
+            self.children[i].3 = self.memo.get(self.children[i].1);
+        }
+        for i in mark..self.children.len() {
+            let (child, child_key, spent, known) = self.children[i];
+            self.visit(
+                s, child, place_key, child_key, spent, budget, known, &mut found,
+            );
+            if self.full {
+                break;
+            }
+        }
+        self.children.truncate(mark);
         found
     }
+}
 
-    /// Every way to take 1 to ``left`` more rocks at quarry ``qi`` from its groups ``gi``
-    /// on, the situation (already at the quarry) and key changed as it goes.
-    #[allow(clippy::too_many_arguments)]
-    fn splits(
-        &mut self,
-        s: &mut Situation,
-        key: u64,
-        qi: usize,
-        gi: usize,
-        left: u32,
-        took: u32,
-        spent: u64,
-        budget: u32,
-        found: &mut Found,
-    ) {
-        if self.full {
-            return;
-        }
-        let groups = self.p.quarries[qi].groups.len();
-        if gi == groups {
-            if took > 0 {
-                self.visit(s, key, spent, budget, found);
-            }
-            return;
-        }
-        let g = self.p.quarries[qi].groups[gi];
-        let d = self.p.group_dest[g];
-        let bounded = self.p.quarries[qi].stock.is_some();
-        let most = s.need[g].min(left);
-        // the largest loads first: they tend to be the best, so the budget tightens sooner
-        for k in (0..=most).rev() {
-            let mut child = key;
-            if k > 0 {
-                let k64 = u64::from(k);
-                s.need[g] -= k;
-                s.load[d] += k;
-                child = child - k64 * self.need_weight[g] + k64 * self.load_weight[d];
-                if bounded {
-                    s.stock[qi] -= k;
-                    child -= k64 * self.stock_weight[qi];
-                }
-            }
-            self.splits(
-                s,
-                child,
-                qi,
-                gi + 1,
-                left - k,
-                took + k,
-                spent,
-                budget,
-                found,
-            );
-            if k > 0 {
-                s.need[g] += k;
-                s.load[d] -= k;
-                if bounded {
-                    s.stock[qi] += k;
-                }
-            }
-        }
-    }
+/// A child waiting in `Relaxation::children`: its step, key, seconds, and what the memo held.
+type Pending = (Child, u64, u64, Option<(u32, bool)>);
+
+/// A step from a situation: one rock of a group at a quarry, a delivery at a site (every rock
+/// aboard for it), or home (unload every rock for home and refuel).
+#[derive(Clone, Copy, Debug)]
+enum Child {
+    Take { quarry: u32, group: u32 },
+    Deliver { site: u32 },
+    Home,
 }
 
 #[cfg(test)]
@@ -913,6 +1085,43 @@ mod tests {
             refuel: 60,
             need,
         }
+    }
+
+    #[test]
+    fn stocks_keyed_as_what_is_wanted_never_change_a_value() {
+        // A stock beyond what its groups still want is one situation with that much; the
+        // programme without the clamp must find the same values, from the root and midway.
+        let mut clamped_some = 0;
+        for seed in 1..400 {
+            let mut p = random_problem(seed);
+            for q in p.quarries.iter_mut() {
+                if q.stock.is_some() {
+                    q.stock = Some(2 + (seed % 5) as u32);
+                }
+            }
+            let need = p.need.clone();
+            let stock: Vec<u32> = p.quarries.iter().map(|q| q.stock.unwrap_or(0)).collect();
+            let mut plain = Relaxation::bare(p.clone(), 1_000_000).unwrap();
+            plain.saturate = false;
+            let mut keyed = Relaxation::bare(p.clone(), 1_000_000).unwrap();
+            let load = [0, 0, 0];
+            let truth = plain.value(0, &need, &load, &stock).unwrap();
+            assert_eq!(
+                keyed.value(0, &need, &load, &stock).unwrap(),
+                truth,
+                "seed {seed}"
+            );
+            let half: Vec<u32> = need.iter().map(|&k| k / 2).collect();
+            assert_eq!(
+                keyed.value(1, &half, &load, &stock).unwrap(),
+                plain.value(1, &half, &load, &stock).unwrap(),
+                "seed {seed}, halfway"
+            );
+            if keyed.states() < plain.states() {
+                clamped_some += 1;
+            }
+        }
+        assert!(clamped_some > 50, "{clamped_some}");
     }
 
     #[test]
