@@ -68,7 +68,7 @@ def test_the_incremental_path_reports_what_a_computation_from_scratch_does(
         "fit_points": min(cluster_points, 1024),
         "regroup_below": regroup_below,
     }
-    fast = BoulderMapper(shelve=True, **options)  # type: ignore[arg-type]
+    fast = BoulderMapper(shelve=True, shelve_from=0, **options)  # type: ignore[arg-type]
     plain = FromScratch(shelve=False, **options)  # type: ignore[arg-type]
     fast_post, plain_post = ChangePoster(), ChangePoster()
     x, y, heading = 0.0, 0.0, 0.0
@@ -99,7 +99,7 @@ def test_a_map_left_behind_is_shelved_and_put_back_when_seen_again() -> None:
     rng = np.random.default_rng(5)
     circles = [(8.0, -1.0, 0.6), (9.0, 1.5, 0.5), (11.0, 0.0, 0.8)]
     frames = [stereo(circles, (0.0, 0.0, 0.0), 0.0, rng, 48, 4) for _ in range(7)]
-    mapper, plain = BoulderMapper(), FromScratch(shelve=False)
+    mapper, plain = BoulderMapper(shelve_from=0), FromScratch(shelve=False)
     for m in (mapper, plain):
         for points in frames[:6]:
             m.add_frame(points, (0.0, 0.0, 0.0), 0.0)

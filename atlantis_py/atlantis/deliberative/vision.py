@@ -427,6 +427,12 @@ def _near_pairs(
     """The pairs ``(i, k)`` of places ``here[i]`` and ``there[k]`` whose squared distance is
     at most ``within`` squared, ordered by ``i`` then ``k``: each place looks only at the grid
     cells round it (cells a hair wider than ``within``, so rounding loses no pair)."""
+    if len(here) * len(there) <= 4096:
+        # Few enough for all pairs at once (the grid's own steps would cost more).
+        dx = here[:, 0:1] - there[None, :, 0]
+        dy = here[:, 1:2] - there[None, :, 1]
+        i, k = np.nonzero(dx * dx + dy * dy <= within**2)
+        return i.astype(np.int64), k.astype(np.int64)
     side = within * (1.0 + 1e-9)
     keys = _cell_key(np.floor(there / side).astype(np.int64))
     order = np.argsort(keys, kind="stable")
@@ -514,7 +520,8 @@ class BoulderMapper:
       may change it (its box meets the box of what the frame can rescan, or lies within two
       cells of the frame's new points). So a frame costs what it touches, not what the whole
       map holds, and the boulders are the same as without shelving (False: the reference of
-      the tests).
+      the tests). ``shelve_from``: the points in the arrays below which nothing is shelved
+      (a small map costs less whole than shelving and putting back would).
     - ``kernel``: ``"rust"`` (core_rs/nav's vision kernels) or ``"numpy"`` (the reference
       functions of this module): the same clusters and, to rounding, the same fits.
     - ``regroup_below``: with fewer points kept than this, every point is grouped again each
@@ -551,6 +558,7 @@ class BoulderMapper:
     depth_ratio: float = 1.25
     spread_seen: float = 0.5
     shelve: bool = True
+    shelve_from: int = 4096
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -581,6 +589,7 @@ class BoulderMapper:
     # arrival, circle, margin, belief) with the name each took (:meth:`_name_changes`).
     _shared: set[tuple[float, float]] = field(default_factory=set, repr=False, compare=False)
     _found_names: dict[_Found, str] = field(default_factory=dict, repr=False, compare=False)
+    _name_found: dict[str, _Found] = field(default_factory=dict, repr=False, compare=False)
     _belief: dict[str, int] = field(default_factory=dict, repr=False)
     _margins: dict[str, float] = field(default_factory=dict, repr=False)
     # The clusters of the points as they are now, or None once they have changed.
@@ -829,7 +838,7 @@ class BoulderMapper:
             self._label = np.concatenate([self._label, np.full(n, -1, dtype=np.int64)])
             self._arrived += n
         self._bound()
-        if self.shelve:
+        if self.shelve and len(self._xy) >= self.shelve_from:
             self._shelve()
         return len(pts)
 
@@ -1191,7 +1200,7 @@ class BoulderMapper:
         if not len(self._xy) and not self._shelf:
             self._named, self._belief = {}, {}
             self._at, self._numbers = {}, {}
-            self._found_names, self._shared = {}, set()
+            self._found_names, self._shared, self._name_found = {}, set(), {}
             self._fit_place, self._fitted = np.empty((0, 2)), []
             self._fit_count = self._fit_newest = np.empty(0, dtype=np.int64)
             return []
@@ -1338,20 +1347,29 @@ class BoulderMapper:
         piece, fit = _near_pairs(centres, old, reach + 1e-6)
         # How many of the piece's arrivals come up to the fit's newest: all when its last
         # came no later (a piece out of view and its own fit), none when its first came
-        # after; for the others, one search of their arrivals (piece by piece, the piece's
-        # number above them), gathered from the pieces concerned alone.
+        # after; for the others, a binary search of each one's own (ascending) arrivals,
+        # all of them in step.
         then = newest[fit]
         upto = np.where(lasts[piece] <= then, sizes[piece], 0)
         split = np.flatnonzero((lasts[piece] > then) & (firsts[piece] <= then))
-        if len(split):
-            which, turn = np.unique(piece[split], return_inverse=True)
-            lengths = sizes[which]
-            base = np.cumsum(lengths) - lengths
-            gather = np.repeat(starts[which] - base, lengths) + np.arange(int(lengths.sum()))
-            owner = np.repeat(np.arange(len(which), dtype=np.int64), lengths)
-            ordered = (owner << 40) | arrivals[gather]
-            asked = (turn.astype(np.int64) << 40) | then[split]
-            upto[split] = np.searchsorted(ordered, asked, side="right") - base[turn]
+        if 0 < len(split) <= 16:
+            for i in split.tolist():
+                p = int(piece[i])
+                own = arrivals[int(starts[p]) : int(starts[p] + sizes[p])]
+                upto[i] = int(np.searchsorted(own, then[i], side="right"))
+        elif len(split):
+            low = starts[piece[split]]
+            high = low + sizes[piece[split]]
+            begin, bound = low.copy(), then[split]
+            while True:
+                open_ = low < high
+                if not open_.any():
+                    break
+                mid = (low + high) // 2
+                up = open_ & (arrivals[np.minimum(mid, len(arrivals) - 1)] <= bound)
+                low = np.where(up, mid + 1, low)
+                high = np.where(open_ & ~up, mid, high)
+            upto[split] = low - begin
         new = sizes[piece] - upto
         gone = count[fit] - (sizes[piece] - new)
         still = new + np.maximum(gone, 0) <= self.refit * np.maximum(count[fit], 1)
@@ -1384,7 +1402,7 @@ class BoulderMapper:
         if not len(self._xy):
             self._named, self._belief = {}, {}
             self._at, self._numbers = {}, {}
-            self._found_names, self._shared = {}, set()
+            self._found_names, self._shared, self._name_found = {}, set(), {}
             return []
         xy, view, sigma, seq = self._xy, self._view, self._sigma, self._seq
         found: list[tuple[int, float, float, float, float, int]] = []
@@ -1765,26 +1783,52 @@ class BoulderMapper:
                 del kept[name]
                 heapq.heappush(turns, kept_found.pop(name))
             claimed[name] = f
-        named = {n: last[n] for n in kept}
-        numbers = {n: last_numbers[n] for n in kept}
-        belief = {n: self._belief[n] for n in kept}
-        margins = {n: self._margins[n] for n in kept}
-        for name, (_, x, y, r, margin, frames) in claimed.items():
+        # The last call's books, less the names not kept and with those named now: the
+        # unchanged boulders are not touched one by one.
+        named, numbers = last.copy(), last_numbers.copy()
+        belief, margins = self._belief.copy(), self._margins.copy()
+        found_names, name_found = last_found.copy(), self._name_found.copy()
+        index, shared = at.copy(), set(self._shared)
+        moved: set[tuple[float, float]] = set()
+        for name in last.keys() - kept.keys():
+            b = named.pop(name)
+            del numbers[name], belief[name], margins[name]
+            del found_names[name_found.pop(name)]
+            place = (b.x, b.y)
+            here = [n for n in index.get(place, ()) if n != name]
+            if here:
+                index[place] = here
+            else:
+                index.pop(place, None)
+            moved.add(place)
+        for name, f in claimed.items():
+            _, x, y, r, margin, frames = f
             was = last.get(name)
             if was is not None and was.x == x and was.y == y and was.radius == r:
-                named[name] = was
+                b = was
             else:
-                named[name] = Boulder(name, x, y, r)
+                b = Boulder(name, x, y, r)
+            named[name] = b
             number = numbers_new.get(name)
             if number is None:
                 number = last_numbers.get(name)
             numbers[name] = int(name[len(self.prefix) :]) if number is None else number
             belief[name] = frames
             margins[name] = margin
+            found_names[f] = name
+            name_found[name] = f
+            if self.match + b.radius >= 0.0:
+                index[(x, y)] = [*index.get((x, y), ()), name]
+                moved.add((x, y))
+        for place in moved:
+            if len(index.get(place, ())) > 1:
+                shared.add(place)
+            else:
+                shared.discard(place)
         self._next = next_number
-        self._found_names = {f: n for f, n in last_found.items() if n in kept}
-        self._found_names.update((f, n) for n, f in claimed.items())
-        self._keep_names(named, numbers, belief, margins)
+        self._named, self._numbers, self._at, self._shared = named, numbers, index, shared
+        self._belief, self._margins = belief, margins
+        self._found_names, self._name_found = found_names, name_found
         return [named[n] for n in sorted(named, key=numbers.__getitem__)]
 
     def _keep_names(
@@ -1873,6 +1917,7 @@ class BoulderMapper:
             margins[name] = margin
             given[f] = name
         self._found_names = given
+        self._name_found = {n: f for f, n in given.items()}
         self._keep_names(named, numbers, belief, margins)
         return [named[n] for n in sorted(named, key=numbers.__getitem__)]
 
@@ -1931,7 +1976,7 @@ class BoulderMapper:
         self._belief = belief
         self._margins = margins
         self._numbers = {n: int(n[len(self.prefix) :]) for n in named}
-        self._found_names = {}
+        self._found_names, self._name_found = {}, {}
         self._at = {}
         for b in named.values():
             if self.match + b.radius >= 0.0:
