@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """How fast is navigation: the NaT gradient, and python-fcl checks of projected motions?
 
-Two measurements, each beside a plain baseline in the same run:
+Three measurements, each beside a plain baseline in the same run:
 
 (1) The gradient (``NatField.gradient``, core_rs/nav) at a point among 200 boulders in a 50 m x
     40 m world, the robot's goal across it: against a numpy version of the same algorithm (the
@@ -14,6 +14,12 @@ Two measurements, each beside a plain baseline in the same run:
     transform and checked against the same map (spheres too) in its own call, and (b) numpy,
     the exact box-to-circle distance of all 10 x 500 pairs at once. The answers must agree.
     Goal: <= 50 µs.
+(3) The grid planner's recovery path (``grid_path``, core_rs/nav/src/grid.rs) for a robot stuck
+    against a boulder among 170 others, as the navigator asks it (a box 12 m round robot and
+    goal, then one 36 m round if nothing connects them): to a goal 200 m away (a path), and to
+    one shut in by a ring of boulders (no path in either box). Against ``grid_path_plain``, the
+    same search without the flood from the goal that proves "no path" early; the answers must
+    be the same.
 
 Printed: µs per call (the median of repeated batches) and each baseline's time against the
 kernel's. ``--quick`` runs fewer repetitions (for CI).
@@ -27,11 +33,13 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 
 import fcl  # type: ignore[import-untyped]
 import numpy as np
 
-from atlantis.navigation import BoulderMap, NatField
+from atlantis._core import grid_path_plain
+from atlantis.navigation import BoulderMap, NatField, NavigationError, grid_path
 
 CLEARANCE, INFLUENCE, LOOKAHEAD = 1.75, 4.0, 2.0
 LENGTH, WIDTH, MARGIN = 3.0, 1.5, 0.1
@@ -245,6 +253,61 @@ def sweep_benchmark(rng: np.random.Generator, calls: int, batches: int) -> None:
     print(f"  numpy, exact, all pairs          {t_np:8.2f} µs   {t_np / t_fcl:6.1f}x the manager")
 
 
+GRID = {"cell": 0.25, "clearance": 1.0, "margin": 0.8, "start_escape": 2.8}
+
+
+def navigator_boxes(
+    planner: Callable[..., list[tuple[float, float]]],
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    obstacles: list[tuple[float, float, float]],
+) -> object:
+    """The navigator's two tries (``Navigator.plan_recovery``): the box 12 m round start and
+    goal, then 36 m round if nothing connects them; the path, or the last error's text."""
+    for border in (12.0, 36.0):
+        bounds = (
+            min(start[0], goal[0]) - border,
+            min(start[1], goal[1]) - border,
+            max(start[0], goal[0]) + border,
+            max(start[1], goal[1]) + border,
+        )
+        try:
+            return planner(start, goal, obstacles, bounds, **GRID)
+        except NavigationError as e:
+            failure = str(e)
+    return failure
+
+
+def grid_benchmark(rng: np.random.Generator, batches: int) -> None:
+    start, goal = (-3.0, 6.0), (66.0, -225.0)
+    xy = rng.uniform([-15.0, -235.0], [75.0, 15.0], size=(170, 2))
+    radii = rng.uniform(0.3, 1.2, size=170)
+    boulders = [(float(x), float(y), float(r)) for (x, y), r in zip(xy, radii, strict=True)]
+    boulders = [b for b in boulders if math.dist(b[:2], goal) > 6.0]
+    # The boulder the robot is stuck against (the start's escape lets it out).
+    boulders.append((start[0] + 1.6, start[1], 0.8))
+    ring = [
+        (goal[0] + 4.0 * math.cos(a), goal[1] + 4.0 * math.sin(a), 0.6)
+        for a in np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
+    ]
+    print("grid recovery path, 171 boulders, the navigator's boxes (answers the same)")
+    for what, obstacles in (("a goal 230 m away", boulders), ("the goal shut in", boulders + ring)):
+        fast = navigator_boxes(grid_path, start, goal, obstacles)
+        plain = navigator_boxes(grid_path_plain, start, goal, obstacles)
+        assert fast == plain, what
+        t_fast = per_call(partial(navigator_boxes, grid_path, start, goal, obstacles), 1, batches)
+        t_plain = per_call(
+            partial(navigator_boxes, grid_path_plain, start, goal, obstacles), 1, batches
+        )
+        answer = f"{len(fast)} points" if isinstance(fast, list) else "no path"
+        print(f"  {what} ({answer})")
+        print(f"    grid_path                     {t_fast / 1e3:9.2f} ms")
+        print(
+            f"    grid_path_plain, no flood     {t_plain / 1e3:9.2f} ms   "
+            f"{t_plain / t_fast:6.2f}x the kernel"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (CI)")
@@ -254,6 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     calls, batches = (200, 3) if args.quick else (2000, 7)
     gradient_benchmark(rng, calls, batches)
     sweep_benchmark(rng, calls, batches)
+    grid_benchmark(rng, 3 if args.quick else 7)
     # The perception half of issue 12 (benchmarks/perception.py, beside this file): a
     # 2,000-point frame into boulders, and kiss-icp's drift against dead reckoning.
     import perception

@@ -42,6 +42,7 @@ __all__ = [
     "corridor_route_ways",
     "format",
     "grid_path",
+    "grid_path_plain",
     "load_robot",
     "load_world",
     "project_to_goal",
@@ -531,6 +532,21 @@ def suggest_spins(
     max_changes: int = 3,
 ) -> list[tuple[int, int, float]]: ...
 def grid_path(
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    obstacles: list[tuple[float, float, float]],
+    bounds: tuple[float, float, float, float],
+    *,
+    cell: float = 0.25,
+    clearance: float = 0.8,
+    margin: float = 0.6,
+    soft_cost: float = 4.0,
+    start_escape: float = 2.0,
+    known: list[tuple[int, int]] | None = None,
+    known_cell: float = 1.0,
+    unknown_cost: float = 1.0,
+) -> list[tuple[float, float]]: ...
+def grid_path_plain(
     start: tuple[float, float],
     goal: tuple[float, float],
     obstacles: list[tuple[float, float, float]],

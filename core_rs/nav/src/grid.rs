@@ -135,26 +135,13 @@ impl Grid {
     }
 }
 
-/// A recovery path from `start` to `goal` around `obstacles`: its points, the start first and
-/// the goal last.
-pub fn plan_path(
+/// The grid's columns and rows, once the settings, the path's ends and `known` are checked.
+fn grid_size(
     start: &Point2<f64>,
     goal: &Point2<f64>,
-    obstacles: &[Obstacle],
-    params: &GridParams,
-) -> Result<Vec<Point2<f64>>, NavError> {
-    plan_path_known(start, goal, obstacles, params, None)
-}
-
-/// [`plan_path`], with the ground outside `known`'s scanned cells costing its `unknown_cost`
-/// times as much.
-pub fn plan_path_known(
-    start: &Point2<f64>,
-    goal: &Point2<f64>,
-    obstacles: &[Obstacle],
     params: &GridParams,
     known: Option<&Known>,
-) -> Result<Vec<Point2<f64>>, NavError> {
+) -> Result<(usize, usize), NavError> {
     let [xmin, ymin, xmax, ymax] = params.bounds;
     for (v, what) in [
         (xmin, "xmin"),
@@ -191,6 +178,304 @@ pub fn plan_path_known(
             limit: MAX_CELLS,
         });
     }
+    Ok((nx, ny))
+}
+
+/// A recovery path from `start` to `goal` around `obstacles`: its points, the start first and
+/// the goal last.
+pub fn plan_path(
+    start: &Point2<f64>,
+    goal: &Point2<f64>,
+    obstacles: &[Obstacle],
+    params: &GridParams,
+) -> Result<Vec<Point2<f64>>, NavError> {
+    plan_path_known(start, goal, obstacles, params, None)
+}
+
+/// [`plan_path`], with the ground outside `known`'s scanned cells costing its `unknown_cost`
+/// times as much.
+pub fn plan_path_known(
+    start: &Point2<f64>,
+    goal: &Point2<f64>,
+    obstacles: &[Obstacle],
+    params: &GridParams,
+    known: Option<&Known>,
+) -> Result<Vec<Point2<f64>>, NavError> {
+    let (nx, ny) = grid_size(start, goal, params, known)?;
+    let [xmin, ymin, ..] = params.bounds;
+    let cells = nx * ny;
+    // The cells' centres, a column's x and a row's y, computed once as `Grid::center` does.
+    let xs: Vec<f64> = (0..nx)
+        .map(|ix| xmin + (ix as f64 + 0.5) * params.cell)
+        .collect();
+    let ys: Vec<f64> = (0..ny)
+        .map(|iy| ymin + (iy as f64 + 0.5) * params.cell)
+        .collect();
+    let mut grid = Grid {
+        nx,
+        ny,
+        x0: xmin,
+        y0: ymin,
+        cell: params.cell,
+        cost: vec![1.0; cells],
+        open: vec![true; cells],
+    };
+    for o in obstacles {
+        finite(o.center.x, "an obstacle's x")?;
+        finite(o.center.y, "an obstacle's y")?;
+        positive(o.radius, "an obstacle's radius")?;
+        let hard = o.radius + params.clearance;
+        let soft = hard + params.margin;
+        let (lo, hi) = (
+            o.center - nalgebra::Vector2::repeat(soft),
+            o.center + nalgebra::Vector2::repeat(soft),
+        );
+        let ix0 = (((lo.x - xmin) / params.cell).floor().max(0.0)) as usize;
+        let iy0 = (((lo.y - ymin) / params.cell).floor().max(0.0)) as usize;
+        let ix1 = (((hi.x - xmin) / params.cell).ceil() as usize).min(nx);
+        let iy1 = (((hi.y - ymin) / params.cell).ceil() as usize).min(ny);
+        for (iy, &y) in ys.iter().enumerate().take(iy1).skip(iy0) {
+            for (ix, &x) in xs.iter().enumerate().take(ix1).skip(ix0) {
+                let i = iy * nx + ix;
+                let d = (Point2::new(x, y) - o.center).norm();
+                if d <= hard {
+                    grid.cost[i] = f64::INFINITY;
+                    grid.open[i] = false;
+                } else if d <= soft {
+                    if grid.cost[i] < params.soft_cost {
+                        grid.cost[i] = params.soft_cost;
+                    }
+                    grid.open[i] = false;
+                }
+            }
+        }
+    }
+    let s = grid.index(start).ok_or_else(|| NavError::NoPath {
+        reason: "the start is outside the grid".into(),
+    })?;
+    let g = grid.index(goal).ok_or_else(|| NavError::NoPath {
+        reason: "the goal is outside the grid".into(),
+    })?;
+    if grid.cost[g].is_infinite() {
+        return Err(NavError::NoPath {
+            reason: "the goal lies inside an obstacle".into(),
+        });
+    }
+    // Let the robot out of the obstacle it has just met. A centre within `escape` of the start
+    // is within it along each axis (a rounded distance is never below the rounded difference
+    // along one axis), so only the cells of that square, one more each side, are looked at.
+    let escape = params.start_escape;
+    if escape >= 0.0 {
+        let span = |c: f64, lo: f64, n: usize| {
+            let a = ((c - escape - lo) / params.cell).floor() - 1.0;
+            let b = ((c + escape - lo) / params.cell).ceil() + 1.0;
+            (a.max(0.0) as usize, (b.max(0.0) as usize).min(n))
+        };
+        let (ix0, ix1) = span(start.x, xmin, nx);
+        let (iy0, iy1) = span(start.y, ymin, ny);
+        for (iy, &y) in ys.iter().enumerate().take(iy1).skip(iy0) {
+            for (ix, &x) in xs.iter().enumerate().take(ix1).skip(ix0) {
+                let i = iy * nx + ix;
+                if grid.cost[i].is_infinite() && (Point2::new(x, y) - start).norm() <= escape {
+                    grid.cost[i] = params.soft_cost;
+                }
+            }
+        }
+    }
+    if let Some(k) = known {
+        if k.unknown_cost > 1.0 {
+            for i in 0..cells {
+                if grid.cost[i].is_finite() && !k.holds(&grid.center(i)) {
+                    grid.cost[i] *= k.unknown_cost;
+                }
+            }
+        }
+    }
+    let cells_path = search(&grid, &xs, &ys, s, g).ok_or_else(|| NavError::NoPath {
+        reason: "nothing connects the start to the goal".into(),
+    })?;
+    let mut raw: Vec<Point2<f64>> = cells_path.iter().map(|&i| grid.center(i)).collect();
+    raw[0] = *start;
+    if let Some(last) = raw.last_mut() {
+        *last = *goal;
+    }
+    // Keep only the corners: from each kept point, the farthest point in clear line of sight
+    // over cells of the base cost (so the soft margin is never cut across).
+    let mut out = vec![raw[0]];
+    let mut i = 0;
+    while i + 1 < raw.len() {
+        let mut j = i + 1;
+        while j + 1 < raw.len() && grid.clear_line(&raw[i], &raw[j + 1]) {
+            j += 1;
+        }
+        out.push(raw[j]);
+        i = j;
+    }
+    Ok(out)
+}
+
+/// The eight moves: the column and row steps and the length in cells.
+const STEPS: [(isize, isize, f64); 8] = [
+    (1, 0, 1.0),
+    (-1, 0, 1.0),
+    (0, 1, 1.0),
+    (0, -1, 1.0),
+    (1, 1, std::f64::consts::SQRT_2),
+    (1, -1, std::f64::consts::SQRT_2),
+    (-1, 1, std::f64::consts::SQRT_2),
+    (-1, -1, std::f64::consts::SQRT_2),
+];
+
+/// The search expands this many cells for each cell the flood grows: often enough that a
+/// goal shut in is proved long before the search has exhausted the start's side, seldom
+/// enough that the flood costs little when there is a path (the usual answer).
+const EXPANSIONS_PER_FLOOD: usize = 2;
+
+/// The neighbour of cell `(x, y)` a step `(dx, dy)` away, if it is on the grid: its index,
+/// column and row.
+#[inline]
+fn neighbour(
+    grid: &Grid,
+    x: usize,
+    y: usize,
+    dx: isize,
+    dy: isize,
+) -> Option<(usize, usize, usize)> {
+    let nx = x.wrapping_add_signed(dx);
+    let ny = y.wrapping_add_signed(dy);
+    (nx < grid.nx && ny < grid.ny).then_some((ny * grid.nx + nx, nx, ny))
+}
+
+/// A* from cell `s` to cell `g` over the passable cells: the cells of the cheapest path, `s`
+/// first, or `None` if nothing connects them.
+///
+/// Beside the search, a breadth-first flood grows the goal's side of the passable cells, a
+/// cell for every few cells the search expands. If it runs out before meeting the start or a
+/// cell the search has reached, nothing connects the two, and that is proved without the
+/// search exhausting all it can reach from the start (the costly answer when the goal is shut
+/// in). The flood only ever ends the search with "no path", which the search would also
+/// reach, so the path (and its ties) is the plain A*'s.
+fn search(grid: &Grid, xs: &[f64], ys: &[f64], s: usize, g: usize) -> Option<Vec<usize>> {
+    let (nx, ny, cells) = (grid.nx, grid.ny, grid.cost.len());
+    let goal_c = Point2::new(xs[g % nx], ys[g / nx]);
+    let h = |x: usize, y: usize| (Point2::new(xs[x], ys[y]) - goal_c).norm();
+    // A step's length in metres, as `len * cell` (the cost a step adds is that times the
+    // cell's cost), and its offset in the cells' order.
+    let steps: [(isize, isize, f64, isize); 8] =
+        STEPS.map(|(dx, dy, len)| (dx, dy, len * grid.cell, dy * nx as isize + dx));
+    let mut best = vec![f64::INFINITY; cells];
+    let mut came = vec![u32::MAX; cells];
+    let mut open = BinaryHeap::new();
+    best[s] = 0.0;
+    open.push(Open {
+        f: h(s % nx, s / nx),
+        g: 0.0,
+        cell: s,
+    });
+    // The flood: the cells it has reached, and its queue (`flood[head..]` still to grow).
+    let mut flooded = vec![false; cells];
+    let mut flood: Vec<u32> = vec![g as u32];
+    flooded[g] = true;
+    let mut head = 0;
+    // Whether the flood still runs: it stops once it has met the search's side.
+    let mut flooding = true;
+    let mut expanded = 0usize;
+    let mut reached = false;
+    while let Some(Open { g: gc, cell, .. }) = open.pop() {
+        if gc > best[cell] {
+            continue;
+        }
+        if cell == g {
+            reached = true;
+            break;
+        }
+        let (cx, cy) = (cell % nx, cell / nx);
+        // Away from the grid's edge every neighbour is on it.
+        let inside = cx > 0 && cy > 0 && cx + 1 < nx && cy + 1 < ny;
+        for (dx, dy, step, offset) in steps {
+            let (j, x, y) = if inside {
+                (
+                    cell.wrapping_add_signed(offset),
+                    cx.wrapping_add_signed(dx),
+                    cy.wrapping_add_signed(dy),
+                )
+            } else {
+                match neighbour(grid, cx, cy, dx, dy) {
+                    Some(n) => n,
+                    None => continue,
+                }
+            };
+            let c = grid.cost[j];
+            if c.is_infinite() {
+                continue;
+            }
+            let ng = gc + step * c;
+            if ng < best[j] {
+                best[j] = ng;
+                came[j] = cell as u32;
+                if flooding && flooded[j] {
+                    flooding = false;
+                }
+                open.push(Open {
+                    f: ng + h(x, y),
+                    g: ng,
+                    cell: j,
+                });
+            }
+        }
+        expanded += 1;
+        if flooding && expanded.is_multiple_of(EXPANSIONS_PER_FLOOD) {
+            let Some(&q) = flood.get(head) else {
+                // The goal's side is all flooded and the start is not on it.
+                return None;
+            };
+            head += 1;
+            let q = q as usize;
+            let (qx, qy) = (q % nx, q / nx);
+            for (dx, dy, _, _) in steps {
+                let Some((j, _, _)) = neighbour(grid, qx, qy, dx, dy) else {
+                    continue;
+                };
+                // A cell the search has reached (the start among them, passable or not):
+                // the two sides meet, so there is a path and the search will find it.
+                if best[j].is_finite() {
+                    flooding = false;
+                    break;
+                }
+                if !flooded[j] && grid.cost[j].is_finite() {
+                    flooded[j] = true;
+                    flood.push(j as u32);
+                }
+            }
+        }
+    }
+    if !reached {
+        return None;
+    }
+    let mut cells_path = vec![g];
+    while let Some(&last) = cells_path.last() {
+        if last == s {
+            break;
+        }
+        cells_path.push(came[last] as usize);
+    }
+    cells_path.reverse();
+    Some(cells_path)
+}
+
+/// [`plan_path_known`] searched the plain way, as it was before the search was made faster
+/// (the start's escape looked for over every cell, no flood from the goal): the reference the
+/// tests hold the fast search to, answer for answer, and the benchmark's baseline.
+pub fn plan_path_plain(
+    start: &Point2<f64>,
+    goal: &Point2<f64>,
+    obstacles: &[Obstacle],
+    params: &GridParams,
+    known: Option<&Known>,
+) -> Result<Vec<Point2<f64>>, NavError> {
+    let (nx, ny) = grid_size(start, goal, params, known)?;
+    let [xmin, ymin, ..] = params.bounds;
+    let cells = nx * ny;
     let mut grid = Grid {
         nx,
         ny,
@@ -356,6 +641,89 @@ mod tests {
             soft_cost: 4.0,
             start_escape: 1.5,
         }
+    }
+
+    /// A small deterministic generator for the scenes below (xorshift64*).
+    struct Rng(u64);
+
+    impl Rng {
+        fn unit(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        fn between(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+    }
+
+    #[test]
+    fn the_fast_search_answers_as_the_reference_on_random_scenes() {
+        // Scattered boulders, rings that shut the goal or the start in, starts inside a
+        // boulder (let out or not), goals inside one, and unscanned ground: every answer and
+        // every error the same as the reference's.
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        let (mut paths, mut no_paths) = (0, 0);
+        for case in 0..400 {
+            let mut p = params();
+            p.bounds = [
+                rng.between(-12.0, -6.0),
+                rng.between(-12.0, -6.0),
+                rng.between(6.0, 12.0),
+                rng.between(6.0, 12.0),
+            ];
+            p.cell = [0.25, 0.3, 0.5][case % 3];
+            p.start_escape = [1.5, 0.0, -1.0, 4.0][case % 4];
+            let start = Point2::new(rng.between(-5.0, 5.0), rng.between(-5.0, 5.0));
+            let goal = Point2::new(rng.between(-5.0, 5.0), rng.between(-5.0, 5.0));
+            let mut obstacles: Vec<Obstacle> = (0..(case % 30))
+                .map(|_| Obstacle {
+                    center: Point2::new(rng.between(-8.0, 8.0), rng.between(-8.0, 8.0)),
+                    radius: rng.between(0.1, 1.5),
+                })
+                .collect();
+            if case % 5 == 1 {
+                // A ring round the goal or the start, sometimes with a gap.
+                let centre = if case % 2 == 0 { goal } else { start };
+                let radius = rng.between(2.0, 4.0);
+                let gap = (rng.unit() * 3.0) as usize;
+                obstacles.extend((gap..24).map(|k| {
+                    let a = k as f64 * std::f64::consts::TAU / 24.0;
+                    Obstacle {
+                        center: centre + nalgebra::Vector2::new(a.cos(), a.sin()) * radius,
+                        radius: 0.6,
+                    }
+                }));
+            }
+            if case % 7 == 3 {
+                obstacles.push(Obstacle {
+                    center: start,
+                    radius: 1.0,
+                });
+            }
+            let known = (case % 6 == 5).then(|| Known {
+                cell: 1.5,
+                cells: (-8..8)
+                    .flat_map(|i| (-8..8).map(move |j| (i, j)))
+                    .filter(|&(i, j)| (i * 7 + j * 3) % 4 != 0)
+                    .collect(),
+                unknown_cost: 3.0,
+            });
+            let fast = plan_path_known(&start, &goal, &obstacles, &p, known.as_ref());
+            let slow = plan_path_plain(&start, &goal, &obstacles, &p, known.as_ref());
+            assert_eq!(fast, slow, "case {case}");
+            match fast {
+                Ok(_) => paths += 1,
+                Err(_) => no_paths += 1,
+            }
+        }
+        // Both kinds of answer were put to the test.
+        assert!(
+            paths > 100 && no_paths > 50,
+            "{paths} paths, {no_paths} none"
+        );
     }
 
     #[test]

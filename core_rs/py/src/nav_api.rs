@@ -29,6 +29,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(project_to_goal, m)?)?;
     m.add_function(wrap_pyfunction!(suggest_spins, m)?)?;
     m.add_function(wrap_pyfunction!(grid_path, m)?)?;
+    m.add_function(wrap_pyfunction!(grid_path_plain, m)?)?;
     Ok(())
 }
 
@@ -391,14 +392,22 @@ fn suggest_spins(
     .collect()
 }
 
-/// A recovery path `[(x, y), ...]` from `start` to `goal` around the circles `obstacles`
+/// A grid planner of `nav::grid`: the fast one, or the plain one it is held to.
+type GridPlanner = fn(
+    &Point2<f64>,
+    &Point2<f64>,
+    &[Obstacle],
+    &GridParams,
+    Option<&Known>,
+) -> Result<Vec<Point2<f64>>, NavError>;
+
+/// [`grid_path`] and [`grid_path_plain`] with the planner given: a recovery path from `start` to `goal` around the circles `obstacles`
 /// (`(x, y, radius)`), by A* on a grid over `bounds` (`(xmin, ymin, xmax, ymax)`).
 /// With `known` (the scanned cells `(i, j)`, `known_cell` m square), ground outside them costs
 /// `unknown_cost` times as much.
-#[pyfunction]
-#[pyo3(signature = (start, goal, obstacles, bounds, *, cell=0.25, clearance=0.8, margin=0.6, soft_cost=4.0, start_escape=2.0, known=None, known_cell=1.0, unknown_cost=1.0))]
 #[allow(clippy::too_many_arguments)]
-fn grid_path(
+fn grid_path_with(
+    plan: GridPlanner,
     py: Python<'_>,
     start: (f64, f64),
     goal: (f64, f64),
@@ -435,7 +444,7 @@ fn grid_path(
     });
     let path = py
         .detach(|| {
-            nav::grid::plan_path_known(
+            plan(
                 &Point2::new(start.0, start.1),
                 &Point2::new(goal.0, goal.1),
                 &obs,
@@ -445,4 +454,82 @@ fn grid_path(
         })
         .map_err(|e| nav_error(py, &e))?;
     Ok(path.iter().map(|p| (p.x, p.y)).collect())
+}
+
+/// A recovery path `[(x, y), ...]` from `start` to `goal` around the circles `obstacles`
+/// (`(x, y, radius)`), by A* on a grid over `bounds` (`(xmin, ymin, xmax, ymax)`).
+/// With `known` (the scanned cells `(i, j)`, `known_cell` m square), ground outside them costs
+/// `unknown_cost` times as much.
+#[pyfunction]
+#[pyo3(signature = (start, goal, obstacles, bounds, *, cell=0.25, clearance=0.8, margin=0.6, soft_cost=4.0, start_escape=2.0, known=None, known_cell=1.0, unknown_cost=1.0))]
+#[allow(clippy::too_many_arguments)]
+fn grid_path(
+    py: Python<'_>,
+    start: (f64, f64),
+    goal: (f64, f64),
+    obstacles: Vec<(f64, f64, f64)>,
+    bounds: (f64, f64, f64, f64),
+    cell: f64,
+    clearance: f64,
+    margin: f64,
+    soft_cost: f64,
+    start_escape: f64,
+    known: Option<Vec<(i64, i64)>>,
+    known_cell: f64,
+    unknown_cost: f64,
+) -> PyResult<Vec<(f64, f64)>> {
+    grid_path_with(
+        nav::grid::plan_path_known,
+        py,
+        start,
+        goal,
+        obstacles,
+        bounds,
+        cell,
+        clearance,
+        margin,
+        soft_cost,
+        start_escape,
+        known,
+        known_cell,
+        unknown_cost,
+    )
+}
+
+/// `grid_path` searched the plain way (no flood from the goal): the same answers, slower.
+/// The reference the tests hold `grid_path` to and the benchmark's baseline, not for use.
+#[pyfunction]
+#[pyo3(signature = (start, goal, obstacles, bounds, *, cell=0.25, clearance=0.8, margin=0.6, soft_cost=4.0, start_escape=2.0, known=None, known_cell=1.0, unknown_cost=1.0))]
+#[allow(clippy::too_many_arguments)]
+fn grid_path_plain(
+    py: Python<'_>,
+    start: (f64, f64),
+    goal: (f64, f64),
+    obstacles: Vec<(f64, f64, f64)>,
+    bounds: (f64, f64, f64, f64),
+    cell: f64,
+    clearance: f64,
+    margin: f64,
+    soft_cost: f64,
+    start_escape: f64,
+    known: Option<Vec<(i64, i64)>>,
+    known_cell: f64,
+    unknown_cost: f64,
+) -> PyResult<Vec<(f64, f64)>> {
+    grid_path_with(
+        nav::grid::plan_path_plain,
+        py,
+        start,
+        goal,
+        obstacles,
+        bounds,
+        cell,
+        clearance,
+        margin,
+        soft_cost,
+        start_escape,
+        known,
+        known_cell,
+        unknown_cost,
+    )
 }
