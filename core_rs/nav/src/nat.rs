@@ -285,11 +285,33 @@ impl NatField {
             .any(|b| ray_hits_circle(p, d, &b.center, b.radius, self.lookahead))
     }
 
+    /// The boulders a ray from `p` could meet within the look-ahead: those whose edge is that
+    /// near, with a margin far above rounding (the first meeting point of a ray is never
+    /// nearer than the edge), so that [`points_into`](Self::points_into) over them answers
+    /// as over all.
+    fn within_reach(&self, p: &Point2<f64>) -> Vec<&Boulder> {
+        self.boulders
+            .iter()
+            .filter(|b| {
+                let edge = (b.center - p).norm() - b.radius;
+                edge <= self.lookahead + 1e-6 * (1.0 + edge.abs() + b.radius + self.lookahead)
+            })
+            .collect()
+    }
+
     /// The gradient at `p` for a robot heading `heading`: the blend, or, when the blend points
     /// into a boulder, the nearest direction to it (half a degree apart) that does not.
     pub fn gradient(&self, p: &Point2<f64>, heading: f64) -> Gradient {
         let g = self.blend(p, heading);
-        if !self.points_into(p, &g) {
+        // The search below may ask of 720 directions whether they point into a boulder (a
+        // robot hemmed in asks of all of them, every step of a projected path): only the
+        // boulders the look-ahead can reach from `p` are asked, picked once.
+        let near = self.within_reach(p);
+        let points_into = |d: &Vector2<f64>| {
+            near.iter()
+                .any(|b| ray_hits_circle(p, d, &b.center, b.radius, self.lookahead))
+        };
+        if !points_into(&g) {
             return Gradient {
                 direction: g,
                 hemmed_in: false,
@@ -301,7 +323,7 @@ impl NatField {
             let step = k.div_ceil(2) as f64 * std::f64::consts::TAU / SEARCH_DIRECTIONS as f64;
             let angle = if k % 2 == 1 { base + step } else { base - step };
             let d = unit(angle);
-            if !self.points_into(p, &d) {
+            if !points_into(&d) {
                 return Gradient {
                     direction: d,
                     hemmed_in: false,
@@ -334,6 +356,93 @@ mod tests {
             2.0,
         )
         .unwrap()
+    }
+
+    /// The gradient as it was written first, every direction asked of every boulder.
+    fn plain_gradient(f: &NatField, p: &Point2<f64>, heading: f64) -> Gradient {
+        let g = f.blend(p, heading);
+        if !f.points_into(p, &g) {
+            return Gradient {
+                direction: g,
+                hemmed_in: false,
+            };
+        }
+        let base = g.y.atan2(g.x);
+        for k in 1..SEARCH_DIRECTIONS {
+            let step = k.div_ceil(2) as f64 * std::f64::consts::TAU / SEARCH_DIRECTIONS as f64;
+            let d = unit(if k % 2 == 1 { base + step } else { base - step });
+            if !f.points_into(p, &d) {
+                return Gradient {
+                    direction: d,
+                    hemmed_in: false,
+                };
+            }
+        }
+        Gradient {
+            direction: g,
+            hemmed_in: true,
+        }
+    }
+
+    #[test]
+    fn asking_only_the_boulders_within_reach_gives_the_same_gradient() {
+        // Random boulders, a ring that hems the robot in (with a gap or none), points inside
+        // boulders and on the edge of the look-ahead: the same direction to the bit.
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut unit_draw = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut hemmed = 0;
+        for case in 0..300 {
+            let mut boulders: Vec<Boulder> = (0..(case % 40))
+                .map(|k| {
+                    let spin = if k % 2 == 0 {
+                        Spin::Clockwise
+                    } else {
+                        Spin::CounterClockwise
+                    };
+                    Boulder::new(
+                        unit_draw() * 30.0 - 15.0,
+                        unit_draw() * 30.0 - 15.0,
+                        0.2 + unit_draw() * 2.0,
+                        spin,
+                    )
+                    .unwrap()
+                })
+                .collect();
+            let p = Point2::new(unit_draw() * 10.0 - 5.0, unit_draw() * 10.0 - 5.0);
+            if case % 3 == 0 {
+                let gap = (unit_draw() * 3.0) as usize;
+                let radius = 1.0 + unit_draw() * 2.0;
+                boulders.extend((gap..16).map(|k| {
+                    let a = k as f64 * std::f64::consts::TAU / 16.0;
+                    Boulder::new(
+                        p.x + radius * a.cos(),
+                        p.y + radius * a.sin(),
+                        0.6,
+                        Spin::Clockwise,
+                    )
+                    .unwrap()
+                }));
+            }
+            let f = NatField::new(
+                Substrate::Goal(Point2::new(20.0, unit_draw() * 20.0 - 10.0)),
+                boulders,
+                1.0,
+                3.0,
+                0.5 + unit_draw() * 3.0,
+            )
+            .unwrap();
+            let heading = unit_draw() * 6.0 - 3.0;
+            let (fast, plain) = (f.gradient(&p, heading), plain_gradient(&f, &p, heading));
+            assert_eq!(fast.direction, plain.direction, "case {case}");
+            assert_eq!(fast.hemmed_in, plain.hemmed_in, "case {case}");
+            hemmed += usize::from(fast.hemmed_in);
+        }
+        assert!(hemmed > 10, "only {hemmed} hemmed in");
     }
 
     #[test]
