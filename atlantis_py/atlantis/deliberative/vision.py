@@ -558,7 +558,7 @@ class BoulderMapper:
     depth_ratio: float = 1.25
     spread_seen: float = 0.5
     shelve: bool = True
-    shelve_from: int = 4096
+    shelve_from: int = 8192
     _xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _view: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False)
     _sigma: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
