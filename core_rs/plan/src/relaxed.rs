@@ -690,12 +690,17 @@ impl Relaxation {
         } else {
             (clamp(found.exact.min(found.bound)).max(lower), false)
         };
-        if budget == UNREACHABLE && result.1 && lower > result.0 {
-            eprintln!(
-                "BAD h {} > v {} at {} need {:?} load {:?} stock {:?}",
-                lower, result.0, s.at, s.need, s.load, s.stock
-            );
-        }
+        // The heuristic is a lower bound of the exact value: a debug build checks it holds.
+        debug_assert!(
+            !(budget == UNREACHABLE && result.1 && lower > result.0),
+            "heuristic {} above the exact value {} at {} need {:?} load {:?} stock {:?}",
+            lower,
+            result.0,
+            s.at,
+            s.need,
+            s.load,
+            s.stock
+        );
         self.memo.insert(key, result);
         result
     }
