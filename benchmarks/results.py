@@ -130,14 +130,13 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: 15 of 20 complete their orders with no outage; 3 (seeds "
-        "3, 16, 18) run dry once, and 2 (seeds 2 and 8) neither complete nor run dry in the "
-        "eight hours, the navigator taking hours to find a way through the clutter (seed 3: "
-        "the gradient circling a mark just behind the robot led it off its recovery path); at "
-        "most one outage in 20 is the claim; seed 16 has 3 unreported contacts (touches remade "
-        "behind the robot 1-2 s after a restart, where it had touched before, not diagnosed); "
-        "99 of 223 contacts are within 0.5 m of a circle vision had fitted "
-        "(27 inside one); orders arriving during the "
+        "the claim over 20 seeds: 16 of 20 complete their orders with no outage; 2 (seeds "
+        "3 and 6) run dry once, on the way home from the green quarry (the gap to the west "
+        "apron closes in what the robot believes, and the wide grid's way round the clutter "
+        "is longer than the tank), and 2 (seeds 2 and 18) neither complete nor run dry in the "
+        "eight hours; at most one outage in 20 is the claim; no contact goes unreported; "
+        "47 of 120 contacts are within 0.5 m of a circle vision had fitted "
+        "(16 inside one); orders arriving during the "
         "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
         "mission gives the appendix's orders at the start",
     ),

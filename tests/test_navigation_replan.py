@@ -6,6 +6,7 @@ searched the grid every update for minutes at a time. Small scenes on a face of 
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -150,3 +151,34 @@ def test_grid_paths_stay_inside_the_world_it_is_told_of() -> None:
     shut = Navigator(Face(), NavigatorConfig(world_bounds=(-5.0, -5.0, 30.0, 5.0)))
     with pytest.raises(NavigationError):
         shut.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), wall)
+
+
+def test_tilted_on_a_rock_with_a_touch_behind_it_backs_at_full_lock_each_side_in_turn() -> None:
+    # Rocks and martians seed 2 (10,637.5 s): a retrace off a rock met what was behind it;
+    # restarted, the robot drove on from the touch behind, which HALT holds while it is
+    # tilted, and it stood so 3,800 s.
+    face = Face(_pitch=0.2, _bump_rear=1.0)
+    nav = Navigator(face, NavigatorConfig(pinned_arc=True))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)  # the touch and the tilt, reported
+    face.channels["nav-status"] = 0.0
+    nav.start(21.0)
+    arcs = []
+    for k in range(1, 260):
+        for f in nav.update(21.0 + 0.5 * k, db).asserts:
+            if f.startswith("(nav-manoeuvre pinned-arc "):
+                _, _, curvature, at = f.strip("()").split()
+                arcs.append((float(curvature), float(at)))
+        assert "back-up" in face.enabled or nav.manoeuvre is None
+    # Pressed against what is behind it, it does not move: a minute each, side after side.
+    assert [k for k, _ in arcs] == [0.333, -0.333, 0.333]
+    assert [b - a for (_, a), (_, b) in itertools.pairwise(arcs)] == [60.5, 60.5]
+    # Without the rule it drives on, which HALT holds.
+    face = Face(_pitch=0.2, _bump_rear=1.0)
+    off = Navigator(face)
+    off.start(0.0)
+    off.update(0.5, db)
+    face.channels["nav-status"] = 0.0
+    off.start(21.0)
+    assert off.update(21.5, db).manoeuvre == "forward" and "back-up" not in face.enabled

@@ -106,7 +106,10 @@ class NavigatorConfig:
     With ``world_bounds`` (x0, y0, x1, y1; none by default) the grid planner's box stays inside
     the world the robot is told of, its centre kept the planner's clearance from the edge:
     beyond the walls nothing is believed, and a way round the clutter planned out there can
-    never be driven."""
+    never be driven. With ``pinned_arc`` (off by default) a robot tilted on a rock with its
+    rear bumper on backs at full lock, a metre at most and a minute at most, each time to
+    the other side: HALT holds a tilted robot against every drive but BACK-UP, so driving on
+    from the touch behind (the rule otherwise) stood still."""
 
     length: float = 3.0
     width: float = 1.5
@@ -156,6 +159,7 @@ class NavigatorConfig:
     goal_slack: float = 0.0
     blocked_replan_move: float = 0.0
     world_bounds: tuple[float, float, float, float] | None = None
+    pinned_arc: bool = False
 
 
 @dataclass
@@ -186,6 +190,9 @@ MARTIAN_RADIUS = 0.5
 
 #: How far (m) a retrace backs up: held or tilted with no checked motion.
 RETRACE = 1.5
+
+#: How far (m) a robot tilted on a rock with a touch behind backs at full lock.
+PINNED_ARC = 1.0
 
 #: The least clear run (m) worth a retreat or a forward commitment after a contact; less, and
 #: the tactical planner chooses at once.
@@ -296,6 +303,8 @@ class Navigator:
         self.reported_at = -math.inf
         # Both bumpers touch and it has been said (until neither does).
         self.pinned = False
+        # The side the last full-lock back-up off a rock, with a touch behind, turned to.
+        self.pinned_side = -1.0
         self.mark_serial = 0
         # Where the newest contact's marks begin in ``marks``.
         self.newest_marks = 0
@@ -898,6 +907,11 @@ class Navigator:
             # (the primitive fails with blocked); then it drives on along the gradient, the
             # way it was going (the rear bumper is mostly the later touch, backing away).
             kind = "forward" if self.pinned else "pinned"
+        elif "rear" in sensed and "tilted" in sensed and c.pinned_arc:
+            # On a rock with a touch behind: HALT holds every drive but BACK-UP, so driving on
+            # stands still (rocks and martians seed 2 stood so 3,800 s at (-5.0, 16.9)); a
+            # back-up at full lock swings the rear along what it touches, off the rock.
+            kind = "pinned-arc"
         elif "rear" in sensed:
             # Against something behind: never push into it (a contact that goes on cannot be
             # told from a new one); away from it is forward.
@@ -952,6 +966,23 @@ class Navigator:
             self.trail = []
             out.manoeuvre = "retrace"
             out.asserts.append(f"(nav-manoeuvre retrace {_fmt(distance)} {_fmt(now)})")
+            self.replan = True
+        elif kind == "pinned-arc":
+            self.pinned_side = -self.pinned_side
+            curvature = self.pinned_side / c.min_turn_radius
+            self.face.set_parameter("back-curvature", curvature)
+            self.face.enable("back-up")
+            self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
+            # A minute at most: pressed against what is behind it may not move at all.
+            self.manoeuvre = _Manoeuvre(
+                "back-up",
+                began=now,
+                until_distance=PINNED_ARC,
+                until_time=now + 2.0 * PINNED_ARC / c.cruise,
+                start=(pose[0], pose[1]),
+            )
+            self.trail = []
+            out.asserts.append(f"(nav-manoeuvre pinned-arc {_fmt(curvature)} {_fmt(now)})")
             self.replan = True
         elif kind == "pinned":
             self.pinned = True
@@ -1254,7 +1285,10 @@ class Navigator:
             # Only a touch behind (or the wheels held) ends it early: a touch ahead that goes
             # on while it backs away is what it is backing away from.
             behind = self.sensed() & {"rear", "held"}
-            return travelled >= m.until_distance or (travelled > 0.3 and bool(behind))
+            # A back-up with a time limit (off a rock, pressed against what is behind) ends
+            # then however far it came.
+            timed_out = m.until_time > 0.0 and now >= m.until_time
+            return travelled >= m.until_distance or (travelled > 0.3 and bool(behind)) or timed_out
         return now >= m.until_time
 
     def _replan(
