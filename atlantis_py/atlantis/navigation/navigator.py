@@ -228,21 +228,33 @@ def _name_of(b: Boulder) -> str:
 def side_of_path(path: list[tuple[float, float]], point: tuple[float, float]) -> Spin:
     """The spin that passes ``point`` the way ``path`` does: counter-clockwise (keep it on the
     left) when it lies left of the path's nearest segment."""
-    best = (math.inf, 1.0)
-    for (ax, ay), (bx, by) in itertools.pairwise(path):
-        dx, dy = bx - ax, by - ay
-        length2 = dx * dx + dy * dy
-        t = (
-            0.0
-            if length2 == 0.0
-            else max(0.0, min(1.0, ((point[0] - ax) * dx + (point[1] - ay) * dy) / length2))
-        )
-        cx, cy = ax + t * dx, ay + t * dy
-        d = math.hypot(point[0] - cx, point[1] - cy)
-        if d < best[0]:
-            cross = dx * (point[1] - ay) - dy * (point[0] - ax)
-            best = (d, cross)
-    return "counterclockwise" if best[1] >= 0.0 else "clockwise"
+    return sides_of_path(path, [point])[0]
+
+
+def sides_of_path(path: list[tuple[float, float]], points: list[tuple[float, float]]) -> list[Spin]:
+    """``side_of_path`` for each of ``points``, the path's segments taken apart once (a
+    recovery path is laid past every believed boulder, ~170 on rocks and martians)."""
+    segments = [
+        (ax, ay, bx - ax, by - ay, (bx - ax) * (bx - ax) + (by - ay) * (by - ay))
+        for (ax, ay), (bx, by) in itertools.pairwise(path)
+    ]
+    hypot = math.hypot
+    sides: list[Spin] = []
+    for px, py in points:
+        best_d, best_cross = math.inf, 1.0
+        for ax, ay, dx, dy, length2 in segments:
+            if length2 == 0.0:
+                t = 0.0
+            else:
+                # max(0, min(1, u)) as the builtins give it (a NaN is 1, -0.0 is 0.0).
+                u = ((px - ax) * dx + (py - ay) * dy) / length2
+                u = u if u < 1.0 else 1.0
+                t = u if u > 0.0 else 0.0
+            d = hypot(px - (ax + t * dx), py - (ay + t * dy))
+            if d < best_d:
+                best_d, best_cross = d, dx * (py - ay) - dy * (px - ax)
+        sides.append("counterclockwise" if best_cross >= 0.0 else "clockwise")
+    return sides
 
 
 class Navigator:
@@ -681,7 +693,10 @@ class Navigator:
             modifiers = [
                 (b.x, b.y, b.radius, spin_sign(s)) for b, s in zip(boulders, spins, strict=True)
             ]
-        self._field_memo = (tuple(boulders), dict(self.spins), given, modifiers)
+        if not (same and not fresh and not changed):
+            # Unchanged, the memo already holds these boulders, equal spins and modifiers
+            # (copying ~200 of each every update was most of this method's own time).
+            self._field_memo = (tuple(boulders), dict(self.spins), given, modifiers)
         along = self.recovery is not None and self.recovery_goal == goal
         substrate = (
             tuple(self.recovery) if along and self.recovery is not None else goal,
@@ -1333,8 +1348,9 @@ class Navigator:
         self.path_serial += 1
         # The path says which way round each boulder it passes: the spins follow it, so that
         # the gradient does not lead round the other side (the corridor planner's are kept).
-        for b in boulders:
-            self.spins[b.name] = side_of_path(path, (b.x, b.y))
+        sides = sides_of_path(path, [(b.x, b.y) for b in boulders])
+        for b, side in zip(boulders, sides, strict=True):
+            self.spins[b.name] = side
         out.retracts.append("(recovery-path ?n)")
         out.asserts.append(f"(recovery-path {len(path)})")
 
