@@ -28,11 +28,13 @@ from __future__ import annotations
 
 import heapq
 import math
+import operator
 import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from itertools import compress, repeat
+from typing import Any, Literal, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -585,6 +587,10 @@ class BoulderMapper:
         default_factory=dict, repr=False, compare=False
     )
     _numbers: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+    # The names of ``_named`` (the very dict) in the order reported: kept while they are.
+    _order_of: tuple[dict[str, Boulder] | None, list[str]] = field(
+        default_factory=lambda: (None, []), repr=False, compare=False
+    )
     # The places more than one boulder was named at, and what the last call found (first
     # arrival, circle, margin, belief) with the name each took (:meth:`_name_changes`).
     _shared: set[tuple[float, float]] = field(default_factory=set, repr=False, compare=False)
@@ -1213,9 +1219,15 @@ class BoulderMapper:
         groups = self._groups() if len(self._xy) else []
         if self._shelf:
             # The shelved clusters take their places in the groups' order (of first cells).
-            group_firsts = [int(self._key[m].min()) for m, _, _ in groups]
+            # A partial regroup keeps each group's first cell (_group_key, in the groups'
+            # order); after a whole one it is empty and the firsts are taken here.
+            group_firsts = (
+                self._group_key
+                if len(self._group_key) == len(groups)
+                else np.array([int(self._key[m].min()) for m, _, _ in groups], dtype=np.int64)
+            )
             shelf_keys = [c.key for c in self._shelf]
-            slots = np.searchsorted(np.asarray(group_firsts, dtype=np.int64), shelf_keys).tolist()
+            slots = np.searchsorted(group_firsts, shelf_keys).tolist()
         else:
             slots = []
         walk: list[tuple[npt.NDArray[np.int64], int, _Shelved | None]] = []
@@ -1229,8 +1241,8 @@ class BoulderMapper:
         for members, belief, store in walk:
             if store is not None:
                 if store.cut is not None and len(store.cut.sizes):
-                    local = np.arange(len(store._seq), dtype=np.int64)
-                    clusters.append((local, store.belief, store.cut, store))
+                    # Its points are its own arrays' (made into indices only for a refit).
+                    clusters.append((_NO_POINTS, store.belief, store.cut, store))
                 continue
             if len(members) < self.min_points or belief < self.min_frames:
                 continue
@@ -1266,6 +1278,8 @@ class BoulderMapper:
             for p in np.flatnonzero(~reused).tolist():
                 members, _, cut, store = clusters[int(owner[p])]
                 points: _Points = self if store is None else store
+                if store is not None:
+                    members = np.arange(len(store._seq), dtype=np.int64)
                 j = int(local[p])
                 part = members[cut.parts[j]]
                 mates = cut.mates[j]
@@ -1725,13 +1739,29 @@ class BoulderMapper:
         kept_found: dict[str, _Found] = {}
         fresh: list[_Found] = []
         shared = self._shared
-        for f in found:
-            n = last_found.get(f)
-            if n is None or (shared and (f[1], f[2]) in shared):
-                fresh.append(f)
-            else:
-                kept[n] = f[0]
-                kept_found[n] = f
+        if self.match < 0.0:
+            # A boulder may then be left out of the index by place: each one asked in turn.
+            for f in found:
+                n = last_found.get(f)
+                if n is None or (shared and (f[1], f[2]) in shared):
+                    fresh.append(f)
+                else:
+                    kept[n] = f[0]
+                    kept_found[n] = f
+        else:
+            # The split by lookups at C speed (a long run finds a few hundred boulders a
+            # frame, nearly all as they were); then a boulder found as it was at a place
+            # that more than one holds is named again: its name is in the index there.
+            names = list(map(last_found.get, found))
+            fresh = list(compress(found, map(operator.is_, names, repeat(None))))
+            by_name: dict[str | None, _Found] = dict(zip(names, found, strict=True))
+            by_name.pop(None, None)
+            for place in shared:
+                for n in self._at.get(place, ()):
+                    if n in by_name:
+                        fresh.append(by_name.pop(n))
+            kept_found = cast("dict[str, _Found]", by_name)  # None's entry popped
+            kept = {n: f[0] for n, f in kept_found.items()}
         if len(fresh) * 4 > len(found):
             return None
         last, last_numbers, at = self._named, self._numbers, self._at
@@ -1740,7 +1770,8 @@ class BoulderMapper:
         numbers_new: dict[str, int] = {}
         olds: list[Boulder] | None = None
         places = np.empty((0, 3))
-        turns = list(fresh)  # in order of first arrival, so already a heap
+        turns = list(fresh)
+        heapq.heapify(turns)  # by first arrival (no two the same)
         while turns:
             f = heapq.heappop(turns)
             first, x, y, r, _, _ = f
@@ -1829,7 +1860,12 @@ class BoulderMapper:
         self._named, self._numbers, self._at, self._shared = named, numbers, index, shared
         self._belief, self._margins = belief, margins
         self._found_names, self._name_found = found_names, name_found
-        return [named[n] for n in sorted(named, key=numbers.__getitem__)]
+        # The same names as the last call's have the same numbers, so the same order.
+        held, order = self._order_of
+        if held is not last or named.keys() != last.keys():
+            order = sorted(named, key=numbers.__getitem__)
+        self._order_of = (named, order)
+        return [named[n] for n in order]
 
     def _keep_names(
         self,
