@@ -293,7 +293,7 @@ def section(e: Experiment, seeds: str, results: dict[str, dict[str, str]]) -> li
     for m in dict.fromkeys(split(m)[0] for m in entries):
         lines.append(f"- `{m}`: {describe(m)}.")
     if e.gap:
-        lines.append(f"- Not built yet: {e.gap}.")
+        lines.append(f"- What does not hold yet: {e.gap}.")
     if e.touch:
         lines.append(
             "- Tooth finds walls, toys and obstacles by touch (its five bump sensors) "
