@@ -38,6 +38,7 @@ import sys
 import time
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -497,17 +498,37 @@ def record_frames(mission: str, seed: int, until: float, path: Path) -> None:
     print(f"recorded {len(frames)} frames ({int(sizes.sum())} points) of {mission} seed {seed}")
 
 
-def long_benchmark(path: Path, repeats: int = 3, hour: float = 3600.0) -> None:
+def _vision_of(tree: Path) -> object:
+    """Another checkout's vision module (``tree``: its ``atlantis_py``), loaded beside this
+    one's on the same Rust core, for a before/after measured in one process."""
+    import importlib.util
+
+    source = tree / "atlantis" / "deliberative" / "vision.py"
+    if not source.is_file():
+        raise SystemExit(f"--baseline {tree}: no {source} (give a checkout's atlantis_py)")
+    spec = importlib.util.spec_from_file_location("atlantis.deliberative._baseline_vision", source)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def long_benchmark(
+    path: Path, repeats: int = 3, hour: float = 3600.0, baseline: Path | None = None
+) -> None:
     """(4) A long run's frames replayed through the vision process's steps (``add_frame``,
     ``boulders``, ``margins`` and the :class:`ChangePoster`): CPU ms a frame by hour of
     simulated time (each frame's least over ``repeats`` replays, which a shared machine's load
     stretches least), with the map's size, on the mapper as the run had it and, beside it,
     with nothing shelved (``shelve=False``: every frame works on the whole map). Bounded
     means the last hour costs about what the first does, though the map has grown. The two
-    must post the same facts, and do (checked)."""
+    must post the same facts, and do (checked). With ``baseline`` (another checkout's
+    ``atlantis_py``), its mapper too, replayed in turn with this one's, its posts checked the
+    same."""
     import json
 
-    from atlantis.deliberative.vision import ChangePoster
+    from atlantis.deliberative import vision
 
     data = np.load(path)
     params = json.loads(str(data["params"]))
@@ -515,31 +536,44 @@ def long_benchmark(path: Path, repeats: int = 3, hour: float = 3600.0) -> None:
     points, poses, times, pans = data["points"], data["poses"], data["times"], data["pans"]
     hours = (times // hour).astype(int)
 
-    def replay(shelve: bool) -> tuple[np.ndarray, list[tuple[int, int, int]], list[object]]:
-        mapper = BoulderMapper(**{**params, "shelve": shelve})
-        post = ChangePoster()
-        spent = np.empty(len(times))
-        sizes: list[tuple[int, int, int]] = []
-        posts: list[object] = []
+    Posted = tuple[tuple[str, ...], tuple[str, ...]]
+    Run = tuple[np.ndarray, list[tuple[int, int, int]], list[Posted]]
+
+    def replay(ways: list[tuple[object, bool, Any]]) -> dict[object, Run]:
+        """Every way (its key, whether it shelves, its vision module) through the frames in
+        step, frame by frame, in a turn that rotates: a change of the machine's load falls
+        on all of them alike."""
+        steps = [
+            (way, module.BoulderMapper(**{**params, "shelve": shelve}), module.ChangePoster())
+            for way, shelve, module in ways
+        ]
+        out: dict[object, Run] = {way: (np.empty(len(times)), [], []) for way, _, _ in ways}
         for k in range(len(times)):
             pts = points[bounds[k] : bounds[k + 1]]
             pan = None if math.isnan(pans[k]) else float(pans[k])
-            began = time.process_time()
-            mapper.add_frame(pts, tuple(poses[k]), pan)
-            posted = post(mapper.boulders(), mapper.margins())
-            spent[k] = (time.process_time() - began) * 1e3
-            posts.append(posted)
-            sizes.append((len(mapper.margins()), mapper.points, mapper.points - mapper.shelved))
-        return spent, sizes, posts
+            turn = k % len(steps)
+            for way, mapper, post in steps[turn:] + steps[:turn]:
+                spent, sizes, posts = out[way]
+                began = time.process_time()
+                mapper.add_frame(pts, tuple(poses[k]), pan)
+                posted = post(mapper.boulders(), mapper.margins())
+                spent[k] = (time.process_time() - began) * 1e3
+                posts.append(posted)
+                sizes.append((len(mapper.margins()), mapper.points, mapper.points - mapper.shelved))
+        return out
 
-    runs = {}
-    for shelve in (True, False):
-        best = None
-        for _ in range(repeats):
-            spent, sizes, posts = replay(shelve)
-            best = spent if best is None else np.minimum(best, spent)
-        runs[shelve] = (best, sizes, posts)
+    ways: list[tuple[object, bool, Any]] = [(True, True, vision), (False, False, vision)]
+    if baseline is not None:
+        ways.append(("baseline", True, _vision_of(baseline)))
+    runs: dict[object, Run] = {}
+    for _ in range(repeats):
+        for way, (spent, sizes, posts) in replay(ways).items():
+            if way in runs:
+                spent = np.minimum(runs[way][0], spent)
+            runs[way] = (spent, sizes, posts)
     assert runs[True][2] == runs[False][2], "shelving changed what vision posts"
+    if baseline is not None:
+        assert runs["baseline"][2] == runs[True][2], "the baseline posts otherwise"
     print(
         f"a long run's {len(times)} frames replayed ({path.name}; the same"
         f" {sum(len(a) + len(r) for a, r in runs[True][2])} facts and retracts posted"
@@ -549,7 +583,7 @@ def long_benchmark(path: Path, repeats: int = 3, hour: float = 3600.0) -> None:
         "  hour  frames  shelved: mean  median   whole map: mean  median"
         "   boulders  points kept  in the arrays (hour's end)"
     )
-    ratio = {}
+    ratio: dict[object, list[np.ndarray]] = {}
     for shelve in (True, False):
         per = [runs[shelve][0][hours == h] for h in range(hours.max() + 1)]
         ratio[shelve] = per
@@ -563,12 +597,19 @@ def long_benchmark(path: Path, repeats: int = 3, hour: float = 3600.0) -> None:
             f"  {h:4d}  {len(a):6d}  {a.mean():13.2f}  {np.median(a):6.2f}"
             f"  {b.mean():16.2f}  {np.median(b):6.2f}   {n_boulders:8d}  {kept:11d}  {active:13d}"
         )
-    for shelve, what in ((True, "shelved"), (False, "whole map")):
-        per = [p for p in ratio[shelve] if len(p)]
+    if baseline is not None:
+        ratio["baseline"] = [runs["baseline"][0][hours == h] for h in range(hours.max() + 1)]
+        print(f"  the baseline ({baseline}), shelved, mean by hour:")
+        print("  " + "  ".join(f"{p.mean():.2f}" for p in ratio["baseline"] if len(p)))
+    whats: list[tuple[object, str]] = [(True, "shelved"), (False, "whole map")]
+    if baseline is not None:
+        whats.append(("baseline", "baseline"))
+    for way, what in whats:
+        per = [p for p in ratio[way] if len(p)]
         print(
             f"  {what:9s}: last hour / first hour {per[-1].mean() / per[0].mean():.2f}x mean,"
             f" {np.median(per[-1]) / np.median(per[0]):.2f}x median;"
-            f" all frames {runs[shelve][0].sum() / 1e3:.2f} s CPU"
+            f" all frames {runs[way][0].sum() / 1e3:.2f} s CPU"
         )
 
 
@@ -592,12 +633,18 @@ def main(argv: list[str] | None = None) -> int:
         default="robbie/rocks_and_martians:2:28800",
         help="what --long records when its file is missing (default %(default)s)",
     )
+    parser.add_argument(
+        "--baseline",
+        metavar="ATLANTIS_PY",
+        type=Path,
+        help="with --long, also replay another checkout's mapper (its atlantis_py directory)",
+    )
     args = parser.parse_args(argv)
     if args.long is not None:
         if not args.long.exists():
             mission, seed, until = args.record.rsplit(":", 2)
             record_frames(mission, int(seed), float(until), args.long)
-        long_benchmark(args.long)
+        long_benchmark(args.long, baseline=args.baseline)
         return 0
     rng = np.random.default_rng(args.seed)
     synthetic_truth(60 if args.quick else 300, args.seed)

@@ -2242,6 +2242,11 @@ def boulder_retracts(name: str) -> tuple[str, str]:
 
 # A posted boulder: its circle and margin as posted, its facts' texts, the Boulder itself.
 _Posted = tuple[float, float, float, float | None, tuple[str, ...], Boulder]
+# What stands for a boulder never posted: its Boulder is no one's and its margin no margin.
+_UNPOSTED: _Posted = (math.nan, math.nan, math.nan, math.nan, (), Boulder("", 0.0, 0.0, 0.0))
+_NAME = operator.attrgetter("name")
+_POSTED_MARGIN = operator.itemgetter(3)
+_POSTED_BOULDER = operator.itemgetter(5)
 
 
 class ChangePoster:
@@ -2274,47 +2279,55 @@ class ChangePoster:
         ``margins`` now."""
         first = self._posted is None
         old = self._posted or {}
-        posted: dict[str, _Posted] = {}
         changed: list[Boulder] = []
         retracts: list[str] = []
         tol = self.tolerance
-        for b in boulders:
-            margin = margins.get(b.name)
-            was = old.get(b.name)
-            if was is not None and not first:
-                x, y, r, m, texts, same = was
-                if same is b and m == margin:
-                    # The very boulder posted, with its margin: nothing to compare.
-                    posted[b.name] = was
-                    continue
-                same_margin = (m is None) == (margin is None) and (
+        names = list(map(_NAME, boulders))
+        # What was posted for each (a stand-in that matches no boulder when nothing was), and
+        # whether it is the very boulder with its very margin: all at C speed, since a long
+        # run reports a few hundred boulders a frame and nearly all are the ones posted.
+        entries: list[_Posted] = list(map(old.get, names, repeat(_UNPOSTED)))
+        wanted = list(map(margins.get, names))
+        as_posted = map(operator.is_, map(_POSTED_BOULDER, entries), boulders)
+        same_margin = map(operator.eq, map(_POSTED_MARGIN, entries), wanted)
+        quick = map(operator.and_, as_posted, same_margin)
+        asked = range(len(names))
+        for i in asked if first else compress(asked, map(operator.not_, quick)):
+            b, margin = boulders[i], wanted[i]
+            was = entries[i]
+            if was is not _UNPOSTED and not first:
+                x, y, r, m, texts, _ = was
+                close_margin = (m is None) == (margin is None) and (
                     m is None or margin is None or abs(m - margin) <= tol
                 )
                 if (
                     abs(x - b.x) <= tol
                     and abs(y - b.y) <= tol
                     and abs(r - b.radius) <= tol
-                    and same_margin
+                    and close_margin
                 ) or self._write([b], margins) == texts:
                     # Within the tolerance, or the same text (three decimals) all the same.
-                    posted[b.name] = was
                     continue
                 retracts += boulder_retracts(b.name)
             changed.append(b)
         if first:
             retracts = [BOULDER_PATTERN, MARGIN_PATTERN]
         else:
-            reported = {b.name for b in boulders}
+            reported = set(names)
             for name in old:
                 if name not in reported:
                     retracts += boulder_retracts(name)
         facts = self._write(changed, margins)
         boulder_text = {f.split(maxsplit=2)[1]: f for f in facts if f.startswith("(boulder ")}
         margin_text = {f.split(maxsplit=2)[1]: f for f in facts if f.startswith("(boulder-m")}
+        # The boulders kept as posted in their order, then those posted now (the next
+        # post's retractions follow this order).
+        posted = dict(zip(names, entries, strict=True))
         for b in changed:
             texts = (boulder_text[b.name],) + (
                 (margin_text[b.name],) if b.name in margin_text else ()
             )
+            del posted[b.name]
             posted[b.name] = (b.x, b.y, b.radius, margins.get(b.name), texts, b)
         self._posted = posted
         return facts, tuple(retracts)
