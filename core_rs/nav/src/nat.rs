@@ -311,34 +311,38 @@ impl NatField {
             near.iter()
                 .any(|b| ray_hits_circle(p, d, &b.center, b.radius, self.lookahead))
         };
-        if !points_into(&g) {
-            return Gradient {
-                direction: g,
-                hemmed_in: false,
-            };
-        }
-        let base = g.y.atan2(g.x);
-        // Nearest first: 0, +½°, -½°, +1°, ...
-        for k in 1..SEARCH_DIRECTIONS {
-            let step = k.div_ceil(2) as f64 * std::f64::consts::TAU / SEARCH_DIRECTIONS as f64;
-            let angle = if k % 2 == 1 { base + step } else { base - step };
-            let d = unit(angle);
-            if !points_into(&d) {
-                return Gradient {
-                    direction: d,
-                    hemmed_in: false,
-                };
-            }
-        }
-        Gradient {
-            direction: g,
-            hemmed_in: true,
-        }
+        nearest_clear(g, points_into)
     }
 
     /// The turn the gradient asks of a robot heading `heading`, rad (left positive).
     pub fn turn(&self, p: &Point2<f64>, heading: f64) -> f64 {
         angle_between(&unit(heading), &self.gradient(p, heading).direction)
+    }
+}
+
+/// `g` if it does not point into a boulder, else the nearest direction to it (half a degree
+/// apart: 0, +½°, -½°, +1°, ...) that does not; `g` hemmed in when every one does.
+fn nearest_clear(g: Vector2<f64>, points_into: impl Fn(&Vector2<f64>) -> bool) -> Gradient {
+    if !points_into(&g) {
+        return Gradient {
+            direction: g,
+            hemmed_in: false,
+        };
+    }
+    let base = g.y.atan2(g.x);
+    for k in 1..SEARCH_DIRECTIONS {
+        let step = k.div_ceil(2) as f64 * std::f64::consts::TAU / SEARCH_DIRECTIONS as f64;
+        let d = unit(if k % 2 == 1 { base + step } else { base - step });
+        if !points_into(&d) {
+            return Gradient {
+                direction: d,
+                hemmed_in: false,
+            };
+        }
+    }
+    Gradient {
+        direction: g,
+        hemmed_in: true,
     }
 }
 
@@ -360,28 +364,7 @@ mod tests {
 
     /// The gradient as it was written first, every direction asked of every boulder.
     fn plain_gradient(f: &NatField, p: &Point2<f64>, heading: f64) -> Gradient {
-        let g = f.blend(p, heading);
-        if !f.points_into(p, &g) {
-            return Gradient {
-                direction: g,
-                hemmed_in: false,
-            };
-        }
-        let base = g.y.atan2(g.x);
-        for k in 1..SEARCH_DIRECTIONS {
-            let step = k.div_ceil(2) as f64 * std::f64::consts::TAU / SEARCH_DIRECTIONS as f64;
-            let d = unit(if k % 2 == 1 { base + step } else { base - step });
-            if !f.points_into(p, &d) {
-                return Gradient {
-                    direction: d,
-                    hemmed_in: false,
-                };
-            }
-        }
-        Gradient {
-            direction: g,
-            hemmed_in: true,
-        }
+        nearest_clear(f.blend(p, heading), |d| f.points_into(p, d))
     }
 
     #[test]
