@@ -75,7 +75,7 @@ def ray_hits(
     inside = dist2 <= r * r
     ahead = (along > 0) & (off2 < r * r)
     first = along - np.sqrt(np.maximum(r * r - off2, 0.0))
-    return inside | (ahead & (first <= reach))
+    return np.asarray(inside | (ahead & (first <= reach)), dtype=bool)
 
 
 def numpy_gradient(
@@ -147,13 +147,13 @@ def gradient_benchmark(rng: np.random.Generator, calls: int, batches: int) -> No
     b = scene(rng, 200, 50.0, 40.0)
     goal = (24.0, 18.0)
     field = NatField(
-        [(*tuple(row[:3]), int(row[3])) for row in b],
+        [(float(row[0]), float(row[1]), float(row[2]), int(row[3])) for row in b],
         goal=goal,
         clearance=CLEARANCE,
         influence=INFLUENCE,
         lookahead=LOOKAHEAD,
     )
-    points = []
+    points: list[tuple[float, float, float]] = []
     while len(points) < 64:
         x, y = rng.uniform(-25, 25), rng.uniform(-20, 20)
         if np.all(np.hypot(b[:, 0] - x, b[:, 1] - y) > b[:, 2] + 0.1):
@@ -188,7 +188,7 @@ def box_distances(poses: np.ndarray, b: np.ndarray) -> np.ndarray:
     c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
     lx = np.abs(c * dx + s * dy) - LENGTH / 2
     ly = np.abs(-s * dx + c * dy) - WIDTH / 2
-    return np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+    return np.asarray(np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0)), dtype=float)
 
 
 def sweep_benchmark(rng: np.random.Generator, calls: int, batches: int) -> None:

@@ -93,7 +93,7 @@ def plain_numpy(points: np.ndarray, pose: tuple[float, float, float]) -> list[tu
     xy = np.column_stack(
         [x + c * points[:, 0] - s * points[:, 1], y + s * points[:, 0] + c * points[:, 1]]
     )
-    out = []
+    out: list[tuple[float, ...]] = []
     for members in grid_clusters(xy, 0.4):
         if len(members) < 10:
             continue
@@ -397,7 +397,8 @@ def mission_truth(seeds: range, until: float) -> None:
             asserts = [str(f) for f in e.get("asserts", [])]
             touched = False
             for pattern in (str(r).strip("()").split() for r in e.get("retracts", [])):
-                store = {"boulder": believed, "boulder-margin": margins}.get(pattern[0])
+                stores: dict[str, dict[str, Any]] = {"boulder": believed, "boulder-margin": margins}
+                store = stores.get(pattern[0])
                 if store is None:
                     continue
                 touched = True
@@ -434,14 +435,14 @@ def mission_truth(seeds: range, until: float) -> None:
                     continue  # a larger polygon's or a martian's
                 posted.append((j, x, y, r, margins.get(name, 0.0)))
             for j, x, y, r, margin in posted:
-                circle, outline = obstacles[j]
-                error = r - circle[2] if circle is not None else math.nan
+                fitted, outline = obstacles[j]
+                error = r - fitted[2] if fitted is not None else math.nan
                 outside = _near_side_outside(outline, (tx, ty), (x, y, r))
                 # A wall's pieces, or boulders merged and cut, stand together for one obstacle:
                 # whether the circles grown by their margins hold its near side between them.
                 mates = [(mx, my, mr + mm) for mj, mx, my, mr, mm in posted if mj == j]
                 together = _near_side_held(outline, (tx, ty), mates)
-                rows.append((error, outside, margin, circle is None, together, len(mates) > 1))
+                rows.append((error, outside, margin, fitted is None, together, len(mates) > 1))
     _truth_report(
         f"{len(rows)} boulder posts in robbie/navigate,"
         f" seeds {seeds.start}-{seeds.stop - 1}, to {until:.0f} s",

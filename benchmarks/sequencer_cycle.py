@@ -75,7 +75,7 @@ def py_trees_tick_seconds(tasks: int, cycles: int, with_condition: bool) -> floa
     counts = {f"src{k}": k + 1 for k in range(tasks)}
     blocked: set[str] = set()
 
-    class Watch(py_trees.behaviour.Behaviour):  # type: ignore[misc]
+    class Watch(py_trees.behaviour.Behaviour):
         """A leaf that watches one source, as a task's constraint and monitor do."""
 
         def __init__(self, source: str) -> None:
@@ -132,7 +132,7 @@ def cycle_seconds(
     return elapsed
 
 
-BINS = (
+BINS: tuple[tuple[str, dict[str, bool]], ...] = (
     ("waiting", {}),
     ("blocked", {"blocked": True}),
     ("blocked, a fact changes every cycle", {"blocked": True, "churn": True}),
@@ -147,7 +147,7 @@ def rounds_of(
     ticks: list[float] | None = []
     for _ in range(rounds):
         for name, options in BINS:
-            bins[name].append(cycle_seconds(tasks, facts, cycles, **options))  # type: ignore[arg-type]
+            bins[name].append(cycle_seconds(tasks, facts, cycles, **options))
         tick = py_trees_tick_seconds(tasks, cycles, False)
         ticks = None if tick is None or ticks is None else [*ticks, tick]
     return bins, ticks

@@ -36,7 +36,7 @@ from atlantis.deliberative.reference import ReferenceTooLarge, reference_optimum
 from atlantis.deliberative.task_generator import generate_small_instance, generate_task_instance
 from atlantis.deliberative.task_instance import TaskInstance
 from atlantis.deliberative.task_planner import TaskPlan, plan_tasks
-from atlantis.deliberative.task_search import _Search, exact_search
+from atlantis.deliberative.task_search import SearchResult, _Search, exact_search
 
 
 def time_asp(
@@ -150,7 +150,7 @@ def proof(
         for seed in range(1, seeds + 1):
             instance = generate_task_instance(orders=n, seed=seed)
             known = plan_tasks(instance, time_limit=limit, proof_nodes=0)
-            runs = []
+            runs: list[SearchResult] = []
             loads = [os.getloadavg()[0]]
             for name, (radial, walk, trip, fuel_free) in configs:
                 own = limit
@@ -182,7 +182,9 @@ def proof(
                 ratios.setdefault(n, []).append((value, plain.complete))
                 ratio = f"{value:6.1f}x" if plain.complete else f"> {value:.1f}x (plain cut)"
             costs = [r.cost for r in runs if r.cost is not None]
-            cost = min(costs) if costs else known.cost
+            # Where no search beat the known plan, its cost in the search's own form (minus the
+            # rocks delivered, then the seconds less the photographs' value), not clingo's.
+            cost = min(costs) if costs else (-known.delivered, known.duration - known.photo_value)
             roots = root_bounds(instance, cost)
             print(
                 f"{n:>6} {seed:>4} " + " ".join(f"{c:>24}" for c in cells) + f" {ratio:>8}  {cost}"

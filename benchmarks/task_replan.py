@@ -89,14 +89,21 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(args.repeats):
                 planner = IncrementalTaskPlanner(inst)
                 planner.replan(time_limit=limit)
+
                 # like with like: the trip model from scratch, as the replan runs it (neither
                 # runs the exact search's proof for the problem)
-                s_first, s_cpu, s_total, fresh = timed(
-                    lambda f, c=changed: plan_tasks(c, time_limit=limit, on_plan=f, proof_nodes=0)
-                )
-                r_first, r_cpu, r_total, plan = timed(
-                    lambda f, c=changed, p=planner: p.replan(c, time_limit=limit, on_plan=f)
-                )
+                def scratch(f: Callable[[TaskPlan], None], c: TaskInstance = changed) -> TaskPlan:
+                    return plan_tasks(c, time_limit=limit, on_plan=f, proof_nodes=0)
+
+                def again(
+                    f: Callable[[TaskPlan], None],
+                    c: TaskInstance = changed,
+                    p: IncrementalTaskPlanner = planner,
+                ) -> TaskPlan:
+                    return p.replan(c, time_limit=limit, on_plan=f)
+
+                s_first, s_cpu, s_total, fresh = timed(scratch)
+                r_first, r_cpu, r_total, plan = timed(again)
                 both = plan.model_optimal and fresh.model_optimal
                 if both and plan.cost != fresh.cost:
                     print(f"seed {seed}, {change}: replan {plan.cost} != scratch {fresh.cost}")
