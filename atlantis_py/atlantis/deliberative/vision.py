@@ -31,7 +31,7 @@ import math
 import operator
 import threading
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import compress, repeat
 from typing import Any, Literal, Protocol, cast
@@ -452,6 +452,41 @@ def _near_pairs(
     i, k = i[close], k[close]
     ranked = np.lexsort((k, i))
     return i[ranked], k[ranked]
+
+
+class _LastBoulders:
+    """The last call's boulders, for those found that moved: as arrays, made at the first
+    question and only then (a few boulders move in a frame; each is matched against all of
+    them at once, in NumPy)."""
+
+    def __init__(self, last: Mapping[str, Boulder], match: float) -> None:
+        self._last = last
+        self._match = match
+        self._olds: list[Boulder] | None = None
+        self._places = np.empty((0, 3))
+
+    def nearest(self, x: float, y: float, taken: Callable[[str], bool]) -> str | None:
+        """The name of the nearest of them whose edge is within ``match`` of (x, y) and that
+        is not ``taken`` (a tie to the lesser name), or None."""
+        if self._olds is None:
+            self._olds = list(self._last.values())
+            places = np.array([(b.x, b.y, b.radius) for b in self._olds], dtype=np.float64)
+            self._places = places.reshape(-1, 3)
+        olds, places, match = self._olds, self._places, self._match
+        best: tuple[float, str] | None = None
+        dx, dy = places[:, 0] - x, places[:, 1] - y
+        # A hair wider than the reach: the exact test (math.hypot) is the one below.
+        reach = match + places[:, 2] + 1e-6
+        for k in np.flatnonzero(dx * dx + dy * dy <= reach * reach).tolist():
+            old = olds[k]
+            if taken(old.name):
+                continue
+            d = math.hypot(x - old.x, y - old.y)
+            if d > match + old.radius:
+                continue
+            if best is None or (d, old.name) < best:
+                best = (d, old.name)
+        return None if best is None else best[1]
 
 
 @dataclass
@@ -1768,8 +1803,7 @@ class BoulderMapper:
         claimed: dict[str, _Found] = {}
         next_number = self._next
         numbers_new: dict[str, int] = {}
-        olds: list[Boulder] | None = None
-        places = np.empty((0, 3))
+        olds = _LastBoulders(last, self.match)
         turns = list(fresh)
         heapq.heapify(turns)  # by first arrival (no two the same)
         while turns:
@@ -1786,28 +1820,11 @@ class BoulderMapper:
                 if free:
                     name = min(free)
             if name is None:
-                if olds is None:
-                    olds = list(last.values())
-                    places = np.array([(b.x, b.y, b.radius) for b in olds], dtype=np.float64)
-                    places = places.reshape(-1, 3)
-                best: tuple[float, str] | None = None
-                dx, dy = places[:, 0] - x, places[:, 1] - y
-                reach = self.match + places[:, 2] + 1e-6
-                for k in np.flatnonzero(dx * dx + dy * dy <= reach * reach).tolist():
-                    old = olds[k]
-                    if taken(old.name):
-                        continue
-                    d = math.hypot(x - old.x, y - old.y)
-                    if d > self.match + old.radius:
-                        continue
-                    if best is None or (d, old.name) < best:
-                        best = (d, old.name)
-                if best is None:
+                name = olds.nearest(x, y, taken)
+                if name is None:
                     name = f"{self.prefix}{next_number}"
                     numbers_new[name] = next_number
                     next_number += 1
-                else:
-                    name = best[1]
             if name in kept:
                 # An unchanged boulder after this one loses its name to it: it is named in
                 # its own turn, as the loop would.
@@ -1899,8 +1916,7 @@ class BoulderMapper:
         margins: dict[str, float] = {}
         numbers: dict[str, int] = {}
         last, last_numbers, at = self._named, self._numbers, self._at
-        olds: list[Boulder] | None = None
-        places = np.empty((0, 3))
+        olds = _LastBoulders(last, self.match)
         given: dict[_Found, str] = {}
         for f in found:
             _, x, y, r, margin, frames = f
@@ -1915,31 +1931,11 @@ class BoulderMapper:
                     if free:
                         name = min(free)
             if name is None:
-                if olds is None:
-                    # The last call's boulders as arrays, made once a call and only when a
-                    # boulder has moved: a few do in a frame, so each looks at all at once.
-                    olds = list(last.values())
-                    places = np.array([(b.x, b.y, b.radius) for b in olds], dtype=np.float64)
-                    places = places.reshape(-1, 3)
-                best: tuple[float, str] | None = None
-                dx, dy = places[:, 0] - x, places[:, 1] - y
-                # A hair wider than the reach: the exact test (math.hypot) is the one below.
-                reach = self.match + places[:, 2] + 1e-6
-                for k in np.flatnonzero(dx * dx + dy * dy <= reach * reach).tolist():
-                    old = olds[k]
-                    if old.name in taken:
-                        continue
-                    d = math.hypot(x - old.x, y - old.y)
-                    if d > self.match + old.radius:
-                        continue
-                    if best is None or (d, old.name) < best:
-                        best = (d, old.name)
-                if best is None:
+                name = olds.nearest(x, y, taken.__contains__)
+                if name is None:
                     name = f"{self.prefix}{self._next}"
                     numbers[name] = self._next
                     self._next += 1
-                else:
-                    name = best[1]
             taken.add(name)
             was = last.get(name)
             if was is not None and was.x == x and was.y == y and was.radius == r:
