@@ -136,11 +136,10 @@ def test_the_bounds_never_cut_the_reference_optimum(seed: int, max_count: int) -
     # optimum delivers all of them, each time bound (the work's prices, the radial bound and
     # the walk relaxation) is at most its time, from the start or from the martian it
     # photographs.
-    inst = generate_small_instance(seed, max_count)
-    try:
-        best = reference_optimum(inst, node_limit=300_000)
-    except PlannerError:  # too large for the reference, or no plan at all
+    found = _small_optimum(seed, max_count)
+    if found is None:
         return
+    inst, best = found
     # The walk relaxation (task_bound) too, its prices tuned towards the optimum itself.
     search = _Search(inst, best.cost, None, None, time.perf_counter)
     most, work, radial = search.outlook(search.need0, search.load0, search.stock0)
@@ -181,11 +180,10 @@ def test_the_fuel_free_bound_holds_at_every_stop_of_the_optimum(seed: int, max_c
     # quarry too, where the programme lets more rocks be taken for free), the time gone plus
     # the relaxation's value of the situation there is at most the optimum's time. Where it
     # is tight (most of these instances), a value raised by a second fails here.
-    inst = generate_small_instance(seed, max_count)
-    try:
-        best = reference_optimum(inst, node_limit=300_000)
-    except PlannerError:
+    found = _small_optimum(seed, max_count)
+    if found is None:
         return
+    inst, best = found
     search = _Search(inst, best.cost, None, None, time.perf_counter)
     most, _, _ = search.outlook(search.need0, search.load0, search.stock0)
     if best.plan.photo_value or most > best.delivered:
@@ -246,15 +244,23 @@ def test_ctrl_c_stops_the_fuel_free_programme_inside_it(monkeypatch: pytest.Monk
     assert len(made) == 1 and made[0].states == 0
 
 
+def _small_optimum(seed: int, max_count: int) -> tuple[TaskInstance, ReferenceOptimum] | None:
+    """The seed's small instance (up to ``max_count`` rocks an order) with the reference's
+    optimum, or None where the reference gives none (too large for it, or no plan at all)."""
+    inst = generate_small_instance(seed, max_count)
+    try:
+        return inst, reference_optimum(inst, node_limit=300_000)
+    except PlannerError:
+        return None
+
+
 def _small_optima(seeds: range) -> Iterator[tuple[TaskInstance, ReferenceOptimum]]:
     """Each seed's small instance (up to 2 rocks an order) with the reference's optimum,
     where the reference can give one."""
     for seed in seeds:
-        inst = generate_small_instance(seed, 2)
-        try:
-            yield inst, reference_optimum(inst, node_limit=300_000)
-        except PlannerError:
-            continue
+        found = _small_optimum(seed, 2)
+        if found is not None:
+            yield found
 
 
 def test_the_fuel_free_relaxation_is_mostly_the_optimum_itself() -> None:
