@@ -79,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="instances (3)")
     ap.add_argument("--repeats", type=int, default=3, help="replans of each change (3)")
     ap.add_argument("--limit", type=float, default=5.0, help="seconds for a proof (5)")
+    ap.add_argument(
+        "--only", default="", help="the changes whose name holds this text (default: all)"
+    )
     args = ap.parse_args(argv)
     rows: dict[str, list[tuple[float, ...]]] = {}
     loads: list[float] = [os.getloadavg()[0]]
@@ -86,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     for seed in range(1, args.seeds + 1):
         inst = generate_task_instance(orders=args.orders, seed=seed)
         for change, changed in changes(inst).items():
+            if args.only not in change:
+                continue
             for _ in range(args.repeats):
                 planner = IncrementalTaskPlanner(inst)
                 planner.replan(time_limit=limit)

@@ -996,10 +996,11 @@ def _slot_plans(inst: TaskInstance, changed: TaskInstance) -> list[TaskPlan]:
 
 
 def test_an_arriving_orders_slot_plans_improve_and_are_the_same_every_time() -> None:
-    # 10 orders, seed 1, an order of 2 red rocks for home: the slot's first model delivers
-    # 18 rocks; within its conflicts clingo finds plans for all 26 the stock allows before
-    # the order's trips are ground, and a count of conflicts (not seconds) makes them the
-    # same on every run (where the solves before ran to their end).
+    # 10 orders, seed 1, an order of 2 red rocks for home: within the slot's conflicts
+    # clingo finds a plan for all 26 rocks the stock allows before the order's trips are
+    # ground (once its first model delivered 18, now at once), each plan beating the last,
+    # and a count of conflicts (not seconds) makes them the same on every run (where the
+    # solves before ran to their end).
     inst = generate_task_instance(orders=10, seed=1)
     changed = dataclasses.replace(
         inst, orders=(*inst.orders, Order("o99", inst.quarries[0].colour, 2, HOME))
@@ -1009,7 +1010,7 @@ def test_an_arriving_orders_slot_plans_improve_and_are_the_same_every_time() -> 
         assert_valid_plan(changed, plan)
     costs = [p.cost for p in runs[0]]
     assert costs == [p.cost for p in runs[1]]
-    assert len(costs) > 1 and costs[-1] < costs[0]
+    assert costs == sorted(set(costs), reverse=True)
     # all the stock allows: the red quarries hold 10 rocks for the 12 now wanted
     red = [q.rocks for q in changed.quarries if q.colour == "red"]
     wanted = sum(o.count for o in changed.orders)

@@ -854,10 +854,14 @@ class IncrementalTaskPlanner:
         self._first: list[Trip] = []
         self._firsts: dict[int, list[Trip]] = {}
         self._situation: tuple[object, ...] | None = None
-        self._assigned: dict[clingo.Symbol, bool] = {}
-        self._counted_atoms: dict[tuple[str, str], list[clingo.Symbol]] = {}
+        # the assumed externals (by literal: hashing a clingo symbol calls into clingo) as
+        # signed literals, and the freed ones
+        self._assigned: dict[int, int] = {}
+        self._freed: set[int] = set()
+        self._bit_literals: dict[tuple[int, int], tuple[int, list[int]]] = {}
+        self._counted_literals: dict[tuple[str, str], list[int]] = {}
         self._literals: dict[clingo.Symbol, int] = {}
-        self._usable: dict[int, list[clingo.Symbol]] = {}
+        self._usable: dict[int, list[int]] = {}
         self._aboard = sum(instance.aboard.values())
         self._kept = _kept_load(instance)
         self._aboard_sites = frozenset(
@@ -871,13 +875,17 @@ class IncrementalTaskPlanner:
         self._via_route: list[int] = []
         self._route_sets: dict[tuple[frozenset[str], frozenset[str]], int] = {}
         self._slots = max(1, len(instance.martians))
-        self._martian_parts: dict[tuple[object, ...], tuple[int, dict[int, TripRoute]]] = {}
-        self._martian_routes: dict[int, dict[int, TripRoute]] = {}
+        # the routes by way of each martian where it is (by what they depend on), and those
+        # each slot's externals spell now
+        self._martian_routes: dict[tuple[object, ...], dict[int, TripRoute]] = {}
         self._routes_now: dict[int, dict[int, TripRoute]] = {}
-        self._on: list[tuple[int, int, str]] = []  # (part, slot, martian) switched on
+        self._spelled: dict[int, tuple[int, dict[int, TripRoute]]] = {}
+        self._cost_bits = _cost_bits(instance)
         lines = [f"storage({instance.storage})."]
         lines += [f"quarry({q.name},{q.colour},{q.rocks})." for q in instance.quarries]
         lines.append(f"vslot(1..{self._slots}).")
+        top = self._cost_bits - 1
+        lines += [f"mbw({b},{1 << b if b < top else -(1 << b)})." for b in range(top + 1)]
         if self._aboard:
             lines.append(f"vdelivers_aboard({self._aboard}).")
         self._ctl = clingo.Control([*self.arguments], logger=lambda _code, _message: None)
@@ -1028,6 +1036,7 @@ class IncrementalTaskPlanner:
         ]
         room = instance.storage - self._aboard
         self._via_from = len(self._via)
+        sets_before = len(self._route_sets)
         for loads in grown_loads(items, room, before, with_empty=g == 0):
             if len(self._via) >= MAX_LOADS:
                 raise PlannerError(
@@ -1040,7 +1049,10 @@ class IncrementalTaskPlanner:
             quarries = frozenset(q for _, q, _ in loads)
             sites = self._aboard_sites | {k.destination for k, _, _ in loads}
             sites -= {HOME}
-            r = self._route_sets.setdefault((quarries, frozenset(sites)), len(self._route_sets))
+            r = self._route_sets.get((quarries, frozenset(sites)))
+            if r is None:
+                r = self._route_sets[(quarries, frozenset(sites))] = len(self._route_sets)
+                lines.append(f"rset({g},r{r}).")
             self._via_route.append(r)
             trip = Trip("first", loads, _NO_ROUTE)
             lines.append(f"vtrip(v{i},{trip.load}).")
@@ -1057,6 +1069,13 @@ class IncrementalTaskPlanner:
         self._ctl.ground(parts)
         for slot, q, d, _ in self._slot_trips if g == 0 else ():
             self._assign(_sopen(slot, q, d), False)
+        for slot in range(1, self._slots + 1):
+            # freed now, while the world is ground, so that a martian's first sight only
+            # assumes them; nothing is assumed of them while no martian is in the slot
+            for r in range(sets_before, len(self._route_sets)):
+                ok, bits = self._route_set_literals(slot, r)
+                for literal in (ok, *bits):
+                    self._free(literal)
         if g:
             self.generations += 1
         self._gen = g
@@ -1125,59 +1144,81 @@ class IncrementalTaskPlanner:
                     lines.append(f"fdelivers_aboard({k},{name},{self._aboard}).")
         return lines
 
-    def _usable_atoms(self, k: int, start: int, end: int) -> list[clingo.Symbol]:
-        atoms = [
-            clingo.Function("usable", [clingo.Number(k), clingo.Function(f"f{k}_{i}")])
+    def _usable_atoms(self, k: int, start: int, end: int) -> list[int]:
+        literals = [
+            self._literal(
+                clingo.Function("usable", [clingo.Number(k), clingo.Function(f"f{k}_{i}")])
+            )
             for i in range(start + 1, end + 1)
         ]
-        for atom in atoms:
+        for literal in literals:
             # as a full tank finds them, so that a replan assigns only what its fuel changes
-            self._assign(atom, True)
-        return atoms
+            self._set(literal, True)
+        return literals
 
     def _set_martians(self, instance: TaskInstance) -> None:
-        """Switch on a part for each martian where it is now (ground afresh if it moved, or
-        the fuel changed), in its slot of the current situation; the others off."""
-        wanted: list[tuple[int, int, str]] = []
+        """Put each martian where it is now into its slot of the current situation: for every
+        route set, whether the fuel covers the route by way of it (mok/2) and that route's cost
+        in bits (mbit/3), externals only; the slots with no martian off."""
+        now: dict[int, dict[int, TripRoute]] = {}
         for j, m in enumerate(instance.martians[: self._slots], 1):
-            key = (self._gen, self._part, j, m, instance.fuel, instance.position)
-            found = self._martian_parts.get(key)
-            if found is None:
-                found = self._ground_martian(instance, j, m.name)
-                self._martian_parts[key] = found
-            if found[1]:
-                wanted.append((found[0], j, m.name))
-        for p, j, _ in self._on:
-            self._assign(clingo.Function("mon", [clingo.Number(p)]), False)
-            slot = clingo.Function("slot", [clingo.Number(self._part), clingo.Number(j)])
-            self._assign(slot, False)
+            key = (self._gen, self._part, m, instance.fuel, instance.position)
+            routes = self._martian_routes.get(key)
+            if routes is None:
+                routes = self._martian_routes[key] = self._routes_by_way_of(instance, m.name)
+            if routes:
+                now[j] = routes
         for j in range(1, self._slots + 1):
             slot = clingo.Function("slot", [clingo.Number(self._part), clingo.Number(j)])
-            self._assign(slot, any(j == w[1] for w in wanted))
-        for p, _, _ in wanted:
-            self._assign(clingo.Function("mon", [clingo.Number(p)]), True)
-        self._on = wanted
-        self._routes_now = {j: self._martian_routes[p] for p, j, _ in wanted}
+            self._assign(slot, j in now)
+            spelled = (len(self._route_sets), now.get(j, {}))
+            if self._spelled.get(j) != spelled:  # the martian moved, or route sets were added
+                self._spell_costs(j, spelled[1])
+                self._spelled[j] = spelled
+        self._routes_now = now
 
-    def _ground_martian(
-        self, instance: TaskInstance, slot: int, martian: str
-    ) -> tuple[int, dict[int, TripRoute]]:
-        """Part ``martian(p,k,slot)``: the route sets by way of the martian that the fuel
-        covers, and what each costs (seconds less the photograph's worth)."""
-        p = len(self._martian_parts) + 1
+    def _routes_by_way_of(self, instance: TaskInstance, martian: str) -> dict[int, TripRoute]:
+        """The quickest route over each route set by way of the martian, where the fuel
+        there is covers it (by the route set's number)."""
         routes: dict[int, TripRoute] = {}
         if instance.meeting(martian) is not None:
             for route in trip_routes(instance, origins=frozenset({martian})):
                 r = self._route_sets.get((route.quarries, route.sites))
                 if r is not None and route.fuel_needed <= instance.fuel:
                     routes[r] = route
-        lines = [f"mroute({p},r{r},{t.duration - t.photo_value})." for r, t in routes.items()]
-        self._ctl.add(f"mfacts_{p}", [], "\n".join(lines))
-        number = [clingo.Number(p), clingo.Number(self._part), clingo.Number(slot)]
-        self._ctl.ground([(f"mfacts_{p}", []), ("martian", number)])
-        self._assign(clingo.Function("mon", [clingo.Number(p)]), False)
-        self._martian_routes[p] = routes
-        return p, routes
+        return routes
+
+    def _spell_costs(self, slot: int, routes: dict[int, TripRoute]) -> None:
+        """Slot ``slot``'s externals for ``routes``: a route set is usable (mok) if it has a
+        route there, at the cost its bits (mbit) spell in two's complement. What nothing
+        depends on is not assumed (a slot with no martian, an unusable set's bits), so the
+        assumptions of a replan with no martian stay as they were."""
+        for r in range(len(self._route_sets)):
+            ok, bits = self._route_set_literals(slot, r)
+            route = routes.get(r)
+            if not routes:
+                self._assigned.pop(ok, None)  # no martian in the slot: no trip by way of it
+            else:
+                self._set(ok, route is not None)
+            if route is None:
+                for bit in bits:
+                    self._assigned.pop(bit, None)  # no route: its bits say nothing
+                continue
+            cost = route.duration - route.photo_value
+            for b, bit in enumerate(bits):
+                self._set(bit, bool(cost >> b & 1))  # a negative shifts in two's complement
+
+    def _route_set_literals(self, slot: int, r: int) -> tuple[int, list[int]]:
+        """The literals of the externals mok(slot,r) and mbit(slot,r,B), looked up once."""
+        found = self._bit_literals.get((slot, r))
+        if found is None:
+            j, name = clingo.Number(slot), clingo.Function(f"r{r}")
+            bits = [
+                clingo.Function("mbit", [j, name, clingo.Number(b)]) for b in range(self._cost_bits)
+            ]
+            ok = self._literal(clingo.Function("mok", [j, name]))
+            found = self._bit_literals[(slot, r)] = (ok, [self._literal(b) for b in bits])
+        return found
 
     def _ground_situation(self, instance: TaskInstance) -> tuple[int, list[Trip]]:
         """Ground a situation's first trips as part ``situation(k)``, every first trip a full
@@ -1259,11 +1300,20 @@ class IncrementalTaskPlanner:
         """Set an external atom for the next solve. It is freed once and then given as an
         assumption of every solve: assigning an external makes clingo prepare the program
         again at the next solve (some 10 ms at 10 orders), an assumption does not."""
-        if atom not in self._assigned:
-            literal = self._literal(atom)
-            if literal:  # 0: not ground (clingo simplified it away), nothing to assign
-                self._ctl.assign_external(literal, None)
-        self._assigned[atom] = value
+        self._set(self._literal(atom), value)
+
+    def _set(self, literal: int, value: bool) -> None:
+        """:meth:`_assign` by the external's literal (0: not ground, nothing to set)."""
+        if literal:
+            self._free(literal)
+            self._assigned[literal] = literal if value else -literal
+
+    def _free(self, literal: int) -> None:
+        """Free an external once: its value is then the solver's choice unless assumed, so
+        only an external that nothing depends on may be left unassumed."""
+        if literal and literal not in self._freed:
+            self._ctl.assign_external(literal, None)
+            self._freed.add(literal)
 
     def _prepare(self) -> None:
         """Have clingo prepare the program after a grounding, ahead of the next replan: a
@@ -1273,13 +1323,8 @@ class IncrementalTaskPlanner:
             self._ctl.solve(assumptions=[literal, -literal])
 
     def _assumptions(self) -> list[int]:
-        """Every freed external as its literal, negated where false."""
-        out = []
-        for atom, value in self._assigned.items():
-            literal = self._literals[atom]
-            if literal:
-                out.append(literal if value else -literal)
-        return out
+        """Every assumed external as its literal, negated where false."""
+        return list(self._assigned.values())
 
     def _literal(self, atom: clingo.Symbol) -> int:
         """The external's program literal, looked up once: clingo's look-up by symbol costs
@@ -1292,19 +1337,20 @@ class IncrementalTaskPlanner:
 
     def _set_fuel(self, instance: TaskInstance) -> None:
         """Switch on the current situation's first trips that the fuel there is covers."""
-        for atom, t in zip(self._usable[self._part], self._first, strict=True):
-            self._assign(atom, t.route.fuel_needed <= instance.fuel)
+        for literal, t in zip(self._usable[self._part], self._first, strict=True):
+            self._set(literal, t.route.fuel_needed <= instance.fuel)
 
-    def _counted(self, name: str, key: str, most: int) -> list[clingo.Symbol]:
-        """The externals ``name(key, 0..most-1)``, made once: building clingo symbols anew on
-        every replan was a third of a quick replan's setup."""
-        atoms = self._counted_atoms.get((name, key))
-        if atoms is None or len(atoms) != most:
-            atoms = [
-                clingo.Function(name, [clingo.Function(key), clingo.Number(n)]) for n in range(most)
+    def _counted(self, name: str, key: str, most: int) -> list[int]:
+        """The literals of the externals ``name(key, 0..most-1)``, looked up once: building
+        clingo symbols anew on every replan was a third of a quick replan's setup."""
+        literals = self._counted_literals.get((name, key))
+        if literals is None or len(literals) != most:
+            literals = [
+                self._literal(clingo.Function(name, [clingo.Function(key), clingo.Number(n)]))
+                for n in range(most)
             ]
-            self._counted_atoms[(name, key)] = atoms
-        return atoms
+            self._counted_literals[(name, key)] = literals
+        return literals
 
     def _set_parts(self) -> None:
         """Every class's count of parts now (parts(K,N)), as externals."""
@@ -1312,14 +1358,14 @@ class IncrementalTaskPlanner:
         counts.update({k.name: len(k.parts) for k in self._slot_order.values()})
         for name, limit in self._limits.items():
             now = counts.get(name, 0)
-            for n, atom in enumerate(self._counted("parts", name, limit)):
-                self._assign(atom, n == now)
+            for n, literal in enumerate(self._counted("parts", name, limit)):
+                self._set(literal, n == now)
 
     def _set_stock(self, instance: TaskInstance) -> None:
         """Every quarry's stock now (stock(Q,R)), as externals."""
         for q in instance.quarries:
-            for r, atom in enumerate(self._counted("stock", q.name, self._stock[q.name] + 1)):
-                self._assign(atom, r == q.rocks)
+            for r, literal in enumerate(self._counted("stock", q.name, self._stock[q.name] + 1)):
+                self._set(literal, r == q.rocks)
 
     def _open_slots(self, instance: TaskInstance) -> bool:
         """Put the orders new in ``instance`` (beside the last instance's, which are all
@@ -1447,7 +1493,8 @@ class IncrementalTaskPlanner:
         its own trips are ground and the search goes on to the optimum."""
         instance = instance or self.instance
         gains = any(q.rocks > self._stock.get(q.name, -1) for q in instance.quarries)
-        crowded = len(instance.martians) > self._slots  # more martians than slots ground
+        # more martians than slots ground, or a martian worth more than the cost bits spell
+        crowded = len(instance.martians) > self._slots or _cost_bits(instance) > self._cost_bits
         quick: TaskPlan | None = None
         if _world_key(instance) != self._world or gains or crowded:
             self._build(instance)
@@ -1511,6 +1558,17 @@ class IncrementalTaskPlanner:
             self._ground_situation(lower)
             self._prepare()
         return prove_optimal(instance, plan, None, proof_nodes, on_plan)
+
+
+def _cost_bits(instance: TaskInstance) -> int:
+    """Bits that spell, in two's complement, the cost of any trip by way of a martian: its
+    seconds (at most a full tank and the refuelling) less the photograph's worth."""
+    most = max(
+        max(instance.fuel_capacity, instance.fuel) + instance.durations.refuel,
+        *(m.value for m in instance.martians),
+        1,
+    )
+    return most.bit_length() + 1
 
 
 def _plentiful(instance: TaskInstance, quarry: str) -> bool:

@@ -31,7 +31,11 @@
 % run out the situation is ground afresh.
 %
 % Where the martian is only decides which route sets are within the fuel and what they cost,
-% and that is a small part, "martian", of facts about the route sets.
+% and that is a truth-value flip, not a grounding: for each slot J and route set R (rset(G,R),
+% those generation G adds), the external mok(J,R) says the fuel there is covers the quickest
+% route over R by way of the martian in slot J, and the externals mbit(J,R,B) spell its cost
+% (seconds less the photograph's worth) in two's complement, bit B weighing mbw(B,W) seconds
+% (the top bit negative), so the objective reads the cost from the bits that are true.
 %
 % Output: first(K,T) the first trip of situation K, or via(K,J,T) a trip by way of the martian
 % in slot J carrying loads T; more(T,I) home trip T made at least I times.
@@ -41,6 +45,8 @@
 
 #program homes(g).
 #external parts(K,N) : klim(g,K,C), N = 0..C-1.
+#external mok(J,R) : vslot(J), rset(g,R).
+#external mbit(J,R,B) : vslot(J), rset(g,R), mbw(B,_).
 { more(T,I) } :- hmore(g,T,A,B), I = A..B.
 :- hmore(g,T,A,B), more(T,I), I = A..B, I > 1, not more(T,I-1).
 
@@ -64,7 +70,7 @@ ht(g,Q,E) :- htc(g,Q,C), E = 1..C,
 #program situation(k).
 #external now(k).
 #external usable(k,T) : ftrip(k,T,first,_,_).
-% a martian is in slot J (part martian below), so trips by way of it may be chosen
+% a martian is in slot J, so trips by way of it may be chosen
 #external slot(k,J) : vslot(J).
 #external hk(B,K,E) : hook(k,B), klim(_,K,C), E = 1..C.
 #external fk(B,k,K,E) : hook(k,B), klim(_,K,C), E = 1..C.
@@ -74,8 +80,9 @@ ht(g,Q,E) :- htc(g,Q,C), E = 1..C,
 #external fone(B,k,E) : hook(k,B), E = 1..2.
 
 { first(k,T) : ftrip(k,T,first,_,_), usable(k,T) ; via(k,J,T) : vtrip(T,_), slot(k,J) } :- now(k).
-% the route set of the trip by way of the martian in slot J: what the martian's part judges
+% the route set of the trip by way of the martian in slot J: within the fuel, at its cost
 viaroute(k,J,R,s) :- via(k,J,T), vroute(T,R).
+:- viaroute(k,J,R,s), not mok(J,R).
 
 :- now(k), #count{ T : first(k,T) ; v(J,T) : via(k,J,T) ; x(B,E) : hook(k,B), fone(B,k,E) } != 1.
 
@@ -97,7 +104,8 @@ viaroute(k,J,R,s) :- via(k,J,T), vroute(T,R).
 % every term names its trip, so that no two parts' objective elements coincide
 #maximize{ L@2,k,T : first(k,T), ftrip(k,T,_,_,L) ; N@2,k,a,T : first(k,T), fdelivers_aboard(k,T,N) ;
            L@2,k,v(J,T) : via(k,J,T), vtrip(T,L) ; N@2,k,a,v(J,T) : via(k,J,T), vdelivers_aboard(N) }.
-#minimize{ C@1,k,T : first(k,T), ftrip(k,T,_,C,_) ; -V@1,k,p,T : first(k,T), fphoto(k,T,_,V) }.
+#minimize{ C@1,k,T : first(k,T), ftrip(k,T,_,C,_) ; -V@1,k,p,T : first(k,T), fphoto(k,T,_,V) ;
+           W@1,k,m,J,R,B,s : viaroute(k,J,R,s), mbit(J,R,B), mbw(B,W) }.
 
 % What world generation g adds to situation k: its first trips (fnew(K,G,T)) and loads by way
 % of a martian, the hooks they define, and the sums of the classes new in g.
@@ -109,6 +117,7 @@ viaroute(k,J,R,s) :- via(k,J,T), vroute(T,R).
 { first(k,T) : fnew(k,g,T), ftrip(k,T,first,_,_), usable(k,T) ;
   via(k,J,T) : vbatch(g,T), vtrip(T,_), slot(k,J) } :- now(k).
 viaroute(k,J,R,g) :- via(k,J,T), vbatch(g,T), vroute(T,R).
+:- viaroute(k,J,R,g), not mok(J,R).
 
 fone(g,k,E) :- E = 1..2, #count{ T : fnew(k,g,T), first(k,T) ; v(J,T) : vbatch(g,T), via(k,J,T) } >= E.
 fk(g,k,K,E) :- fkc(k,g,K,C), E = 1..C,
@@ -133,16 +142,8 @@ ft(g,k,Q,E) :- ftc(k,g,Q,C), E = 1..C,
            L@2,k,v(J,T) : vbatch(g,T), via(k,J,T), vtrip(T,L) ;
            N@2,k,a,v(J,T) : vbatch(g,T), via(k,J,T), vdelivers_aboard(N) }.
 #minimize{ C@1,k,T : fnew(k,g,T), first(k,T), ftrip(k,T,_,C,_) ;
-           -V@1,k,p,T : fnew(k,g,T), first(k,T), fphoto(k,T,_,V) }.
-
-% A martian where it is now, in slot j of situation k: the routes by way of it (mroute(P,R,C):
-% route set R costs C seconds less the photograph's worth, and the fuel there is covers it),
-% ground afresh when it moves while everything above stays. Only the part switched on through
-% mon(P) speaks.
-#program martian(p,k,j).
-#external mon(p).
-:- mon(p), viaroute(k,j,R,_), not mroute(p,R,_).
-#minimize{ C@1,p,R : mon(p), viaroute(k,j,R,_), mroute(p,R,C) }.
+           -V@1,k,p,T : fnew(k,g,T), first(k,T), fphoto(k,T,_,V) ;
+           W@1,k,m,J,R,B,g : viaroute(k,J,R,g), mbit(J,R,B), mbw(B,W) }.
 
 #show first/2.
 #show via/3.
