@@ -153,6 +153,46 @@ def test_grid_paths_stay_inside_the_world_it_is_told_of() -> None:
         shut.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), wall)
 
 
+def test_grid_paths_stay_inside_the_world_where_the_odometry_finds_it() -> None:
+    # Rocks and martians seed 2: the told bounds, in a frame the odometry had drifted from,
+    # shut the apron between the clutter and the wall; the situation posts them moved.
+    db = FactBase()
+    _wall(db)
+    nav = Navigator(Face(), NavigatorConfig(world_bounds=(-5.0, -5.0, 30.0, 5.0)))
+    nav.update(0.5, db)
+    from atlantis._core import NavigationError
+
+    with pytest.raises(NavigationError):
+        nav.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), nav.obstacles(db))
+    db.assert_fact("(world-bounds -5.0 -9.0 30.0 9.0)", time=1.0, lifetime=None)
+    nav.update(1.0, db)
+    inside = nav.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), nav.obstacles(db))
+    assert max(abs(y) for _x, y in inside) > 6.0
+    assert all(abs(y) <= 8.0 + 1e-9 for _x, y in inside)
+    # Without world_bounds the fact is not read: the navigator's box is its own.
+    free = Navigator(Face())
+    free.update(1.0, db)
+    assert free.world_seen is None
+
+
+def test_tilted_alone_on_a_rock_it_marks_the_rock_not_the_way_ahead() -> None:
+    # Rocks and martians seeds 3 and 6: each tilt on the rock at the west apron's mouth left
+    # a mark under the body and, when the primitive stopped, one 2.35 m ahead where nothing
+    # was felt; the two shut the gap and the way home went round the clutter, past the tank.
+    for rule, marks in ((False, 1), (True, 2)):
+        face = Face(_pitch=0.2)
+        nav = Navigator(face, NavigatorConfig(mark_ahead_of_rock=rule))
+        db = FactBase()
+        nav.start(0.0)
+        nav.update(0.5, db)  # the tilt, reported: the rock marked under the body
+        assert len(nav.marks) == 1 and math.hypot(nav.marks[0].x, nav.marks[0].y) < 1.0
+        nav.stop()
+        assert len(nav.marks) == marks
+        if rule:
+            # The old way: the second mark lies ahead, beyond the footprint's front.
+            assert nav.marks[1].x == pytest.approx(3.0 / 2 + 0.8 + 0.05) and nav.marks[1].y == 0.0
+
+
 def test_tilted_on_a_rock_with_a_touch_behind_it_backs_at_full_lock_each_side_in_turn() -> None:
     # Rocks and martians seed 2 (10,637.5 s): a retrace off a rock met what was behind it;
     # restarted, the robot drove on from the touch behind, which HALT holds while it is

@@ -264,6 +264,33 @@ def test_a_rock_aboard_shows_the_odometry_drift_and_the_places_move_with_it() ->
     assert h == pytest.approx((-25.0 + dx, 20.0 + dy), abs=0.05)
 
 
+def test_the_world_s_bounds_are_posted_where_the_odometry_will_find_them() -> None:
+    # Rocks and martians seed 2: the odometry's frame had turned and moved with the drift, so
+    # the west wall the robot believed lay 1.5-2.5 m beyond the told bounds, and the grid
+    # ways, cut to those, found the apron beside it shut.
+    face, _feed, db, factory = situation({"bounds": (-28.0, -23.0, 28.0, 23.0)})
+    for fact in (
+        "(plan-made 0.0)",
+        "(plan-next blue_source collect blue_rocks*1)",
+        "(plan-next-part blue_rocks 1)",
+        "(order blue_rocks blue 1 home)",
+    ):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    assert facts(db, "(world-bounds ?a ?b ?c ?d)") == [
+        {"a": -28.0, "b": -23.0, "c": 28.0, "d": 23.0}
+    ]
+    face.values["_odo_x"], face.values["_odo_y"], face.values["_storage"] = 12.0, 1.0, 1.0
+    posted = step(process, db, 1.0)
+    (drift,) = [f for f in posted if f.startswith("(odometry-drift ")]
+    dx, dy = (float(v) for v in drift[1:-1].split()[1:])
+    ((box,),) = [
+        [tuple(float(str(r[k])) for k in "abcd")] for r in facts(db, "(world-bounds ?a ?b ?c ?d)")
+    ]
+    assert box == pytest.approx((-28.0 + dx, -23.0 + dy, 28.0 + dx, 23.0 + dy), abs=0.05)
+
+
 def test_the_tank_filling_says_the_robot_is_in_the_home_base() -> None:
     face, _feed, db, factory = situation()
     db.assert_fact("(home -25.0 20.0)")
@@ -600,15 +627,12 @@ def test_every_contact_is_reported_as_a_failure(
     assert failed_legs >= len(metrics.collisions)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 12: at 1,541 s Robbie's front grazes b21 0.47 m outside the circle vision "
-    "fitted to it (r 1.018 m), inside the test's 0.5 m for the fit: the fits of polygons are "
-    "still too small for the tactical planner's 0.1 m margin",
-)
 def test_no_contact_is_with_a_boulder_it_had_seen(
     first_hour: tuple[MissionRun, MissionRun],
 ) -> None:
+    # Held since 9c74cbe's run (the planner's simulated latency moved the first plan): before,
+    # at 1,541 s the front grazed b21 0.47 m outside the circle vision fitted to it. The fits
+    # of polygons are still often too small (issue 12); this is one run's first 2,500 s.
     run, _ = first_hour
     events = list(run.events)
     for t, x, y in run.assembly.simulation.world.contacts():

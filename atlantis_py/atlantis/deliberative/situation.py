@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import operator
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
@@ -93,10 +94,13 @@ class SituationConfig:
     against the situation (late, stalled, blocked), 0 for every update, where the robot's
     pose, fuel and bin are read; ``bounds`` (x0, y0, x1, y1) and ``edge_margin``: the world's
     edges as the robot is told them, and how far inside them a martian must be, now and when
-    the robot could reach it, to be planned for; ``home_radius``: the home base's, as the
-    robot is told it (the pump fills the tank anywhere within it), and ``quarry_radius``: how
-    near a quarry the bin works (the landmarks that fix the reckoning); ``place_step``: metres
-    a place, seen through the reckoning, moves before it is posted again;
+    the robot could reach it, to be planned for (posted as ``(world-bounds x0 y0 x1 y1)``
+    where the odometry will find them, the box round the four corners seen through the
+    reckoning, for the grid ways here and in the navigator); ``home_radius``: the home
+    base's, as the robot is told it (the pump fills the tank anywhere within it), and
+    ``quarry_radius``: how near a quarry the bin works (the landmarks that fix the
+    reckoning); ``place_step``: metres a place, seen through the reckoning, moves before it
+    is posted again;
     ``reserve_from_map``: whether the way home is measured over the believed boulders (a grid
     A* of ``way_cell`` metres inside ``bounds``, again each ``way_step`` metres the robot
     moves, or when the boulders, read at most every ``way_period`` seconds, have changed) for
@@ -218,6 +222,8 @@ class Situation:
         self.way_goal: Point = (0.0, 0.0)
         self.way_metres: float | None = None
         self.home: Point | None = None  # the home base, as the mission told it (true frame)
+        # The world's bounds where the odometry will find them (None: as the mission told).
+        self.bounds_seen: tuple[float, float, float, float] | None = None
         self.quarry_rows: dict[str, tuple[str, int, float, float]] = {}
         self.last_gauge: float | None = None
         # The plan being followed: its key, the fuel when it was first seen, and the progress
@@ -383,6 +389,25 @@ class Situation:
                 retracts.append(f"(quarry {q} ?_ ?_ ?_ ?_)")
                 asserts.append(fact)
                 self.quarry_facts[q] = fact
+        if c.bounds is not None:
+            # The walls too: the grid ways (the situation's and the navigator's) are cut to
+            # the world, and in the odometry's frame the world has turned and moved with the
+            # drift (on rocks seed 2 the west apron lay 1.5-2.5 m beyond the told bounds).
+            x0, y0, x1, y1 = c.bounds
+            corners = [seen(x, y) for x in (x0, x1) for y in (y0, y1)]
+            box = (
+                min(p[0] for p in corners),
+                min(p[1] for p in corners),
+                max(p[0] for p in corners),
+                max(p[1] for p in corners),
+            )
+            last = self.bounds_seen
+            moved = math.inf if last is None else max(map(abs, map(operator.sub, box, last)))
+            if moved >= c.place_step:
+                retracts.append("(world-bounds ?_ ?_ ?_ ?_)")
+                asserts.append("(world-bounds " + " ".join(_num(v) for v in box) + ")")
+                self.bounds_seen = box
+                self.way_from = None
         if self.home is not None:
             at = seen(*self.home)
             old = self.place_at.get("home")
@@ -713,7 +738,8 @@ class Situation:
             self.way_metres = straight
             return straight
         try:
-            path = grid_path(here, goal, list(self.way_boulders), c.bounds, cell=c.way_cell)
+            bounds = self.bounds_seen if self.bounds_seen is not None else c.bounds
+            path = grid_path(here, goal, list(self.way_boulders), bounds, cell=c.way_cell)
         except Exception:
             path = []
         if len(path) < 2:

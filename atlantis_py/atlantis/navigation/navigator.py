@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
+from atlantis.facts import generation_of
 from atlantis.martian_tracks import MartianTrack
 from atlantis.navigation.beliefs import (
     BeliefReader,
@@ -106,7 +107,12 @@ class NavigatorConfig:
     With ``world_bounds`` (x0, y0, x1, y1; none by default) the grid planner's box stays inside
     the world the robot is told of, its centre kept the planner's clearance from the edge:
     beyond the walls nothing is believed, and a way round the clutter planned out there can
-    never be driven. With ``pinned_arc`` (off by default) a robot tilted on a rock with its
+    never be driven; when a process posts ``(world-bounds x0 y0 x1 y1)`` (the situation: the
+    same walls where the odometry will find them, its frame turned and moved by the drift),
+    those are the bounds instead. With ``mark_ahead_of_rock`` off (on by default; off in rocks
+    and martians) a process stopped on a rock alone (tilted, no bumper on, the wheels not
+    held) marks only the rock its contact marked under the body, not the way ahead, where
+    nothing was felt. With ``pinned_arc`` (off by default) a robot tilted on a rock with its
     rear bumper on backs at full lock, a metre at most and a minute at most, each time to
     the other side: HALT holds a tilted robot against every drive but BACK-UP, so driving on
     from the touch behind (the rule otherwise) stood still."""
@@ -138,6 +144,7 @@ class NavigatorConfig:
     rock_reach: float = 0.8
     corner_marks: bool = False
     mark_on_stop: bool = True
+    mark_ahead_of_rock: bool = True
     strategic_period: float = 20.0
     grid_cell: float = 0.25
     grid_border: float = 12.0
@@ -160,6 +167,9 @@ class NavigatorConfig:
     blocked_replan_move: float = 0.0
     world_bounds: tuple[float, float, float, float] | None = None
     pinned_arc: bool = False
+
+
+WORLD_BOUNDS_QUERY = "(world-bounds ?x0 ?y0 ?x1 ?y1)"
 
 
 @dataclass
@@ -287,6 +297,10 @@ class Navigator:
         self.marks: list[Boulder] = []
         self.posted_marks = 0
         self.beliefs = BeliefReader()
+        # ``world_bounds`` as last posted where the odometry finds them (``(world-bounds
+        # x0 y0 x1 y1)``), and the generation of that predicate they were read at.
+        self.world_seen: tuple[float, float, float, float] | None = None
+        self.world_read: object = ()
         self.recovery: list[tuple[float, float]] | None = None
         self.recovery_goal: tuple[float, float] | None = None
         # Where the recovery path was planned from and for, over which map (``goal_slack``,
@@ -415,7 +429,12 @@ class Navigator:
         """The process is stopped: end any manoeuvre, and if it was stopped against something
         or on a rock, mark what is ahead of it too (the way it was going is not clear)."""
         self._end_manoeuvre()
-        if self.config.mark_on_stop and self.stalled():
+        on = self.sensed()
+        if not self.config.mark_ahead_of_rock and on == {"tilted"}:
+            # Tilted alone, the robot felt a rock under its body, which its contact already
+            # marked there; ahead of it nothing was felt.
+            return
+        if self.config.mark_on_stop and on:
             # Just beyond the end it was going toward (a rock's own mark is under the body).
             self._mark_collision(self.pose())
 
@@ -782,6 +801,8 @@ class Navigator:
         world = self.config.world_bounds
         if world is None:
             return box
+        if self.world_seen is not None:
+            world = self.world_seen
         wx0, wy0, wx1, wy1 = world
         return (
             min(max(box[0], wx0 + clearance), min(xs)),
@@ -789,6 +810,25 @@ class Navigator:
             max(min(box[2], wx1 - clearance), max(xs)),
             max(min(box[3], wy1 - clearance), max(ys)),
         )
+
+    def _read_world(self, facts: FactsLike) -> None:
+        """The world's bounds where the odometry will find them, when a process posts them
+        (the situation, from its reckoning): the odometry's frame turns and moves with the
+        drift, and the told bounds, cut short of the walls, closed the apron between the
+        clutter and a wall the robot believes metres further out."""
+        generation = generation_of(facts, "world-bounds")
+        if generation is not None and generation == self.world_read:
+            return
+        self.world_read = generation
+        rows = list(facts.query(WORLD_BOUNDS_QUERY))
+        if rows:
+            row = rows[0]
+            self.world_seen = (
+                float(str(row["x0"])),
+                float(str(row["y0"])),
+                float(str(row["x1"])),
+                float(str(row["y1"])),
+            )
 
     def update(self, now: float, facts: FactsLike) -> Update:
         """One period of the navigation activity: the gradient, the tactical check, the
@@ -801,6 +841,8 @@ class Navigator:
         # between two goals, is not navigating).
         elapsed = 0.0 if self.last_update is None else min(max(now - self.last_update, 0.0), 1.0)
         self.last_update = now
+        if c.world_bounds is not None:
+            self._read_world(facts)
         sensed = self.sensed()
         fresh = sensed - self.contacts
         if fresh == {"held"} and sensed & {"front", "rear"}:
