@@ -435,6 +435,29 @@ def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
     assert facts(db, "(travel start blue_source ?s)") == []
 
 
+def test_a_blocked_report_is_held_against_the_stop_it_came_for_only() -> None:
+    # Rocks seeds 2, 7, 8 and 13: the navigator's 1 stays on the channel until the next leg
+    # starts, and the stop planned after a blocked one was reported blocked at once.
+    face, _feed, db, factory = situation({"blocked_for": 1000.0, "tank_seconds": 9000.0})
+    for fact in ("(plan-made 0.0)", "(plan-next blue_source collect blue_rocks*1)"):
+        db.assert_fact(fact)
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    face.channels["nav-status"] = 1.0
+    assert "(way-blocked blue_source 1.0)" in step(process, db, 1.0)
+    db.retract("(plan-made ?_)")
+    db.retract("(plan-next ?_ ?_ ?_)")
+    for fact in ("(plan-made 20.0)", "(plan-next red_source collect red_rocks*1)"):
+        db.assert_fact(fact)
+    posted = step(process, db, 20.5)  # the blue leg's 1 still on the channel
+    assert not any(f.startswith("(way-blocked red_source") for f in posted)
+    assert facts(db, "(travel start red_source ?s)") == []
+    face.channels["nav-status"] = 0.0  # the red leg starts
+    step(process, db, 21.0)
+    face.channels["nav-status"] = 1.0  # and its own way is blocked
+    assert "(replan-wanted blocked red_source)" in step(process, db, 400.0)
+
+
 def test_a_martian_within_reach_is_aimed_at_then_photographed() -> None:
     face, _feed, db, factory = situation({"photo_range": 8.0})
     process = factory((), db, 0.0)

@@ -205,6 +205,7 @@ class Situation:
         self.started = False
         self.values: Mapping[str, float] = {}
         self.blocked: dict[str, float] = {}  # place -> when the navigator found no way to it
+        self.status_was: float | None = None  # the navigator's status at the last look
         self.posted_at: Point | None = None
         self.plan_cache: tuple[tuple[object, ...], dict[str, Any]] | None = None
         # Where the odometry is off from the truth, as the last landmark showed it (a quarry
@@ -796,7 +797,13 @@ class Situation:
                 status = float(read(c.status_channel))
             except Exception:
                 status = None
-        if status == 1.0 and plan is not None and plan["action"] in ("collect", "deliver"):
+        # Only a report that comes while this stop is pursued: the navigator's 1 stays on the
+        # channel until the next leg starts, and read again under the plan made after it, it
+        # blamed a stop the robot had not set out for (rocks seeds 2, 7, 8 and 13: the stop
+        # after a blocked one reported blocked half a second after it was planned).
+        fresh = status == 1.0 and self.status_was != 1.0
+        self.status_was = status
+        if fresh and plan is not None and plan["action"] in ("collect", "deliver"):
             place = str(plan["place"])
             if place not in self.blocked:
                 self.blocked[place] = now
