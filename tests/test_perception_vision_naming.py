@@ -80,10 +80,11 @@ def test_a_naming_that_forgot_claimed_names_is_caught() -> None:
 
 
 class PlainNaming(BoulderMapper):
-    """The mapper naming by the plain definition."""
+    """The mapper naming by the plain definition (which turns in the order given: the mapper
+    hands its boulders over in any order, so they are put in order of first arrival)."""
 
     def _name(self, found: Found) -> list[Boulder]:
-        return self._name_plain(found)
+        return self._name_plain(sorted(found))
 
 
 @settings(max_examples=6, deadline=None, derandomize=True)

@@ -33,7 +33,7 @@ import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from itertools import compress, repeat
+from itertools import chain, compress, repeat
 from typing import Any, Literal, Protocol, cast
 
 import numpy as np
@@ -406,6 +406,124 @@ class _Shelved:
     hi: tuple[float, float]
 
 
+class _Settled:
+    """The pieces of shelved clusters that :meth:`BoulderMapper.boulders` need not match again,
+    each with the fit it took at the last call. Each piece in turn takes the first unused fit
+    (in the last call's order, which is its pieces' order) that it still fits; the fits a call
+    leaves are one for each of its pieces, the one it took; so pieces the same as at the last
+    call, matched among their own fits alone, each take their own again (the first piece's is
+    its first candidate, and so on). Turns reach only pieces and fits within reach of one
+    another, so while no other piece comes within reach of their fits and no other fit within
+    reach of them, they take them whatever the rest does. Per piece: its cluster (by ``id``;
+    ``owners`` holds them, and the shelved clusters that report nothing), its centroid, its
+    fit (:class:`_Fits`' fields: its turn is its piece's, its cluster's first cell's key and its
+    number in the cut), and what it was found as."""
+
+    def __init__(self) -> None:
+        self.owners: dict[int, _Shelved] = {}
+        self.owner = np.empty(0, dtype=np.int64)
+        self.centre: FloatArray = np.empty((0, 2))
+        self.place: FloatArray = np.empty((0, 2))
+        self.count = np.empty(0, dtype=np.int64)
+        self.newest = np.empty(0, dtype=np.int64)
+        self.key = np.empty(0, dtype=np.int64)
+        self.part = np.empty(0, dtype=np.int64)
+        self.fitted: list[_Fitted | None] = []
+        self.found_at: list[_Found | None] = []
+        self.found: list[_Found] = []
+
+    def release(self, owners: Sequence[int]) -> _Fits:
+        """Take the pieces of the clusters ``owners`` out (their fits are open to every piece
+        again: returned), and the clusters out of ``owners``."""
+        for i in owners:
+            self.owners.pop(i, None)
+        out = np.isin(self.owner, np.asarray(owners, dtype=np.int64))
+        if not out.any():
+            return _Fits.empty()
+        released = _Fits(
+            self.place[out],
+            self.count[out],
+            self.newest[out],
+            self.key[out],
+            self.part[out],
+            list(compress(self.fitted, out.tolist())),
+        )
+        self._keep(~out)
+        return released
+
+    def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
+        flags = mask.tolist()
+        self.owner, self.centre, self.place = self.owner[mask], self.centre[mask], self.place[mask]
+        self.count, self.newest = self.count[mask], self.newest[mask]
+        self.key, self.part = self.key[mask], self.part[mask]
+        self.fitted = list(compress(self.fitted, flags))
+        self.found_at = list(compress(self.found_at, flags))
+        self.found = [f for f in self.found_at if f is not None]
+
+    def add(
+        self,
+        owner: npt.NDArray[np.int64],
+        centre: FloatArray,
+        fits: _Fits,
+        found_at: list[_Found | None],
+    ) -> None:
+        """Settle more pieces: their clusters' ids, centroids, fits and what each was found as."""
+        self.owner = np.concatenate([self.owner, owner])
+        self.centre = np.concatenate([self.centre, centre])
+        self.place = np.concatenate([self.place, fits.place])
+        self.count = np.concatenate([self.count, fits.count])
+        self.newest = np.concatenate([self.newest, fits.newest])
+        self.key = np.concatenate([self.key, fits.key])
+        self.part = np.concatenate([self.part, fits.part])
+        self.fitted += fits.fitted
+        self.found_at += found_at
+        self.found += [f for f in found_at if f is not None]
+
+
+@dataclass(frozen=True)
+class _Fits:
+    """Fits a call of :meth:`BoulderMapper.boulders` made or took again, one for each of its
+    pieces: the place (centroid) each was made for, its points and newest arrival then, its
+    piece's place in that call's turns (cluster's first cell's key, number in the cut), and
+    the fit (None where it failed)."""
+
+    place: FloatArray
+    count: npt.NDArray[np.int64]
+    newest: npt.NDArray[np.int64]
+    key: npt.NDArray[np.int64]
+    part: npt.NDArray[np.int64]
+    fitted: list[_Fitted | None]
+
+    @staticmethod
+    def empty() -> _Fits:
+        none = np.empty(0, dtype=np.int64)
+        return _Fits(np.empty((0, 2)), none, none, none, none, [])
+
+    def __add__(self, other: _Fits) -> _Fits:
+        if not len(other.count):
+            return self
+        if not len(self.count):
+            return other
+        return _Fits(
+            np.concatenate([self.place, other.place]),
+            np.concatenate([self.count, other.count]),
+            np.concatenate([self.newest, other.newest]),
+            np.concatenate([self.key, other.key]),
+            np.concatenate([self.part, other.part]),
+            self.fitted + other.fitted,
+        )
+
+    def take(self, mask: npt.NDArray[np.bool_]) -> _Fits:
+        return _Fits(
+            self.place[mask],
+            self.count[mask],
+            self.newest[mask],
+            self.key[mask],
+            self.part[mask],
+            list(compress(self.fitted, mask.tolist())),
+        )
+
+
 class _Points(Protocol):
     """Whose points a fit reads: the mapper's arrays, or a shelved cluster's."""
 
@@ -454,6 +572,35 @@ def _near_pairs(
     return i[ranked], k[ranked]
 
 
+def _near_rest(
+    place: FloatArray, centre: FloatArray, pieces: FloatArray, fits: FloatArray, within: float
+) -> npt.NDArray[np.int64]:
+    """Which settled pieces (their centroids ``centre``, their fits' places ``place``) the rest
+    comes near: one of its ``pieces`` within ``within`` of the piece's fit, or one of its
+    ``fits`` within ``within`` of the piece (ascending, each once). The others take their own
+    fits again whatever the rest takes (:class:`_Settled`)."""
+    n = len(centre)
+    if not n or not (len(pieces) or len(fits)):
+        return _NO_POINTS
+    here = np.concatenate([place, centre])
+    there = np.concatenate([pieces, fits])
+    # Only those within the box of the rest can be near it: most are far off.
+    lo, hi = there.min(axis=0) - within - 1e-5, there.max(axis=0) + within + 1e-5
+    inside = np.flatnonzero(
+        (here[:, 0] >= lo[0])
+        & (here[:, 0] <= hi[0])
+        & (here[:, 1] >= lo[1])
+        & (here[:, 1] <= hi[1])
+    )
+    if not len(inside):
+        return _NO_POINTS
+    i, k = _near_pairs(np.take(here, inside, axis=0), there, within)
+    i = inside[i]
+    # A fit's place against the rest's pieces, a piece against the rest's fits.
+    near = (i < n) == (k < len(pieces))
+    return np.unique(i[near] % n)
+
+
 class _LastBoulders:
     """The last call's boulders, for those found that moved: as arrays, made at the first
     question and only then (a few boulders move in a frame; each is matched against all of
@@ -470,7 +617,11 @@ class _LastBoulders:
         is not ``taken`` (a tie to the lesser name), or None."""
         if self._olds is None:
             self._olds = list(self._last.values())
-            places = np.array([(b.x, b.y, b.radius) for b in self._olds], dtype=np.float64)
+            places = np.fromiter(
+                chain.from_iterable(map(_CIRCLE, self._olds)),
+                dtype=np.float64,
+                count=3 * len(self._olds),
+            )
             self._places = places.reshape(-1, 3)
         olds, places, match = self._olds, self._places, self._match
         best: tuple[float, str] | None = None
@@ -668,18 +819,12 @@ class BoulderMapper:
         default_factory=list, repr=False, compare=False
     )
 
-    # The new path's (:meth:`boulders`) fits of the last call, piece by piece in its order: the
-    # centroid each was made for, its points and newest arrival then, and the fit.
-    _fit_place: FloatArray = field(
-        default_factory=lambda: np.empty((0, 2)), repr=False, compare=False
-    )
-    _fit_count: npt.NDArray[np.int64] = field(
-        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
-    )
-    _fit_newest: npt.NDArray[np.int64] = field(
-        default_factory=lambda: np.empty(0, dtype=np.int64), repr=False, compare=False
-    )
-    _fitted: list[_Fitted | None] = field(default_factory=list, repr=False, compare=False)
+    # The new path's (:meth:`boulders`) fits of the last call, one for each of its pieces but
+    # the settled ones (which hold their own), and the settled pieces.
+    _last_fits: _Fits = field(default_factory=lambda: _Fits.empty(), repr=False, compare=False)
+    _settled: _Settled = field(default_factory=_Settled, repr=False, compare=False)
+    # The ids of the shelved clusters put back since the last call (their settled pieces go).
+    _unshelved: set[int] = field(default_factory=set, repr=False, compare=False)
     # The last call's clusters by the arrivals of their points (bytes of ``_seq``): each one's
     # cut into pieces and its pieces' sums (:class:`_Cut`), the same while its points are.
     _memo: dict[bytes, _Cut] = field(default_factory=dict, repr=False, compare=False)
@@ -1003,6 +1148,7 @@ class BoulderMapper:
         if not back:
             return
         going = {id(c) for c in back}
+        self._unshelved |= going
         self._shelf = [c for c in self._shelf if id(c) not in going]
         self._shelf_box = np.empty((0, 4))
         seq = np.concatenate([c._seq for c in back])
@@ -1237,48 +1383,35 @@ class BoulderMapper:
         cluster whose points are the same as at the last call keeps its cut and its pieces'
         sums (:class:`_Cut`), and the last call's fits are matched to the pieces by place all
         at once (:meth:`_matched_fits`), so only the few clusters a frame changed are cut and
-        fitted in Python."""
+        fitted in Python. A cluster still shelved since the last call is *settled*
+        (:class:`_Settled`): its pieces take the fits they took then, without being matched,
+        while no piece or fit of the rest comes within reach of theirs (one that does is
+        matched with the rest, its cluster's pieces and fits with it)."""
         if not len(self._xy) and not self._shelf:
             self._named, self._belief = {}, {}
             self._at, self._numbers = {}, {}
             self._found_names, self._shared, self._name_found = {}, set(), {}
-            self._fit_place, self._fitted = np.empty((0, 2)), []
-            self._fit_count = self._fit_newest = np.empty(0, dtype=np.int64)
+            self._last_fits, self._settled, self._unshelved = _Fits.empty(), _Settled(), set()
             return []
         seq = self._seq
         reach = 2 * self.cell
         memo: dict[bytes, _Cut] = {}
-        # Each cluster reported: its points (indices into ``store``, its own arrays' for a
-        # shelved cluster), its belief, its cut, and whose points they are (None: the mapper's).
+        settled = self._settled
+        owners = settled.owners
+        open_fits = self._last_fits
+        if self._unshelved:
+            gone = [i for i in self._unshelved if i in owners]
+            self._unshelved = set()
+            if gone:
+                open_fits = open_fits + settled.release(gone)
+        # Each cluster matched: its points (indices into the mapper's arrays; a shelved one's
+        # are its own, made into indices only for a refit), its belief, its cut, and whose
+        # points they are (None: the mapper's); and its first cell's key (its turn).
         clusters: list[tuple[npt.NDArray[np.int64], int, _Cut, _Shelved | None]] = []
+        keys: list[int] = []
         groups = self._groups() if len(self._xy) else []
-        if self._shelf:
-            # The shelved clusters take their places in the groups' order (of first cells).
-            # A partial regroup keeps each group's first cell (_group_key, in the groups'
-            # order); after a whole one it is empty and the firsts are taken here.
-            group_firsts = (
-                self._group_key
-                if len(self._group_key) == len(groups)
-                else np.array([int(self._key[m].min()) for m, _, _ in groups], dtype=np.int64)
-            )
-            shelf_keys = [c.key for c in self._shelf]
-            slots = np.searchsorted(group_firsts, shelf_keys).tolist()
-        else:
-            slots = []
-        walk: list[tuple[npt.NDArray[np.int64], int, _Shelved | None]] = []
-        shelved = 0
+        reported: list[int] = []
         for g, (members, belief, _) in enumerate(groups):
-            while shelved < len(slots) and slots[shelved] <= g:
-                walk.append((_NO_POINTS, 0, self._shelf[shelved]))
-                shelved += 1
-            walk.append((members, belief, None))
-        walk += [(_NO_POINTS, 0, c) for c in self._shelf[shelved:]]
-        for members, belief, store in walk:
-            if store is not None:
-                if store.cut is not None and len(store.cut.sizes):
-                    # Its points are its own arrays' (made into indices only for a refit).
-                    clusters.append((_NO_POINTS, store.belief, store.cut, store))
-                continue
             if len(members) < self.min_points or belief < self.min_frames:
                 continue
             key = seq[members].tobytes()
@@ -1288,28 +1421,84 @@ class BoulderMapper:
             memo[key] = cut
             if len(cut.sizes):
                 clusters.append((members, belief, cut, None))
+                reported.append(g)
         self._memo = memo
-        if not clusters:
-            self._fit_place, self._fitted = np.empty((0, 2)), []
-            self._fit_count = self._fit_newest = np.empty(0, dtype=np.int64)
-            return self._name([])
+        if reported and not self._shelf and not len(settled.owner):
+            # Nothing shelved: the turns are the groups' order (and so were the last call's,
+            # as no settled piece's fit can be among this call's: see _Settled).
+            keys = reported
+        elif reported:
+            # A partial regroup keeps each group's first cell (_group_key, in the groups'
+            # order); after a whole one it is empty and the firsts are taken here.
+            if len(self._group_key) == len(groups):
+                keys = self._group_key[reported].tolist()
+            else:
+                mine = [groups[g][0] for g in reported]
+                starts = np.concatenate([[0], np.cumsum([len(m) for m in mine])[:-1]])
+                keys = np.minimum.reduceat(self._key[np.concatenate(mine)], starts).tolist()
+        for c in self._shelf:
+            if id(c) in owners:
+                continue
+            if c.cut is not None and len(c.cut.sizes):
+                clusters.append((_NO_POINTS, c.belief, c.cut, c))
+                keys.append(c.key)
+            else:
+                owners[id(c)] = c  # it reports nothing while it is shelved
+
+        def pieces_of(
+            some: list[tuple[npt.NDArray[np.int64], int, _Cut, _Shelved | None]],
+        ) -> tuple[npt.NDArray[np.int64], FloatArray]:
+            if not some:
+                return _NO_POINTS, np.empty((0, 2))
+            sizes = np.concatenate([c.sizes for _, _, c, _ in some])
+            return sizes, np.concatenate([c.totals for _, _, c, _ in some]) / sizes[:, None]
+
+        sizes, centres = pieces_of(clusters)
+        pieces_near = centres
+        fits_near = open_fits.place
+        # A settled piece stays alone with its own while no other piece comes within reach of
+        # its fit and no other fit within reach of it (the settled ones are apart already):
+        # asked of the rest, then of what each settled cluster released so joins the rest.
+        while len(settled.owner):
+            rows = _near_rest(settled.place, settled.centre, pieces_near, fits_near, reach + 1e-6)
+            if not len(rows):
+                break
+            failed = np.unique(settled.owner[rows]).tolist()
+            joining: list[tuple[npt.NDArray[np.int64], int, _Cut, _Shelved | None]] = []
+            for o in failed:
+                c = owners[o]
+                assert c.cut is not None
+                joining.append((_NO_POINTS, c.belief, c.cut, c))
+                keys.append(c.key)
+            clusters += joining
+            released = settled.release(failed)
+            open_fits = open_fits + released
+            pieces_near, fits_near = pieces_of(joining)[1], released.place
+        if pieces_near is not centres:  # clusters joined the rest
+            sizes, centres = pieces_of(clusters)
         counts = [len(c.sizes) for _, _, c, _ in clusters]
-        sizes = np.concatenate([c.sizes for _, _, c, _ in clusters])
-        totals = np.concatenate([c.totals for _, _, c, _ in clusters])
-        firsts = np.concatenate([c.firsts for _, _, c, _ in clusters])
-        lasts = np.concatenate([c.lasts for _, _, c, _ in clusters])
-        arrivals = np.concatenate([c.arrivals for _, _, c, _ in clusters])
+        if not clusters:
+            self._last_fits = _Fits.empty()
+            return self._name(list(settled.found))
+        cut_of = [c for _, _, c, _ in clusters]
+        firsts = np.concatenate([c.firsts for c in cut_of])
+        lasts = np.concatenate([c.lasts for c in cut_of])
+        arrivals = np.concatenate([c.arrivals for c in cut_of])
         starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-        centres = totals / sizes[:, None]
-        choice = self._matched_fits(centres, sizes, starts, arrivals, firsts, lasts, reach)
+        counted = np.asarray(counts, dtype=np.int64)
+        before = np.cumsum(counted) - counted
+        piece_key = np.repeat(np.asarray(keys, dtype=np.int64), counted)
+        local = np.arange(len(sizes)) - np.repeat(before, counted)
+        choice = self._matched_fits(
+            centres, sizes, starts, arrivals, firsts, lasts, reach, open_fits, piece_key, local
+        )
         reused = choice >= 0
         fitted: list[_Fitted | None] = [
-            self._fitted[k] if k >= 0 else None for k in choice.tolist()
+            open_fits.fitted[k] if k >= 0 else None for k in choice.tolist()
         ]
-        beliefs = np.repeat(np.array([b for _, b, _, _ in clusters], dtype=np.int64), counts)
+        beliefs = np.repeat(np.array([b for _, b, _, _ in clusters], dtype=np.int64), counted)
         if not reused.all():
-            owner = np.repeat(np.arange(len(clusters)), counts)
-            local = np.arange(len(sizes)) - np.repeat(np.cumsum(counts) - counts, counts)
+            owner = np.repeat(np.arange(len(clusters)), counted)
             for p in np.flatnonzero(~reused).tolist():
                 members, _, cut, store = clusters[int(owner[p])]
                 points: _Points = self if store is None else store
@@ -1330,21 +1519,35 @@ class BoulderMapper:
                     if circle is None
                     else (*circle, self._margin(part, circle, cluster, points))
                 )
-        if len(self._fitted):
+        if len(open_fits.count):
             k = np.maximum(choice, 0)
-            self._fit_place = np.where(reused[:, None], self._fit_place[k], centres)
-            self._fit_count = np.where(reused, self._fit_count[k], sizes)
-            self._fit_newest = np.where(reused, self._fit_newest[k], lasts)
+            place = np.where(reused[:, None], open_fits.place[k], centres)
+            count = np.where(reused, open_fits.count[k], sizes)
+            newest = np.where(reused, open_fits.newest[k], lasts)
         else:
-            self._fit_place, self._fit_count, self._fit_newest = centres, sizes, lasts
-        self._fitted = fitted
-        # Earliest point first: the order of first sighting, which fixes the fresh names (the
-        # pieces share no point, so no two have the same first arrival).
-        order = np.argsort(firsts, kind="stable").tolist()
+            place, count, newest = centres, sizes, lasts
+        made = _Fits(place, count, newest, piece_key, local, fitted)
         first_list, belief_list = firsts.tolist(), beliefs.tolist()
-        found = [
-            (first_list[p], *fit, belief_list[p]) for p in order if (fit := fitted[p]) is not None
+        found_at: list[_Found | None] = [
+            None if (fit := fitted[p]) is None else (first_list[p], *fit, belief_list[p])
+            for p in range(len(fitted))
         ]
+        # The naming takes them in any order (it turns by first arrival itself).
+        found = settled.found + [f for f in found_at if f is not None]
+        # A shelved cluster's pieces and the fits they take now are settled for the next call.
+        settles = np.array([s is not None for _, _, _, s in clusters])
+        if settles.any():
+            join = np.repeat(settles, counted)
+            ids = np.repeat(np.array([id(s) for _, _, _, s in clusters], dtype=np.int64), counted)
+            settled.add(
+                ids[join], centres[join], made.take(join), list(compress(found_at, join.tolist()))
+            )
+            for ci in np.flatnonzero(settles).tolist():
+                store = clusters[ci][3]
+                assert store is not None
+                owners[id(store)] = store
+            made = made.take(~join)
+        self._last_fits = made
         return self._name(found)
 
     def _cut(self, members: npt.NDArray[np.int64]) -> _Cut:
@@ -1353,7 +1556,13 @@ class BoulderMapper:
         xy, seq = self._xy, self._seq
         split = self._split(xy, self._view, self._sigma, members)
         parts = [np.searchsorted(members, part) for part, _ in split]
-        mates = [None if m is None else np.searchsorted(members, m) for _, m in split]
+        # A wall's pieces each reach the whole cluster: one set of places for all of them
+        # (a search of every member for each piece was most of a large wall's cut).
+        every = np.arange(len(members), dtype=np.int64)
+        mates = [
+            None if m is None else every if m is members else np.searchsorted(members, m)
+            for _, m in split
+        ]
         if not parts:
             empty = np.empty(0, dtype=np.int64)
             return _Cut(parts, mates, empty, np.empty((0, 2)), empty, empty, empty)
@@ -1381,18 +1590,23 @@ class BoulderMapper:
         firsts: npt.NDArray[np.int64],
         lasts: npt.NDArray[np.int64],
         reach: float,
+        fits: _Fits,
+        key: npt.NDArray[np.int64],
+        part: npt.NDArray[np.int64],
     ) -> npt.NDArray[np.int64]:
         """For each piece (its centroid, size, arrivals ``arrivals[start:start + size]``,
-        ascending, the first and the last of them), the last call's fit it takes again, -1
-        for none: as :meth:`_boulders_plain` chooses, each piece in turn the first unused fit,
-        in the last call's order, within ``reach`` of its centroid that it still fits. The
-        pairs near one another come from a grid of the fits' places, so the cost follows the
-        pieces, not their square; when no two pieces' first candidates are the same fit, the
-        turns change nothing and are not taken one by one."""
+        ascending, the first and the last of them; its turn ``(key, part)``: its cluster's
+        first cell's key, its number in the cut), the one of the last call's ``fits`` it
+        takes again, -1 for none: as :meth:`_boulders_plain` chooses, each piece in turn the
+        first unused fit, in the last call's order (its pieces' turns), within ``reach`` of
+        its centroid that it still fits. The pairs near
+        one another come from a grid of the fits' places, so the cost follows the pieces, not
+        their square; when no two pieces' first candidates are the same fit, the turns change
+        nothing and are not taken one by one."""
         choice = np.full(len(sizes), -1, dtype=np.int64)
-        if not len(self._fitted):
+        if not len(fits.count):
             return choice
-        old, count, newest = self._fit_place, self._fit_count, self._fit_newest
+        old, count, newest = fits.place, fits.count, fits.newest
         piece, fit = _near_pairs(centres, old, reach + 1e-6)
         # How many of the piece's arrivals come up to the fit's newest: all when its last
         # came no later (a piece out of view and its own fit), none when its first came
@@ -1432,17 +1646,21 @@ class BoulderMapper:
         piece, fit = piece[near], fit[near]
         if not len(piece):
             return choice
+        # Each piece's candidates in the last call's order of the fits.
+        ranked = np.lexsort((fits.part[fit], fits.key[fit], piece))
+        piece, fit = piece[ranked], fit[ranked]
         heads = np.flatnonzero(np.concatenate([[True], piece[1:] != piece[:-1]]))
         if len(np.unique(fit[heads])) == len(heads):
             choice[piece[heads]] = fit[heads]
-            return choice
-        taken: set[int] = set()
-        chosen: dict[int, int] = {}
-        for p, k in zip(piece.tolist(), fit.tolist(), strict=True):
-            if p not in chosen and k not in taken:
-                chosen[p] = k
-                taken.add(k)
-        choice[list(chosen)] = list(chosen.values())
+        else:
+            turns = np.lexsort((fits.part[fit], fits.key[fit], part[piece], key[piece]))
+            taken: set[int] = set()
+            chosen: dict[int, int] = {}
+            for p, k in zip(piece[turns].tolist(), fit[turns].tolist(), strict=True):
+                if p not in chosen and k not in taken:
+                    chosen[p] = k
+                    taken.add(k)
+            choice[list(chosen)] = list(chosen.values())
         return choice
 
     def _boulders_plain(self) -> list[Boulder]:
@@ -1753,11 +1971,12 @@ class BoulderMapper:
         return fit(inliers)
 
     def _name(self, found: list[_Found]) -> list[Boulder]:
-        """Name the boulders ``found`` as :meth:`_name_loop` does, at the cost of what changed
-        since the last call (:meth:`_name_changes`) when it can tell that the rest keep their
-        names."""
+        """Name the boulders ``found`` (in any order) as :meth:`_name_loop` does, at the cost of
+        what changed since the last call (:meth:`_name_changes`) when it can tell that the rest
+        keep their names."""
         named = self._name_changes(found)
-        return named if named is not None else self._name_loop(found)
+        # The loop turns by first arrival (the first of each tuple, no two alike).
+        return named if named is not None else self._name_loop(sorted(found))
 
     def _name_changes(self, found: list[_Found]) -> list[Boulder] | None:
         """:meth:`_name_loop`'s names, or None when most boulders changed (the loop is then as
@@ -1770,7 +1989,6 @@ class BoulderMapper:
         last_found = self._found_names
         if not last_found:
             return None
-        kept: dict[str, int] = {}
         kept_found: dict[str, _Found] = {}
         fresh: list[_Found] = []
         shared = self._shared
@@ -1781,7 +1999,6 @@ class BoulderMapper:
                 if n is None or (shared and (f[1], f[2]) in shared):
                     fresh.append(f)
                 else:
-                    kept[n] = f[0]
                     kept_found[n] = f
         else:
             # The split by lookups at C speed (a long run finds a few hundred boulders a
@@ -1796,7 +2013,6 @@ class BoulderMapper:
                     if n in by_name:
                         fresh.append(by_name.pop(n))
             kept_found = cast("dict[str, _Found]", by_name)  # None's entry popped
-            kept = {n: f[0] for n, f in kept_found.items()}
         if len(fresh) * 4 > len(found):
             return None
         last, last_numbers, at = self._named, self._numbers, self._at
@@ -1811,7 +2027,7 @@ class BoulderMapper:
             first, x, y, r, _, _ = f
 
             def taken(n: str, first: int = first) -> bool:
-                return n in claimed or kept.get(n, first) < first
+                return n in claimed or kept_found.get(n, (first,))[0] < first
 
             name: str | None = None
             here = at.get((x, y))
@@ -1825,10 +2041,9 @@ class BoulderMapper:
                     name = f"{self.prefix}{next_number}"
                     numbers_new[name] = next_number
                     next_number += 1
-            if name in kept:
+            if name in kept_found:
                 # An unchanged boulder after this one loses its name to it: it is named in
                 # its own turn, as the loop would.
-                del kept[name]
                 heapq.heappush(turns, kept_found.pop(name))
             claimed[name] = f
         # The last call's books, less the names not kept and with those named now: the
@@ -1838,7 +2053,7 @@ class BoulderMapper:
         found_names, name_found = last_found.copy(), self._name_found.copy()
         index, shared = at.copy(), set(self._shared)
         moved: set[tuple[float, float]] = set()
-        for name in last.keys() - kept.keys():
+        for name in last.keys() - kept_found.keys():
             b = named.pop(name)
             del numbers[name], belief[name], margins[name]
             del found_names[name_found.pop(name)]
@@ -1882,7 +2097,7 @@ class BoulderMapper:
         if held is not last or named.keys() != last.keys():
             order = sorted(named, key=numbers.__getitem__)
         self._order_of = (named, order)
-        return [named[n] for n in order]
+        return list(map(named.__getitem__, order))
 
     def _keep_names(
         self,
@@ -2241,6 +2456,7 @@ _Posted = tuple[float, float, float, float | None, tuple[str, ...], Boulder]
 # What stands for a boulder never posted: its Boulder is no one's and its margin no margin.
 _UNPOSTED: _Posted = (math.nan, math.nan, math.nan, math.nan, (), Boulder("", 0.0, 0.0, 0.0))
 _NAME = operator.attrgetter("name")
+_CIRCLE = operator.attrgetter("x", "y", "radius")
 _POSTED_MARGIN = operator.itemgetter(3)
 _POSTED_BOULDER = operator.itemgetter(5)
 
@@ -2310,9 +2526,8 @@ class ChangePoster:
             retracts = [BOULDER_PATTERN, MARGIN_PATTERN]
         else:
             reported = set(names)
-            for name in old:
-                if name not in reported:
-                    retracts += boulder_retracts(name)
+            gone = compress(old, map(operator.not_, map(reported.__contains__, old)))
+            retracts += chain.from_iterable(map(boulder_retracts, gone))
         facts = self._write(changed, margins)
         boulder_text = {f.split(maxsplit=2)[1]: f for f in facts if f.startswith("(boulder ")}
         margin_text = {f.split(maxsplit=2)[1]: f for f in facts if f.startswith("(boulder-m")}
