@@ -51,6 +51,7 @@ from atlantis.deliberative.task_planner import (
     task_facts,
 )
 from atlantis.deliberative.trip_candidates import order_parts
+from atlantis.deliberative.trip_routes import leg_times, world_legs
 from atlantis.facts import FactBase
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -939,6 +940,19 @@ def test_an_order_slots_plan_that_beats_the_trip_models_optimum_is_kept() -> Non
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(any_instance(), st.floats(-30, 30), st.floats(-30, 30))
+def test_legs_from_a_kept_world_table_are_the_legs_computed_afresh(
+    inst: TaskInstance, dx: float, dy: float
+) -> None:
+    # the replanner keeps the legs between the world's places and computes only the start's
+    # and the martians' (the robot moved since the table was made)
+    moved = dataclasses.replace(inst, position=(inst.position[0] + dx, inst.position[1] + dy))
+    kept, afresh = leg_times(moved, world_legs(inst)), leg_times(moved)
+    met = [m.name for m in moved.martians if moved.meeting(m.name)]
+    for a, b in itertools.product([*moved.places, *met], moved.places):
+        assert kept(a, b) == afresh(a, b) and kept(b, a) == afresh(b, a)
+
+
 @given(st.data(), any_instance())
 def test_orders_arriving_ground_generations_whose_optimum_is_planning_afresh(
     data: st.DataObject, inst: TaskInstance

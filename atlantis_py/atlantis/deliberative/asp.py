@@ -9,8 +9,11 @@ and column it names (a :class:`PlannerError`), never a bare ``RuntimeError``.
 from __future__ import annotations
 
 import contextlib
+import os
 import re
+import select
 import signal
+import socket
 import tempfile
 import threading
 import time
@@ -373,19 +376,104 @@ def _number(tree: Any, *path: str) -> float:
 @contextlib.contextmanager
 def _ctrl_c_as_a_flag() -> Iterator[threading.Event]:
     """While clingo solves, Ctrl-C sets a flag instead of raising KeyboardInterrupt: raised at
-    an arbitrary point (entering the solve, cancelling it) it would leave clingo's thread
-    running and the process would abort at exit. Only the main thread receives signals, so
-    elsewhere the flag is never set and nothing changes."""
+    an arbitrary point (entering the solve, cancelling it) it would leave clingo's search
+    unfinished. The signal also wakes the watchdog (:class:`_Watchdog`), through the
+    interpreter's wakeup descriptor, since the Python handler runs only once clingo returns.
+    Only the main thread receives signals, so elsewhere the flag is never set and nothing
+    changes."""
     pressed = threading.Event()
     if threading.current_thread() is not threading.main_thread():
         yield pressed
         return
     previous = signal.getsignal(signal.SIGINT)
     signal.signal(signal.SIGINT, lambda signum, frame: pressed.set())
+    wakeup = signal.set_wakeup_fd(_watchdog().signals, warn_on_full_buffer=False)
     try:
         yield pressed
     finally:
+        signal.set_wakeup_fd(wakeup)
         signal.signal(signal.SIGINT, previous)
+
+
+@dataclass
+class _Watch:
+    """One solve the watchdog may stop: at its deadline (perf_counter seconds) or at Ctrl-C,
+    and why it did."""
+
+    ctl: clingo.Control
+    deadline: float | None
+    reason: str | None = None
+
+
+class _Watchdog:
+    """A thread, one a process, that stops a solve running on the caller's thread at its time
+    limit or at Ctrl-C (``Control.interrupt`` is thread-safe). Solving on the caller's thread
+    (clingo's yield mode) rather than clingo's own saves a thread's start and a hand-over of
+    every model; on a loaded machine those cost 1-4 ms where a replan's first plan takes 1-3.
+    It sleeps while no solve is armed; armed, it wakes every :data:`_WAIT_SLICE` seconds or
+    at a signal."""
+
+    def __init__(self) -> None:
+        self._read, self._write = socket.socketpair()
+        self._read.setblocking(False)
+        self._write.setblocking(False)
+        self.signals = self._write.fileno()
+        self._lock = threading.Lock()
+        self._armed: _Watch | None = None
+        self._awake = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def arm(self, watch: _Watch) -> None:
+        """Watch this solve (started at the first use, so that importing starts nothing)."""
+        with self._lock:
+            self._armed = watch
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="clingo-watchdog")
+                self._thread.daemon = True
+                self._thread.start()
+        self._awake.set()
+
+    def disarm(self, watch: _Watch) -> None:
+        """Stop watching: from now on it interrupts nothing of this solve."""
+        with self._lock:
+            if self._armed is watch:
+                self._armed = None
+                self._awake.clear()
+
+    def _run(self) -> None:
+        while True:
+            self._awake.wait()
+            ready, _, _ = select.select([self._read], [], [], _WAIT_SLICE)
+            pressed = False
+            if ready:
+                with contextlib.suppress(BlockingIOError):
+                    pressed = signal.SIGINT in self._read.recv(256)
+            with self._lock:
+                watch = self._armed
+                if watch is None:
+                    continue
+                if pressed:
+                    watch.reason = "interrupted"
+                elif watch.deadline is not None and time.perf_counter() >= watch.deadline:
+                    watch.reason = "time limit"
+                else:
+                    continue
+                watch.ctl.interrupt()
+                self._armed = None
+                self._awake.clear()
+
+
+_WATCHDOGS: dict[int, _Watchdog] = {}
+
+
+def _watchdog() -> _Watchdog:
+    """This process's watchdog (a forked child has none of its parent's threads)."""
+    pid = os.getpid()
+    dog = _WATCHDOGS.get(pid)
+    if dog is None:
+        _WATCHDOGS.clear()
+        dog = _WATCHDOGS[pid] = _Watchdog()
+    return dog
 
 
 def solve(
@@ -400,51 +488,17 @@ def solve(
     ``time_limit`` (wall-clock seconds, for experiments) stops the search; the best model so far
     is kept and the result says ``unknown`` or ``satisfiable`` rather than ``optimum``. Ctrl-C
     (KeyboardInterrupt) stops it the same way; the statistics' ``stopped`` says which.
-    ``on_model`` sees each model as it is found, on clingo's thread.
+    ``on_model`` sees each model as it is found, on the calling thread.
     """
-    found: list[AspModel] = []
-    raised: list[BaseException] = []
     began = time.perf_counter()
-
-    def model_found(m: clingo.Model) -> bool:
-        # clingo calls this on its own thread and aborts on an exception: nothing may escape.
-        try:
-            model = AspModel(
-                m.number,
-                tuple(m.symbols(shown=True)),
-                tuple(m.cost),
-                time.perf_counter() - began,
-                m.optimality_proven,
-            )
-            found.append(model)
-            if on_model is not None:
-                on_model(model)
-        except Exception as err:  # clingo would hide it behind a bare RuntimeError
-            raised.append(err)
-            return False
-        return True
-
-    stopped: str | None = None
-    with (
-        _ctrl_c_as_a_flag() as pressed,
-        ctl.solve(on_model=model_found, async_=True, assumptions=list(assumptions)) as handle,
-    ):
-        # Wait in slices so that Ctrl-C and the time limit are noticed between them; then stop
-        # clingo and keep the best model so far.
-        while not handle.wait(_WAIT_SLICE):
-            if pressed.is_set():
-                stopped = "interrupted"
-                break
-            if time_limit is not None and time.perf_counter() - began >= time_limit:
-                stopped = "time limit"
-                break
-        if stopped is not None:
-            handle.cancel()
-        outcome = handle.get()
-    if stopped is None and pressed.is_set():
-        stopped = "interrupted"  # pressed as the search ended: it ended all the same
-    if raised:
-        raise raised[0]
+    deadline = None if time_limit is None else began + time_limit
+    for _ in range(2):
+        found, outcome, watch, pressed = _solve_here(ctl, deadline, on_model, assumptions, began)
+        # An interrupt that reached clingo as a search ended on its own waits for the next
+        # solve, which it stops at once: that solve is run again.
+        if not (outcome.interrupted and watch.reason is None and not pressed and not found):
+            break
+    stopped = "interrupted" if pressed else watch.reason if outcome.interrupted else None
     elapsed = time.perf_counter() - began
     stats = ctl.statistics
     optimising = bool(found and found[-1].cost)
@@ -475,3 +529,39 @@ def solve(
         raw=dict(stats),
     )
     return SolveResult(tuple(found), statistics)
+
+
+def _solve_here(
+    ctl: clingo.Control,
+    deadline: float | None,
+    on_model: Callable[[AspModel], None] | None,
+    assumptions: Sequence[int],
+    began: float,
+) -> tuple[list[AspModel], clingo.SolveResult, _Watch, bool]:
+    """One solve on the calling thread, watched: its models, clingo's outcome, the watch and
+    whether Ctrl-C was pressed."""
+    found: list[AspModel] = []
+    watch = _Watch(ctl, deadline)
+    with _ctrl_c_as_a_flag() as pressed:
+        dog = _watchdog()
+        dog.arm(watch)
+        try:
+            with ctl.solve(yield_=True, assumptions=list(assumptions)) as handle:
+                for m in handle:
+                    model = AspModel(
+                        m.number,
+                        tuple(m.symbols(shown=True)),
+                        tuple(m.cost),
+                        time.perf_counter() - began,
+                        m.optimality_proven,
+                    )
+                    found.append(model)
+                    if on_model is not None:
+                        on_model(model)
+                    if pressed.is_set():
+                        handle.cancel()
+                        break
+                outcome = handle.get()
+        finally:
+            dog.disarm(watch)
+    return found, outcome, watch, pressed.is_set()

@@ -52,6 +52,7 @@ from atlantis.deliberative.trip_routes import (
     leg_times,
     relevant_places,
     trip_routes,
+    world_legs,
 )
 
 __all__ = [
@@ -393,29 +394,36 @@ def decode(problem: TaskProblem, symbols: Sequence[clingo.Symbol]) -> TaskPlan:
 
 
 def _plan_of_choice(
-    instance: TaskInstance, classes: Sequence[PartClass], first: Trip, homes: list[Trip]
+    instance: TaskInstance,
+    classes: Sequence[PartClass],
+    first: Trip,
+    homes: list[Trip],
+    travel: Callable[[str, str], int] | None = None,
 ) -> TaskPlan:
     """The plan of a first trip and home trips chosen: the home trips in a fixed order, and
-    the parts of each class handed out to the trips that carry the class, in order."""
+    the parts of each class handed out to the trips that carry the class, in order
+    (``travel``: :func:`leg_times` of the instance, if known)."""
     homes = sorted(homes, key=lambda t: (-t.cost, t.route.stops, sorted(t.class_use().items())))
     left = {k.name: list(k.parts) for k in classes}
 
     def hand_out(trip: Trip) -> list[tuple[Part, str]]:
         return [(left[k.name].pop(0), q) for k, q, n in trip.loads for _ in range(n)]
 
-    return plan_from_trips(instance, [(t, hand_out(t)) for t in [first, *homes]])
+    return plan_from_trips(instance, [(t, hand_out(t)) for t in [first, *homes]], travel)
 
 
 def plan_from_trips(
-    instance: TaskInstance, trips: Sequence[tuple[Trip, Sequence[tuple[Part, str]]]]
+    instance: TaskInstance,
+    trips: Sequence[tuple[Trip, Sequence[tuple[Part, str]]]],
+    travel: Callable[[str, str], int] | None = None,
 ) -> TaskPlan:
     """A plan from its trips in order (the first one first), each with the (part, quarry)
-    pairs it carries."""
+    pairs it carries (``travel``: :func:`leg_times` of the instance, if known)."""
     aboard = sum(instance.aboard.values())
     kept = _keeps_aboard(instance, trips[0][0])
     kept_load = _kept_load(instance) if kept else 0
     planned: list[PlannedTrip] = []
-    travel = leg_times(instance)
+    travel = travel or leg_times(instance)
     photo_value = trips[0][0].route.photo_value
     if len(trips) > 1 and not trips[0][1] and trips[0][0].route.duration == 0:
         trips = trips[1:]  # at home with a full tank: the first trip is the first home trip
@@ -833,6 +841,7 @@ class IncrementalTaskPlanner:
 
     def _build(self, instance: TaskInstance) -> None:
         self._world = _world_key(instance)
+        self._world_legs = world_legs(instance)
         self._stock = {q.name: q.rocks for q in instance.quarries}
         self._names: dict[tuple[str, int, str], str] = {}
         self._classes: list[PartClass] = []
@@ -1238,6 +1247,9 @@ class IncrementalTaskPlanner:
         number = clingo.Number(k)
         self._ctl.ground([(f"facts_{k}", []), ("situation", [number])])
         self._assign(clingo.Function("now", [number]), False)
+        for j in range(1, self._slots + 1):
+            # freed with the grounding: freeing one later costs clingo a step's update
+            self._assign(clingo.Function("slot", [number, clingo.Number(j)]), False)
         self._usable[k] = self._usable_atoms(k, 0, len(firsts))
         self._firsts[k] = firsts
         self._parts[_situation_key(instance)] = (k, firsts)
@@ -1422,24 +1434,24 @@ class IncrementalTaskPlanner:
     def _decode(self, instance: TaskInstance, symbols: Sequence[clingo.Symbol]) -> TaskPlan:
         """The plan of an answer: its first trip, by way of a martian or not, and how often
         each home trip (an order slot's among them) is made."""
+        # One pass over the atoms' text: each name or argument asked of a clingo symbol is a
+        # call into clingo, and asking them came to half the decoding.
         k = self._part
-        first = [
-            self._first[int(s.arguments[1].name.split("_")[1]) - 1]
-            for s in symbols
-            if s.name == "first" and s.arguments[0].number == k
-        ]
+        first: list[Trip] = []
+        made: dict[str, int] = {}
         for s in symbols:
-            if s.name == "via" and s.arguments[0].number == k:
-                i = int(s.arguments[2].name[1:]) - 1
-                route = self._routes_now[s.arguments[1].number][self._via_route[i]]
+            name, _, rest = str(s).partition("(")
+            args = rest[:-1].split(",")
+            if name == "more":
+                made[args[0]] = max(made.get(args[0], 0), int(args[1]))
+            elif name == "first" and int(args[0]) == k:
+                first.append(self._first[int(args[1].split("_")[1]) - 1])
+            elif name == "via" and int(args[0]) == k:
+                i = int(args[2][1:]) - 1
+                route = self._routes_now[int(args[1])][self._via_route[i]]
                 first.append(Trip("first", self._via[i], route))
         if len(first) != 1:
             raise PlannerError("the replanning answer names no single first trip")
-        made: dict[str, int] = {}
-        for s in symbols:
-            if s.name == "more":
-                name = s.arguments[0].name
-                made[name] = max(made.get(name, 0), s.arguments[1].number)
         homes: list[Trip] = []
         for name, n in sorted(made.items()):
             if name[0] == "h":
@@ -1449,7 +1461,8 @@ class IncrementalTaskPlanner:
                 order = self._slot_order[slot]
                 homes += [Trip("home", ((order, k_q, c),), t.route) for _, k_q, c in t.loads] * n
         classes = [*self._classes, *self._slot_order.values()]
-        return _plan_of_choice(instance, classes, first[0], homes)
+        travel = leg_times(instance, self._world_legs)  # only the start's legs and martians'
+        return _plan_of_choice(instance, classes, first[0], homes, travel)
 
     def _first_plan(
         self, instance: TaskInstance, on_plan: Callable[[TaskPlan], None] | None

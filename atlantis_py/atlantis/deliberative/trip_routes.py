@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from atlantis.deliberative.asp import Deadline, PlannerError
 from atlantis.deliberative.task_instance import HOME, TaskInstance
@@ -28,6 +28,7 @@ __all__ = [
     "leg_times",
     "relevant_places",
     "trip_routes",
+    "world_legs",
 ]
 
 MAX_QUARRIES = 14
@@ -149,17 +150,23 @@ def trip_routes(
     return routes
 
 
-def leg_times(instance: TaskInstance) -> Callable[[str, str], int]:
+def leg_times(
+    instance: TaskInstance, world: dict[tuple[str, str], int] | None = None
+) -> Callable[[str, str], int]:
     """Travel seconds between named places, a martian's name standing for where the robot meets
-    it (over unknown ground: the navigation layer has no estimate for a moving target)."""
+    it (over unknown ground: the navigation layer has no estimate for a moving target).
+    ``world``: the legs between places other than the start, from :func:`world_legs` of an
+    instance with the same places, speed and travel estimates, taken as they are."""
     places = instance.places
     named = list(places)
     # Computed once: the route search asks for these legs hundreds of thousands of times.
     # (as instance.travel_time, with the places looked up once rather than on every leg)
     given = instance.travel
-    table = {}
+    table = dict(world) if world is not None else {}
     for a in named:
         for b in named:
+            if world is not None and a != FIRST and b != FIRST:
+                continue
             if a == b:
                 table[a, b] = 0
                 continue
@@ -179,6 +186,18 @@ def leg_times(instance: TaskInstance) -> Callable[[str, str], int]:
         return table[a, b]
 
     return travel
+
+
+def world_legs(instance: TaskInstance) -> dict[tuple[str, str], int]:
+    """The legs of :func:`leg_times` between places other than the start (home, quarries,
+    sites): they stay while the robot and the martians move."""
+    table = {}
+    travel = leg_times(replace(instance, martians=()))
+    for a in instance.places:
+        for b in instance.places:
+            if a != FIRST and b != FIRST:
+                table[a, b] = travel(a, b)
+    return table
 
 
 def at_home_full(instance: TaskInstance) -> bool:
