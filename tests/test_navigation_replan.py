@@ -222,3 +222,37 @@ def test_tilted_on_a_rock_with_a_touch_behind_it_backs_at_full_lock_each_side_in
     face.channels["nav-status"] = 0.0
     off.start(21.0)
     assert off.update(21.5, db).manoeuvre == "forward" and "back-up" not in face.enabled
+
+
+def _gapped_wall(db: FactBase) -> None:
+    """A wall across the way east, from y = -9.7 to 9.7 at x = 8, with a 2.6 m gap at its
+    middle: wide enough for the grid planner's clearance (1 m either side), not for 1.5 m."""
+    for k in range(10):
+        for side in (-1, 1):
+            y = side * (1.9 + 0.8 * k)
+            db.assert_fact(f"(boulder w{side}{k} 8.0 {y:.1f} 0.6)", time=0.0, lifetime=None)
+
+
+def test_a_goal_reported_blocked_is_sought_next_by_a_way_with_wider_gaps() -> None:
+    # Rocks and martians (d4139c9's tree) seeds 6 and 7: the way home from the green quarry
+    # went through a gap that fits the grid's clearance but not the gradient's, and after each
+    # report of home blocked (900 s without progress) the same path was planned again.
+    for widen in (0.5, 0.0):
+        db = FactBase()
+        _gapped_wall(db)
+        nav = Navigator(Face(), NavigatorConfig(blocked_widen=widen))
+        through = nav.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), nav.obstacles(db))
+        assert max(abs(y) for _x, y in through) < 2.0  # the gap
+        nav.start(0.0)
+        reported = [
+            f
+            for k in range(1, 1900)
+            for f in nav.update(0.5 * k, db).asserts
+            if f.startswith("(nav-goal-blocked")
+        ]
+        assert len(reported) == 1  # the robot stood still (the face does not move)
+        again = nav.plan_recovery((0.0, 0.0, 0.0), (20.0, 0.0), nav.obstacles(db))
+        assert (max(abs(y) for _x, y in again) > 9.0) == (widen > 0.0)
+        # Another goal is sought as before.
+        other = nav.plan_recovery((0.0, 0.0, 0.0), (20.0, 1.5), nav.obstacles(db))
+        assert max(abs(y) for _x, y in other) < 2.0

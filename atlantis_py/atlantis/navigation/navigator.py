@@ -112,10 +112,14 @@ class NavigatorConfig:
     those are the bounds instead. With ``mark_ahead_of_rock`` off (on by default; off in rocks
     and martians) a process stopped on a rock alone (tilted, no bumper on, the wheels not
     held) marks only the rock its contact marked under the body, not the way ahead, where
-    nothing was felt. With ``pinned_arc`` (off by default) a robot tilted on a rock with its
-    rear bumper on backs at full lock, a metre at most and a minute at most, each time to
-    the other side: HALT holds a tilted robot against every drive but BACK-UP, so driving on
-    from the touch behind (the rule otherwise) stood still."""
+    nothing was felt. With ``blocked_widen`` above 0 (off by default; 0.5 m in rocks and
+    martians), after a goal is reported blocked the grid planner first seeks a way to it
+    whose gaps are that much wider each time (up to three), in the near box, and only then
+    the narrow way as before: a gap that fits the grid's clearance but not the gradient's was
+    planned again after every report. With ``pinned_arc`` (off by default) a robot tilted on
+    a rock with its rear bumper on backs at full lock, a metre at most and a minute at most,
+    each time to the other side: HALT holds a tilted robot against every drive but BACK-UP,
+    so driving on from the touch behind (the rule otherwise) stood still."""
 
     length: float = 3.0
     width: float = 1.5
@@ -167,6 +171,7 @@ class NavigatorConfig:
     blocked_replan_move: float = 0.0
     world_bounds: tuple[float, float, float, float] | None = None
     pinned_arc: bool = False
+    blocked_widen: float = 0.0
 
 
 WORLD_BOUNDS_QUERY = "(world-bounds ?x0 ?y0 ?x1 ?y1)"
@@ -301,6 +306,8 @@ class Navigator:
         # x0 y0 x1 y1)``), and the generation of that predicate they were read at.
         self.world_seen: tuple[float, float, float, float] | None = None
         self.world_read: object = ()
+        # The goal last reported blocked, and how many times running (``blocked_widen``).
+        self.blocked_goal: tuple[tuple[float, float], int] | None = None
         self.recovery: list[tuple[float, float]] | None = None
         self.recovery_goal: tuple[float, float] | None = None
         # Where the recovery path was planned from and for, over which map (``goal_slack``,
@@ -758,11 +765,45 @@ class Navigator:
         ``wide``), on one three times as wide (the way round a long wall, the Arroyo's gully,
         may lie outside the first box)."""
         c = self.config
-        xs = (pose[0], goal[0])
-        ys = (pose[1], goal[1])
         clearance = c.width / 2 + 0.25
         obstacles = [(b.x, b.y, b.radius) for b in boulders if not _covers(b, goal, clearance)]
         borders = (c.grid_border, 3.0 * c.grid_border) if wide else (c.grid_border,)
+        wider = self._widened(goal)
+        if wider > 0.0:
+            # The goal was reported blocked along the way this clearance gives (900 s without
+            # progress, the same path again after each report): first a way with gaps as wide
+            # as the gradient needs, else the narrow one as before.
+            try:
+                return self._grid_way(pose, goal, obstacles, (c.grid_border,), clearance + wider)
+            except NavigationError:
+                pass
+        return self._grid_way(pose, goal, obstacles, borders, clearance)
+
+    def _widened(self, goal: tuple[float, float]) -> float:
+        """How much wider than the planner's clearance a way to ``goal`` is first sought:
+        ``blocked_widen`` for each time it was reported blocked (at most three), 0 for a goal
+        never reported blocked (or another than the last one reported)."""
+        c = self.config
+        if c.blocked_widen <= 0.0 or self.blocked_goal is None:
+            return 0.0
+        place, times = self.blocked_goal
+        if math.dist(place, goal) > 1.0:
+            return 0.0
+        return c.blocked_widen * min(times, 3)
+
+    def _grid_way(
+        self,
+        pose: Pose,
+        goal: tuple[float, float],
+        obstacles: list[tuple[float, float, float]],
+        borders: tuple[float, ...],
+        clearance: float,
+    ) -> list[tuple[float, float]]:
+        """The grid path on each box in turn, ``borders`` wider than the robot and the goal,
+        the first that connects them; NavigationError when none does."""
+        c = self.config
+        xs = (pose[0], goal[0])
+        ys = (pose[1], goal[1])
         for border in borders:
             bounds = self._inside_world(
                 (min(xs) - border, min(ys) - border, max(xs) + border, max(ys) + border),
@@ -1220,6 +1261,9 @@ class Navigator:
         self.replan = True
         self.face.set_parameter(c.status_parameter, self.STATUS_BLOCKED)
         out.asserts.append(f"(nav-goal-blocked {_fmt(goal[0])} {_fmt(goal[1])} {_fmt(now)})")
+        last = self.blocked_goal
+        times = last[1] + 1 if last is not None and math.dist(last[0], goal) <= 1.0 else 1
+        self.blocked_goal = (goal, times)
         out.manoeuvre = "held"
         return True
 
