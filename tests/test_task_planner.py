@@ -709,6 +709,39 @@ def test_ctrl_c_stops_the_search_and_keeps_the_best_plan() -> None:
     assert not plan.optimal and plan.trips
 
 
+def test_a_solve_stops_at_its_time_limit_and_a_ctrl_c_stops_nothing_after_it() -> None:
+    import _thread
+
+    import clingo
+
+    from atlantis.deliberative.asp import AspModel, solve
+
+    # pigeons into too few holes: no model, and a search far longer than the limit
+    hard = clingo.Control()
+    hard.add(
+        "base",
+        [],
+        "h(1..11). p(1..12). 1 { in(P,H) : h(H) } 1 :- p(P). :- in(P,H), in(Q,H), P < Q.",
+    )
+    hard.ground([("base", [])])
+    result = solve(hard, time_limit=0.2)
+    assert result.statistics.stopped == "time limit" and result.statistics.result == "unknown"
+    assert result.statistics.seconds_total < 2.0
+    easy = clingo.Control()
+    easy.add("base", [], "{ a(1..8) }. :- not a(3). #minimize{ X : a(X) }.")
+    easy.ground([("base", [])])
+
+    def press(model: AspModel) -> None:
+        _thread.interrupt_main()
+
+    first = solve(easy, on_model=press)
+    assert first.statistics.stopped == "interrupted" and first.models
+    # the signal belonged to the solve it stopped: the next runs to its optimum
+    again = solve(easy)
+    assert again.statistics.stopped is None and again.statistics.result == "optimum"
+    assert again.models[-1].cost == (3,)
+
+
 def test_an_instance_too_large_for_the_route_search_is_refused() -> None:
     from atlantis.deliberative.trip_routes import MAX_QUARRIES
 
@@ -939,7 +972,6 @@ def test_an_order_slots_plan_that_beats_the_trip_models_optimum_is_kept() -> Non
     )
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(any_instance(), st.floats(-30, 30), st.floats(-30, 30))
 def test_legs_from_a_kept_world_table_are_the_legs_computed_afresh(
     inst: TaskInstance, dx: float, dy: float
@@ -953,6 +985,7 @@ def test_legs_from_a_kept_world_table_are_the_legs_computed_afresh(
         assert kept(a, b) == afresh(a, b) and kept(b, a) == afresh(b, a)
 
 
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.data(), any_instance())
 def test_orders_arriving_ground_generations_whose_optimum_is_planning_afresh(
     data: st.DataObject, inst: TaskInstance

@@ -410,8 +410,10 @@ class _Watchdog:
     limit or at Ctrl-C (``Control.interrupt`` is thread-safe). Solving on the caller's thread
     (clingo's yield mode) rather than clingo's own saves a thread's start and a hand-over of
     every model; on a loaded machine those cost 1-4 ms where a replan's first plan takes 1-3.
-    It sleeps while no solve is armed; armed, it wakes every :data:`_WAIT_SLICE` seconds or
-    at a signal."""
+    It looks every :data:`_WAIT_SLICE` seconds, or at once at a signal, whether a solve is
+    armed and due to stop: arming it does not wake it (waking a thread at every solve cost
+    a quick replan some 0.5 ms on the loaded machine), so a time limit is kept to within a
+    slice, as before."""
 
     def __init__(self) -> None:
         self._read, self._write = socket.socketpair()
@@ -420,35 +422,38 @@ class _Watchdog:
         self.signals = self._write.fileno()
         self._lock = threading.Lock()
         self._armed: _Watch | None = None
-        self._awake = threading.Event()
         self._thread: threading.Thread | None = None
 
     def arm(self, watch: _Watch) -> None:
-        """Watch this solve (started at the first use, so that importing starts nothing)."""
+        """Watch this solve (started at the first use, so that importing starts nothing); a
+        signal left from an earlier solve is dropped, so that it stops nothing of this one."""
         with self._lock:
+            self._signalled()
             self._armed = watch
             if self._thread is None:
                 self._thread = threading.Thread(target=self._run, name="clingo-watchdog")
                 self._thread.daemon = True
                 self._thread.start()
-        self._awake.set()
 
     def disarm(self, watch: _Watch) -> None:
         """Stop watching: from now on it interrupts nothing of this solve."""
         with self._lock:
             if self._armed is watch:
                 self._armed = None
-                self._awake.clear()
+
+    def _signalled(self) -> bool:
+        """Whether Ctrl-C came since the last look (the signals waiting are read)."""
+        pressed = False
+        with contextlib.suppress(BlockingIOError):
+            while data := self._read.recv(256):
+                pressed = pressed or signal.SIGINT in data
+        return pressed
 
     def _run(self) -> None:
         while True:
-            self._awake.wait()
-            ready, _, _ = select.select([self._read], [], [], _WAIT_SLICE)
-            pressed = False
-            if ready:
-                with contextlib.suppress(BlockingIOError):
-                    pressed = signal.SIGINT in self._read.recv(256)
-            with self._lock:
+            select.select([self._read], [], [], _WAIT_SLICE)
+            with self._lock:  # read under the lock: a signal belongs to the solve armed now
+                pressed = self._signalled()
                 watch = self._armed
                 if watch is None:
                     continue
@@ -460,7 +465,6 @@ class _Watchdog:
                     continue
                 watch.ctl.interrupt()
                 self._armed = None
-                self._awake.clear()
 
 
 _WATCHDOGS: dict[int, _Watchdog] = {}

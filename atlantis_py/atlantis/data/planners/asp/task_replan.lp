@@ -83,6 +83,12 @@ ht(g,Q,E) :- htc(g,Q,C), E = 1..C,
 % the route set of the trip by way of the martian in slot J: within the fuel, at its cost
 viaroute(k,J,R,s) :- via(k,J,T), vroute(T,R).
 :- viaroute(k,J,R,s), not mok(J,R).
+% its cost bit by bit, mcost(k,J,B,s) bit B of the chosen set's, read off its externals by
+% constraints (one atom a bit, not one a bit and route set: a smaller program to solve)
+vused(k,J,s) :- viaroute(k,J,R,s).
+{ mcost(k,J,B,s) } :- vused(k,J,s), mbw(B,_).
+:- viaroute(k,J,R,s), mbit(J,R,B), not mcost(k,J,B,s).
+:- viaroute(k,J,R,s), mcost(k,J,B,s), not mbit(J,R,B).
 
 :- now(k), #count{ T : first(k,T) ; v(J,T) : via(k,J,T) ; x(B,E) : hook(k,B), fone(B,k,E) } != 1.
 
@@ -105,7 +111,7 @@ viaroute(k,J,R,s) :- via(k,J,T), vroute(T,R).
 #maximize{ L@2,k,T : first(k,T), ftrip(k,T,_,_,L) ; N@2,k,a,T : first(k,T), fdelivers_aboard(k,T,N) ;
            L@2,k,v(J,T) : via(k,J,T), vtrip(T,L) ; N@2,k,a,v(J,T) : via(k,J,T), vdelivers_aboard(N) }.
 #minimize{ C@1,k,T : first(k,T), ftrip(k,T,_,C,_) ; -V@1,k,p,T : first(k,T), fphoto(k,T,_,V) ;
-           W@1,k,m,J,R,B,s : viaroute(k,J,R,s), mbit(J,R,B), mbw(B,W) }.
+           W@1,k,m,J,B,s : mcost(k,J,B,s), mbw(B,W) }.
 
 % What world generation g adds to situation k: its first trips (fnew(K,G,T)) and loads by way
 % of a martian, the hooks they define, and the sums of the classes new in g.
@@ -118,6 +124,10 @@ viaroute(k,J,R,s) :- via(k,J,T), vroute(T,R).
   via(k,J,T) : vbatch(g,T), vtrip(T,_), slot(k,J) } :- now(k).
 viaroute(k,J,R,g) :- via(k,J,T), vbatch(g,T), vroute(T,R).
 :- viaroute(k,J,R,g), not mok(J,R).
+vused(k,J,g) :- viaroute(k,J,R,g).
+{ mcost(k,J,B,g) } :- vused(k,J,g), mbw(B,_).
+:- viaroute(k,J,R,g), mbit(J,R,B), not mcost(k,J,B,g).
+:- viaroute(k,J,R,g), mcost(k,J,B,g), not mbit(J,R,B).
 
 fone(g,k,E) :- E = 1..2, #count{ T : fnew(k,g,T), first(k,T) ; v(J,T) : vbatch(g,T), via(k,J,T) } >= E.
 fk(g,k,K,E) :- fkc(k,g,K,C), E = 1..C,
@@ -143,7 +153,7 @@ ft(g,k,Q,E) :- ftc(k,g,Q,C), E = 1..C,
            N@2,k,a,v(J,T) : vbatch(g,T), via(k,J,T), vdelivers_aboard(N) }.
 #minimize{ C@1,k,T : fnew(k,g,T), first(k,T), ftrip(k,T,_,C,_) ;
            -V@1,k,p,T : fnew(k,g,T), first(k,T), fphoto(k,T,_,V) ;
-           W@1,k,m,J,R,B,g : viaroute(k,J,R,g), mbit(J,R,B), mbw(B,W) }.
+           W@1,k,m,J,B,g : mcost(k,J,B,g), mbw(B,W) }.
 
 #show first/2.
 #show via/3.
