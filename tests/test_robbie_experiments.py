@@ -773,6 +773,33 @@ def test_the_fuel_reserve_is_the_way_home_over_the_believed_boulders() -> None:
     posted = step(process, db, 1.0) + step(process, db, 2.0)
     assert [f for f in posted if f.startswith("(replan-wanted fuel-reserve")] != []
     assert sum(f.startswith("(replan-wanted fuel-reserve") for f in posted) == 1
+    assert facts(db, "(travel start blue_source ?s)") == []  # without reserve_home
+
+
+def test_a_stop_chosen_under_the_fuel_reserve_is_out_of_reach_until_home() -> None:
+    # Rocks seeds 7 and 10: under the reserve the replan chose the same quarry again, every
+    # 27 s for minutes (the planner's way home from it is its straight line).
+    options = {"bounds": [-28.0, -23.0, 28.0, 23.0], "reserve_from_map": True}
+    face, _feed, db, factory = situation({**options, "reserve_home": True, "detour": 2.0})
+    db.assert_fact("(home -25.0 0.0)")
+    face.values["_odo_x"], face.values["_fuel"] = 0.0, 0.5
+    process = factory((), db, 0.0)
+    step(process, db, 0.0)
+    ((row,),) = [facts(db, "(travel start home ?s)")]
+    face.values["_fuel"] = 0.1 + (float(str(row["s"])) + 300.0) / 9000.0
+    for fact in ("(plan-made 1.0)", "(plan-next blue_source collect blue_rocks*1)"):
+        db.assert_fact(fact)
+    posted = step(process, db, 1.0)
+    assert "(beyond-reserve blue_source 1.0)" in posted
+    assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
+    # Home again (the tank filling): the stop is back in reach.
+    face.values["_odo_x"], face.values["_fuel"] = -25.0, 0.4
+    step(process, db, 2.0)
+    face.values["_fuel"] = 0.45
+    step(process, db, 3.0)
+    assert facts(db, "(in-home-base)") == [{}]
+    assert facts(db, "(travel start blue_source ?s)") == []
+    assert facts(db, "(beyond-reserve ?p ?t)") == []
 
 
 # ------------------------------------------------------------------ orders that arrive in the run

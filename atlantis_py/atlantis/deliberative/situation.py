@@ -104,7 +104,9 @@ class SituationConfig:
     ``reserve_from_map``: whether the way home is measured over the believed boulders (a grid
     A* of ``way_cell`` metres inside ``bounds``, again each ``way_step`` metres the robot
     moves, or when the boulders, read at most every ``way_period`` seconds, have changed) for
-    the planner's travel estimate home and the fuel reserve;
+    the planner's travel estimate home and the fuel reserve; ``reserve_home``: whether the
+    stop a plan under the reserve goes to instead of home is put out of reach (a travel
+    estimate beyond any tank, ``(beyond-reserve place t)``) until the robot is home again;
     ``stuck_after`` and ``stuck_move``: seconds away from home and from the next stop without
     the odometry moving that far, after which ``(stuck ?since)`` is posted (the sequencer backs
     off: a robot tilted on a rock the navigator cannot plan past moves no more); 0 never;
@@ -146,6 +148,7 @@ class SituationConfig:
     quarry_radius: float = 1.0
     place_step: float = 0.3
     reserve_from_map: bool = False
+    reserve_home: bool = False
     stuck_after: float = 0.0
     stuck_move: float = 0.3
     drift_scale: float = 10.0
@@ -206,6 +209,7 @@ class Situation:
         self.values: Mapping[str, float] = {}
         self.blocked: dict[str, float] = {}  # place -> when the navigator found no way to it
         self.status_was: float | None = None  # the navigator's status at the last look
+        self.beyond: set[str] = set()  # stops put out of reach by the fuel reserve
         self.posted_at: Point | None = None
         self.plan_cache: tuple[tuple[object, ...], dict[str, Any]] | None = None
         # Where the odometry is off from the truth, as the last landmark showed it (a quarry
@@ -451,6 +455,10 @@ class Situation:
             self.in_home = home_now
             if home_now:
                 asserts.append("(in-home-base)")
+                for place in sorted(self.beyond - set(self.blocked)):
+                    retracts.append(f"(travel start {place} ?_)")
+                    retracts.append(f"(beyond-reserve {place} ?_)")
+                self.beyond.clear()
             else:
                 retracts.append("(in-home-base)")
         reckoning = self.reckoning
@@ -779,6 +787,15 @@ class Situation:
             return
         if fuel < seconds + c.fuel_margin and (plan["made"], "fuel-reserve") not in self.raised:
             self.raised.add((plan["made"], "fuel-reserve"))
+            place = str(plan["place"])
+            if c.reserve_home and place not in self.beyond:
+                # The planner's way home from the stop is its straight line, the reserve's
+                # from here the believed one: replanned, it chose the same stop again, every
+                # 27 s for minutes (seeds 7 and 10), so the stop is out of reach until home.
+                self.beyond.add(place)
+                retracts.append(f"(travel start {place} ?_)")
+                asserts.append(f"(travel start {place} {math.ceil(c.tank_seconds) * 10})")
+                asserts.append(f"(beyond-reserve {place} {_num(now)})")
             self._raise(plan["made"], "fuel-reserve", str(math.floor(fuel)), asserts)
 
     # ------------------------------------------------------------------ blocked ways
