@@ -904,6 +904,7 @@ class IncrementalTaskPlanner:
         self.instance = instance
         self._slot_trips: list[tuple[int, str, str, Trip]] = []  # slot, quarry, site, trip
         self._slot_order: dict[int, PartClass] = {}  # the order each slot carries now
+        self._sopen: dict[tuple[int, str, str], int] = {}  # sopen/3's literals
         self._grow(instance)
 
     def _slot_facts(self, instance: TaskInstance) -> list[str]:
@@ -1077,7 +1078,9 @@ class IncrementalTaskPlanner:
         self._ctl.add(f"world_{g}", [], "\n".join(lines))
         self._ctl.ground(parts)
         for slot, q, d, _ in self._slot_trips if g == 0 else ():
-            self._assign(_sopen(slot, q, d), False)
+            # looked up once: an arriving order sets them before its first plan
+            literal = self._sopen.setdefault((slot, q, d), self._literal(_sopen(slot, q, d)))
+            self._set(literal, False)
         for slot in range(1, self._slots + 1):
             # freed now, while the world is ground, so that a martian's first sight only
             # assumes them; nothing is assumed of them while no martian is in the slot
@@ -1191,7 +1194,8 @@ class IncrementalTaskPlanner:
         there is covers it (by the route set's number)."""
         routes: dict[int, TripRoute] = {}
         if instance.meeting(martian) is not None:
-            for route in trip_routes(instance, origins=frozenset({martian})):
+            by_way_of = frozenset({martian})
+            for route in trip_routes(instance, origins=by_way_of, world=self._world_legs):
                 r = self._route_sets.get((route.quarries, route.sites))
                 if r is not None and route.fuel_needed <= instance.fuel:
                     routes[r] = route
@@ -1404,13 +1408,13 @@ class IncrementalTaskPlanner:
             order = self._slot_order.get(slot)
             colour = instance.quarry(q).colour
             wanted = order is not None and order.colour == colour and order.destination == d
-            self._assign(_sopen(slot, q, d), wanted)
+            self._set(self._sopen[(slot, q, d)], wanted)
         return True
 
     def _close_slots(self) -> None:
         for slot, q, d, _ in self._slot_trips:
             if slot in self._slot_order:
-                self._assign(_sopen(slot, q, d), False)
+                self._set(self._sopen[(slot, q, d)], False)
         self._slot_order = {}
 
     def _stale(self, k: int, instance: TaskInstance) -> bool:

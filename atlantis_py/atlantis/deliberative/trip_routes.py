@@ -88,11 +88,13 @@ def trip_routes(
     instance: TaskInstance,
     deadline: Deadline | None = None,
     origins: frozenset[str] | None = None,
+    world: dict[tuple[str, str], int] | None = None,
 ) -> list[TripRoute]:
     """Every trip worth considering, with its quickest route: from the start, from each martian
     intercept and from home, over every subset of the relevant quarries and sites (``origins``:
     from those origins only). More than :data:`MAX_QUARRIES` quarries or :data:`MAX_SITES`
-    sites is refused; ``deadline`` stops the search when its time is up."""
+    sites is refused; ``deadline`` stops the search when its time is up; ``world``: the legs
+    between the world's places, as :func:`leg_times` takes them."""
     quarries, sites = relevant_places(instance)
     if len(quarries) > MAX_QUARRIES or len(sites) > MAX_SITES:
         raise PlannerError(
@@ -102,7 +104,7 @@ def trip_routes(
         )
     deadline = deadline or Deadline(None)
     d = instance.durations
-    travel = leg_times(instance)
+    travel = leg_times(instance, world)
 
     # Orderings of every subset of sites, visited after the quarries (few sites: enumerate).
     site_orders: dict[frozenset[str], list[tuple[str, ...]]] = {}
