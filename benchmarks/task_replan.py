@@ -4,9 +4,10 @@
 The rocks-and-martians mission replans whenever an order arrives, a quarry runs dry, a martian
 moves or the fuel is lower than expected. ``IncrementalTaskPlanner``
 (``planners/asp/task_replan.lp``) grounds the home trips once; after a change it grounds only
-the new situation's first trips (position), a small part (a martian) or reassigns external
-atoms (fuel, a quarry's stock); an arriving order is first planned in a pre-ground order slot
-(externals only) and then grounds a world generation of the trips that carry its parts. This
+the new situation's first trips (position) or reassigns external atoms (fuel, a quarry's
+stock, a martian's routes and their costs); an arriving order is first planned in a
+pre-ground order slot (externals only) and then grounds a world generation of the trips that
+carry its parts. This
 benchmark generates instances with 10 orders (the Mars world, as ``benchmarks/task_planner.py``),
 plans each once incrementally, then, for each kind of change, measures in one run the time to
 the first plan and to clingo's optimum within the trip model of
