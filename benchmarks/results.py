@@ -130,13 +130,13 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: 16 of 20 complete their orders with no outage; 2 (seeds "
-        "3 and 6) run dry once, on the way home from the green quarry (the gap to the west "
-        "apron closes in what the robot believes, and the wide grid's way round the clutter "
-        "is longer than the tank), and 2 (seeds 2 and 18) neither complete nor run dry in the "
-        "eight hours; at most one outage in 20 is the claim; no contact goes unreported; "
-        "47 of 120 contacts are within 0.5 m of a circle vision had fitted "
-        "(16 inside one); orders arriving during the "
+        "the claim over 20 seeds: 16 of 20 complete their orders with no outage; 3 (seeds "
+        "2, 6 and 10) run dry once, 6 and 10 on the way home from the green quarry (home "
+        "reported blocked again and again), 2 from the blue quarry walled in by its own "
+        "marks, and seed 4 neither completes nor runs dry in the eight hours; at most one "
+        "outage in 20 is the claim; 1 of 191 contacts goes unreported (a touch that broke and "
+        "came back between two bumper readings); 96 are within 0.5 m of a circle vision had "
+        "fitted (57 inside one); orders arriving during the "
         "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
         "mission gives the appendix's orders at the start",
     ),

@@ -112,14 +112,15 @@ class NavigatorConfig:
     those are the bounds instead. With ``mark_ahead_of_rock`` off (on by default; off in rocks
     and martians) a process stopped on a rock alone (tilted, no bumper on, the wheels not
     held) marks only the rock its contact marked under the body, not the way ahead, where
-    nothing was felt. With ``blocked_widen`` above 0 (off by default; 0.5 m in rocks and
-    martians), after a goal is reported blocked the grid planner first seeks a way to it
-    whose gaps are that much wider each time (up to three), in the near box, and only then
-    the narrow way as before: a gap that fits the grid's clearance but not the gradient's was
-    planned again after every report. With ``pinned_arc`` (off by default) a robot tilted on
-    a rock with its rear bumper on backs at full lock, a metre at most and a minute at most,
-    each time to the other side: HALT holds a tilted robot against every drive but BACK-UP,
-    so driving on from the touch behind (the rule otherwise) stood still."""
+    nothing was felt. With ``blocked_widen`` above 0 (off by default and in every mission:
+    tried in rocks and martians, not kept), after a goal is reported blocked the grid planner
+    first seeks a way to it whose gaps are that much wider each time (up to three), in the
+    near box, and only then the narrow way as before: a gap that fits the grid's clearance
+    but not the gradient's was planned again after every report. With ``pinned_arc`` (off by
+    default) a robot tilted on a rock with its rear bumper on backs at full lock, a metre at
+    most and a minute at most, each time to the other side: HALT holds a tilted robot against
+    every drive but BACK-UP, so driving on from the touch behind (the rule otherwise) stood
+    still."""
 
     length: float = 3.0
     width: float = 1.5
