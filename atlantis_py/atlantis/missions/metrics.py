@@ -3,12 +3,14 @@
 From the sequencer's events: tasks done and failed, every failure with the layer that detected
 it, planner calls with their latency (simulated, and wall seconds spent in their calls). From
 the world face (ground truth, which only this layer reads): the distance driven, collisions
-and whether a failure was reported soon after each, fuel outages, photographs. And the speed
-against real time. Every figure but the wall-clock ones is the same for the same seed.
+and whether a failure was reported soon after each (or after the touch it continues), fuel
+outages, photographs. And the speed against real time. Every figure but the wall-clock ones
+is the same for the same seed.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -19,11 +21,26 @@ from atlantis.missions.timing import layer_of_process
 if TYPE_CHECKING:
     from atlantis.missions.run import MissionRun
 
-__all__ = ["DETECTION_WINDOW", "Collision", "FailureRecord", "Metrics", "PlannerCall", "measure"]
+__all__ = [
+    "DETECTION_WINDOW",
+    "Collision",
+    "FailureRecord",
+    "Metrics",
+    "PlannerCall",
+    "detected_contacts",
+    "measure",
+]
 
 #: A collision counts as detected when some layer reports a failure within this many simulated
 #: seconds after the contact began (the thesis's claim is that every failure is noticed).
 DETECTION_WINDOW = 5.0
+
+#: A contact that begins within this many seconds and metres of the last one's beginning is
+#: that collision still going on: a robot stopping against a boulder creeps on and rocks back,
+#: and rapier's resting gap makes and breaks the touch (rocks seed 19: made again 1.7 s later,
+#: 3 cm from the first point, while the robot's bumper never read it as open).
+CONTINUED_SECONDS = 2.0
+CONTINUED_METRES = 0.1
 
 
 @dataclass(frozen=True)
@@ -173,6 +190,24 @@ def _wall_seconds(run: MissionRun) -> dict[int, float]:
     return {i: round(s, 6) for i, (_, s) in enumerate(finished)}
 
 
+def detected_contacts(
+    contacts: list[tuple[float, float, float]], failure_times: list[float]
+) -> list[bool]:
+    """For each contact (time, x, y) in time order, whether it was detected: a failure was
+    reported within DETECTION_WINDOW after it began, or it continues the contact before it
+    (CONTINUED_SECONDS, CONTINUED_METRES), which was detected."""
+    times = sorted(failure_times)
+    found: list[bool] = []
+    for i, (t, x, y) in enumerate(contacts):
+        reported = any(t - 1e-9 <= ft <= t + DETECTION_WINDOW for ft in times)
+        if not reported and i > 0:
+            pt, px, py = contacts[i - 1]
+            if t - pt <= CONTINUED_SECONDS and math.hypot(x - px, y - py) <= CONTINUED_METRES:
+                reported = found[-1]
+        found.append(reported)
+    return found
+
+
 def _ground_truth(
     run: MissionRun, failures: list[FailureRecord]
 ) -> tuple[float | None, list[Collision], list[float], int]:
@@ -185,11 +220,9 @@ def _ground_truth(
     distance = 0.0
     if len(poses) > 1:
         distance = float(np.sum(np.hypot(np.diff(poses[:, 1]), np.diff(poses[:, 2]))))
-    times = sorted(f.time for f in failures)
-    collisions = []
-    for t, x, y in world.contacts():
-        detected = any(t - 1e-9 <= ft <= t + DETECTION_WINDOW for ft in times)
-        collisions.append(Collision(float(t), float(x), float(y), detected))
+    contacts = [(float(t), float(x), float(y)) for t, x, y in world.contacts()]
+    found = detected_contacts(contacts, [f.time for f in failures])
+    collisions = [Collision(t, x, y, d) for (t, x, y), d in zip(contacts, found, strict=True)]
     outages = [float(e["time"]) for e in world.events() if e["kind"] == "fuel_out"]
     shots = sum(1 for e in world.events() if "photo" in str(e["kind"]))
     return round(distance, 6), collisions, outages, shots
