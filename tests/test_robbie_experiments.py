@@ -430,7 +430,6 @@ def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
     face.channels["nav-status"] = 0.0
     step(process, db, 50.0)
     assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
-    assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
     assert "(way-open-again blue_source 101.0)" in step(process, db, 101.0)
     assert facts(db, "(travel start blue_source ?s)") == []
 
