@@ -134,9 +134,10 @@ EXPERIMENTS = (
         "2, 6 and 10) run dry once, 6 and 10 on the way home from the green quarry (home "
         "reported blocked again and again), 2 from the blue quarry walled in by its own "
         "marks, and seed 4 neither completes nor runs dry in the eight hours; at most one "
-        "outage in 20 is the claim; 1 of 191 contacts goes unreported (a touch that broke and "
-        "came back between two bumper readings); 96 are within 0.5 m of a circle vision had "
-        "fitted (57 inside one); orders arriving during the "
+        "outage in 20 is the claim; no contact goes unreported (seed 19's touch, made again "
+        "1.7 s after it began and 3 cm away while the robot stopped against the boulder, is "
+        "the collision it continues); 96 of 191 contacts are within 0.5 m of a circle vision "
+        "had fitted (57 inside one), none of them on the default seed; orders arriving during the "
         "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
         "mission gives the appendix's orders at the start",
     ),
