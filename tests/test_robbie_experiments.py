@@ -234,10 +234,14 @@ def test_no_progress_toward_a_quarry_for_long_takes_it_out_of_the_plan() -> None
     assert facts(db, "(travel start blue_source ?s)") == [{"s": 90000}]
 
 
-def test_a_rock_aboard_shows_the_odometry_drift_and_the_places_move_with_it() -> None:
-    face, _feed, db, factory = situation()
+def collecting_blue(
+    options: dict[str, Any] | None = None, *known: str
+) -> tuple[FakeFace, FactBase, SituationComputation]:
+    """A situation (with ``known`` facts) whose plan collects a blue rock for the order
+    bound home next, one update in."""
+    face, _feed, db, factory = situation(options)
     for fact in (
-        "(home -25.0 20.0)",
+        *known,
         "(plan-made 0.0)",
         "(plan-next blue_source collect blue_rocks*1)",
         "(plan-next-part blue_rocks 1)",
@@ -246,6 +250,11 @@ def test_a_rock_aboard_shows_the_odometry_drift_and_the_places_move_with_it() ->
         db.assert_fact(fact)
     process = factory((), db, 0.0)
     step(process, db, 0.0)
+    return face, db, process
+
+
+def test_a_rock_aboard_shows_the_odometry_drift_and_the_places_move_with_it() -> None:
+    face, db, process = collecting_blue(None, "(home -25.0 20.0)")
     assert facts(db, "(quarry blue_source blue 6 ?x ?y)") == [{"x": 10.0, "y": 0.0}]
     # The bin takes a rock where the odometry says (12.0, 1.0): the quarry is truly at (10, 0),
     # and the bin works within a metre of it, so the robot is within a metre of (10, 0).
@@ -268,16 +277,7 @@ def test_the_world_s_bounds_are_posted_where_the_odometry_will_find_them() -> No
     # Rocks and martians seed 2: the odometry's frame had turned and moved with the drift, so
     # the west wall the robot believed lay 1.5-2.5 m beyond the told bounds, and the grid
     # ways, cut to those, found the apron beside it shut.
-    face, _feed, db, factory = situation({"bounds": (-28.0, -23.0, 28.0, 23.0)})
-    for fact in (
-        "(plan-made 0.0)",
-        "(plan-next blue_source collect blue_rocks*1)",
-        "(plan-next-part blue_rocks 1)",
-        "(order blue_rocks blue 1 home)",
-    ):
-        db.assert_fact(fact)
-    process = factory((), db, 0.0)
-    step(process, db, 0.0)
+    face, db, process = collecting_blue({"bounds": (-28.0, -23.0, 28.0, 23.0)})
     assert facts(db, "(world-bounds ?a ?b ?c ?d)") == [
         {"a": -28.0, "b": -23.0, "c": 28.0, "d": 23.0}
     ]
@@ -417,12 +417,18 @@ def test_a_robot_that_has_not_moved_for_long_away_from_home_is_stuck() -> None:
     assert not any(f.startswith("(stuck") for f in step(process, db, 400.0))
 
 
-def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
-    face, _feed, db, factory = situation({"blocked_for": 100.0, "tank_seconds": 9000.0})
+def pursuing_blue(blocked_for: float) -> tuple[FakeFace, FactBase, SituationComputation]:
+    """A situation whose plan's next stop is the blue quarry, one update in."""
+    face, _feed, db, factory = situation({"blocked_for": blocked_for, "tank_seconds": 9000.0})
     for fact in ("(plan-made 0.0)", "(plan-next blue_source collect blue_rocks*1)"):
         db.assert_fact(fact)
     process = factory((), db, 0.0)
     step(process, db, 0.0)
+    return face, db, process
+
+
+def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
+    face, db, process = pursuing_blue(100.0)
     face.channels["nav-status"] = 1.0
     posted = step(process, db, 1.0)
     assert "(replan-wanted blocked blue_source)" in posted
@@ -437,11 +443,7 @@ def test_a_blocked_way_takes_the_place_out_of_the_plan_for_a_while() -> None:
 def test_a_blocked_report_is_held_against_the_stop_it_came_for_only() -> None:
     # Rocks seeds 2, 7, 8 and 13: the navigator's 1 stays on the channel until the next leg
     # starts, and the stop planned after a blocked one was reported blocked at once.
-    face, _feed, db, factory = situation({"blocked_for": 1000.0, "tank_seconds": 9000.0})
-    for fact in ("(plan-made 0.0)", "(plan-next blue_source collect blue_rocks*1)"):
-        db.assert_fact(fact)
-    process = factory((), db, 0.0)
-    step(process, db, 0.0)
+    face, db, process = pursuing_blue(1000.0)
     face.channels["nav-status"] = 1.0
     assert "(way-blocked blue_source 1.0)" in step(process, db, 1.0)
     db.retract("(plan-made ?_)")
