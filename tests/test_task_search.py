@@ -169,6 +169,7 @@ def test_the_bounds_never_cut_the_reference_optimum(seed: int, max_count: int) -
         trip = search.trip_more("start", None, search.need0, search.load0, search.stock0)
         assert trip <= best.cost[1] + 1e-6
     else:
+        assert meet is not None
         trip = search.trip_more(origin, meet[1], search.need0, search.load0, search.stock0)
         assert done + trip <= best.cost[1] + 1e-6
 
@@ -318,7 +319,8 @@ def _root_bounds_at_ten_orders(seed: int) -> tuple[float, float, float, int]:
     trip model's plan."""
     inst = generate_task_instance(orders=10, seed=seed)
     known = plan_tasks(inst, proof_nodes=0)
-    search = _Search(inst, known.cost, None, None, time.perf_counter)
+    bound = (known.cost[0], known.cost[1])  # minus the rocks delivered, the seconds
+    search = _Search(inst, bound, None, None, time.perf_counter)
     _, work, radial = search.outlook(search.need0, search.load0, search.stock0)
     search.start_walk_bound()
     assert search.relaxation is not None
