@@ -423,14 +423,14 @@ class _Settled:
         self.owners: dict[int, _Shelved] = {}
         self.owner = np.empty(0, dtype=np.int64)
         self.centre: FloatArray = np.empty((0, 2))
-        self.place: FloatArray = np.empty((0, 2))
-        self.count = np.empty(0, dtype=np.int64)
-        self.newest = np.empty(0, dtype=np.int64)
-        self.key = np.empty(0, dtype=np.int64)
-        self.part = np.empty(0, dtype=np.int64)
-        self.fitted: list[_Fitted | None] = []
+        self.fits = _Fits.empty()
         self.found_at: list[_Found | None] = []
         self.found: list[_Found] = []
+
+    @property
+    def place(self) -> FloatArray:
+        """Where each settled piece's fit was made (the fit's centroid then)."""
+        return self.fits.place
 
     def release(self, owners: Sequence[int]) -> _Fits:
         """Take the pieces of the clusters ``owners`` out (their fits are open to every piece
@@ -440,24 +440,14 @@ class _Settled:
         out = np.isin(self.owner, np.asarray(owners, dtype=np.int64))
         if not out.any():
             return _Fits.empty()
-        released = _Fits(
-            self.place[out],
-            self.count[out],
-            self.newest[out],
-            self.key[out],
-            self.part[out],
-            list(compress(self.fitted, out.tolist())),
-        )
+        released = self.fits.take(out)
         self._keep(~out)
         return released
 
     def _keep(self, mask: npt.NDArray[np.bool_]) -> None:
-        flags = mask.tolist()
-        self.owner, self.centre, self.place = self.owner[mask], self.centre[mask], self.place[mask]
-        self.count, self.newest = self.count[mask], self.newest[mask]
-        self.key, self.part = self.key[mask], self.part[mask]
-        self.fitted = list(compress(self.fitted, flags))
-        self.found_at = list(compress(self.found_at, flags))
+        self.owner, self.centre = self.owner[mask], self.centre[mask]
+        self.fits = self.fits.take(mask)
+        self.found_at = list(compress(self.found_at, mask.tolist()))
         self.found = [f for f in self.found_at if f is not None]
 
     def add(
@@ -470,12 +460,7 @@ class _Settled:
         """Settle more pieces: their clusters' ids, centroids, fits and what each was found as."""
         self.owner = np.concatenate([self.owner, owner])
         self.centre = np.concatenate([self.centre, centre])
-        self.place = np.concatenate([self.place, fits.place])
-        self.count = np.concatenate([self.count, fits.count])
-        self.newest = np.concatenate([self.newest, fits.newest])
-        self.key = np.concatenate([self.key, fits.key])
-        self.part = np.concatenate([self.part, fits.part])
-        self.fitted += fits.fitted
+        self.fits = self.fits + fits
         self.found_at += found_at
         self.found += [f for f in found_at if f is not None]
 
