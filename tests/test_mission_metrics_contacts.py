@@ -23,6 +23,21 @@ def test_a_touch_made_again_where_it_was_is_the_reported_collision_going_on() ->
     assert detected_contacts(contacts, []) == [False, False]
 
 
+def test_a_touch_remade_where_it_broke_is_the_collision_going_on_however_long_it_lasted() -> None:
+    # Rocks seed 15 with away_once: reported at 10,421 s, held 47.5 s, broken 0.2 s, and made
+    # again 4 mm from where it broke; the bumper read it on throughout.
+    contacts = [(10420.75, -13.870, 9.289), (10468.417, -13.863, 9.296)]
+    breaks = [(10468.217, -13.860, 9.295), (10470.85, -13.876, 9.267)]
+    assert detected_contacts(contacts, [10421.0], breaks) == [True, True]
+    # Without the breaks, the second began 47.7 s after the first: a collision of its own.
+    assert detected_contacts(contacts, [10421.0]) == [True, False]
+    # Broken longer, or remade elsewhere, it is a new collision.
+    later = [(10468.217 - CONTINUED_SECONDS - 0.1, -13.860, 9.295)]
+    assert detected_contacts(contacts, [10421.0], later) == [True, False]
+    away = [(10468.217, -13.860 + CONTINUED_METRES + 0.01, 9.295)]
+    assert detected_contacts(contacts, [10421.0], away) == [True, False]
+
+
 def test_a_touch_elsewhere_or_later_is_a_collision_of_its_own() -> None:
     first = (100.0, 0.0, 0.0)
     elsewhere = (101.0, CONTINUED_METRES + 0.05, 0.0)
@@ -32,24 +47,37 @@ def test_a_touch_elsewhere_or_later_is_a_collision_of_its_own() -> None:
 
 
 contact = st.tuples(st.floats(0.0, 100.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+#: How long after it began a touch broke, and how far from where it began.
+lasting = st.tuples(st.floats(0.0, 5.0), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1))
 
 
-@given(st.lists(contact, max_size=12), st.lists(st.floats(0.0, 110.0), max_size=6))
+@given(
+    st.lists(st.tuples(contact, lasting), max_size=12),
+    st.lists(st.floats(0.0, 110.0), max_size=6),
+    st.booleans(),
+)
 def test_a_contact_with_a_report_after_it_is_detected_and_the_rule_only_adds(
-    raw: list[tuple[float, float, float]], failures: list[float]
+    raw: list[tuple[tuple[float, float, float], tuple[float, float, float]]],
+    failures: list[float],
+    with_breaks: bool,
 ) -> None:
-    contacts = sorted(raw)
-    found = detected_contacts(contacts, failures)
+    raw = sorted(raw)
+    contacts = [c for c, _ in raw]
+    ends = [(t + d, x + dx, y + dy) for (t, x, y), (d, dx, dy) in raw]
+    breaks = ends if with_breaks else None
+    found = detected_contacts(contacts, failures, breaks)
     assert len(found) == len(contacts)
     for (t, _, _), d in zip(contacts, found, strict=True):
         if any(t <= f <= t + DETECTION_WINDOW for f in failures):
             assert d
     # Without any report, nothing is detected, however the contacts chain.
-    assert not any(detected_contacts(contacts, []))
-    # A contact detected without a report of its own continues one just before it.
+    assert not any(detected_contacts(contacts, [], breaks))
+    # A contact detected without a report of its own continues one just before it: it began
+    # soon after that one broke (where it began, without the breaks), and near there.
+    before = ends if with_breaks else contacts
     for i, ((t, x, y), d) in enumerate(zip(contacts, found, strict=True)):
         if d and not any(t - 1e-9 <= f <= t + DETECTION_WINDOW for f in failures):
             assert i > 0 and found[i - 1]
-            pt, px, py = contacts[i - 1]
-            assert t - pt <= CONTINUED_SECONDS
-            assert ((x - px) ** 2 + (y - py) ** 2) ** 0.5 <= CONTINUED_METRES + 1e-12
+            bt, bx, by = before[i - 1]
+            assert t - bt <= CONTINUED_SECONDS
+            assert ((x - bx) ** 2 + (y - by) ** 2) ** 0.5 <= CONTINUED_METRES + 1e-12

@@ -383,6 +383,32 @@ def test_parameters_steer_the_closed_loop() -> None:
     assert len(run.world.contacts()) == 0
 
 
+# Drives at PUSH (a parameter) whatever it meets.
+PUSH = """\
+(define-channel push :parameter 0.3)
+(define-channel speed :average :actuator "_speed")
+(define-module go (drive speed push))
+"""
+
+
+def test_a_touch_is_logged_when_it_begins_and_when_it_breaks() -> None:
+    run = simulation(PUSH)
+    run.advance(until=30.0)  # pressed against the wall at x = 8
+    assert len(run.world.contacts()) >= 1
+    run.robot.set_parameter("push", -0.3)
+    run.advance(until=35.0)
+    touches = [e for e in run.world.events() if e["kind"] in ("contact", "contact_end")]
+    kinds = [e["kind"] for e in touches]
+    # Each touch begins, then breaks: the log alternates, one end for each contact.
+    assert kinds == ["contact", "contact_end"] * (len(kinds) // 2) and kinds
+    assert len(run.world.contacts()) == len(kinds) // 2
+    for began, broke in zip(touches[::2], touches[1::2], strict=True):
+        assert began["time"] < broke["time"]
+    # It broke at the cart's front, by the wall, as the cart backed away from it.
+    assert 7.8 < touches[-1]["position"][0] <= 8.0
+    assert 30.0 < touches[-1]["time"] < 31.0
+
+
 def test_enable_and_disable_switch_modules_in_the_loop() -> None:
     run = simulation(APPROACH)
     face = run.robot

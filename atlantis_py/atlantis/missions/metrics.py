@@ -35,10 +35,13 @@ __all__ = [
 #: seconds after the contact began (the thesis's claim is that every failure is noticed).
 DETECTION_WINDOW = 5.0
 
-#: A contact that begins within this many seconds and metres of the last one's beginning is
-#: that collision still going on: a robot stopping against a boulder creeps on and rocks back,
-#: and rapier's resting gap makes and breaks the touch (rocks seed 19: made again 1.7 s later,
-#: 3 cm from the first point, while the robot's bumper never read it as open).
+#: A contact that begins within this many seconds and metres of where and when the last one broke
+#: is that collision still going on: a robot stopping against a boulder creeps on and rocks back,
+#: and rapier's resting gap makes and breaks the touch (rocks seed 19: made again 1.7 s after it
+#: began, 3 cm from the first point, while the robot's bumper never read it as open; with the
+#: away_once rule, seeds 14 and 15 held a touch for 54 and 48 s, broke it for 0.1 and 0.2 s and
+#: made it again 3 and 4 mm away, and seed 5 pressed for 1,900 s, breaking every 0.13 s: breaks
+#: the bumpers, read twice a second, cannot see).
 CONTINUED_SECONDS = 2.0
 CONTINUED_METRES = 0.1
 
@@ -191,18 +194,24 @@ def _wall_seconds(run: MissionRun) -> dict[int, float]:
 
 
 def detected_contacts(
-    contacts: list[tuple[float, float, float]], failure_times: list[float]
+    contacts: list[tuple[float, float, float]],
+    failure_times: list[float],
+    breaks: list[tuple[float, float, float]] | None = None,
 ) -> list[bool]:
     """For each contact (time, x, y) in time order, whether it was detected: a failure was
-    reported within DETECTION_WINDOW after it began, or it continues the contact before it
-    (CONTINUED_SECONDS, CONTINUED_METRES), which was detected."""
+    reported within DETECTION_WINDOW after it began, or it continues the contact before it,
+    which was detected: it began within CONTINUED_SECONDS and CONTINUED_METRES of where and
+    when that one broke. ``breaks`` holds each contact's break (time, x, y), in the same order
+    (the last may be missing: still touching); without them each is taken to break where and
+    when it began."""
     times = sorted(failure_times)
+    ends = contacts if breaks is None else breaks
     found: list[bool] = []
     for i, (t, x, y) in enumerate(contacts):
         reported = any(t - 1e-9 <= ft <= t + DETECTION_WINDOW for ft in times)
-        if not reported and i > 0:
-            pt, px, py = contacts[i - 1]
-            if t - pt <= CONTINUED_SECONDS and math.hypot(x - px, y - py) <= CONTINUED_METRES:
+        if not reported and 0 < i <= len(ends):
+            bt, bx, by = ends[i - 1]
+            if t - bt <= CONTINUED_SECONDS and math.hypot(x - bx, y - by) <= CONTINUED_METRES:
                 reported = found[-1]
         found.append(reported)
     return found
@@ -221,8 +230,14 @@ def _ground_truth(
     if len(poses) > 1:
         distance = float(np.sum(np.hypot(np.diff(poses[:, 1]), np.diff(poses[:, 2]))))
     contacts = [(float(t), float(x), float(y)) for t, x, y in world.contacts()]
-    found = detected_contacts(contacts, [f.time for f in failures])
+    events = world.events()
+    breaks = [
+        (float(e["time"]), float(e["position"][0]), float(e["position"][1]))
+        for e in events
+        if e["kind"] == "contact_end"
+    ]
+    found = detected_contacts(contacts, [f.time for f in failures], breaks)
     collisions = [Collision(t, x, y, d) for (t, x, y), d in zip(contacts, found, strict=True)]
-    outages = [float(e["time"]) for e in world.events() if e["kind"] == "fuel_out"]
-    shots = sum(1 for e in world.events() if "photo" in str(e["kind"]))
+    outages = [float(e["time"]) for e in events if e["kind"] == "fuel_out"]
+    shots = sum(1 for e in events if "photo" in str(e["kind"]))
     return round(distance, 6), collisions, outages, shots

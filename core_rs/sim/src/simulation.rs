@@ -242,7 +242,8 @@ pub struct Simulation {
     contacts: Vec<[f64; 3]>,
     events: Vec<Event>,
     next_log: f64,
-    in_contact: bool,
+    /// Where the robot touched something at the last step, while it does.
+    touch: Option<[f64; 2]>,
     fuel_out: bool,
     stereo: Option<(Stereo, [f64; 2], f64)>,
     /// How far a photograph reaches, m (the stereo head's `photo_range`).
@@ -574,7 +575,7 @@ impl Simulation {
             poses: Vec::new(),
             contacts: Vec::new(),
             events: Vec::new(),
-            in_contact: false,
+            touch: None,
             fuel_out: false,
             stereo,
             photo_range,
@@ -1039,13 +1040,20 @@ impl Simulation {
         self.steps += 1;
         let now = self.time();
         let contacts = self.scene.contacts();
-        if let Some((_, p)) = contacts.first() {
-            if !self.in_contact {
+        match (contacts.first(), self.touch) {
+            (Some((_, p)), None) => {
                 self.contacts.push([now, p[0], p[1]]);
                 self.event(now, "contact", String::new(), *p);
             }
+            (None, Some(p)) => {
+                // When a touch breaks, so that a contact remade a moment later (rapier's
+                // contact flickers under a body pressed against another) can be told from a
+                // new collision.
+                self.event(now, "contact_end", String::new(), p);
+            }
+            _ => {}
         }
-        self.in_contact = !contacts.is_empty();
+        self.touch = contacts.first().map(|(_, p)| *p);
         if now + 1e-9 >= self.next_log {
             self.log_pose();
         }
