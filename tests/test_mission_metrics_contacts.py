@@ -10,6 +10,8 @@ from atlantis.missions.metrics import (
     CONTINUED_METRES,
     CONTINUED_SECONDS,
     DETECTION_WINDOW,
+    collisions_of,
+    continued_contacts,
     detected_contacts,
 )
 
@@ -36,6 +38,22 @@ def test_a_touch_remade_where_it_broke_is_the_collision_going_on_however_long_it
     assert detected_contacts(contacts, [10421.0], later) == [True, False]
     away = [(10468.217, -13.860 + CONTINUED_METRES + 0.01, 9.295)]
     assert detected_contacts(contacts, [10421.0], away) == [True, False]
+
+
+def test_touches_made_again_are_one_collision_detected_as_its_first_touch_was() -> None:
+    # Rocks seed 5 with away_once: pressed against a boulder, the touch broke for 0.13 s and
+    # was made again 4 mm away, and again; one collision of three touches, reported.
+    contacts = [(8564.783, -9.733, -6.135), (8591.283, -9.724, -6.132), (8591.867, -9.724, -6.132)]
+    breaks = [(8591.150, -9.725, -6.136), (8591.733, -9.725, -6.136)]
+    (one,) = collisions_of(contacts, [8565.5], breaks)
+    assert (one.time, one.touches, one.detected) == (8564.783, 3, True)
+    # Not reported when it began, it is undetected, however its later touches fare.
+    (late,) = collisions_of(contacts, [8591.5], breaks)
+    assert (late.touches, late.detected) == (3, False)
+    # A touch after a longer break is a collision of its own.
+    apart = [(8591.283 - CONTINUED_SECONDS - 0.1, -9.725, -6.136), breaks[1]]
+    first, second = collisions_of(contacts, [8565.5], apart)
+    assert (first.touches, second.touches, second.time) == (1, 2, 8591.283)
 
 
 def test_a_touch_elsewhere_or_later_is_a_collision_of_its_own() -> None:
@@ -81,3 +99,10 @@ def test_a_contact_with_a_report_after_it_is_detected_and_the_rule_only_adds(
             bt, bx, by = before[i - 1]
             assert t - bt <= CONTINUED_SECONDS
             assert ((x - bx) ** 2 + (y - by) ** 2) ** 0.5 <= CONTINUED_METRES + 1e-12
+    # The collisions: one for each contact that does not continue the one before, made of
+    # every contact, each detected as its first contact was.
+    collisions = collisions_of(contacts, failures, breaks)
+    firsts = [i for i, c in enumerate(continued_contacts(contacts, breaks)) if not c]
+    assert [c.time for c in collisions] == [contacts[i][0] for i in firsts]
+    assert sum(c.touches for c in collisions) == len(contacts)
+    assert [c.detected for c in collisions] == [found[i] for i in firsts]

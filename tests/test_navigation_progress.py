@@ -495,6 +495,30 @@ def test_with_away_repeat_a_touch_it_backs_from_is_reported_again_after_a_restar
     assert len([f for f in posted if f.startswith("(nav-contact")]) == 1
 
 
+def test_with_away_once_a_lasting_touch_cuts_only_the_first_retreat() -> None:
+    # Rocks and martians seed 2 (ee68b44): a touch ahead that never let go was reported again
+    # 2.5 s into every retreat, then 20 s of looking again, 29 times at 4 cm a cycle.
+    config = NavigatorConfig(away_repeat=True, away_once=True)
+    nav, posted = _backing_from_a_lasting_touch(config)
+    assert next(f for f in posted if f.startswith("(nav-contact")).startswith("(nav-contact 2")
+    face = nav.face
+    assert isinstance(face, Face)
+    face.channels["nav-status"] = 0.0
+    db = FactBase()
+    nav.start(46.0)
+    assert nav.update(46.5, db).manoeuvre == "retreat"
+    later: list[str] = []
+    for k in range(1, 41):
+        face.sensors["_odo_x"] = -0.3 - 0.03 * k
+        later += nav.update(46.5 + 0.5 * k, db).asserts
+    assert not any(f.startswith("(nav-contact") for f in later)
+    # Once the bumper lets go, a touch is new again, and is reported.
+    face.sensors["_bump_front"] = 0.0
+    nav.update(67.0, db)
+    face.sensors["_bump_front"] = 1.0
+    assert any(f.startswith("(nav-contact 3") for f in nav.update(67.5, db).asserts)
+
+
 class MartianFace(Face):
     """A face whose orbiter reports one martian, as set."""
 

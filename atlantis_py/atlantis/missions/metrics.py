@@ -3,9 +3,9 @@
 From the sequencer's events: tasks done and failed, every failure with the layer that detected
 it, planner calls with their latency (simulated, and wall seconds spent in their calls). From
 the world face (ground truth, which only this layer reads): the distance driven, collisions
-and whether a failure was reported soon after each (or after the touch it continues), fuel
-outages, photographs. And the speed against real time. Every figure but the wall-clock ones
-is the same for the same seed.
+(a touch broken and made again at once is the same collision) and whether a failure was
+reported soon after each began, fuel outages, photographs. And the speed against real time.
+Every figure but the wall-clock ones is the same for the same seed.
 """
 
 from __future__ import annotations
@@ -27,6 +27,8 @@ __all__ = [
     "FailureRecord",
     "Metrics",
     "PlannerCall",
+    "collisions_of",
+    "continued_contacts",
     "detected_contacts",
     "measure",
 ]
@@ -60,12 +62,15 @@ class FailureRecord:
 
 @dataclass(frozen=True)
 class Collision:
-    """A contact between the robot and an obstacle (ground truth), and whether it was detected."""
+    """A collision between the robot and an obstacle (ground truth): where and when it began,
+    whether it was detected, and how many touches the world made of it (a body pressed against
+    another breaks and remakes the touch: see :data:`CONTINUED_SECONDS`)."""
 
     time: float
     x: float
     y: float
     detected: bool
+    touches: int = 1
 
 
 @dataclass(frozen=True)
@@ -200,21 +205,54 @@ def detected_contacts(
 ) -> list[bool]:
     """For each contact (time, x, y) in time order, whether it was detected: a failure was
     reported within DETECTION_WINDOW after it began, or it continues the contact before it,
-    which was detected: it began within CONTINUED_SECONDS and CONTINUED_METRES of where and
-    when that one broke. ``breaks`` holds each contact's break (time, x, y), in the same order
-    (the last may be missing: still touching); without them each is taken to break where and
-    when it began."""
+    which was detected (see :func:`continued_contacts`)."""
     times = sorted(failure_times)
-    ends = contacts if breaks is None else breaks
     found: list[bool] = []
-    for i, (t, x, y) in enumerate(contacts):
+    for (t, _, _), continues in zip(contacts, continued_contacts(contacts, breaks), strict=True):
         reported = any(t - 1e-9 <= ft <= t + DETECTION_WINDOW for ft in times)
-        if not reported and 0 < i <= len(ends):
-            bt, bx, by = ends[i - 1]
-            if t - bt <= CONTINUED_SECONDS and math.hypot(x - bx, y - by) <= CONTINUED_METRES:
-                reported = found[-1]
-        found.append(reported)
+        found.append(reported or (continues and found[-1]))
     return found
+
+
+def continued_contacts(
+    contacts: list[tuple[float, float, float]],
+    breaks: list[tuple[float, float, float]] | None = None,
+) -> list[bool]:
+    """For each contact (time, x, y) in time order, whether it is the one before made again:
+    it began within CONTINUED_SECONDS and CONTINUED_METRES of where and when that one broke.
+    ``breaks`` holds each contact's break (time, x, y), in the same order (the last may be
+    missing: still touching); without them each is taken to break where and when it began."""
+    ends = contacts if breaks is None else breaks
+    out: list[bool] = []
+    for i, (t, x, y) in enumerate(contacts):
+        continues = False
+        if 0 < i <= len(ends):
+            bt, bx, by = ends[i - 1]
+            continues = (
+                t - bt <= CONTINUED_SECONDS and math.hypot(x - bx, y - by) <= CONTINUED_METRES
+            )
+        out.append(continues)
+    return out
+
+
+def collisions_of(
+    contacts: list[tuple[float, float, float]],
+    failure_times: list[float],
+    breaks: list[tuple[float, float, float]] | None = None,
+) -> list[Collision]:
+    """The collisions the contacts make: each begins with a contact that does not continue
+    the one before, is detected as that contact is, and counts the touches it is made of."""
+    found = detected_contacts(contacts, failure_times, breaks)
+    out: list[Collision] = []
+    for (t, x, y), continues, detected in zip(
+        contacts, continued_contacts(contacts, breaks), found, strict=True
+    ):
+        if continues and out:
+            last = out[-1]
+            out[-1] = Collision(last.time, last.x, last.y, last.detected, last.touches + 1)
+        else:
+            out.append(Collision(t, x, y, detected))
+    return out
 
 
 def _ground_truth(
@@ -236,8 +274,7 @@ def _ground_truth(
         for e in events
         if e["kind"] == "contact_end"
     ]
-    found = detected_contacts(contacts, [f.time for f in failures], breaks)
-    collisions = [Collision(t, x, y, d) for (t, x, y), d in zip(contacts, found, strict=True)]
+    collisions = collisions_of(contacts, [f.time for f in failures], breaks)
     outages = [float(e["time"]) for e in events if e["kind"] == "fuel_out"]
     shots = sum(1 for e in events if "photo" in str(e["kind"]))
     return round(distance, 6), collisions, outages, shots

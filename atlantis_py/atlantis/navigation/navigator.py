@@ -85,7 +85,9 @@ class NavigatorConfig:
     within a second (a new contact to the world the bumpers, read twice a second, never see
     end). With ``away_repeat`` a lasting contact is reported again ``away_quiet`` seconds
     after each restart while the robot moves away from it even where ``contact_repeat`` is 0
-    (and never while it does not). With ``martian_clearance`` above 0, each martian the
+    (and never while it does not); with ``away_once`` as well, only once until the bumpers let
+    go (a touch that outlasts that report has not broken, and each report cut the retreat that
+    would end it 2.5 s in). With ``martian_clearance`` above 0, each martian the
     orbiter's feed reports (where its last two reports put it now) is kept out of as a circle
     of the martian's radius and that much more: the martians move faster than Robbie, and
     stereo sees one as an obstacle in the way (they pass through the robot in the simulator,
@@ -165,6 +167,7 @@ class NavigatorConfig:
     contact_repeat: float = 0.0
     away_quiet: float = 2.5
     away_repeat: bool = False
+    away_once: bool = False
     blocked_retreat: bool = False
     martian_clearance: float = 0.0
     plan_ahead: bool = False
@@ -335,6 +338,9 @@ class Navigator:
         self.contact_count = 0
         # When the last contact was reported: one that lasts is reported again.
         self.reported_at = -math.inf
+        # Reports of a lasting touch while moving away from it since the bumpers were last
+        # all off (``away_once``: one such report a touch).
+        self.away_reports = 0
         # Both bumpers touch and it has been said (until neither does).
         self.pinned = False
         # The side the last full-lock back-up off a rock, with a touch behind, turned to.
@@ -893,6 +899,7 @@ class Navigator:
         self.contacts = sensed
         if not sensed & {"front", "rear"}:
             self.pinned = False
+            self.away_reports = 0
         if self.reported:
             # The contact is reported; the primitive ends at its next poll.
             out.manoeuvre = "held"
@@ -905,6 +912,8 @@ class Navigator:
             # Still touching: the bumpers and the drive current are read twice a second, and
             # a touch that breaks and comes back between two readings is a new contact to
             # the world; a contact that lasts is reported again, so none goes unreported.
+            if self._moving_away(touching, sensed):
+                self.away_reports += 1
             self._report_contact(now, pose, touching, facts, out, lasting=True)
             return out
         if self._no_progress(now, elapsed, pose, goal, out):
@@ -1134,7 +1143,12 @@ class Navigator:
         if c.contact_repeat > 0.0:
             return min(c.away_quiet, c.contact_repeat) if away else c.contact_repeat
         # Reported once, unless ``away_repeat``: then again while it moves away (rocks and
-        # martians seeds 7 and 13, 0.5 to 0.9 s into the first move after a restart).
+        # martians seeds 7 and 13, 0.5 to 0.9 s into the first move after a restart). With
+        # ``away_once`` only the first move away is cut so: a bumper still on after that
+        # report has not let go, and cutting every retreat 2.5 s in (then 20 s looking
+        # again) moved rocks and martians seed 2 4 cm a cycle for 1,400 s.
+        if c.away_once and self.away_reports >= 1:
+            return math.inf
         return c.away_quiet if c.away_repeat and away else math.inf
 
     def _moving_away(self, touching: frozenset[str], sensed: frozenset[str]) -> bool:
