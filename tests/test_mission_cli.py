@@ -119,7 +119,8 @@ def test_a_mission_that_fails_exits_1(tmp_path: Path, capsys: pytest.CaptureFixt
     ]
 
 
-def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path) -> None:
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "kill"])
+def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path, stop: int) -> None:
     mission = _forever(tmp_path)
     out = tmp_path / "o"
     screen = (tmp_path / "stdout.txt").open("w")  # a file, not a pipe nobody reads yet
@@ -145,7 +146,7 @@ def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path) -> None:
         if events.exists() and events.stat().st_size > 200_000:
             break
         time.sleep(0.05)
-    child.send_signal(signal.SIGINT)
+    child.send_signal(stop)
     _, stderr = child.communicate(timeout=60)
     screen.close()
     stdout = (tmp_path / "stdout.txt").read_text()
@@ -232,7 +233,8 @@ def test_a_dask_sweep_gives_the_same_rows(tmp_path: Path) -> None:
         assert (tmp_path / "b" / f"seed{seed}" / "events.jsonl").read_text() == a
 
 
-def test_ctrl_c_during_a_sweep_keeps_the_rows_and_exits_130(tmp_path: Path) -> None:
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "kill"])
+def test_ctrl_c_during_a_sweep_keeps_the_rows_and_exits_130(tmp_path: Path, stop: int) -> None:
     mission = _forever(tmp_path)
     out = tmp_path / "s"
     child = subprocess.Popen(
@@ -259,7 +261,7 @@ def test_ctrl_c_during_a_sweep_keeps_the_rows_and_exits_130(tmp_path: Path) -> N
         if first.exists() and first.stat().st_size > 50_000:
             break
         time.sleep(0.05)
-    child.send_signal(signal.SIGINT)
+    child.send_signal(stop)
     _, stderr = child.communicate(timeout=120)
     assert child.returncode == 130, stderr
     assert "Traceback" not in stderr and "sweep interrupted" in stderr
@@ -270,6 +272,14 @@ def test_ctrl_c_during_a_sweep_keeps_the_rows_and_exits_130(tmp_path: Path) -> N
         ("2", "interrupted"),
     ]
     assert first.read_text().count('"event": "cycle"') > 100
+
+    # Its workers stopped with it: the runs they held write nothing more.
+    def sizes() -> list[int]:
+        return [f.stat().st_size for f in sorted(out.glob("seed*/events.jsonl"))]
+
+    written = sizes()
+    time.sleep(1.0)
+    assert sizes() == written
 
 
 def test_the_progress_bar_shows_on_a_terminal_only(

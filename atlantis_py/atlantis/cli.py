@@ -13,14 +13,17 @@ that cannot be read), 2 for a usage error.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -943,6 +946,29 @@ def _configure_logging(verbose: int, quiet: bool) -> None:
         package.addHandler(handler)
 
 
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """While a command runs, SIGTERM (a ``kill``, a batch scheduler's time limit) stops it as
+    Ctrl-C does: a run writes what it did, a sweep stops its workers and keeps the rows done.
+    Python's default would end the process at once, its sweep workers left running."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        # Whatever handles Ctrl-C now handles it (a mission run stops at the cycle's end).
+        handler = signal.getsignal(signal.SIGINT)
+        if not callable(handler):
+            raise KeyboardInterrupt
+        handler(signal.SIGINT, frame)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line ``argv`` (default ``sys.argv[1:]``) and returns the exit status."""
     parser = build_parser()
@@ -952,7 +978,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(stop.code) if isinstance(stop.code, int) else EXIT_USAGE
     _configure_logging(args.verbose, args.quiet)
     try:
-        status: int = args.handler(args)
+        with terminate_as_interrupt():
+            status: int = args.handler(args)
         return status
     except AtlantisError as err:
         print("\n".join(error_lines(err)), file=sys.stderr)

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from atlantis.cli import _seed
+from atlantis.cli import _seed, terminate_as_interrupt
 from atlantis.errors import AtlantisError
 
 __all__ = [
@@ -437,7 +437,8 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as stop:
         return int(stop.code) if isinstance(stop.code, int) else EXIT_USAGE
-    status: int = args.handler(args)
+    with terminate_as_interrupt():
+        status: int = args.handler(args)
     return status
 
 
