@@ -114,7 +114,7 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen: on `navigate` 21 of 50 contacts over seeds "
+        "never touching a boulder vision had seen: on `navigate` 21 of 49 contacts over seeds "
         "1-20 are within 0.5 m of a circle vision had fitted (4 inside one), most of them "
         "behind, backing up, and seeds 13 and 14 do not arrive within 5,400 s (seed 13 backs "
         "off a rock into what is behind it, eight times); `mars_goals`: 5 of 12 contacts near "
@@ -130,15 +130,16 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: 16 of 20 complete their orders with no outage; 3 (seeds "
-        "2, 6 and 10) run dry once, 6 and 10 on the way home from the green quarry (home "
-        "reported blocked again and again), 2 from the blue quarry walled in by its own "
-        "marks, and seed 4 neither completes nor runs dry in the eight hours; at most one "
-        "outage in 20 is the claim; no contact goes unreported (seed 19's touch, made again "
-        "1.7 s after it began and 3 cm away while the robot stopped against the boulder, is "
-        "the collision it continues); 96 of 191 contacts are within 0.5 m of a circle vision "
-        "had fitted (57 inside one), none of them on the default seed; orders arriving during the "
-        "run are built ([[order]] tables, tested with one more order at 300 s), the shipped "
+        "the claim over 20 seeds: 19 of 20 complete their orders and none runs dry (at most one"
+        " outage in 20 is the claim); seed 4 neither completes nor runs dry in the eight hours:"
+        " the green quarry is reported blocked three times and the reserve turns it home twice "
+        "more on the way, its way through a gap the grid planner fits and Robbie, 3 m long with"
+        " a 3 m turning radius, cannot turn through; no collision goes unreported (a touch "
+        "broken for a tenth of a second and made again where it broke is the collision going "
+        "on, its touches counted in it); 81 of 137 collisions are within 0.5 m of a circle "
+        "vision had fitted (47 inside one), none of them on the default seed; orders arriving "
+        "during the run are built ([[order]] tables, tested with one more order at 300 s), the "
+        "shipped "
         "mission gives the appendix's orders at the start",
     ),
     Experiment(
