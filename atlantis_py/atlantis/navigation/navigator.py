@@ -86,8 +86,9 @@ class NavigatorConfig:
     end). With ``away_repeat`` a lasting contact is reported again ``away_quiet`` seconds
     after each restart while the robot moves away from it even where ``contact_repeat`` is 0
     (and never while it does not); with ``away_once`` as well, only once until the bumpers let
-    go (a touch that outlasts that report has not broken, and each report cut the retreat that
-    would end it 2.5 s in). With ``martian_clearance`` above 0, each martian the
+    go (what they read on after that report is the same collision, which the world breaks and
+    remakes for a tenth of a second at a time, and each report cut the retreat that would end
+    it 2.5 s in). With ``martian_clearance`` above 0, each martian the
     orbiter's feed reports (where its last two reports put it now) is kept out of as a circle
     of the martian's radius and that much more: the martians move faster than Robbie, and
     stereo sees one as an obstacle in the way (they pass through the robot in the simulator,
