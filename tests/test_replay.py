@@ -54,6 +54,19 @@ def test_the_run_writes_a_self_contained_replay(run_dir: Path) -> None:
     assert [{k: v for k, v in e.items() if k != "_lines"} for e in data["events"]] == kept
 
 
+def test_the_replay_shows_the_runs_collisions(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Toto's office on seed 7 grazes a box at 37 s: one collision, of one touch, reported.
+    out = tmp_path / "o"
+    argv = ["mission", "run", "toto/office_to_office", "--seed", "7", "--until", "40"]
+    assert main([*argv, "--out", str(out), "-q", "--no-plot"]) == 1  # stopped at 40 s: not done
+    capsys.readouterr()
+    collisions = json.loads((out / "metrics.json").read_text())["collisions"]
+    assert [(c["touches"], c["detected"]) for c in collisions] == [(1, True)]
+    assert _data((out / REPLAY).read_text(encoding="utf-8"))["collisions"] == collisions
+
+
 def _data(page: str) -> dict[str, Any]:
     found = re.search(
         r'<script type="application/json" id="replay-data">(.*?)</script>', page, re.S

@@ -334,7 +334,7 @@ function drawTimeline() {
   const w = timeline.clientWidth || 600;
   const X = (s) => (s - T0) / Math.max(T1 - T0, 1e-9) * (w - 2) + 1;
   for (const f of D.failures) { const m = el("rect", {x: X(f.time) - 1, y: 0, width: 3, height: 14, fill: "#d62728", class: "failure-mark"}, timeline); el("title", {}, m).textContent = `${f.time}: ${f.what} failed (${f.reason}, ${f.layer})`; }
-  for (const c of D.collisions) { const m = el("rect", {x: X(c.time) - 1, y: 0, width: 3, height: 14, fill: "#000", class: "collision-mark"}, timeline); el("title", {}, m).textContent = `${c.time}: collision${c.detected ? "" : " (undetected)"}`; }
+  for (const c of D.collisions) { const m = el("rect", {x: X(c.time) - 1, y: 0, width: 3, height: 14, fill: "#000", class: "collision-mark"}, timeline); el("title", {}, m).textContent = `${c.time}: collision${c.touches > 1 ? `, ${c.touches} touches` : ""}${c.detected ? "" : " (undetected)"}`; }
 }
 
 // ---- the slider

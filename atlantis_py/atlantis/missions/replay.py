@@ -248,7 +248,8 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
             for f in metrics.failures
         ],
         "collisions": [
-            {"time": c.time, "x": c.x, "y": c.y, "detected": c.detected} for c in metrics.collisions
+            {"time": c.time, "x": c.x, "y": c.y, "detected": c.detected, "touches": c.touches}
+            for c in metrics.collisions
         ],
         "max_points": MAX_POINTS,
         "scan": _scan(others),
