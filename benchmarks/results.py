@@ -95,17 +95,15 @@ EXPERIMENTS = (
         "replans on the fly when a goal turns out to be blocked",
         ("robbie/arroyo",),
         "no mission yet",
-        "all three goals before the tank runs dry at 9,000 s on every seed: over seeds 1-4 "
-        "seed 1 tells the story (B, A dropped for C, C, A at 6,041 s) and seeds 2-4 report A "
-        "blocked after C every 1,000-4,000 s until the reserve halts the robot and the tank "
-        "runs dry (the ways to A through gaps in the gully fit Robbie on paper, not with its "
-        "turning radius, and the progress watch measures the straight distance while the way "
-        "goes round; the thousands of failures are the navigation primitive's out-of-fuel "
-        "report, every 2.5 s from the fuel gauge's low mark on); 8 of 14 contacts near a "
-        "fitted circle (4 inside one)",
-        seeds=(("robbie/arroyo", "1-4"),),
-        seeds_why="a run takes up to 16,000 simulated seconds, minutes of wall time a seed on "
-        "the shared machine",
+        "all three goals before the tank runs dry at 9,000 s on every seed: over seeds 1-20 "
+        "seed 1 tells the story (B, A dropped for C, C, A at 6,041 s), and seeds 2-20 reach B "
+        "and C and then report A blocked again and again until the reserve halts the robot and "
+        "the tank runs dry (the ways to A through gaps in the gully fit Robbie on paper, not "
+        "with its turning radius, and the progress watch measures the straight distance while "
+        "the way goes round; the thousands of failures are the navigation primitive's out-of-"
+        "fuel report, every 2.5 s from the fuel gauge's low mark on; the thesis's own run ended"
+        " short of A, its time up); 34 of 67 collisions near a fitted circle (11 inside one), "
+        "all reported",
     ),
     Experiment(
         "Simulated Robbie, Experiment 2: complex navigation",
@@ -114,14 +112,13 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen: on `navigate` 21 of 49 contacts over seeds "
-        "1-20 are within 0.5 m of a circle vision had fitted (4 inside one), most of them "
+        "never touching a boulder vision had seen: on `navigate` 21 of 49 collisions over seeds"
+        " 1-20 are within 0.5 m of a circle vision had fitted (4 inside one), most of them "
         "behind, backing up, and seeds 13 and 14 do not arrive within 5,400 s (seed 13 backs "
-        "off a rock into what is behind it, eight times); `mars_goals`: 5 of 12 contacts near "
-        "a fitted circle (2 inside, seed 4); on seed 1 of `mars_goals` no goal turns out "
-        "blocked",
-        seeds=(("robbie/mars_goals", "1-4"),),
-        seeds_why="a run takes up to 7,200 simulated seconds with three goals",
+        "off a rock into what is behind it, eight times); `mars_goals`: 17 of 20 reach all "
+        "three goals within 7,200 s (seeds 5 and 13 reach two and report A blocked four times, "
+        "seed 10 reaches C and reports B and A blocked), and 45 of its 90 collisions are near a"
+        " fitted circle (16 inside one)",
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",
@@ -148,13 +145,15 @@ EXPERIMENTS = (
         "remembering corridors makes return trips prefer known routes",
         ("robbie/corridors", "robbie/corridors_without_memory"),
         "no mission yet",
-        "the claim over 20 seeds: swept on seeds 1-4, where each pair of runs is the same up "
-        "to the rock, and the way home from it takes the southern passage with the corridor "
-        "memory (1,423-1,530 s, 47-51 m) and goes round the north without it (2,160-3,224 s, "
-        "71-105 m); without the memory seeds 2 and 3 each touch the central obstacle once "
-        "(reported; both within 0.5 m of a circle vision had fitted, one inside it)",
-        seeds=(("robbie/corridors", "1-4"), ("robbie/corridors_without_memory", "1-4")),
-        seeds_why="a run takes about a minute of wall time on the shared machine",
+        "the claim over 20 seeds: each pair of runs is the same up to the rock; with the "
+        "corridor memory the way home from it takes the southern passage on 19 of 20 seeds "
+        "(1,317-1,542.5 s, 44-51 m), and seed 16 goes round the north (2,151 s, 71 m); without "
+        "it the way home goes round the north on 19 (1,556-3,726.5 s, 52-122 m) and seed 5 "
+        "comes back south (2,302 s, 75 m): on seed 16 the memory does not help; with the memory"
+        " 7 collisions in 20 runs (4 within 0.5 m of a circle vision had fitted, none inside "
+        "one), without it 11 (8 near, 2 inside), all reported; the way home's time and length "
+        "are from the second leg's start to the home base, its side where the true path crosses"
+        " the obstacle's meridian",
     ),
 )
 
