@@ -136,8 +136,7 @@ EXPERIMENTS = (
         "on, its touches counted in it); 81 of 137 collisions are within 0.5 m of a circle "
         "vision had fitted (47 inside one), none of them on the default seed; orders arriving "
         "during the run are built ([[order]] tables, tested with one more order at 300 s), the "
-        "shipped "
-        "mission gives the appendix's orders at the start",
+        "shipped mission gives the appendix's orders at the start",
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",

@@ -1078,8 +1078,9 @@ class IncrementalTaskPlanner:
         self._ctl.add(f"world_{g}", [], "\n".join(lines))
         self._ctl.ground(parts)
         for slot, q, d, _ in self._slot_trips if g == 0 else ():
-            # looked up once: an arriving order sets them before its first plan
-            literal = self._sopen.setdefault((slot, q, d), self._literal(_sopen(slot, q, d)))
+            # looked up once, here: an arriving order sets them before its first plan
+            literal = self._literal(_sopen(slot, q, d))
+            self._sopen[(slot, q, d)] = literal
             self._set(literal, False)
         for slot in range(1, self._slots + 1):
             # freed now, while the world is ground, so that a martian's first sight only

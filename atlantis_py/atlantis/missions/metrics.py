@@ -206,11 +206,17 @@ def detected_contacts(
     """For each contact (time, x, y) in time order, whether it was detected: a failure was
     reported within DETECTION_WINDOW after it began, or it continues the contact before it,
     which was detected (see :func:`continued_contacts`)."""
-    times = sorted(failure_times)
+    return _detected(contacts, failure_times, continued_contacts(contacts, breaks))
+
+
+def _detected(
+    contacts: list[tuple[float, float, float]], failure_times: list[float], continues: list[bool]
+) -> list[bool]:
+    """:func:`detected_contacts`, given which contacts continue the one before."""
     found: list[bool] = []
-    for (t, _, _), continues in zip(contacts, continued_contacts(contacts, breaks), strict=True):
-        reported = any(t - 1e-9 <= ft <= t + DETECTION_WINDOW for ft in times)
-        found.append(reported or (continues and found[-1]))
+    for (t, _, _), continued in zip(contacts, continues, strict=True):
+        reported = any(t - 1e-9 <= ft <= t + DETECTION_WINDOW for ft in failure_times)
+        found.append(reported or (continued and found[-1]))
     return found
 
 
@@ -242,10 +248,10 @@ def collisions_of(
 ) -> list[Collision]:
     """The collisions the contacts make: each begins with a contact that does not continue
     the one before, is detected as that contact is, and counts the touches it is made of."""
-    found = detected_contacts(contacts, failure_times, breaks)
+    continued = continued_contacts(contacts, breaks)
     out: list[Collision] = []
     for (t, x, y), continues, detected in zip(
-        contacts, continued_contacts(contacts, breaks), found, strict=True
+        contacts, continued, _detected(contacts, failure_times, continued), strict=True
     ):
         if continues and out:
             last = out[-1]

@@ -792,12 +792,15 @@ class Navigator:
         ``blocked_widen`` for each time it was reported blocked (at most three), 0 for a goal
         never reported blocked (or another than the last one reported)."""
         c = self.config
-        if c.blocked_widen <= 0.0 or self.blocked_goal is None:
+        if c.blocked_widen <= 0.0:
             return 0.0
-        place, times = self.blocked_goal
-        if math.dist(place, goal) > 1.0:
-            return 0.0
-        return c.blocked_widen * min(times, 3)
+        return c.blocked_widen * min(self._times_blocked(goal), 3)
+
+    def _times_blocked(self, goal: tuple[float, float]) -> int:
+        """How many times running ``goal`` (to within a metre) was reported blocked, 0 when
+        the goal last reported blocked is another."""
+        last = self.blocked_goal
+        return last[1] if last is not None and math.dist(last[0], goal) <= 1.0 else 0
 
     def _grid_way(
         self,
@@ -1277,9 +1280,7 @@ class Navigator:
         self.replan = True
         self.face.set_parameter(c.status_parameter, self.STATUS_BLOCKED)
         out.asserts.append(f"(nav-goal-blocked {_fmt(goal[0])} {_fmt(goal[1])} {_fmt(now)})")
-        last = self.blocked_goal
-        times = last[1] + 1 if last is not None and math.dist(last[0], goal) <= 1.0 else 1
-        self.blocked_goal = (goal, times)
+        self.blocked_goal = (goal, self._times_blocked(goal) + 1)
         out.manoeuvre = "held"
         return True
 
