@@ -9,13 +9,15 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_navigation import Face
 
 from atlantis.facts import FactBase
 from atlantis.navigation import Navigator, NavigatorConfig
 from atlantis.navigation.beliefs import Boulder
 from atlantis.navigation.goals import GoalProcess, GoalSelector
-from atlantis.navigation.navigator import Update
+from atlantis.navigation.navigator import RETRACE, Update
 
 
 def drive_in_place(nav: Navigator, db: FactBase, start: float, end: float) -> list[str]:
@@ -690,3 +692,141 @@ def test_a_tilted_robot_backs_off_the_rock_rather_than_skid_turning_on_it(
     face.enabled.clear()
     nav.manoeuvre = None
     assert nav.update(40.0, db).manoeuvre == "skid-turn" and "skid-turn" in face.enabled
+
+
+def _beside(circle: tuple[float, float, float], **options: object) -> Navigator:
+    """A navigator at the origin heading east that believes in ``circle`` alone."""
+    nav = Navigator(Face(), NavigatorConfig(**options))  # type: ignore[arg-type]
+    nav.last_map = [circle]
+    nav.map.replace([circle])
+    return nav
+
+
+def test_with_overlap_deeper_backing_into_what_it_overlaps_is_not_clear() -> None:
+    # A fitted circle reaching 0.3 m into the rear of the 3 m body (its rear end at x = -1.5).
+    behind = (-1.7, 0.0, 0.5)
+    loose = _beside(behind)
+    strict = _beside(behind, overlap_deeper=True)
+    # Without it, the circle the footprint overlaps is left out of every check: straight
+    # back is clear (rocks and martians seed 5 backed so into one boulder 15 times).
+    assert loose._free_run((0.0, 0.0, 0.0), 0.0, True, 1.5) == 1.5
+    assert strict._free_run((0.0, 0.0, 0.0), 0.0, True, 1.5) == 0.0
+    # Away from it is clear either way.
+    assert strict._free_run((0.0, 0.0, 0.0), 0.0, False, 1.5) == 1.5
+
+
+def test_with_overlap_deeper_the_way_on_after_backing_off_meets_what_was_touched() -> None:
+    ahead = (1.7, 0.0, 0.5)
+    nav = _beside(ahead, overlap_deeper=True)
+    back = [(-0.25 * i, 0.0, 0.0) for i in range(1, 5)]
+    on = [(-1.0 + 0.25 * i, 0.0, 0.0) for i in range(1, 9)]
+    check = nav._check_without_overlapped((0.0, 0.0, 0.0))
+    assert check.boulders == []
+    # Backing off is clear; driving on again meets the circle as soon as it reaches into it.
+    assert nav._first_hit((0.0, 0.0, 0.0), check, back) is None
+    hit = nav._first_hit((0.0, 0.0, 0.0), check, [*back, *on])
+    assert hit is not None
+    assert nav._depth([*back, *on][hit], ahead) > 0.0
+    assert all(nav._depth(p, ahead) <= 0.0 for p in [*back, *on][4:hit])
+    # Without overlap_deeper the whole motion passes.
+    loose = _beside(ahead)
+    assert loose._first_hit((0.0, 0.0, 0.0), check, [*back, *on]) is None
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    cx=st.floats(-3.0, 3.0),
+    cy=st.floats(-2.0, 2.0),
+    r=st.floats(0.2, 1.5),
+    steps=st.lists(
+        st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
+        min_size=1,
+        max_size=20,
+    ),
+)
+def test_overlap_deeper_meets_only_a_motion_that_reaches_further_in(
+    cx: float, cy: float, r: float, steps: list[tuple[float, float, float]]
+) -> None:
+    # Law: the first hit is the first pose reaching deeper into a circle the start overlaps
+    # than the motion has been since (and any overlap once clear of it); before it, none.
+    nav = _beside((cx, cy, r), overlap_deeper=True)
+    start = (0.0, 0.0, 0.0)
+    poses = []
+    x = y = h = 0.0
+    for dx, dy, dh in steps:
+        x, y, h = x + dx, y + dy, h + dh
+        poses.append((x, y, h))
+    check = nav._check_without_overlapped(start)
+    hit = nav._first_hit(start, check, poses)
+    depth = nav._depth(start, (cx, cy, r))
+    allowed = max(depth, 0.0)
+    expected = None
+    for i, p in enumerate(poses):
+        d = nav._depth(p, (cx, cy, r))
+        if depth > 0.0 and d > allowed + 1e-3:
+            expected = i
+            break
+        allowed = max(min(allowed, d), 0.0)
+    if depth > 0.0:
+        assert hit == expected
+    else:
+        # Not overlapped: the map's own check, python-fcl's, decides.
+        assert hit == check.first_hit(poses)
+
+
+def _boxed_in(db: FactBase, behind: bool) -> None:
+    """Boulders close ahead and on both sides of a robot at the origin heading east (no
+    checked motion), and with ``behind`` one straight behind as well."""
+    for name, x, y in (("f", 2.0, 0.0), ("l", 0.6, 1.55), ("r", 0.6, -1.55)):
+        db.assert_fact(f"(boulder {name} {x} {y} 0.6)", time=0.0, lifetime=None)
+    if behind:
+        db.assert_fact("(boulder b -2.6 0.0 0.6)", time=0.0, lifetime=None)
+
+
+@pytest.mark.parametrize("behind", [False, True])
+def test_with_blocked_near_it_backs_rather_than_drive_on_into_what_it_sees(
+    behind: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Nothing the tactical planner tries is clear, and the boulder ahead is 0.3 m from the
+    # front (its circle 1.4 m from the centre less 1.5 m of half body, less the 0.1 margin).
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(blocked_near=0.5, overlap_deeper=True))
+    db = FactBase()
+    _boxed_in(db, behind)
+    nav.start(0.0)
+    monkeypatch.setattr(nav, "_tactical", lambda nat, pose: ("blocked", 0.0, []))
+    out = nav.update(0.5, db)
+    assert any(f.startswith("(nav-blocked ") for f in out.asserts)
+    if behind:
+        # Nothing is clear behind either (the rear end 0.4 m from that circle): it drives
+        # on, as without the option, rather than back into the boulder behind.
+        assert out.manoeuvre == "blocked" and "back-up" not in face.enabled
+    else:
+        # Straight back, the whole retrace, as the map leaves it clear.
+        assert out.manoeuvre == "retrace" and "back-up" in face.enabled
+        assert "(nav-manoeuvre retrace 1.500 0.500)" in out.asserts
+        assert face.channels["back-curvature"] == 0.0
+    # Without the option it drives on along the gradient.
+    off = Navigator(Face())
+    off.start(0.0)
+    monkeypatch.setattr(off, "_tactical", lambda nat, pose: ("blocked", 0.0, []))
+    assert off.update(0.5, db).manoeuvre == "blocked"
+
+
+def test_with_retrace_arcs_a_retrace_takes_the_way_back_clear_furthest() -> None:
+    # A boulder behind and to the left: straight back meets it within the retrace's 1.5 m.
+    nav = _beside((-2.8, 0.9, 0.5), retrace_arcs=True, overlap_deeper=True)
+    pose = (0.0, 0.0, 0.0)
+    straight = nav._free_run(pose, 0.0, True, RETRACE)
+    assert straight < RETRACE
+    curvature = nav._retrace_curvature(pose)
+    assert curvature != 0.0
+    assert nav._free_run(pose, curvature, True, RETRACE) > straight
+    # Boxed in behind (a wall of circles): full lock, to the other side each time.
+    wall = [(-1.9, y, 0.5) for y in (-2.0, -1.0, 0.0, 1.0, 2.0)]
+    nav.last_map = wall
+    nav.map.replace(wall)
+    sides = [nav._retrace_curvature(pose) for _ in range(3)]
+    lock = 1.0 / nav.config.min_turn_radius
+    assert [abs(k) for k in sides] == [pytest.approx(lock)] * 3
+    assert sides[0] == -sides[1] == sides[2]

@@ -123,7 +123,16 @@ class NavigatorConfig:
     default) a robot tilted on a rock with its rear bumper on backs at full lock, a metre at
     most and a minute at most, each time to the other side: HALT holds a tilted robot against
     every drive but BACK-UP, so driving on from the touch behind (the rule otherwise) stood
-    still."""
+    still. With ``overlap_deeper`` (off by default; on in rocks and martians) a motion from
+    inside a believed circle meets that circle too wherever it reaches deeper in than it has
+    been since (once clear of it, anywhere it overlaps again): left out of the check, the
+    circle let a checked back-up or a retrace push into the boulder just touched. With
+    ``retrace_arcs`` (off by default) a retrace backs along the arc (straight, half or full
+    lock) the map leaves clear furthest, and at full lock to each side in turn when none is
+    clear for ``MIN_RETREAT``. With ``blocked_near`` above 0 (off by default), when no motion
+    the tactical planner tries is clear and a believed boulder lies nearer than that ahead, the
+    robot backs along the clearest arc as far as the map leaves clear (a retrace, at most its
+    1.5 m), and drives on as before only when nothing behind is clear for ``MIN_RETREAT``."""
 
     length: float = 3.0
     width: float = 1.5
@@ -177,6 +186,9 @@ class NavigatorConfig:
     world_bounds: tuple[float, float, float, float] | None = None
     pinned_arc: bool = False
     blocked_widen: float = 0.0
+    retrace_arcs: bool = False
+    blocked_near: float = 0.0
+    overlap_deeper: bool = False
 
 
 WORLD_BOUNDS_QUERY = "(world-bounds ?x0 ?y0 ?x1 ?y1)"
@@ -1064,21 +1076,7 @@ class Navigator:
             self.trail = []
             out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
         elif kind == "retrace":
-            # Held or tilted with no checked way out: back up along the way it came, the one
-            # thing the robot can always do (5.3), and look again from there. (Backing no
-            # further than the believed map leaves clear was tried: navigate 1-20 went from 44
-            # to 42 contacts, but mars_goals seed 1 was led into a pocket, 2 -> 13 contacts.)
-            distance = RETRACE
-            self.face.set_parameter("back-curvature", 0.0)
-            self.face.enable("back-up")
-            self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-            self.manoeuvre = _Manoeuvre(
-                "back-up", began=now, until_distance=distance, start=(pose[0], pose[1])
-            )
-            self.trail = []
-            out.manoeuvre = "retrace"
-            out.asserts.append(f"(nav-manoeuvre retrace {_fmt(distance)} {_fmt(now)})")
-            self.replan = True
+            self._retrace(now, pose, out)
         elif kind == "pinned-arc":
             self.pinned_side = -self.pinned_side
             curvature = self.pinned_side / c.min_turn_radius
@@ -1106,7 +1104,10 @@ class Navigator:
             # rather than drive on into what the check found (once it has come a metre).
             out.asserts.append(f"(nav-blocked {_fmt(now)})")
             self.replan = self.replan or self._plan_stale(pose)
-            if c.blocked_retreat and self._trail_length() >= 1.0:
+            back = self._blocked_back(pose) if c.blocked_near > 0.0 else None
+            if back is not None:
+                self._retrace(now, pose, out, *back)
+            elif c.blocked_retreat and self._trail_length() >= 1.0:
                 self.retreat_curvature = self._trail_curvature(pose)
                 if not self._retreat(now, pose, out):
                     out.manoeuvre = "blocked"
@@ -1194,10 +1195,78 @@ class Navigator:
             y += sign * ds * math.sin(h)
             travelled += ds
             poses.append((x, y, h))
-        hit = check.first_hit(poses) if poses else None
+        hit = self._first_hit(pose, check, poses)
         if hit is None:
             return distance
         return hit * step
+
+    def _blocked_back(self, pose: Pose) -> tuple[float, float] | None:
+        """With ``blocked_near``: when nothing the tactical planner tries is clear and what it
+        believes ahead is nearer than that, the arc and the distance to back instead of
+        driving on into it, as far as the map leaves clear behind (at most the retrace's
+        length, at least ``MIN_RETREAT``); None when it is further, or nothing is clear
+        behind either (then it drives on, as without the option: backing into what is behind
+        met it again and again, seeds 14 and 15)."""
+        near = self.config.blocked_near
+        if self._free_run(pose, 0.0, False, near) >= near:
+            return None
+        curvature, run = self._clearest_back(pose)
+        if run < MIN_RETREAT:
+            return None
+        return curvature, run
+
+    def _retrace(
+        self,
+        now: float,
+        pose: Pose,
+        out: Update,
+        curvature: float | None = None,
+        distance: float = RETRACE,
+    ) -> None:
+        """Held or tilted with no checked way out: back up along the way it came, the one
+        thing the robot can always do (5.3), and look again from there. (Backing no further
+        than the believed map leaves clear was tried: navigate 1-20 went from 44 to 42
+        contacts, but mars_goals seed 1 was led into a pocket, 2 -> 13 contacts.)"""
+        c = self.config
+        if curvature is None:
+            curvature = self._retrace_curvature(pose) if c.retrace_arcs else 0.0
+        self.face.set_parameter("back-curvature", curvature)
+        self.face.enable("back-up")
+        self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
+        self.manoeuvre = _Manoeuvre(
+            "back-up", began=now, until_distance=distance, start=(pose[0], pose[1])
+        )
+        self.trail = []
+        out.manoeuvre = "retrace"
+        out.asserts.append(f"(nav-manoeuvre retrace {_fmt(distance)} {_fmt(now)})")
+        self.replan = True
+
+    def _clearest_back(self, pose: Pose) -> tuple[float, float]:
+        """The backing arc (straight, or full or half lock either side) that the believed
+        map leaves clear furthest, up to the retrace's length, and how far: straight on a
+        tie."""
+        lock = 1.0 / self.config.min_turn_radius
+        best, best_run = 0.0, self._free_run(pose, 0.0, True, RETRACE)
+        if best_run >= RETRACE:
+            return best, best_run
+        for k in (lock, -lock, lock / 2, -lock / 2):
+            run = self._free_run(pose, k, True, RETRACE)
+            if run > best_run + 1e-9:
+                best, best_run = k, run
+        return best, best_run
+
+    def _retrace_curvature(self, pose: Pose) -> float:
+        """The wheels for a retrace: the clearest way back (the retrace backs its full
+        length whatever the map says: backing less led into pockets)."""
+        lock = 1.0 / self.config.min_turn_radius
+        best, best_run = self._clearest_back(pose)
+        if best_run < MIN_RETREAT:
+            # Every way back meets what it believes behind: full lock, each time to the other
+            # side, swings the rear along it (straight back met it again and again: seed 5
+            # stood on a rock with a boulder behind for 700 s, 15 touches).
+            self.pinned_side = -self.pinned_side
+            return self.pinned_side * lock
+        return best
 
     def _trail_length(self) -> float:
         """How far the robot has driven forward since the last manoeuvre (as kept)."""
@@ -1359,12 +1428,12 @@ class Navigator:
         while distance <= c.max_backup + 1e-9:
             _k, arc = self.tactical.backing_arc(nat, pose, distance)
             after = self.tactical.project(nat, arc[-1] if arc else pose, c.horizon)
-            if check.first_hit([*arc, *after]) is None:
+            if self._first_hit(pose, check, [*arc, *after]) is None:
                 return ("back-up", distance, [*arc, *after])
             distance += 1.0
         _turn, legs, shuffle = self.tactical.shuffle(nat, pose, 16)
         after = self.tactical.project(nat, shuffle[-1] if shuffle else pose, c.horizon)
-        if check.first_hit([*shuffle, *after]) is None:
+        if self._first_hit(pose, check, [*shuffle, *after]) is None:
             return ("skid-turn", float(legs), [*shuffle, *after])
         return ("blocked", 0.0, forward)
 
@@ -1382,18 +1451,43 @@ class Navigator:
 
     def _overlapping(self, pose: Pose) -> list[tuple[float, float, float]]:
         """The believed circles the footprint at ``pose`` already meets (exact geometry)."""
+        return [b for b in self.last_map if self._depth(pose, b) > 0.0]
+
+    def _depth(self, pose: Pose, circle: tuple[float, float, float]) -> float:
+        """How far the footprint at ``pose`` reaches into ``circle`` grown by the margin
+        (negative: how far it stays clear of it)."""
         c = self.config
         x, y, h = pose
+        bx, by, r = circle
         cos_h, sin_h = math.cos(h), math.sin(h)
-        out = []
-        for bx, by, r in self.last_map:
-            lx = cos_h * (bx - x) + sin_h * (by - y)
-            ly = -sin_h * (bx - x) + cos_h * (by - y)
-            ex = max(abs(lx) - c.length / 2, 0.0)
-            ey = max(abs(ly) - c.width / 2, 0.0)
-            if math.hypot(ex, ey) < r + c.margin:
-                out.append((bx, by, r))
-        return out
+        lx = cos_h * (bx - x) + sin_h * (by - y)
+        ly = -sin_h * (bx - x) + cos_h * (by - y)
+        ex = max(abs(lx) - c.length / 2, 0.0)
+        ey = max(abs(ly) - c.width / 2, 0.0)
+        return r + c.margin - math.hypot(ex, ey)
+
+    def _first_hit(self, pose: Pose, check: BoulderMap, poses: list[Pose]) -> int | None:
+        """The first of ``poses`` (a motion from ``pose``) that meets ``check``, the map
+        without what the footprint at ``pose`` overlaps; with ``overlap_deeper``, also the
+        first that reaches deeper into one of those than the motion has been so far (moving
+        away from a belief it overlaps is clear, backing or driving on into it is not: the
+        retrace and the checked back-up met, from inside its circle, the boulder they had
+        just touched, and the way on after a back-up the one touched ahead)."""
+        if not poses:
+            return None
+        hit = check.first_hit(poses)
+        if not self.config.overlap_deeper or check is self.map:
+            return hit
+        for circle in self._overlapping(pose):
+            # Once clear of it, the circle is like any other: any overlap again meets it.
+            allowed = max(self._depth(pose, circle), 0.0)
+            for i, p in enumerate(poses if hit is None else poses[:hit]):
+                depth = self._depth(p, circle)
+                if depth > allowed + 1e-3:
+                    hit = i
+                    break
+                allowed = max(min(allowed, depth), 0.0)
+        return hit
 
     def _manoeuvre_done(self, now: float, pose: Pose) -> bool:
         m = self.manoeuvre
