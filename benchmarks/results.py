@@ -127,16 +127,18 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: 19 of 20 complete their orders and none runs dry (at most one"
-        " outage in 20 is the claim); seed 4 neither completes nor runs dry in the eight hours:"
-        " the green quarry is reported blocked three times and the reserve turns it home twice "
-        "more on the way, its way through a gap the grid planner fits and Robbie, 3 m long with"
-        " a 3 m turning radius, cannot turn through; no collision goes unreported (a touch "
-        "broken for a tenth of a second and made again where it broke is the collision going "
-        "on, its touches counted in it); 81 of 137 collisions are within 0.5 m of a circle "
-        "vision had fitted (47 inside one), none of them on the default seed; orders arriving "
-        "during the run are built ([[order]] tables, tested with one more order at 300 s), the "
-        "shipped mission gives the appendix's orders at the start",
+        "the claim over 20 seeds: all 20 complete their orders and none runs dry (at most one"
+        " outage in 20 is the claim); no collision goes unreported (a touch broken for a tenth "
+        "of a second and made again where it broke is the collision going on, its touches "
+        "counted in it); but the robot still touches boulders it had seen: 27 of 82 collisions"
+        " are within 0.5 m of a circle vision had fitted (15 inside one), one of them on the "
+        "default seed (a rear touch 0.32 m outside a fitted circle during a checked back-up), "
+        "most of the rest front touches after a checked back-up and rear touches during one "
+        "(the fit too small, or the arc driven not the one checked); seed 7 presses on into two "
+        "boulders in turn for 2,100 s (7,761-9,905 s), nothing it believes clear behind it: 20"
+        " of its 28 collisions; "
+        "orders arriving during the run are built ([[order]] tables, tested with one more "
+        "order at 300 s), the shipped mission gives the appendix's orders at the start",
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",

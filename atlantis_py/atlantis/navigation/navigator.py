@@ -391,6 +391,12 @@ class Navigator:
         self._field_made: tuple[object, NatField] | None = None
         # The boulders the tactical map was last checked against (``update``).
         self._checked: tuple[Boulder, ...] | None = None
+        # The last map without what the footprint overlapped: (the map it was made from, the
+        # circles left out, the map).
+        self._without_overlapped: (
+            tuple[list[tuple[float, float, float]], list[tuple[float, float, float]], BoulderMap]
+            | None
+        ) = None
         # ``field``'s last boulders, the spins then (its own and the given) and their modifiers.
         self._field_memo: (
             tuple[
@@ -1445,13 +1451,29 @@ class Navigator:
         overlapping = self._overlapping(pose)
         if not overlapping:
             return self.map
+        # Pressed against a boulder, the robot asks for the same map update after update
+        # (rocks and martians seed 7: 7,800 maps in 10,000 s, a third of the navigator's time).
+        kept = self._without_overlapped
+        if kept is not None and kept[0] is self.last_map and kept[1] == overlapping:
+            return kept[2]
         check = BoulderMap(c.length, c.width, margin=c.margin)
         check.replace([b for b in self.last_map if b not in overlapping])
+        self._without_overlapped = (self.last_map, overlapping, check)
         return check
 
     def _overlapping(self, pose: Pose) -> list[tuple[float, float, float]]:
         """The believed circles the footprint at ``pose`` already meets (exact geometry)."""
-        return [b for b in self.last_map if self._depth(pose, b) > 0.0]
+        c = self.config
+        x, y, _ = pose
+        # No circle further than this from the centre along either axis can meet the body.
+        reach = math.hypot(c.length / 2, c.width / 2) + c.margin
+        return [
+            b
+            for b in self.last_map
+            if abs(b[0] - x) <= b[2] + reach
+            and abs(b[1] - y) <= b[2] + reach
+            and self._depth(pose, b) > 0.0
+        ]
 
     def _depth(self, pose: Pose, circle: tuple[float, float, float]) -> float:
         """How far the footprint at ``pose`` reaches into ``circle`` grown by the margin
