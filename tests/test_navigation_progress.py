@@ -830,3 +830,20 @@ def test_with_retrace_arcs_a_retrace_takes_the_way_back_clear_furthest() -> None
     lock = 1.0 / nav.config.min_turn_radius
     assert [abs(k) for k in sides] == [pytest.approx(lock)] * 3
     assert sides[0] == -sides[1] == sides[2]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    circles=st.lists(
+        st.tuples(st.floats(-6.0, 6.0), st.floats(-6.0, 6.0), st.floats(0.1, 2.0)), max_size=12
+    ),
+    heading=st.floats(-math.pi, math.pi),
+)
+def test_the_circles_the_footprint_overlaps_are_those_it_reaches_into(
+    circles: list[tuple[float, float, float]], heading: float
+) -> None:
+    # The quick test by distance along each axis leaves out only circles the body cannot meet.
+    nav = Navigator(Face())
+    nav.last_map = circles
+    pose = (0.3, -0.2, heading)
+    assert nav._overlapping(pose) == [b for b in circles if nav._depth(pose, b) > 0.0]

@@ -1232,7 +1232,8 @@ class Navigator:
         """Held or tilted with no checked way out: back up along the way it came, the one
         thing the robot can always do (5.3), and look again from there. (Backing no further
         than the believed map leaves clear was tried: navigate 1-20 went from 44 to 42
-        contacts, but mars_goals seed 1 was led into a pocket, 2 -> 13 contacts.)"""
+        contacts, but mars_goals seed 1 was led into a pocket, 2 -> 13 contacts.) From a block
+        with ``blocked_near``, ``curvature`` and ``distance`` are ``_blocked_back``'s."""
         c = self.config
         if curvature is None:
             curvature = self._retrace_curvature(pose) if c.retrace_arcs else 0.0
@@ -1452,7 +1453,8 @@ class Navigator:
         if not overlapping:
             return self.map
         # Pressed against a boulder, the robot asks for the same map update after update
-        # (rocks and martians seed 7: 7,800 maps in 10,000 s, a third of the navigator's time).
+        # (rocks and martians seed 7 built 5,500 maps in 10,000 s, a sixth of the navigator's
+        # time).
         kept = self._without_overlapped
         if kept is not None and kept[0] is self.last_map and kept[1] == overlapping:
             return kept[2]
