@@ -1234,9 +1234,18 @@ class Navigator:
         than the believed map leaves clear was tried: navigate 1-20 went from 44 to 42
         contacts, but mars_goals seed 1 was led into a pocket, 2 -> 13 contacts.) From a block
         with ``blocked_near``, ``curvature`` and ``distance`` are ``_blocked_back``'s."""
-        c = self.config
         if curvature is None:
-            curvature = self._retrace_curvature(pose) if c.retrace_arcs else 0.0
+            curvature = self._retrace_curvature(pose) if self.config.retrace_arcs else 0.0
+        self._back_up(now, pose, out, "retrace", curvature, distance)
+        self.replan = True
+
+    def _back_up(
+        self, now: float, pose: Pose, out: Update, kind: str, curvature: float, distance: float
+    ) -> None:
+        """Start backing ``distance`` metres along an arc of ``curvature``: the retreat or
+        the retrace (``kind``, as the transcript names it), a manoeuvre with no path after it
+        checked, so the tactical planner looks again at its end."""
+        c = self.config
         self.face.set_parameter("back-curvature", curvature)
         self.face.enable("back-up")
         self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
@@ -1244,9 +1253,8 @@ class Navigator:
             "back-up", began=now, until_distance=distance, start=(pose[0], pose[1])
         )
         self.trail = []
-        out.manoeuvre = "retrace"
-        out.asserts.append(f"(nav-manoeuvre retrace {_fmt(distance)} {_fmt(now)})")
-        self.replan = True
+        out.manoeuvre = kind
+        out.asserts.append(f"(nav-manoeuvre {kind} {_fmt(distance)} {_fmt(now)})")
 
     def _clearest_back(self, pose: Pose) -> tuple[float, float]:
         """The backing arc (straight, or full or half lock either side) that the believed
@@ -1293,15 +1301,7 @@ class Navigator:
         if distance < MIN_RETREAT:
             out.asserts.append(f"(nav-no-retreat {_fmt(distance)} {_fmt(now)})")
             return False
-        self.face.set_parameter("back-curvature", curvature)
-        self.face.enable("back-up")
-        self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-        self.manoeuvre = _Manoeuvre(
-            "back-up", began=now, until_distance=distance, start=(pose[0], pose[1])
-        )
-        self.trail = []
-        out.manoeuvre = "retreat"
-        out.asserts.append(f"(nav-manoeuvre retreat {_fmt(distance)} {_fmt(now)})")
+        self._back_up(now, pose, out, "retreat", curvature, distance)
         return True
 
     def _no_progress(
