@@ -720,17 +720,17 @@ def test_with_overlap_deeper_the_way_on_after_backing_off_meets_what_was_touched
     nav = _beside(ahead, overlap_deeper=True)
     back = [(-0.25 * i, 0.0, 0.0) for i in range(1, 5)]
     on = [(-1.0 + 0.25 * i, 0.0, 0.0) for i in range(1, 9)]
-    check = nav._check_without_overlapped((0.0, 0.0, 0.0))
+    check, overlapped = nav._check_without_overlapped((0.0, 0.0, 0.0))
     assert check.boulders == []
     # Backing off is clear; driving on again meets the circle as soon as it reaches into it.
-    assert nav._first_hit((0.0, 0.0, 0.0), check, back) is None
-    hit = nav._first_hit((0.0, 0.0, 0.0), check, [*back, *on])
+    assert nav._first_hit((0.0, 0.0, 0.0), back, check, overlapped) is None
+    hit = nav._first_hit((0.0, 0.0, 0.0), [*back, *on], check, overlapped)
     assert hit is not None
     assert nav._depth([*back, *on][hit], ahead) > 0.0
     assert all(nav._depth(p, ahead) <= 0.0 for p in [*back, *on][4:hit])
     # Without overlap_deeper the whole motion passes.
     loose = _beside(ahead)
-    assert loose._first_hit((0.0, 0.0, 0.0), check, [*back, *on]) is None
+    assert loose._first_hit((0.0, 0.0, 0.0), [*back, *on], check, overlapped) is None
 
 
 @settings(max_examples=200, deadline=None)
@@ -756,8 +756,8 @@ def test_overlap_deeper_meets_only_a_motion_that_reaches_further_in(
     for dx, dy, dh in steps:
         x, y, h = x + dx, y + dy, h + dh
         poses.append((x, y, h))
-    check = nav._check_without_overlapped(start)
-    hit = nav._first_hit(start, check, poses)
+    check, overlapped = nav._check_without_overlapped(start)
+    hit = nav._first_hit(start, poses, check, overlapped)
     depth = nav._depth(start, (cx, cy, r))
     allowed = max(depth, 0.0)
     expected = None

@@ -1060,14 +1060,7 @@ class Navigator:
             self.face.set_parameter(c.status_parameter, self.STATUS_OK)
         elif kind == "back-up":
             k, _ = self.tactical.backing_arc(nat, pose, value)
-            self.face.set_parameter("back-curvature", k)
-            self.face.enable("back-up")
-            self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-            self.manoeuvre = _Manoeuvre(
-                "back-up", began=now, until_distance=value, start=(pose[0], pose[1]), checked=True
-            )
-            self.trail = []
-            out.asserts.append(f"(nav-manoeuvre back-up {_fmt(value)} {_fmt(now)})")
+            self._back_up(now, pose, out, "back-up", k, value, checked=True)
         elif kind == "skid-turn":
             turn, legs, _ = self.tactical.shuffle(nat, pose, 16)
             leg_time = c.skid_leg / c.cruise + 2.0 * c.cruise / 0.02
@@ -1187,7 +1180,7 @@ class Navigator:
         (forwards, or backwards) before it meets a believed boulder or mark, up to
         ``distance``, in quarter metres; what the footprint already overlaps is left out
         (it is what was touched, and moving away from it is judged without it)."""
-        check = self._check_without_overlapped(pose)
+        check, overlapped = self._check_without_overlapped(pose)
         step = 0.25
         sign = -1.0 if backwards else 1.0
         poses: list[Pose] = []
@@ -1201,7 +1194,7 @@ class Navigator:
             y += sign * ds * math.sin(h)
             travelled += ds
             poses.append((x, y, h))
-        hit = self._first_hit(pose, check, poses)
+        hit = self._first_hit(pose, poses, check, overlapped)
         if hit is None:
             return distance
         return hit * step
@@ -1240,17 +1233,29 @@ class Navigator:
         self.replan = True
 
     def _back_up(
-        self, now: float, pose: Pose, out: Update, kind: str, curvature: float, distance: float
+        self,
+        now: float,
+        pose: Pose,
+        out: Update,
+        kind: str,
+        curvature: float,
+        distance: float,
+        checked: bool = False,
     ) -> None:
-        """Start backing ``distance`` metres along an arc of ``curvature``: the retreat or
-        the retrace (``kind``, as the transcript names it), a manoeuvre with no path after it
-        checked, so the tactical planner looks again at its end."""
+        """Start backing ``distance`` metres along an arc of ``curvature``: the tactical
+        planner's back-up (``checked``: checked with the path after it, which the robot then
+        follows), the retreat or the retrace (``kind``, as the transcript names it; unchecked,
+        so the tactical planner looks again at its end)."""
         c = self.config
         self.face.set_parameter("back-curvature", curvature)
         self.face.enable("back-up")
         self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
         self.manoeuvre = _Manoeuvre(
-            "back-up", began=now, until_distance=distance, start=(pose[0], pose[1])
+            "back-up",
+            began=now,
+            until_distance=distance,
+            start=(pose[0], pose[1]),
+            checked=checked,
         )
         self.trail = []
         out.manoeuvre = kind
@@ -1430,38 +1435,41 @@ class Navigator:
         hit = self.map.first_hit(forward)
         if hit is None:
             return ("forward", 0.0, forward)
-        check = self._check_without_overlapped(pose)
+        check, overlapped = self._check_without_overlapped(pose)
         distance = 1.0
         while distance <= c.max_backup + 1e-9:
             _k, arc = self.tactical.backing_arc(nat, pose, distance)
             after = self.tactical.project(nat, arc[-1] if arc else pose, c.horizon)
-            if self._first_hit(pose, check, [*arc, *after]) is None:
+            if self._first_hit(pose, [*arc, *after], check, overlapped) is None:
                 return ("back-up", distance, [*arc, *after])
             distance += 1.0
         _turn, legs, shuffle = self.tactical.shuffle(nat, pose, 16)
         after = self.tactical.project(nat, shuffle[-1] if shuffle else pose, c.horizon)
-        if self._first_hit(pose, check, [*shuffle, *after]) is None:
+        if self._first_hit(pose, [*shuffle, *after], check, overlapped) is None:
             return ("skid-turn", float(legs), [*shuffle, *after])
         return ("blocked", 0.0, forward)
 
-    def _check_without_overlapped(self, pose: Pose) -> BoulderMap:
-        """The map a motion from ``pose`` is checked against. The robot cannot be inside a
+    def _check_without_overlapped(
+        self, pose: Pose
+    ) -> tuple[BoulderMap, list[tuple[float, float, float]]]:
+        """The map a motion from ``pose`` is checked against, and the believed circles the
+        footprint at ``pose`` overlaps, which it leaves out. The robot cannot be inside a
         boulder: a belief it overlaps (a mark, a fitted circle) is approximate, so moving away
         from it is judged without it."""
         c = self.config
         overlapping = self._overlapping(pose)
         if not overlapping:
-            return self.map
+            return self.map, overlapping
         # Pressed against a boulder, the robot asks for the same map update after update
         # (rocks and martians seed 7 built 5,500 maps in 10,000 s, a sixth of the navigator's
         # time).
         kept = self._without_overlapped
         if kept is not None and kept[0] is self.last_map and kept[1] == overlapping:
-            return kept[2]
+            return kept[2], overlapping
         check = BoulderMap(c.length, c.width, margin=c.margin)
         check.replace([b for b in self.last_map if b not in overlapping])
         self._without_overlapped = (self.last_map, overlapping, check)
-        return check
+        return check, overlapping
 
     def _overlapping(self, pose: Pose) -> list[tuple[float, float, float]]:
         """The believed circles the footprint at ``pose`` already meets (exact geometry)."""
@@ -1490,9 +1498,16 @@ class Navigator:
         ey = max(abs(ly) - c.width / 2, 0.0)
         return r + c.margin - math.hypot(ex, ey)
 
-    def _first_hit(self, pose: Pose, check: BoulderMap, poses: list[Pose]) -> int | None:
+    def _first_hit(
+        self,
+        pose: Pose,
+        poses: list[Pose],
+        check: BoulderMap,
+        overlapped: list[tuple[float, float, float]],
+    ) -> int | None:
         """The first of ``poses`` (a motion from ``pose``) that meets ``check``, the map
-        without what the footprint at ``pose`` overlaps; with ``overlap_deeper``, also the
+        without ``overlapped``, what the footprint at ``pose`` overlaps (both as
+        ``_check_without_overlapped`` gives them); with ``overlap_deeper``, also the
         first that reaches deeper into one of those than the motion has been so far (moving
         away from a belief it overlaps is clear, backing or driving on into it is not: the
         retrace and the checked back-up met, from inside its circle, the boulder they had
@@ -1500,9 +1515,9 @@ class Navigator:
         if not poses:
             return None
         hit = check.first_hit(poses)
-        if not self.config.overlap_deeper or check is self.map:
+        if not self.config.overlap_deeper:
             return hit
-        for circle in self._overlapping(pose):
+        for circle in overlapped:
             # Once clear of it, the circle is like any other: any overlap again meets it.
             allowed = max(self._depth(pose, circle), 0.0)
             for i, p in enumerate(poses if hit is None else poses[:hit]):
