@@ -30,6 +30,7 @@ __all__ = [
     "collisions_of",
     "continued_contacts",
     "detected_contacts",
+    "martians_pictured",
     "measure",
 ]
 
@@ -182,7 +183,7 @@ def measure(run: MissionRun) -> Metrics:
         failures=failures,
         collisions=collisions,
         fuel_outages=outages,
-        # The world counts the photographs taken on the simulator; a scripted run has only its
+        # On the simulator the world names the martians pictured; a scripted run has only its
         # photograph primitives (counting both would count a simulated photograph twice).
         photographs=shots if run.assembly.simulation is not None else photographs,
         planner_calls=calls,
@@ -282,5 +283,12 @@ def _ground_truth(
     ]
     collisions = collisions_of(contacts, [f.time for f in failures], breaks)
     outages = [float(e["time"]) for e in events if e["kind"] == "fuel_out"]
-    shots = sum(1 for e in events if "photo" in str(e["kind"]))
-    return round(distance, 6), collisions, outages, shots
+    return round(distance, 6), collisions, outages, martians_pictured(events)
+
+
+def martians_pictured(events: list[dict[str, Any]]) -> int:
+    """How many martians the world's ``photograph`` events show, each once however often it
+    was pictured: while the head is aimed at a martian the feed puts in reach, every cycle's
+    shot pictures whichever others are in view (rocks and martians seed 7 pictured one it
+    already had 33 times in 16 s)."""
+    return len({str(e["detail"]) for e in events if e["kind"] == "photograph"})
