@@ -192,6 +192,8 @@ COLUMNS = (
     ("failures", "failures"),
     ("collisions", "collisions"),
     ("undetected collisions", "undetected_collisions"),
+    ("near a seen boulder", "seen_collisions"),
+    ("near one, robot's frame", "believed_collisions"),
     ("fuel outages", "fuel_outages"),
 )
 
@@ -231,7 +233,8 @@ def summarise(rows: list[dict[str, str]]) -> dict[str, str]:
         "simulated_seconds": f"{sum(float(r['simulated_seconds']) for r in rows) / n:.1f}",
         "distance_m": f"{sum(distances) / len(distances):.2f}" if distances else "-",
     }
-    for key in ("failures", "collisions", "undetected_collisions", "fuel_outages"):
+    keys = ("failures", "collisions", "undetected_collisions", "fuel_outages")
+    for key in (*keys, "seen_collisions", "believed_collisions"):
         out[key] = str(sum(int(r[key]) for r in rows))
     errors = sorted({r["error"] for r in rows if r["error"]})
     if errors:
@@ -255,6 +258,11 @@ def claims(seeds: str, results: dict[str, dict[str, str]]) -> list[str]:
         "- collisions no layer reported a failure for: "
         f"{where('undetected_collisions', deciding)};",
         f"- Toto's collisions: {where('collisions', toto)};",
+        "- collisions within 0.5 m of a boulder vision had reported before them, or inside "
+        "one (no collision with a boulder the robot had seen), in the world's frame: "
+        f"{where('seen_collisions', list(results))}; in the robot's own (the contact placed "
+        "where the odometry puts the robot, as vision placed the boulders): "
+        f"{where('believed_collisions', list(results))};",
         f"- fuel outages: {where('fuel_outages', list(results))}.",
         "",
     ]

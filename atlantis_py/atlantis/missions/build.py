@@ -70,15 +70,21 @@ class Assembly:
     #: The program's actuator channels, which a replay plots beside the sensors.
     channels: tuple[str, ...] = ()
 
-    def believed_pose(self) -> tuple[float, float] | None:
-        """Where the robot thinks it is (its odometry), or None when it has none."""
+    def believed_pose(self) -> tuple[float, float, float] | None:
+        """Where the robot thinks it is and which way it thinks it faces (its odometry), or
+        None when it has none."""
         if self.simulation is None:
             return None
         face = self.simulation.robot
         try:
-            return (float(face.sensor("_odo_x")), float(face.sensor("_odo_y")))
+            x, y = float(face.sensor("_odo_x")), float(face.sensor("_odo_y"))
         except Exception:
             return None
+        try:
+            heading = float(face.sensor("_odo_heading"))
+        except Exception:
+            heading = math.nan
+        return (x, y, heading)
 
     def close(self) -> None:
         """Stop the processes still thinking (they hold threads and solvers)."""

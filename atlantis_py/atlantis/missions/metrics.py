@@ -11,11 +11,12 @@ Every figure but the wall-clock ones is the same for the same seed.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from atlantis.missions.seen import SEEN_FIT, seen_gaps
 from atlantis.missions.timing import layer_of_process
 
 if TYPE_CHECKING:
@@ -65,13 +66,17 @@ class FailureRecord:
 class Collision:
     """A collision between the robot and an obstacle (ground truth): where and when it began,
     whether it was detected, and how many touches the world made of it (a body pressed against
-    another breaks and remakes the touch: see :data:`CONTINUED_SECONDS`)."""
+    another breaks and remakes the touch: see :data:`CONTINUED_SECONDS`); and how far outside
+    the nearest boulder vision had reported it began, in the world's frame and in the robot's
+    own (``atlantis.missions.seen``; None where nothing had been reported)."""
 
     time: float
     x: float
     y: float
     detected: bool
     touches: int = 1
+    outside_seen: float | None = None
+    outside_believed: float | None = None
 
 
 @dataclass(frozen=True)
@@ -113,11 +118,34 @@ class Metrics:
         """Collisions no layer reported a failure for within :data:`DETECTION_WINDOW`."""
         return sum(not c.detected for c in self.collisions)
 
+    @property
+    def seen_collisions(self) -> int:
+        """Collisions that began within :data:`~atlantis.missions.seen.SEEN_FIT` of a boulder
+        vision had reported (or inside one), in the world's frame."""
+        return sum(
+            c.outside_seen is not None and c.outside_seen <= SEEN_FIT for c in self.collisions
+        )
+
+    @property
+    def believed_collisions(self) -> int:
+        """The same in the robot's own frame: collisions with what it believed was there."""
+        return sum(
+            c.outside_believed is not None and c.outside_believed <= SEEN_FIT
+            for c in self.collisions
+        )
+
     def as_json(self) -> dict[str, Any]:
         """The metrics as a JSON-ready mapping."""
         data = asdict(self)
         data["undetected_collisions"] = self.undetected_collisions
+        data["seen_collisions"] = self.seen_collisions
+        data["believed_collisions"] = self.believed_collisions
         return data
+
+
+def _mm(metres: float | None) -> float | None:
+    """To the millimetre, so equal runs give equal metrics files."""
+    return None if metres is None else round(metres, 3)
 
 
 def _layer(event: dict[str, Any]) -> str:
@@ -169,6 +197,14 @@ def measure(run: MissionRun) -> Metrics:
     ]
     simulated = float(run.sequencer.now)
     distance, collisions, outages, shots = _ground_truth(run, failures)
+    if collisions and run.assembly.simulation is not None:
+        contacts = [(c.time, c.x, c.y) for c in collisions]
+        poses = run.assembly.simulation.world.poses()
+        gaps = seen_gaps(contacts, events, poses, run.believed)
+        collisions = [
+            replace(c, outside_seen=_mm(world), outside_believed=_mm(own))
+            for c, (world, own) in zip(collisions, gaps, strict=True)
+        ]
     wall = run.wall_seconds
     return Metrics(
         mission=run.name,

@@ -328,13 +328,20 @@ function drawPlot(p, t) {
 }
 
 // ---- the timeline: failures and collisions
+// How far outside the nearest boulder vision had reported a collision began (world frame, and
+// in the robot's own frame where the odometry has a heading).
+function gapText(c) {
+  if (c.outside_seen === null || c.outside_seen === undefined) return "";
+  const own = c.outside_believed === null ? "" : `, ${c.outside_believed.toFixed(2)} m in the robot's frame`;
+  return `; ${c.outside_seen.toFixed(2)} m outside a boulder vision had reported${own}`;
+}
 const timeline = $("timeline");
 function drawTimeline() {
   timeline.textContent = "";
   const w = timeline.clientWidth || 600;
   const X = (s) => (s - T0) / Math.max(T1 - T0, 1e-9) * (w - 2) + 1;
   for (const f of D.failures) { const m = el("rect", {x: X(f.time) - 1, y: 0, width: 3, height: 14, fill: "#d62728", class: "failure-mark"}, timeline); el("title", {}, m).textContent = `${f.time}: ${f.what} failed (${f.reason}, ${f.layer})`; }
-  for (const c of D.collisions) { const m = el("rect", {x: X(c.time) - 1, y: 0, width: 3, height: 14, fill: "#000", class: "collision-mark"}, timeline); el("title", {}, m).textContent = `${c.time}: collision${c.touches > 1 ? `, ${c.touches} touches` : ""}${c.detected ? "" : " (undetected)"}`; }
+  for (const c of D.collisions) { const m = el("rect", {x: X(c.time) - 1, y: 0, width: 3, height: 14, fill: "#000", class: "collision-mark"}, timeline); el("title", {}, m).textContent = `${c.time}: collision${c.touches > 1 ? `, ${c.touches} touches` : ""}${c.detected ? "" : " (undetected)"}${gapText(c)}`; }
 }
 
 // ---- the slider

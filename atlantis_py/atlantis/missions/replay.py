@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import asdict
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -236,7 +237,7 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
         "end_line": end_line(end) if run.stopped_by is not None else None,
         "world": _world(run),
         "poses": poses,
-        "believed": thin(run.believed),
+        "believed": thin([row[:3] for row in run.believed]),
         "martians": martians,
         "boulders": [_rounded(b) for b in boulders],
         "goals": [[label, round(x, 3), round(y, 3)] for label, x, y in goals],
@@ -247,10 +248,7 @@ def replay_data(run: MissionRun) -> dict[str, Any]:
             {"time": f.time, "what": f.what, "reason": f.reason, "layer": f.layer}
             for f in metrics.failures
         ],
-        "collisions": [
-            {"time": c.time, "x": c.x, "y": c.y, "detected": c.detected, "touches": c.touches}
-            for c in metrics.collisions
-        ],
+        "collisions": [asdict(c) for c in metrics.collisions],
         "max_points": MAX_POINTS,
         "scan": _scan(others),
         "sensors": samplers[0].channels() if samplers else {},

@@ -67,8 +67,9 @@ class MissionRun:
         self.stopped_by: str | None = None
         self.error: str | None = None
         self.wall_seconds = 0.0
-        #: The believed path: (t, x, y) of the robot's odometry, every BELIEF_PERIOD.
-        self.believed: list[tuple[float, float, float]] = []
+        #: The believed path: (t, x, y, heading) of the robot's odometry, every BELIEF_PERIOD
+        #: (the heading NaN for a robot whose odometry has none).
+        self.believed: list[tuple[float, float, float, float]] = []
         #: The martians' true positions (world face), every BELIEF_PERIOD: (t, [(x, y), ...]).
         self.martians: list[tuple[float, list[tuple[float, float]]]] = []
         self._next_belief = 0.0
@@ -273,7 +274,7 @@ class MissionRun:
             return
         pose = self.assembly.believed_pose()
         if pose is not None:
-            self.believed.append((t, pose[0], pose[1]))
+            self.believed.append((t, *pose))
         simulation = self.assembly.simulation
         if simulation is not None:
             # Ground truth, for the figure only: the missions layer may read the world face.

@@ -41,6 +41,8 @@ class SweepRow:
     failures: int = 0
     collisions: int = 0
     undetected_collisions: int = 0
+    seen_collisions: int = 0
+    believed_collisions: int = 0
     fuel_outages: int = 0
     photographs: int = 0
     wall_seconds: float = 0.0
@@ -101,6 +103,8 @@ def run_one(
         len(metrics.failures),
         len(metrics.collisions),
         metrics.undetected_collisions,
+        metrics.seen_collisions,
+        metrics.believed_collisions,
         len(metrics.fuel_outages),
         metrics.photographs,
         metrics.wall_seconds,
@@ -285,6 +289,8 @@ def format_table(rows: Sequence[SweepRow]) -> str:
         "failures",
         "collisions",
         "undetected",
+        "seen",
+        "believed",
         "fuel outs",
         "wall s",
         "error",
@@ -301,6 +307,8 @@ def format_table(rows: Sequence[SweepRow]) -> str:
             str(r.failures),
             str(r.collisions),
             str(r.undetected_collisions),
+            str(r.seen_collisions),
+            str(r.believed_collisions),
             str(r.fuel_outages),
             f"{r.wall_seconds:.2f}",
             r.error[:60],

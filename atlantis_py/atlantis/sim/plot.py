@@ -143,10 +143,10 @@ def plot_mission(
     martians: Sequence[npt.ArrayLike] = (),
 ) -> Axes:
     """A mission's figure, drawn as the thesis draws its runs: the world (its true boulders
-    shaded), the true path, the path the robot believed it drove (``believed``, (n, 3) of t, x,
-    y: its odometry), the boulders it believed in ((x, y, radius) each, dashed red circles) and
-    its goals ((label, x, y) each, stars) and where the martians went (``martians``: one (n, 3)
-    track of t, x, y each, dotted, ending in a ring)."""
+    shaded), the true path, the path the robot believed it drove (``believed``, rows that
+    begin t, x, y: its odometry), the boulders it believed in ((x, y, radius) each, dashed red
+    circles) and its goals ((label, x, y) each, stars) and where the martians went
+    (``martians``: one (n, 3) track of t, x, y each, dotted, ending in a ring)."""
     from matplotlib.patches import Circle
 
     ax, legend = _draw_run(world, poses, ax)
