@@ -103,7 +103,7 @@ EXPERIMENTS = (
         "the way goes round; the thousands of failures are the navigation primitive's out-of-"
         "fuel report, every 2.5 s from the fuel gauge's low mark on; the thesis's own run ended"
         " short of A, its time up); 34 of 67 collisions near a fitted circle (11 inside one), "
-        "all reported",
+        "35 counted in the robot's own frame, all reported",
     ),
     Experiment(
         "Simulated Robbie, Experiment 2: complex navigation",
@@ -113,12 +113,13 @@ EXPERIMENTS = (
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
         "never touching a boulder vision had seen: on `navigate` 21 of 49 collisions over seeds"
-        " 1-20 are within 0.5 m of a circle vision had fitted (4 inside one), most of them "
+        " 1-20 are within 0.5 m of a circle vision had fitted (4 inside one; 19 in the robot's "
+        "own frame), most of them "
         "behind, backing up, and seeds 13 and 14 do not arrive within 5,400 s (seed 13 backs "
         "off a rock into what is behind it, eight times); `mars_goals`: 17 of 20 reach all "
         "three goals within 7,200 s (seeds 5 and 13 reach two and report A blocked four times, "
         "seed 10 reaches C and reports B and A blocked), and 45 of its 90 collisions are near a"
-        " fitted circle (16 inside one)",
+        " fitted circle (16 inside one; 46 in the robot's own frame)",
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",
@@ -132,7 +133,10 @@ EXPERIMENTS = (
         "of a second and made again where it broke is the collision going on, its touches "
         "counted in it); but the robot still touches boulders it had seen: 27 of 82 collisions"
         " are within 0.5 m of a circle vision had fitted (15 inside one), one of them on the "
-        "default seed (a rear touch 0.32 m outside a fitted circle during a checked back-up), "
+        "default seed (a rear touch 0.32 m outside a fitted circle during a checked back-up); "
+        "in the robot's own frame, where vision placed the circles, 45 are within 0.5 m and 6 "
+        "inside one, two of them on the default seed (that touch, 0.146 m outside its circle, "
+        "and one at 2,495.7 s, 0.365 m outside another), "
         "most of the rest front touches after a checked back-up and rear touches during one "
         "(the fit too small, or the arc driven not the one checked); seed 7 presses on into two "
         "boulders in turn for 2,100 s (7,761-9,905 s), nothing it believes clear behind it: 20"
@@ -152,7 +156,8 @@ EXPERIMENTS = (
         "it the way home goes round the north on 19 (1,556-3,726.5 s, 52-122 m) and seed 5 "
         "comes back south (2,302 s, 75 m): on seed 16 the memory does not help; with the memory"
         " 7 collisions in 20 runs (4 within 0.5 m of a circle vision had fitted, none inside "
-        "one), without it 11 (8 near, 2 inside), all reported; the way home's time and length "
+        "one; 4 in the robot's own frame), without it 11 (8 near, 2 inside; 7 in the robot's "
+        "frame), all reported; the way home's time and length "
         "are from the second leg's start to the home base, its side where the true path crosses"
         " the obstacle's meridian",
     ),

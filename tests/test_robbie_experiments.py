@@ -663,8 +663,8 @@ def test_no_contact_is_with_a_boulder_it_had_seen(
         for bx, by, r in believed_before(events, float(t)):
             assert math.hypot(x - bx, y - by) > r + 0.5, (t, x, y, bx, by, r)
     # The metrics say the same, and in the robot's own frame too (vision places its circles
-    # from the odometry): at 2,495.7 s the rear touched a boulder 0.55 m outside the circle
-    # the world's frame sets it against, 0.37 m outside it in the robot's.
+    # from the odometry): at 2,495.7 s the rear touched a boulder 0.546 m outside the circle
+    # the world's frame sets it against, 0.365 m outside it in the robot's.
     metrics = run.metrics()
     assert metrics.seen_collisions == 0
     assert all(c.outside_believed is not None for c in metrics.collisions)
