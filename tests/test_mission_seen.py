@@ -63,7 +63,7 @@ def test_the_boulders_at_several_times_are_those_at_each_alone(
             events.append(_posted(float(i), [], (f"(boulder {name} ?_ ?_ ?_)",)))
         else:
             events.append(_posted(float(i), [f"(boulder {name} {x} 0 1)"]))
-    times = sorted(times)
+    # In any order.
     assert reported_before(events, times) == [reported_before(events, [t])[0] for t in times]
 
 

@@ -27,17 +27,19 @@ SEEN_FIT = 0.5
 
 
 def reported_before(events: Iterable[dict[str, Any]], times: Sequence[float]) -> list[list[Circle]]:
-    """The ``(boulder name x y r)`` facts the processes had posted by each of ``times``
-    (ascending), by name order: a retraction by name drops that boulder, one with a variable
-    for the name drops every boulder (how vision replaces its whole map)."""
+    """The ``(boulder name x y r)`` facts the processes had posted by each of ``times``, in
+    name order, read in one pass over ``events`` (time ascending): a retraction by name drops
+    that boulder, one with a variable for the name drops every boulder (how vision replaces its
+    whole map)."""
     latest: dict[str, Circle] = {}
-    out: list[list[Circle]] = []
-    pending = list(times)
+    order = sorted(range(len(times)), key=lambda i: times[i])
+    out: list[list[Circle]] = [[] for _ in times]
+    k = 0
     for e in events:
-        while pending and float(e["time"]) > pending[0]:
-            out.append([latest[k] for k in sorted(latest)])
-            pending.pop(0)
-        if not pending:
+        while k < len(order) and float(e["time"]) > times[order[k]]:
+            out[order[k]] = [latest[name] for name in sorted(latest)]
+            k += 1
+        if k == len(order):
             break
         if e.get("event") != "process-result":
             continue
@@ -55,7 +57,8 @@ def reported_before(events: Iterable[dict[str, Any]], times: Sequence[float]) ->
                     latest[words[1]] = (float(words[2]), float(words[3]), float(words[4]))
                 except ValueError:
                     continue
-    out += [[latest[k] for k in sorted(latest)] for _ in pending]
+    for i in order[k:]:
+        out[i] = [latest[name] for name in sorted(latest)]
     return out
 
 
@@ -112,7 +115,7 @@ def seen_gaps(
     poses: Sequence[Sequence[float]],
     believed: Sequence[Sequence[float]],
 ) -> list[tuple[float | None, float | None]]:
-    """For each contact ``(t, x, y)`` (time ascending): how far outside the nearest boulder
+    """For each contact ``(t, x, y)``: how far outside the nearest boulder
     reported before it the contact lay in the world's frame, and in the robot's (None where
     nothing was reported, or, for the robot's, where the run has no believed pose with a
     heading: ``poses`` and ``believed`` are tracks of ``(t, x, y, heading)``)."""
