@@ -1079,19 +1079,18 @@ class Navigator:
         elif kind == "pinned-arc":
             self.pinned_side = -self.pinned_side
             curvature = self.pinned_side / c.min_turn_radius
-            self.face.set_parameter("back-curvature", curvature)
-            self.face.enable("back-up")
-            self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
-            # A minute at most: pressed against what is behind it may not move at all.
-            self.manoeuvre = _Manoeuvre(
-                "back-up",
-                began=now,
-                until_distance=PINNED_ARC,
+            # A minute at most: pressed against what is behind it may not move at all. The
+            # transcript gives the side it swings to, not the distance.
+            self._back_up(
+                now,
+                pose,
+                out,
+                "pinned-arc",
+                curvature,
+                PINNED_ARC,
                 until_time=now + 2.0 * PINNED_ARC / c.cruise,
-                start=(pose[0], pose[1]),
+                said=curvature,
             )
-            self.trail = []
-            out.asserts.append(f"(nav-manoeuvre pinned-arc {_fmt(curvature)} {_fmt(now)})")
             self.replan = True
         elif kind == "pinned":
             self.pinned = True
@@ -1241,11 +1240,15 @@ class Navigator:
         curvature: float,
         distance: float,
         checked: bool = False,
+        until_time: float = 0.0,
+        said: float | None = None,
     ) -> None:
         """Start backing ``distance`` metres along an arc of ``curvature``: the tactical
         planner's back-up (``checked``: checked with the path after it, which the robot then
-        follows), the retreat or the retrace (``kind``, as the transcript names it; unchecked,
-        so the tactical planner looks again at its end)."""
+        follows), the retreat, the retrace or the pinned arc (``kind``, as the transcript names
+        it; unchecked, so the tactical planner looks again at its end). ``until_time`` ends it
+        by then however far it got (0: no limit); the transcript line gives ``said`` (the
+        distance by default)."""
         c = self.config
         self.face.set_parameter("back-curvature", curvature)
         self.face.enable("back-up")
@@ -1254,12 +1257,14 @@ class Navigator:
             "back-up",
             began=now,
             until_distance=distance,
+            until_time=until_time,
             start=(pose[0], pose[1]),
             checked=checked,
         )
         self.trail = []
         out.manoeuvre = kind
-        out.asserts.append(f"(nav-manoeuvre {kind} {_fmt(distance)} {_fmt(now)})")
+        shown = distance if said is None else said
+        out.asserts.append(f"(nav-manoeuvre {kind} {_fmt(shown)} {_fmt(now)})")
 
     def _clearest_back(self, pose: Pose) -> tuple[float, float]:
         """The backing arc (straight, or full or half lock either side) that the believed
