@@ -5,7 +5,9 @@ what our missions do over 20 seeds, each table with the ``atlantis sweep`` comma
 Each experiment's missions are swept with ``atlantis sweep`` (here run as
 ``python -m atlantis.cli_mission sweep``, the same command); the tables hold only figures that
 are the same for the same seeds (no wall-clock time), so rebuilding gives the same file. An
-experiment whose mission is not built yet says so.
+experiment whose mission is not built yet says so. The missions whose claims are about a
+sweep are swept again on seeds beyond the table's (``Experiment.fresh``), since their options
+were chosen on seeds 1-20.
 
     python benchmarks/results.py [--seeds 1-20] [--out runs/results] [--check]
 
@@ -48,6 +50,10 @@ class Experiment:
     #: wall time a seed), as (mission, seeds) pairs, and why: the table says so.
     seeds: tuple[tuple[str, str], ...] = ()
     seeds_why: str = ""
+    #: Missions swept again on seeds beyond the table's, as (mission, seeds) pairs, each a row
+    #: of its own: the missions' options were chosen on seeds 1-20, and these rows say whether
+    #: what holds there holds on seeds nothing was chosen on.
+    fresh: tuple[tuple[str, str], ...] = ()
 
     def seeds_of(self, mission: str, default: str) -> str:
         """The seeds ``mission``'s sweep uses."""
@@ -128,21 +134,26 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: all 20 complete their orders and none runs dry (at most one"
-        " outage in 20 is the claim); no collision goes unreported (a touch broken for a tenth "
-        "of a second and made again where it broke is the collision going on, its touches "
-        "counted in it); but the robot still touches boulders it had seen: 27 of 82 collisions"
-        " are within 0.5 m of a circle vision had fitted (15 inside one), one of them on the "
-        "default seed (a rear touch 0.32 m outside a fitted circle during a checked back-up); "
-        "in the robot's own frame, where vision placed the circles, 45 are within 0.5 m and 6 "
-        "inside one, two of them on the default seed (that touch, 0.146 m outside its circle, "
-        "and one at 2,495.7 s, 0.365 m outside another), "
-        "most of the rest front touches after a checked back-up and rear touches during one "
-        "(the fit too small, or the arc driven not the one checked); seed 7 presses on into two "
-        "boulders in turn for 2,100 s (7,761-9,905 s), nothing it believes clear behind it: 20"
-        " of its 28 collisions; "
-        "orders arriving during the run are built ([[order]] tables, tested with one more "
-        "order at 300 s), the shipped mission gives the appendix's orders at the start",
+        "the claim over 20 seeds: all 20 complete their orders and none runs dry (at most one "
+        "outage in 20 is the claim); on seeds none of the options was chosen on it holds for "
+        "21-40 (19 of 20 complete, one outage: seed 38, on its way home with the blue rocks) "
+        "but not for 41-60: 13 of 20 complete, six run dry and seed 55 is out of time, each of "
+        "the seven with the green quarry's order (in the clutter of the south-west) still to "
+        "fill, and seed 54 meets the same boulders in 128 collisions; no collision goes "
+        "unreported (a touch broken for a tenth of a second and made again where it broke is "
+        "the collision going on, its touches counted in it); but the robot still touches "
+        "boulders it had seen: 27 of 82 collisions are within 0.5 m of a circle vision had "
+        "fitted (15 inside one), one of them on the default seed (a rear touch 0.32 m outside "
+        "a fitted circle during a checked back-up); in the robot's own frame, where vision "
+        "placed the circles, 45 are within 0.5 m and 6 inside one, two of them on the default "
+        "seed (that touch, 0.146 m outside its circle, and one at 2,495.7 s, 0.365 m outside "
+        "another), most of the rest front touches after a checked back-up and rear touches "
+        "during one (the fit too small, or the arc driven not the one checked); seed 7 presses "
+        "on into two boulders in turn for 2,100 s (7,761-9,905 s), nothing it believes clear "
+        "behind it: 20 of its 28 collisions; orders arriving during the run are built "
+        "([[order]] tables, tested with one more order at 300 s), the shipped mission gives "
+        "the appendix's orders at the start",
+        fresh=(("robbie/rocks_and_martians", "21-40"), ("robbie/rocks_and_martians", "41-60")),
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
@@ -159,7 +170,10 @@ EXPERIMENTS = (
         "one; 4 in the robot's own frame), without it 11 (8 near, 2 inside; 7 in the robot's "
         "frame), all reported; the way home's time and length "
         "are from the second leg's start to the home base, its side where the true path crosses"
-        " the obstacle's meridian",
+        " the obstacle's meridian; on seeds 21-40, which no option was chosen on, the way home "
+        "takes the southern passage on 18 with the memory (seeds 35 and 36 go round the north)"
+        " and on 1 without it (seed 30)",
+        fresh=(("robbie/corridors", "21-40"), ("robbie/corridors_without_memory", "21-40")),
     ),
 )
 
@@ -209,11 +223,15 @@ def split(entry: str) -> tuple[str, str | None]:
     return mission, rest or None
 
 
-def sweep(entry: str, seeds: str, out: Path, reuse: bool = False) -> list[dict[str, str]]:
+def sweep(
+    entry: str, seeds: str, out: Path, reuse: bool = False, fresh: bool = False
+) -> list[dict[str, str]]:
     """``atlantis sweep MISSION --seeds SEEDS [--backend B]`` into ``out``; the rows of its
-    summary.csv."""
+    summary.csv. A ``fresh`` sweep (seeds beyond the table's) has a folder of its own."""
     mission, backend = split(entry)
     folder = out / (mission.replace("/", "-") + (f"-{backend}" if backend else ""))
+    if fresh:
+        folder = folder.with_name(f"{folder.name}-seeds{seeds}")
     command = [sys.executable, "-m", "atlantis.cli_mission", "sweep", mission]
     command += ["--seeds", seeds, "--out", str(folder), "--no-plot", "-q"]
     if backend:
@@ -247,8 +265,12 @@ def summarise(rows: list[dict[str, str]]) -> dict[str, str]:
     return out
 
 
-def claims(seeds: str, results: dict[str, dict[str, str]]) -> list[str]:
-    """How the claims fare over every seed of the tables (the test checks only a few)."""
+Fresh = dict[tuple[str, str], dict[str, str]]
+
+
+def claims(seeds: str, results: dict[str, dict[str, str]], fresh: Fresh) -> list[str]:
+    """How the claims fare over every seed of the tables (the test checks only a few), and on
+    the seeds beyond them."""
     touch = {m for e in EXPERIMENTS if e.touch for m in e.missions}
 
     def where(key: str, missions: list[str]) -> str:
@@ -270,10 +292,32 @@ def claims(seeds: str, results: dict[str, dict[str, str]]) -> list[str]:
         f"{where('believed_collisions', list(results))};",
         f"- fuel outages: {where('fuel_outages', list(results))}.",
         "",
+        *beyond(fresh),
     ]
 
 
-def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
+def beyond(fresh: Fresh) -> list[str]:
+    """The lines on the seeds beyond the tables' (none when no mission is swept on more)."""
+    if not fresh:
+        return []
+    rows = [
+        f"- `{m}`, seeds {few}: {r['succeeded']} of {r['runs']} succeeded, "
+        f"{r['fuel_outages']} fuel outage{'' if r['fuel_outages'] == '1' else 's'}, "
+        f"{r['collisions']} collisions "
+        f"({r['seen_collisions']} near a seen boulder, {r['believed_collisions']} in the "
+        "robot's frame);"
+        for (m, few), r in fresh.items()
+    ]
+    rows[-1] = rows[-1].rstrip(";") + "."
+    return [
+        "The missions' options were chosen on seeds 1-20; on seeds none of them was chosen on:",
+        "",
+        *rows,
+        "",
+    ]
+
+
+def render(seeds: str, results: dict[str, dict[str, str]], fresh: Fresh | None = None) -> str:
     """The text of docs/results.md."""
     lines = [
         "# Results: the thesis's experiments, and ours",
@@ -290,14 +334,16 @@ def render(seeds: str, results: dict[str, dict[str, str]]) -> str:
         "fuel outage in 20 runs. Where an experiment's mission is not built yet, its table says "
         "so.",
         "",
-        *claims(seeds, results),
+        *claims(seeds, results, fresh or {}),
     ]
     for e in EXPERIMENTS:
-        lines += section(e, seeds, results)
+        lines += section(e, seeds, results, fresh or {})
     return "\n".join(lines).rstrip() + "\n"
 
 
-def section(e: Experiment, seeds: str, results: dict[str, dict[str, str]]) -> list[str]:
+def section(
+    e: Experiment, seeds: str, results: dict[str, dict[str, str]], fresh: Fresh
+) -> list[str]:
     """The lines of one experiment's section of docs/results.md."""
     lines = [f"## {e.title} (thesis {e.section})", "", f"**Thesis:** {e.thesis}.", ""]
     entries = existing(e)
@@ -327,6 +373,11 @@ def section(e: Experiment, seeds: str, results: dict[str, dict[str, str]]) -> li
         option = f" --backend {backend}" if backend else ""
         command = f"`atlantis sweep {mission} --seeds {e.seeds_of(m, seeds)}{option}`"
         lines.append(f"| {shown} | {cells} | {command} |")
+    for m, few in e.fresh:
+        if (m, few) in fresh:
+            cells = " | ".join(fresh[m, few][k] for _, k in COLUMNS)
+            command = f"`atlantis sweep {m} --seeds {few}`"
+            lines.append(f"| `{m}` (seeds {few}) | {cells} | {command} |")
     errors = [f"`{m}`: {results[m]['errors']}" for m in entries if "errors" in results[m]]
     lines += ["", *(f"Errors: {x}" for x in errors), ""] if errors else [""]
     for m, few in e.seeds:
@@ -347,7 +398,13 @@ def main() -> int:
     args = ap.parse_args()
     seeds_of = {m: e.seeds_of(m, args.seeds) for e in EXPERIMENTS for m in existing(e)}
     results = {m: summarise(sweep(m, seeds_of[m], args.out, args.reuse)) for m in sorted(seeds_of)}
-    text = render(args.seeds, results)
+    fresh = {
+        (m, few): summarise(sweep(m, few, args.out, args.reuse, fresh=True))
+        for e in EXPERIMENTS
+        for m, few in e.fresh
+        if m in existing(e)
+    }
+    text = render(args.seeds, results, fresh)
     if args.check:
         same = DOC.exists() and DOC.read_text() == text
         print("docs/results.md is up to date" if same else "docs/results.md differs")

@@ -76,8 +76,41 @@ def test_the_document_lists_every_experiment_and_its_commands() -> None:
             option = f" --backend {backend}" if backend else ""
             seeds = e.seeds_of(m, "1-20")
             assert f"`atlantis sweep {mission} --seeds {seeds}{option}`" in text
+        for m, few in e.fresh:
+            assert f"| `{m}` (seeds {few}) |" in text
+            assert f"`atlantis sweep {m} --seeds {few}`" in text
         if not RESULTS.existing(e):
             assert e.absent in text
+
+
+def test_seeds_beyond_the_tables_have_rows_and_a_line_of_their_own(tmp_path: Path) -> None:
+    row = {key: str(i) for i, (_, key) in enumerate(RESULTS.COLUMNS)}
+    e = RESULTS.Experiment(
+        "An experiment",
+        "9.9",
+        "what the thesis says",
+        ("robbie/rocks_and_martians",),
+        "no mission yet",
+        fresh=(("robbie/rocks_and_martians", "21-40"),),
+    )
+    fresh = {("robbie/rocks_and_martians", "21-40"): row}
+    lines = RESULTS.section(e, "1-20", {"robbie/rocks_and_martians": row}, fresh)
+    cells = " | ".join(str(i) for i in range(len(RESULTS.COLUMNS)))
+    assert (
+        f"| `robbie/rocks_and_martians` (seeds 21-40) | {cells} | "
+        "`atlantis sweep robbie/rocks_and_martians --seeds 21-40` |"
+    ) in lines
+    # Its sweep has a folder of its own, beside the table's.
+    folder = tmp_path / "robbie-rocks_and_martians-seeds21-40"
+    folder.mkdir()
+    (folder / "summary.csv").write_text("seed,succeeded\n21,True\n")
+    rows = RESULTS.sweep("robbie/rocks_and_martians", "21-40", tmp_path, reuse=True, fresh=True)
+    assert rows == [{"seed": "21", "succeeded": "True"}]
+    told = RESULTS.beyond(fresh)
+    assert told[0].startswith("The missions' options were chosen on seeds 1-20")
+    head = f"- `robbie/rocks_and_martians`, seeds 21-40: {row['succeeded']} of {row['runs']}"
+    assert told[2].startswith(head + " succeeded")
+    assert told[2].endswith(".") and RESULTS.beyond({}) == []
 
 
 def test_a_summary_of_rows() -> None:
