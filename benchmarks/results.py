@@ -134,25 +134,26 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: all 20 complete their orders and none runs dry (at most one "
-        "outage in 20 is the claim); on seeds none of the options was chosen on it holds for "
-        "21-40 (19 of 20 complete, one outage: seed 38, on its way home with the blue rocks) "
-        "but not for 41-60: 13 of 20 complete, six run dry and seed 55 is out of time, each of "
-        "the seven with the green quarry's order (in the clutter of the south-west) still to "
-        "fill, and seed 54 meets the same boulders in 128 collisions; no collision goes "
-        "unreported (a touch broken for a tenth of a second and made again where it broke is "
-        "the collision going on, its touches counted in it); but the robot still touches "
-        "boulders it had seen: 27 of 82 collisions are within 0.5 m of a circle vision had "
-        "fitted (15 inside one), one of them on the default seed (a rear touch 0.32 m outside "
-        "a fitted circle during a checked back-up); in the robot's own frame, where vision "
-        "placed the circles, 45 are within 0.5 m and 6 inside one, two of them on the default "
-        "seed (that touch, 0.146 m outside its circle, and one at 2,495.7 s, 0.365 m outside "
-        "another), most of the rest front touches after a checked back-up and rear touches "
-        "during one (the fit too small, or the arc driven not the one checked); seed 7 presses "
-        "on into two boulders in turn for 2,100 s (7,761-9,905 s), nothing it believes clear "
-        "behind it: 20 of its 28 collisions; orders arriving during the run are built "
-        "([[order]] tables, tested with one more order at 300 s), the shipped mission gives "
-        "the appendix's orders at the start",
+        "the claim over 20 seeds: 19 of 20 complete their orders and none runs dry (at most "
+        "one outage in 20 is the claim): seed 7 reports the green quarry blocked after "
+        "touching the same boulders near (-23, -5) six times, and with the place marked every "
+        "later way to the quarry is a detour the progress watch reports blocked, until the "
+        "eight hours are up; on seeds none of the options was chosen on, 21-40: 19 of 20 "
+        "complete, one outage (seed 38, on its way home with the blue rocks); 41-60: 15 of 20 "
+        "complete, seeds 46, 47, 57 and 58 run dry on their way home from the green quarry and "
+        "seed 55 never reaches it; no collision goes unreported (a touch broken for a tenth of "
+        "a second and made again where it broke is the collision going on, its touches counted "
+        "in it); but the robot still touches boulders it had seen: 27 of 68 collisions are "
+        "within 0.5 m of a circle vision had fitted (14 inside one), one of them on the "
+        "default seed (a rear touch 0.32 m outside a fitted circle during a checked back-up); "
+        "in the robot's own frame, where vision placed the circles, 37 are within 0.5 m and 6 "
+        "inside one, two of them on the default seed (that touch, 0.146 m outside its circle, "
+        "and one at 2,495.7 s, 0.365 m outside another, both rear touches into a polygon's "
+        "corner that stands out of the circle fitted to the face seen), most of the rest front "
+        "touches while driving on a way checked clear and rear touches while backing (the fit "
+        "too small, or the arc driven not the one checked); orders arriving during the run are "
+        "built ([[order]] tables, tested with one more order at 300 s), the shipped mission "
+        "gives the appendix's orders at the start",
         fresh=(("robbie/rocks_and_martians", "21-40"), ("robbie/rocks_and_martians", "41-60")),
     ),
     Experiment(

@@ -847,3 +847,80 @@ def test_the_circles_the_footprint_overlaps_are_those_it_reaches_into(
     nav.last_map = circles
     pose = (0.3, -0.2, heading)
     assert nav._overlapping(pose) == [b for b in circles if nav._depth(pose, b) > 0.0]
+
+
+def _touch_and_restart(nav: Navigator, face: Face, db: FactBase, t: float) -> list[str]:
+    """A front touch, the primitive failed by it, and the restart a few seconds later."""
+    face.sensors["_bump_front"] = 1.0
+    posted = nav.update(t, db).asserts
+    face.sensors["_bump_front"] = 0.0
+    face.channels["nav-status"] = 0.0
+    nav.start(t + 1.0)
+    posted += nav.update(t + 1.5, db).asserts
+    return posted
+
+
+def test_with_contacts_blocked_touching_again_and_again_reports_the_goal_blocked() -> None:
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(contacts_blocked=3))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    posted: list[str] = []
+    for k in range(2):
+        posted += _touch_and_restart(nav, face, db, 10.0 + 10 * k)
+    # Two touches with no progress between: not yet, and long before the watch's 900 s.
+    assert not any(f.startswith("(nav-goal-blocked") for f in posted)
+    posted = _touch_and_restart(nav, face, db, 30.0)
+    assert [f for f in posted if f.startswith("(nav-goal-blocked")] == [
+        "(nav-goal-blocked 20.000 0.000 31.500)"
+    ]
+    assert face.channels["nav-status"] == Navigator.STATUS_BLOCKED
+    assert not any(f.startswith("(impassable jam") for f in posted)
+    # The count starts again: the next start has as many touches again before the next verdict.
+    face.channels["nav-status"] = 0.0
+    nav.start(32.0)
+    posted = []
+    for k in range(2):
+        posted += _touch_and_restart(nav, face, db, 40.0 + 10 * k)
+    assert not any(f.startswith("(nav-goal-blocked") for f in posted)
+
+
+def test_with_a_jam_mark_the_place_touched_again_and_again_is_marked_at_the_verdict() -> None:
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(contacts_blocked=3, jam_mark=1.5))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    posted: list[str] = []
+    for k in range(3):
+        # Edging sideways, no nearer the goal ahead: the bumper meets the same clutter.
+        face.sensors["_odo_y"] = 0.3 * k
+        posted += _touch_and_restart(nav, face, db, 10.0 + 10 * k)
+    jams = [f for f in posted if f.startswith("(impassable jam")]
+    # One mark, where the front bumper was at the three touches on average.
+    assert len(jams) == 1 and jams[0].endswith(" 1.500 0.300 1.500)"), jams
+    assert "(nav-goal-blocked 20.000 0.000 31.500)" in posted
+    assert any(b.name.startswith("jam") and b.radius == 1.5 for b in nav.obstacles(db))
+
+
+def test_touches_with_progress_between_them_are_not_a_blocked_goal() -> None:
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(contacts_blocked=3))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    posted: list[str] = []
+    for k in range(6):
+        # Each touch a metre and a half nearer the goal than the last.
+        face.sensors["_odo_x"] = 1.5 * (k + 1)
+        posted += _touch_and_restart(nav, face, db, 10.0 + 10 * k)
+    assert not any(f.startswith("(nav-goal-blocked") for f in posted)
+    # Off by default: the time watch alone decides.
+    plain = Navigator(Face())
+    plain.start(0.0)
+    plain.update(0.5, db)
+    posted = []
+    for k in range(6):
+        posted += _touch_and_restart(plain, plain.face, db, 10.0 + 10 * k)  # type: ignore[arg-type]
+    assert not any(f.startswith("(nav-goal-blocked") for f in posted)

@@ -132,7 +132,12 @@ class NavigatorConfig:
     clear for ``MIN_RETREAT``. With ``blocked_near`` above 0 (off by default), when no motion
     the tactical planner tries is clear and a believed boulder lies nearer than that ahead, the
     robot backs along the clearest arc as far as the map leaves clear (a retrace, at most its
-    1.5 m), and drives on as before only when nothing behind is clear for ``MIN_RETREAT``."""
+    1.5 m), and drives on as before only when nothing behind is clear for ``MIN_RETREAT``.
+    With ``contacts_blocked`` above 0 (off by default; 6 in rocks and martians) that many
+    contacts with no progress to the goal between them report the goal blocked at once, as
+    the progress watch's third stage does; with ``jam_mark`` above 0 as well, the verdict also
+    marks a circle of that radius at the mean of the touching ends' places (the clutter met
+    again and again, so that the grid plans the next way round it)."""
 
     length: float = 3.0
     width: float = 1.5
@@ -189,6 +194,8 @@ class NavigatorConfig:
     retrace_arcs: bool = False
     blocked_near: float = 0.0
     overlap_deeper: bool = False
+    contacts_blocked: int = 0
+    jam_mark: float = 0.0
 
 
 WORLD_BOUNDS_QUERY = "(world-bounds ?x0 ?y0 ?x1 ?y1)"
@@ -366,6 +373,9 @@ class Navigator:
         self.progress_goal: tuple[float, float] | None = None
         self.progress_best = math.inf
         self.progress_seconds = 0.0
+        # Contacts since the distance to the goal last fell (``contacts_blocked``).
+        self.progress_contacts = 0
+        self.progress_touches: list[tuple[float, float]] = []
         self.progress_stage = 0
         self.last_update: float | None = None
         # Each recovery path planned (or dropped) changes how the way left is measured.
@@ -615,6 +625,11 @@ class Navigator:
         self.reported = True
         self.replan = True
         self.contact_count += 1
+        self.progress_contacts += 1
+        end = (-1.0 if backwards else 1.0) * c.length / 2
+        self.progress_touches.append(
+            (pose[0] + end * math.cos(pose[2]), pose[1] + end * math.sin(pose[2]))
+        )
         self.reported_at = now
         status = self.STATUS_TILTED if fresh == {"tilted"} else self.STATUS_COLLISION
         self.face.set_parameter(c.status_parameter, status)
@@ -1339,10 +1354,26 @@ class Navigator:
             self.progress_best = distance
             self.progress_seconds = 0.0
             self.progress_stage = 0
+            self.progress_contacts = 0
+            self.progress_touches = []
             return False
         self.progress_seconds += elapsed
         detour = self.detour if self.recovery is not None and self.recovery_goal == goal else 1.0
         stage = int(self.progress_seconds // (c.progress_time * detour))
+        if 0 < c.contacts_blocked <= self.progress_contacts:
+            # Touching again and again with no progress between: the way is blocked, as far
+            # as the robot can tell, however little time the watch has counted.
+            stage = max(stage, 3)
+            if c.jam_mark > 0.0 and self.progress_touches:
+                jx = sum(p[0] for p in self.progress_touches) / len(self.progress_touches)
+                jy = sum(p[1] for p in self.progress_touches) / len(self.progress_touches)
+                self.mark_serial += 1
+                jam = Boulder(f"jam{self.mark_serial}", jx, jy, c.jam_mark, sensed=True)
+                self.marks.append(jam)
+                out.asserts.append(
+                    f"(impassable {jam.name} {_fmt(jx)} {_fmt(jy)} {_fmt(c.jam_mark)})"
+                )
+                self.posted_marks = len(self.marks)
         if stage <= self.progress_stage:
             return False
         self.progress_stage = stage
@@ -1360,6 +1391,8 @@ class Navigator:
         # start as long again before saying it again.
         self.progress_seconds = 0.0
         self.progress_stage = 0
+        self.progress_contacts = 0
+        self.progress_touches = []
         self._end_manoeuvre()
         self.commit = None
         self.reported = True
