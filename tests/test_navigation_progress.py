@@ -849,6 +849,16 @@ def test_the_circles_the_footprint_overlaps_are_those_it_reaches_into(
     assert nav._overlapping(pose) == [b for b in circles if nav._depth(pose, b) > 0.0]
 
 
+def _started(config: NavigatorConfig) -> tuple[Navigator, Face, FactBase]:
+    """A navigator with ``config`` on a robot at the origin, heading east to (20, 0)."""
+    face = Face()
+    nav = Navigator(face, config)
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    return nav, face, db
+
+
 def _touch_and_restart(nav: Navigator, face: Face, db: FactBase, t: float) -> list[str]:
     """A front touch, the primitive failed by it, and the restart a few seconds later."""
     face.sensors["_bump_front"] = 1.0
@@ -861,11 +871,7 @@ def _touch_and_restart(nav: Navigator, face: Face, db: FactBase, t: float) -> li
 
 
 def test_with_contacts_blocked_touching_again_and_again_reports_the_goal_blocked() -> None:
-    face = Face()
-    nav = Navigator(face, NavigatorConfig(contacts_blocked=3))
-    db = FactBase()
-    nav.start(0.0)
-    nav.update(0.5, db)
+    nav, face, db = _started(NavigatorConfig(contacts_blocked=3))
     posted: list[str] = []
     for k in range(2):
         posted += _touch_and_restart(nav, face, db, 10.0 + 10 * k)
@@ -887,11 +893,7 @@ def test_with_contacts_blocked_touching_again_and_again_reports_the_goal_blocked
 
 
 def test_with_a_jam_mark_the_place_touched_again_and_again_is_marked_at_the_verdict() -> None:
-    face = Face()
-    nav = Navigator(face, NavigatorConfig(contacts_blocked=3, jam_mark=1.5))
-    db = FactBase()
-    nav.start(0.0)
-    nav.update(0.5, db)
+    nav, face, db = _started(NavigatorConfig(contacts_blocked=3, jam_mark=1.5))
     posted: list[str] = []
     for k in range(3):
         # Edging sideways, no nearer the goal ahead: the bumper meets the same clutter.
@@ -905,11 +907,7 @@ def test_with_a_jam_mark_the_place_touched_again_and_again_is_marked_at_the_verd
 
 
 def test_touches_with_progress_between_them_are_not_a_blocked_goal() -> None:
-    face = Face()
-    nav = Navigator(face, NavigatorConfig(contacts_blocked=3))
-    db = FactBase()
-    nav.start(0.0)
-    nav.update(0.5, db)
+    nav, face, db = _started(NavigatorConfig(contacts_blocked=3))
     posted: list[str] = []
     for k in range(6):
         # Each touch a metre and a half nearer the goal than the last.
@@ -917,10 +915,8 @@ def test_touches_with_progress_between_them_are_not_a_blocked_goal() -> None:
         posted += _touch_and_restart(nav, face, db, 10.0 + 10 * k)
     assert not any(f.startswith("(nav-goal-blocked") for f in posted)
     # Off by default: the time watch alone decides.
-    plain = Navigator(Face())
-    plain.start(0.0)
-    plain.update(0.5, db)
+    plain, face, db = _started(NavigatorConfig())
     posted = []
     for k in range(6):
-        posted += _touch_and_restart(plain, plain.face, db, 10.0 + 10 * k)  # type: ignore[arg-type]
+        posted += _touch_and_restart(plain, face, db, 10.0 + 10 * k)
     assert not any(f.startswith("(nav-goal-blocked") for f in posted)

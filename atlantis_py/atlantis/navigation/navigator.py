@@ -633,15 +633,19 @@ class Navigator:
         self.reported_at = now
         status = self.STATUS_TILTED if fresh == {"tilted"} else self.STATUS_COLLISION
         self.face.set_parameter(c.status_parameter, status)
-        for m in self.marks[self.posted_marks :]:
-            out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
-        self.posted_marks = len(self.marks)
+        self._post_marks(out)
         sensors = "-".join(sorted(fresh))
         out.asserts.append(
             f"(nav-contact {self.contact_count} {sensors} {_fmt(pose[0])} {_fmt(pose[1])} "
             f"{_fmt(now)})"
         )
         out.manoeuvre = "held"
+
+    def _post_marks(self, out: Update) -> None:
+        """Post the marks made since the last were posted, as ``(impassable name x y r)``."""
+        for m in self.marks[self.posted_marks :]:
+            out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
+        self.posted_marks = len(self.marks)
 
     def _end_manoeuvre(self) -> None:
         for module in ("back-up", "skid-turn"):
@@ -955,9 +959,7 @@ class Navigator:
             return out
         if self._no_progress(now, elapsed, pose, goal, out):
             return out
-        for m in self.marks[self.posted_marks :]:
-            out.asserts.append(f"(impassable {m.name} {_fmt(m.x)} {_fmt(m.y)} {_fmt(m.radius)})")
-        self.posted_marks = len(self.marks)
+        self._post_marks(out)
         boulders = self.obstacles(facts)
         in_check = (
             boulders if c.check_margin == c.max_margin else self.obstacles(facts, c.check_margin)
@@ -1360,23 +1362,21 @@ class Navigator:
         self.progress_seconds += elapsed
         detour = self.detour if self.recovery is not None and self.recovery_goal == goal else 1.0
         stage = int(self.progress_seconds // (c.progress_time * detour))
-        if 0 < c.contacts_blocked <= self.progress_contacts:
+        jammed = 0 < c.contacts_blocked <= self.progress_contacts
+        if jammed:
             # Touching again and again with no progress between: the way is blocked, as far
             # as the robot can tell, however little time the watch has counted.
             stage = max(stage, 3)
-            if c.jam_mark > 0.0 and self.progress_touches:
-                jx = sum(p[0] for p in self.progress_touches) / len(self.progress_touches)
-                jy = sum(p[1] for p in self.progress_touches) / len(self.progress_touches)
-                self.mark_serial += 1
-                jam = Boulder(f"jam{self.mark_serial}", jx, jy, c.jam_mark, sensed=True)
-                self.marks.append(jam)
-                out.asserts.append(
-                    f"(impassable {jam.name} {_fmt(jx)} {_fmt(jy)} {_fmt(c.jam_mark)})"
-                )
-                self.posted_marks = len(self.marks)
         if stage <= self.progress_stage:
             return False
         self.progress_stage = stage
+        if jammed and c.jam_mark > 0.0 and self.progress_touches:
+            # The clutter met again and again, marked so that the next way goes round it.
+            jx = sum(p[0] for p in self.progress_touches) / len(self.progress_touches)
+            jy = sum(p[1] for p in self.progress_touches) / len(self.progress_touches)
+            self.mark_serial += 1
+            self.marks.append(Boulder(f"jam{self.mark_serial}", jx, jy, c.jam_mark, sensed=True))
+            self._post_marks(out)
         out.asserts.append(
             f"(nav-no-progress {stage} {_fmt(self.progress_best)} {_fmt(distance)} {_fmt(now)})"
         )
