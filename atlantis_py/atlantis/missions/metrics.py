@@ -196,15 +196,7 @@ def measure(run: MissionRun) -> Metrics:
         for i, c in enumerate(calls)
     ]
     simulated = float(run.sequencer.now)
-    distance, collisions, outages, shots = _ground_truth(run, failures)
-    if collisions and run.assembly.simulation is not None:
-        contacts = [(c.time, c.x, c.y) for c in collisions]
-        poses = run.assembly.simulation.world.poses()
-        gaps = seen_gaps(contacts, events, poses, run.believed)
-        collisions = [
-            replace(c, outside_seen=_mm(world), outside_believed=_mm(own))
-            for c, (world, own) in zip(collisions, gaps, strict=True)
-        ]
+    distance, collisions, outages, shots = _ground_truth(run, failures, events)
     wall = run.wall_seconds
     return Metrics(
         mission=run.name,
@@ -299,9 +291,10 @@ def collisions_of(
 
 
 def _ground_truth(
-    run: MissionRun, failures: list[FailureRecord]
+    run: MissionRun, failures: list[FailureRecord], posted: list[dict[str, Any]]
 ) -> tuple[float | None, list[Collision], list[float], int]:
-    """Distance, collisions, fuel outages and photographs from the world face."""
+    """Distance, collisions, fuel outages and photographs from the world face; each
+    collision's gaps to the boulders reported in ``posted`` (the sequencer's events)."""
     simulation = run.assembly.simulation
     if simulation is None:
         return None, [], [], 0
@@ -318,6 +311,14 @@ def _ground_truth(
         if e["kind"] == "contact_end"
     ]
     collisions = collisions_of(contacts, [f.time for f in failures], breaks)
+    if collisions:
+        # How near each lay to what vision had reported (the true poses read once, above).
+        contacts_at = [(c.time, c.x, c.y) for c in collisions]
+        gaps = seen_gaps(contacts_at, posted, poses, run.believed)
+        collisions = [
+            replace(c, outside_seen=_mm(seen), outside_believed=_mm(own))
+            for c, (seen, own) in zip(collisions, gaps, strict=True)
+        ]
     outages = [float(e["time"]) for e in events if e["kind"] == "fuel_out"]
     return round(distance, 6), collisions, outages, martians_pictured(events)
 

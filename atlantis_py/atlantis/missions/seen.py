@@ -17,48 +17,63 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
+from atlantis.facts import FactBase
+
 __all__ = ["SEEN_FIT", "in_believed_frame", "outside", "pose_at", "reported_before", "seen_gaps"]
 
 Circle = tuple[float, float, float]
+#: A track of ``(t, x, y, heading)`` rows, time ascending: a list, or the world's array.
+Track = Sequence[Sequence[float]] | npt.NDArray[np.float64]
 
 #: A contact within this many metres of a reported circle counts as with that boulder: vision
 #: fits a circle to the side it sees, and its fits are often this much too small.
 SEEN_FIT = 0.5
 
 
+#: Every boulder vision has posted, by name.
+BOULDERS = "(boulder ?name ?x ?y ?r)"
+
+
+def _is_boulder(fact: object) -> bool:
+    """Whether a fact or pattern is of vision's ``(boulder name x y r)``."""
+    words = str(fact).strip("()").split()
+    return words[:1] == ["boulder"] and len(words) == 5
+
+
 def reported_before(events: Iterable[dict[str, Any]], times: Sequence[float]) -> list[list[Circle]]:
     """The ``(boulder name x y r)`` facts the processes had posted by each of ``times``, in
-    name order, read in one pass over ``events`` (time ascending): a retraction by name drops
-    that boulder, one with a variable for the name drops every boulder (how vision replaces its
-    whole map)."""
-    latest: dict[str, Circle] = {}
+    name order, read in one pass over ``events`` (time ascending): their boulder asserts and
+    retractions replayed into a fact base, so a retraction matches as the sequencer's does
+    (by name, or every boulder where vision replaces its whole map)."""
+    db = FactBase()
     order = sorted(range(len(times)), key=lambda i: times[i])
     out: list[list[Circle]] = [[] for _ in times]
     k = 0
+
+    def circles() -> list[Circle]:
+        rows: list[dict[str, Any]] = db.query(BOULDERS)
+        rows.sort(key=lambda r: str(r["name"]))
+        return [(float(r["x"]), float(r["y"]), float(r["r"])) for r in rows]
+
     for e in events:
         while k < len(order) and float(e["time"]) > times[order[k]]:
-            out[order[k]] = [latest[name] for name in sorted(latest)]
+            out[order[k]] = circles()
             k += 1
         if k == len(order):
             break
         if e.get("event") != "process-result":
             continue
         for pattern in e.get("retracts", []):
-            words = str(pattern).strip("()").split()
-            if words[:1] == ["boulder"] and len(words) > 1:
-                if words[1].startswith("?"):
-                    latest.clear()
-                else:
-                    latest.pop(words[1], None)
+            if _is_boulder(pattern):
+                db.retract(str(pattern))
         for fact in e.get("asserts", []):
-            words = str(fact).strip("()").split()
-            if words[:1] == ["boulder"] and len(words) == 5:
-                try:
-                    latest[words[1]] = (float(words[2]), float(words[3]), float(words[4]))
-                except ValueError:
-                    continue
+            if _is_boulder(fact):
+                db.assert_fact(str(fact))
     for i in order[k:]:
-        out[i] = [latest[name] for name in sorted(latest)]
+        out[i] = circles()
     return out
 
 
@@ -71,7 +86,7 @@ def outside(point: tuple[float, float], circles: Iterable[Circle]) -> float | No
 
 
 def pose_at(
-    track: Sequence[Sequence[float]], t: float, times: Sequence[float] | None = None
+    track: Track, t: float, times: Sequence[float] | None = None
 ) -> tuple[float, float, float] | None:
     """The pose ``(x, y, heading)`` at ``t`` on a track of ``(t, x, y, heading)`` rows (time
     ascending; ``times``, its first column, when the caller has it), interpolated between the
@@ -112,8 +127,8 @@ def in_believed_frame(
 def seen_gaps(
     contacts: Sequence[tuple[float, float, float]],
     events: Iterable[dict[str, Any]],
-    poses: Sequence[Sequence[float]],
-    believed: Sequence[Sequence[float]],
+    poses: Track,
+    believed: Track,
 ) -> list[tuple[float | None, float | None]]:
     """For each contact ``(t, x, y)``: how far outside the nearest boulder
     reported before it the contact lay in the world's frame, and in the robot's (None where
