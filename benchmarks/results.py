@@ -342,6 +342,12 @@ def render(seeds: str, results: dict[str, dict[str, str]], fresh: Fresh | None =
     return "\n".join(lines).rstrip() + "\n"
 
 
+def table_row(shown: str, summary: dict[str, str], command: str) -> str:
+    """One row of an experiment's table: what was swept, its summary's columns, the command."""
+    cells = " | ".join(summary[k] for _, k in COLUMNS)
+    return f"| {shown} | {cells} | {command} |"
+
+
 def section(
     e: Experiment, seeds: str, results: dict[str, dict[str, str]], fresh: Fresh
 ) -> list[str]:
@@ -368,17 +374,15 @@ def section(
     lines.append("|---" * (len(COLUMNS) + 2) + "|")
     for m in entries:
         r = results[m]
-        cells = " | ".join(r[k] for _, k in COLUMNS)
         mission, backend = split(m)
         shown = f"`{mission}`" + (f" ({backend})" if backend else "")
         option = f" --backend {backend}" if backend else ""
         command = f"`atlantis sweep {mission} --seeds {e.seeds_of(m, seeds)}{option}`"
-        lines.append(f"| {shown} | {cells} | {command} |")
+        lines.append(table_row(shown, r, command))
     for m, few in e.fresh:
         if (m, few) in fresh:
-            cells = " | ".join(fresh[m, few][k] for _, k in COLUMNS)
             command = f"`atlantis sweep {m} --seeds {few}`"
-            lines.append(f"| `{m}` (seeds {few}) | {cells} | {command} |")
+            lines.append(table_row(f"`{m}` (seeds {few})", fresh[m, few], command))
     errors = [f"`{m}`: {results[m]['errors']}" for m in entries if "errors" in results[m]]
     lines += ["", *(f"Errors: {x}" for x in errors), ""] if errors else [""]
     for m, few in e.seeds:

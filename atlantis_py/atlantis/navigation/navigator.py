@@ -373,8 +373,8 @@ class Navigator:
         self.progress_goal: tuple[float, float] | None = None
         self.progress_best = math.inf
         self.progress_seconds = 0.0
-        # Contacts since the distance to the goal last fell (``contacts_blocked``).
-        self.progress_contacts = 0
+        # Where the touching end was at each contact since the distance to the goal last fell
+        # (``contacts_blocked`` counts them, ``jam_mark`` marks their mean).
         self.progress_touches: list[tuple[float, float]] = []
         self.progress_stage = 0
         self.last_update: float | None = None
@@ -625,7 +625,6 @@ class Navigator:
         self.reported = True
         self.replan = True
         self.contact_count += 1
-        self.progress_contacts += 1
         end = (-1.0 if backwards else 1.0) * c.length / 2
         self.progress_touches.append(
             (pose[0] + end * math.cos(pose[2]), pose[1] + end * math.sin(pose[2]))
@@ -1356,13 +1355,12 @@ class Navigator:
             self.progress_best = distance
             self.progress_seconds = 0.0
             self.progress_stage = 0
-            self.progress_contacts = 0
             self.progress_touches = []
             return False
         self.progress_seconds += elapsed
         detour = self.detour if self.recovery is not None and self.recovery_goal == goal else 1.0
         stage = int(self.progress_seconds // (c.progress_time * detour))
-        jammed = 0 < c.contacts_blocked <= self.progress_contacts
+        jammed = 0 < c.contacts_blocked <= len(self.progress_touches)
         if jammed:
             # Touching again and again with no progress between: the way is blocked, as far
             # as the robot can tell, however little time the watch has counted.
@@ -1391,7 +1389,6 @@ class Navigator:
         # start as long again before saying it again.
         self.progress_seconds = 0.0
         self.progress_stage = 0
-        self.progress_contacts = 0
         self.progress_touches = []
         self._end_manoeuvre()
         self.commit = None
