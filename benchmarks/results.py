@@ -141,9 +141,13 @@ EXPERIMENTS = (
         "eight hours are up; on seeds none of the options was chosen on, 21-40: 19 of 20 "
         "complete, one outage (seed 38, on its way home with the blue rocks); 41-60: 15 of 20 "
         "complete, seeds 46, 47, 57 and 58 run dry on their way home from the green quarry and "
-        "seed 55 never reaches it; no collision goes unreported (a touch broken for a tenth of "
-        "a second and made again where it broke is the collision going on, its touches counted "
-        "in it); but the robot still touches boulders it had seen: 27 of 68 collisions are "
+        "seed 55 never reaches it; 61-80: 19 of 20, seed 62 runs dry on its way home from the "
+        "green quarry; 81-100: 18 of 20, seed 93 runs dry on its way home from the green quarry"
+        " and seed 97 with the blue rocks; over the 100 seeds 90 complete and 8 run dry, 6 of "
+        "them on the way home from the green quarry, through the clutter of the south-west; "
+        "no collision goes unreported (a touch broken for a tenth of a second and made again "
+        "where it broke is the collision going on, its touches counted in it); but the robot "
+        "still touches boulders it had seen: 27 of 68 collisions are "
         "within 0.5 m of a circle vision had fitted (14 inside one), one of them on the "
         "default seed (a rear touch 0.32 m outside a fitted circle during a checked back-up); "
         "in the robot's own frame, where vision placed the circles, 37 are within 0.5 m and 6 "
@@ -154,7 +158,9 @@ EXPERIMENTS = (
         "too small, or the arc driven not the one checked); orders arriving during the run are "
         "built ([[order]] tables, tested with one more order at 300 s), the shipped mission "
         "gives the appendix's orders at the start",
-        fresh=(("robbie/rocks_and_martians", "21-40"), ("robbie/rocks_and_martians", "41-60")),
+        fresh=tuple(
+            ("robbie/rocks_and_martians", few) for few in ("21-40", "41-60", "61-80", "81-100")
+        ),
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
