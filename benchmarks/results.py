@@ -7,7 +7,8 @@ Each experiment's missions are swept with ``atlantis sweep`` (here run as
 are the same for the same seeds (no wall-clock time), so rebuilding gives the same file. An
 experiment whose mission is not built yet says so. The missions whose claims are about a
 sweep are swept again on seeds beyond the table's (``Experiment.fresh``), since their options
-were chosen on seeds 1-20.
+were chosen on seeds 1-20. Rocks and martians, swept on 100 seeds, also gets a figure of every
+seed's outcome (``docs/images/rocks_and_martians_seeds.png``), drawn from the same rows.
 
     python benchmarks/results.py [--seeds 1-20] [--out runs/results] [--check]
 
@@ -28,6 +29,7 @@ from atlantis.resources import data_root
 
 REPO = Path(__file__).resolve().parent.parent
 DOC = REPO / "docs" / "results.md"
+IMAGES = DOC.parent / "images"
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,9 @@ class Experiment:
     #: of its own: the missions' options were chosen on seeds 1-20, and these rows say whether
     #: what holds there holds on seeds nothing was chosen on.
     fresh: tuple[tuple[str, str], ...] = ()
+    #: A figure of every seed's outcome, the table's and the fresh ones, for this mission: the
+    #: file under docs/images it is drawn to (none: no figure).
+    outcomes: tuple[str, str] = ("", "")
 
     def seeds_of(self, mission: str, default: str) -> str:
         """The seeds ``mission``'s sweep uses."""
@@ -165,6 +170,7 @@ EXPERIMENTS = (
         fresh=tuple(
             ("robbie/rocks_and_martians", few) for few in ("21-40", "41-60", "61-80", "81-100")
         ),
+        outcomes=("robbie/rocks_and_martians", "rocks_and_martians_seeds.png"),
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
@@ -398,7 +404,68 @@ def section(
     for m, few in e.seeds:
         if m in entries:
             lines += [f"`{m}` on seeds {few} only: {e.seeds_why}.", ""]
+    mission, image = e.outcomes
+    if image and mission in entries:
+        alt = f"Every seed of {mission}: when it ended, and how"
+        lines += [f"![{alt}](images/{image})", ""]
     return lines
+
+
+#: How a run ended, as the outcome figure marks it: (label, colour, marker).
+OUTCOMES = (
+    ("orders complete", "tab:green", "o"),
+    ("ran dry", "tab:red", "x"),
+    ("out of time", "tab:orange", "s"),
+)
+
+
+def outcome(row: dict[str, str]) -> int:
+    """Which of OUTCOMES a sweep's row is."""
+    if row["succeeded"] == "True":
+        return 0
+    return 1 if int(row["fuel_outages"]) > 0 else 2
+
+
+def draw_outcomes(mission: str, rows: list[dict[str, str]], path: Path) -> None:
+    """Every seed's simulated hours, marked by how the run ended (a picture of what the
+    sweep rows count): over 100 seeds a table of 100 rows says less."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9.0, 3.6))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    limit = max(float(r["simulated_seconds"]) for r in rows) / 3600.0
+    for k, (label, colour, marker) in enumerate(OUTCOMES):
+        mine = [r for r in rows if outcome(r) == k]
+        if mine:
+            ax.scatter(
+                [int(r["seed"]) for r in mine],
+                [float(r["simulated_seconds"]) / 3600.0 for r in mine],
+                c=colour,
+                marker=marker,
+                s=22,
+                label=f"{label} ({len(mine)})",
+            )
+    ax.axhline(limit, color="0.6", lw=0.8, ls="--")
+    ax.text(
+        0.01,
+        limit * 0.985,
+        "the mission's time limit",
+        fontsize=7,
+        color="0.4",
+        va="top",
+        transform=ax.get_yaxis_transform(),
+    )
+    ax.set_xlabel("seed")
+    ax.set_ylabel("simulated hours")
+    ax.set_ylim(0.0, limit * 1.08)
+    ax.set_title(f"{mission}, seeds {rows[0]['seed']}-{rows[-1]['seed']}", fontsize=10)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # No software tag: the same sweeps draw the same bytes.
+    fig.savefig(path, dpi=90, metadata={"Software": None})
 
 
 def main() -> int:
@@ -412,13 +479,15 @@ def main() -> int:
     )
     args = ap.parse_args()
     seeds_of = {m: e.seeds_of(m, args.seeds) for e in EXPERIMENTS for m in existing(e)}
-    results = {m: summarise(sweep(m, seeds_of[m], args.out, args.reuse)) for m in sorted(seeds_of)}
-    fresh = {
-        (m, few): summarise(sweep(m, few, args.out, args.reuse, fresh=True))
+    rows = {m: sweep(m, seeds_of[m], args.out, args.reuse) for m in sorted(seeds_of)}
+    results = {m: summarise(r) for m, r in rows.items()}
+    fresh_rows = {
+        (m, few): sweep(m, few, args.out, args.reuse, fresh=True)
         for e in EXPERIMENTS
         for m, few in e.fresh
         if m in existing(e)
     }
+    fresh = {key: summarise(r) for key, r in fresh_rows.items()}
     text = render(args.seeds, results, fresh)
     if args.check:
         same = DOC.exists() and DOC.read_text() == text
@@ -426,6 +495,13 @@ def main() -> int:
         return 0 if same else 1
     DOC.write_text(text)
     print(f"wrote {DOC}")
+    for e in EXPERIMENTS:
+        mission, image = e.outcomes
+        if image and mission in rows:
+            every = [*rows[mission], *(r for m, few in e.fresh for r in fresh_rows[m, few])]
+            every.sort(key=lambda r: int(r["seed"]))
+            draw_outcomes(mission, every, IMAGES / image)
+            print(f"wrote {IMAGES / image}")
     return 0
 
 

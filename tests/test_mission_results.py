@@ -154,3 +154,38 @@ def test_a_summary_of_rows() -> None:
         "believed_collisions": "2",
         "errors": "boom",
     }
+
+
+def test_a_sweeps_outcomes_are_drawn_one_mark_a_seed(tmp_path: Path) -> None:
+    def row(seed: int, succeeded: bool, outages: int, seconds: float) -> dict[str, str]:
+        return {
+            "seed": str(seed),
+            "succeeded": str(succeeded),
+            "fuel_outages": str(outages),
+            "simulated_seconds": str(seconds),
+        }
+
+    rows = [row(1, True, 0, 9288.5), row(2, False, 1, 28800.0), row(3, False, 0, 28800.0)]
+    # Complete, ran dry, out of time: what the figure's three marks stand for.
+    assert [RESULTS.outcome(r) for r in rows] == [0, 1, 2]
+    first, again = tmp_path / "a.png", tmp_path / "b.png"
+    RESULTS.draw_outcomes("robbie/rocks_and_martians", rows, first)
+    RESULTS.draw_outcomes("robbie/rocks_and_martians", rows, again)
+    assert first.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # The same rows draw the same bytes, so rebuilding docs/results.md leaves it as it was.
+    assert first.read_bytes() == again.read_bytes()
+    e = RESULTS.Experiment(
+        "An experiment",
+        "9.9",
+        "what the thesis says",
+        ("robbie/rocks_and_martians",),
+        "no mission yet",
+        outcomes=("robbie/rocks_and_martians", "seeds.png"),
+    )
+    summary = {key: "0" for _, key in RESULTS.COLUMNS}
+    lines = RESULTS.section(e, "1-20", {"robbie/rocks_and_martians": summary}, {})
+    assert any(line.startswith("![") and line.endswith("](images/seeds.png)") for line in lines)
+    # The shipped rocks experiment has its figure in the document.
+    text = (ROOT / "docs" / "results.md").read_text()
+    assert "(images/rocks_and_martians_seeds.png)" in text
+    assert (ROOT / "docs" / "images" / "rocks_and_martians_seeds.png").is_file()
