@@ -8,6 +8,7 @@ import importlib.util
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import pytest
 
@@ -83,16 +84,21 @@ def test_the_document_lists_every_experiment_and_its_commands() -> None:
             assert e.absent in text
 
 
-def test_seeds_beyond_the_tables_have_rows_and_a_line_of_their_own(tmp_path: Path) -> None:
-    row = {key: str(i) for i, (_, key) in enumerate(RESULTS.COLUMNS)}
-    e = RESULTS.Experiment(
+def _rocks_experiment(**fields: Any) -> Any:
+    """An experiment of rocks and martians alone, with ``fields`` as given."""
+    return RESULTS.Experiment(
         "An experiment",
         "9.9",
         "what the thesis says",
         ("robbie/rocks_and_martians",),
         "no mission yet",
-        fresh=(("robbie/rocks_and_martians", "21-40"),),
+        **fields,
     )
+
+
+def test_seeds_beyond_the_tables_have_rows_and_a_line_of_their_own(tmp_path: Path) -> None:
+    row = {key: str(i) for i, (_, key) in enumerate(RESULTS.COLUMNS)}
+    e = _rocks_experiment(fresh=(("robbie/rocks_and_martians", "21-40"),))
     fresh = {("robbie/rocks_and_martians", "21-40"): row}
     lines = RESULTS.section(e, "1-20", {"robbie/rocks_and_martians": row}, fresh)
     cells = " | ".join(str(i) for i in range(len(RESULTS.COLUMNS)))
@@ -174,14 +180,7 @@ def test_a_sweeps_outcomes_are_drawn_one_mark_a_seed(tmp_path: Path) -> None:
     assert first.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # The same rows draw the same bytes, so rebuilding docs/results.md leaves it as it was.
     assert first.read_bytes() == again.read_bytes()
-    e = RESULTS.Experiment(
-        "An experiment",
-        "9.9",
-        "what the thesis says",
-        ("robbie/rocks_and_martians",),
-        "no mission yet",
-        outcomes=("robbie/rocks_and_martians", "seeds.png"),
-    )
+    e = _rocks_experiment(outcomes=("robbie/rocks_and_martians", "seeds.png"))
     summary = {key: "0" for _, key in RESULTS.COLUMNS}
     lines = RESULTS.section(e, "1-20", {"robbie/rocks_and_martians": summary}, {})
     assert any(line.startswith("![") and line.endswith("](images/seeds.png)") for line in lines)
