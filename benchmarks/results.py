@@ -25,6 +25,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from atlantis.missions import Mission
 from atlantis.resources import data_root
 
 REPO = Path(__file__).resolve().parent.parent
@@ -426,16 +427,19 @@ def outcome(row: dict[str, str]) -> int:
     return 1 if int(row["fuel_outages"]) > 0 else 2
 
 
-def draw_outcomes(mission: str, rows: list[dict[str, str]], path: Path) -> None:
+def draw_outcomes(
+    mission: str, rows: list[dict[str, str]], path: Path, until: float | None
+) -> None:
     """Every seed's simulated hours, marked by how the run ended (a picture of what the
-    sweep rows count): over 100 seeds a table of 100 rows says less."""
+    sweep rows count): over 100 seeds a table of 100 rows says less. ``until`` is the
+    mission's time limit (s), drawn as a line; None: it has none."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(9.0, 3.6))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    limit = max(float(r["simulated_seconds"]) for r in rows) / 3600.0
+    longest = max(float(r["simulated_seconds"]) for r in rows) / 3600.0
     for k, (label, colour, marker) in enumerate(OUTCOMES):
         mine = [r for r in rows if outcome(r) == k]
         if mine:
@@ -447,19 +451,23 @@ def draw_outcomes(mission: str, rows: list[dict[str, str]], path: Path) -> None:
                 s=22,
                 label=f"{label} ({len(mine)})",
             )
-    ax.axhline(limit, color="0.6", lw=0.8, ls="--")
-    ax.text(
-        0.01,
-        limit * 0.985,
-        "the mission's time limit",
-        fontsize=7,
-        color="0.4",
-        va="top",
-        transform=ax.get_yaxis_transform(),
-    )
+    top = longest
+    if until is not None:
+        limit = until / 3600.0
+        top = max(top, limit)
+        ax.axhline(limit, color="0.6", lw=0.8, ls="--")
+        ax.text(
+            0.01,
+            limit * 0.985,
+            "the mission's time limit",
+            fontsize=7,
+            color="0.4",
+            va="top",
+            transform=ax.get_yaxis_transform(),
+        )
     ax.set_xlabel("seed")
     ax.set_ylabel("simulated hours")
-    ax.set_ylim(0.0, limit * 1.08)
+    ax.set_ylim(0.0, top * 1.08)
     ax.set_title(f"{mission}, seeds {rows[0]['seed']}-{rows[-1]['seed']}", fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
@@ -500,7 +508,8 @@ def main() -> int:
         if image and mission in rows:
             every = [*rows[mission], *(r for m, few in e.fresh for r in fresh_rows[m, few])]
             every.sort(key=lambda r: int(r["seed"]))
-            draw_outcomes(mission, every, IMAGES / image)
+            until = Mission.from_file(mission).spec.mission.until
+            draw_outcomes(mission, every, IMAGES / image, until)
             print(f"wrote {IMAGES / image}")
     return 0
 

@@ -175,8 +175,8 @@ def test_a_sweeps_outcomes_are_drawn_one_mark_a_seed(tmp_path: Path) -> None:
     # Complete, ran dry, out of time: what the figure's three marks stand for.
     assert [RESULTS.outcome(r) for r in rows] == [0, 1, 2]
     first, again = tmp_path / "a.png", tmp_path / "b.png"
-    RESULTS.draw_outcomes("robbie/rocks_and_martians", rows, first)
-    RESULTS.draw_outcomes("robbie/rocks_and_martians", rows, again)
+    RESULTS.draw_outcomes("robbie/rocks_and_martians", rows, first, 28800.0)
+    RESULTS.draw_outcomes("robbie/rocks_and_martians", rows, again, 28800.0)
     assert first.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # The same rows draw the same bytes, so rebuilding docs/results.md leaves it as it was.
     assert first.read_bytes() == again.read_bytes()
