@@ -76,9 +76,15 @@ enum Model {
         period: f64,
         next: f64,
     },
+    /// A contact switch latches a touch that begins between two readings, so a graze shorter
+    /// than the control period is still felt (the switch closed; the program was not looking).
     Bump {
         angle: f64,
         width: f64,
+        /// In contact at the last physics step.
+        touching: bool,
+        /// A touch began since the last reading.
+        begun: bool,
     },
     Infrared {
         at: [f64; 2],
@@ -371,6 +377,8 @@ impl Simulation {
                 } => Model::Bump {
                     angle: angle_deg.to_radians(),
                     width: width_deg.to_radians(),
+                    touching: false,
+                    begun: false,
                 },
                 Sensor::Infrared {
                     x,
@@ -715,9 +723,12 @@ impl Simulation {
             let (m, index) = (self.parts[k].model, self.parts[k].index);
             let value = match &self.models[m] {
                 Model::Sonar { .. } => continue,
-                Model::Bump { angle, width } => {
-                    f64::from(u8::from(sensors::bump(&contacts, *angle, *width)))
-                }
+                Model::Bump {
+                    angle,
+                    width,
+                    begun,
+                    ..
+                } => f64::from(u8::from(*begun || sensors::bump(&contacts, *angle, *width))),
                 Model::Infrared { at, angle, range } => f64::from(u8::from(sensors::infrared(
                     &self.scene,
                     pose,
@@ -767,6 +778,11 @@ impl Simulation {
                 }
             };
             self.parts[k].value = value;
+        }
+        for model in &mut self.models {
+            if let Model::Bump { begun, .. } = model {
+                *begun = false;
+            }
         }
     }
 
@@ -1040,6 +1056,19 @@ impl Simulation {
         self.steps += 1;
         let now = self.time();
         let contacts = self.scene.contacts();
+        for model in &mut self.models {
+            if let Model::Bump {
+                angle,
+                width,
+                touching,
+                begun,
+            } = model
+            {
+                let on = sensors::bump(&contacts, *angle, *width);
+                *begun |= on && !*touching;
+                *touching = on;
+            }
+        }
         match (contacts.first(), self.touch) {
             (Some((_, p)), None) => {
                 self.contacts.push([now, p[0], p[1]]);

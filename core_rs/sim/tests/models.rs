@@ -102,6 +102,57 @@ fn a_bump_sensor_fires_on_contact_and_only_on_its_side() {
 }
 
 #[test]
+fn a_bumper_feels_a_graze_that_began_and_ended_between_two_readings_once() {
+    // Read every 5 s, the robot grazes a pillar 2 cm into its path and slides past it.
+    let sensors =
+        "[[sensor]]\nkind = \"bump\"\ninterface = \"_front\"\nangle_deg = 0.0\nwidth_deg = 180.0\n";
+    let text = format!(
+        "[robot]\nname = \"r\"\nshape = {{ circle = 0.15 }}\ncontrol_rate = 0.2\n[drive]\nkind = \"synchro\"\nspeed = \"_speed\"\nturn_rate = \"_turn\"\nmax_speed = 0.5\n{sensors}"
+    );
+    let w = world("[[circle]]\ncenter = [11.0, 10.25]\nradius = 0.12\n");
+    let rt = program("(define-channel speed :maximum 0.3 :actuator \"_speed\") (define-channel f :sensor :bit \"_front\")");
+    let mut s = Simulation::new(
+        w,
+        Robot::parse(&text, "r.toml").unwrap(),
+        Some(rt),
+        Options {
+            start: [10.0, 10.0, 0.0],
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let mut readings = Vec::new();
+    for k in 1..=3 {
+        // Just past each reading, at 5, 10 and 15 s.
+        s.advance(5.0 * k as f64 + 0.01);
+        readings.push(s.sensor("_front").unwrap());
+    }
+    let times = |kind: &str| -> Vec<f64> {
+        s.events()
+            .iter()
+            .filter(|e| e.kind == kind)
+            .map(|e| e.time)
+            .collect()
+    };
+    let (began, ended) = (times("contact"), times("contact_end"));
+    assert_eq!(began.len(), 1, "one graze: {began:?}");
+    assert_eq!(ended.len(), 1, "one graze: {ended:?}");
+    let (from, to) = (began[0], ended[0]);
+    let reading = 5.0 * (from / 5.0).ceil();
+    assert!(
+        to < reading,
+        "the graze ({from} s to {to} s) is over before the reading at {reading} s"
+    );
+    let felt: Vec<f64> = (1..=3)
+        .map(|k| f64::from(u8::from(5.0 * k as f64 == reading)))
+        .collect();
+    assert_eq!(
+        readings, felt,
+        "felt at the reading after it, and only there"
+    );
+}
+
+#[test]
 fn the_compass_error_stays_inside_its_bound() {
     let sensors = "[[sensor]]\nkind = \"compass\"\ninterface = \"_compass\"\nnoise_deg = 1.0\n";
     let w =
