@@ -19,6 +19,7 @@ from atlantis.deliberative.situation import SituationComputation, situation_fact
 from atlantis.facts import FactBase
 from atlantis.missions import Mission, MissionFileError, MissionRun, run_mission
 from atlantis.resources import data_root
+from atlantis.sequencer import AlfaBackend, parse
 
 MISSION = "robbie/rocks_and_martians"
 
@@ -606,6 +607,37 @@ def test_the_way_home_may_spend_the_reserve_and_backing_off_outranks_a_tilt() ->
     # Tilted on a rock the robot is halted, and robbie-back-off's BACK-UP still reverses it.
     assert _drive(0.5, pitch=0.3)["speed"] == 0.0
     assert _drive(0.5, pitch=0.3, back_up=1.0)["speed"] < 0.0
+
+
+def _look_again(front: list[int]) -> str | None:
+    """robbie-look-again for 5 s on drive.alfa, the front bumper reading ``front`` cycle by
+    cycle (twice a second, as on Robbie, from its start): how it ended, None if it had not."""
+    root = data_root() / "robots/robbie"
+    runtime = alfa.compile_file(root / "alfa/drive.alfa").instantiate()
+    schema = root / "schemas/rocks_and_martians.schema"
+    prim = parse.parse(schema.read_text(), str(schema)).primitives["robbie-look-again"]
+    backend = AlfaBackend(runtime)
+    handle = None
+    for cycle, on in enumerate(front):
+        now = 0.5 * cycle
+        runtime.set_sensor("_bump_front", float(on))
+        runtime.step(now)
+        if handle is None:
+            handle = backend.start(prim, {"seconds": 5.0}, now)
+            continue
+        outcome = backend.poll(handle, now)
+        if outcome is not None:
+            return "succeeded" if outcome.succeeded else outcome.reason
+    return None
+
+
+def test_standing_still_a_touch_remade_fails_the_look_again_and_a_lasting_one_does_not() -> None:
+    # Rocks and martians seed 82: the touch it stood against broke and was remade while it
+    # looked again, and the bumper, on at the start, was on again.
+    assert _look_again([1, 1, 0, 1, 1]) == "touched"
+    assert _look_again([0, 0, 1]) == "touched"
+    assert _look_again([1] * 12) == "succeeded"
+    assert _look_again([0] * 12) == "succeeded"
 
 
 # ------------------------------------------------------------------ the mission on the simulator

@@ -883,6 +883,26 @@ def test_robbie_drives_over_small_bumps() -> None:
     assert out["speed"] > 0.0 and out["halted"] == 0
 
 
+@FAST
+@given(readings=st.lists(st.tuples(st.booleans(), st.booleans()), min_size=1, max_size=40))
+def test_robbie_counts_each_touch_its_bumpers_feel_begin(
+    readings: list[tuple[bool, bool]],
+) -> None:
+    """The standing primitives fail on a touch begun, which a bumper already on at their start
+    and on again after letting go would hide: each bumper's count grows at each rising edge."""
+    runtime = compiled("robbie/alfa/drive.alfa").instantiate()
+    before = (False, False)
+    expected = [0, 0]
+    for cycle, (front, rear) in enumerate(readings):
+        runtime.set_sensor("_bump_front", float(front))
+        runtime.set_sensor("_bump_rear", float(rear))
+        runtime.step(0.5 * cycle)
+        expected[0] += front and not before[0]
+        expected[1] += rear and not before[1]
+        before = (front, rear)
+        assert [runtime.read("front-touches"), runtime.read("rear-touches")] == expected
+
+
 # --------------------------------------------------------------------------------------------
 # Lineland: example 2-4 (2.1.1)
 # --------------------------------------------------------------------------------------------
