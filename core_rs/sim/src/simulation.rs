@@ -81,7 +81,8 @@ enum Model {
     Bump {
         angle: f64,
         width: f64,
-        /// In contact at the last physics step.
+        /// In contact at the last physics step (contacts change only when rapier steps, so
+        /// this is what the bumper touches when it is read).
         touching: bool,
         /// A touch began since the last reading.
         begun: bool,
@@ -716,7 +717,6 @@ impl Simulation {
     fn sample(&mut self, t: f64) {
         let pose = self.scene.robot_pose();
         let vel = self.scene.robot_velocity();
-        let contacts = self.scene.contacts();
         let (length, width) = self.body_dims();
         let jaws = self.toy_in_jaws(pose);
         for k in 0..self.parts.len() {
@@ -724,11 +724,8 @@ impl Simulation {
             let value = match &self.models[m] {
                 Model::Sonar { .. } => continue,
                 Model::Bump {
-                    angle,
-                    width,
-                    begun,
-                    ..
-                } => f64::from(u8::from(*begun || sensors::bump(&contacts, *angle, *width))),
+                    touching, begun, ..
+                } => f64::from(u8::from(*touching || *begun)),
                 Model::Infrared { at, angle, range } => f64::from(u8::from(sensors::infrared(
                     &self.scene,
                     pose,
