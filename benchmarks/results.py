@@ -434,7 +434,6 @@ def draw_outcomes(
     fig = Figure(figsize=(9.0, 3.6))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    longest = max(float(r["simulated_seconds"]) for r in rows) / 3600.0
     for k, (label, colour, marker) in enumerate(OUTCOMES):
         mine = [r for r in rows if outcome(r) == k]
         if mine:
@@ -446,7 +445,7 @@ def draw_outcomes(
                 s=22,
                 label=f"{label} ({len(mine)})",
             )
-    top = longest
+    top = max(float(r["simulated_seconds"]) for r in rows) / 3600.0
     if until is not None:
         limit = until / 3600.0
         top = max(top, limit)
@@ -501,7 +500,10 @@ def main() -> int:
     for e in EXPERIMENTS:
         mission, image = e.outcomes
         if image and mission in rows:
-            every = [*rows[mission], *(r for m, few in e.fresh for r in fresh_rows[m, few])]
+            every = [
+                *rows[mission],
+                *(r for m, few in e.fresh if m == mission for r in fresh_rows[m, few]),
+            ]
             every.sort(key=lambda r: int(r["seed"]))
             until = Mission.from_file(mission).spec.mission.until
             draw_outcomes(mission, every, IMAGES / image, until)
