@@ -107,13 +107,14 @@ EXPERIMENTS = (
         "replans on the fly when a goal turns out to be blocked",
         ("robbie/arroyo",),
         "no mission yet",
-        "all three goals before the tank runs dry at 9,000 s on every seed: over seeds 1-20 "
+        "all three goals before the reserve at 8,100 s on every seed: over seeds 1-20 "
         "seed 1 tells the story (B, A dropped for C, C, A at 6,041 s), and seeds 2-20 reach B "
-        "and C and then report A blocked again and again until the reserve halts the robot and "
-        "the tank runs dry (the ways to A through gaps in the gully fit Robbie on paper, not "
-        "with its turning radius, and the progress watch measures the straight distance while "
-        "the way goes round; the thousands of failures are the navigation primitive's out-of-"
-        "fuel report, every 2.5 s from the fuel gauge's low mark on; the thesis's own run ended"
+        "and C and then report A blocked again and again until the reserve halts the robot at "
+        "8,100 s, where the leg fails with out-of-fuel, reported once, and the run ends (the "
+        "ways to A through gaps in the gully fit Robbie on paper, not with its turning radius, "
+        "and the progress watch measures the straight distance while the way goes round; "
+        "before the recovery was kept out after out-of-fuel, the failure came again every "
+        "2.5 s until the tank ran dry, 60,274 failures in all; the thesis's own run ended"
         " short of A, its time up); 34 of 67 collisions near a fitted circle (11 inside one), "
         "35 counted in the robot's own frame, all reported",
     ),
@@ -124,14 +125,12 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen: on `navigate` 21 of 49 collisions over seeds"
-        " 1-20 are within 0.5 m of a circle vision had fitted (4 inside one; 19 in the robot's "
-        "own frame), most of them "
-        "behind, backing up, and seeds 13 and 14 do not arrive within 5,400 s (seed 13 backs "
-        "off a rock into what is behind it, eight times); `mars_goals`: 17 of 20 reach all "
-        "three goals within 7,200 s (seeds 5 and 13 reach two and report A blocked four times, "
-        "seed 10 reaches C and reports B and A blocked), and 45 of its 90 collisions are near a"
-        " fitted circle (16 inside one; 46 in the robot's own frame)",
+        "never touching a boulder vision had seen: on `navigate` 14 of 33 collisions over seeds"
+        " 1-20 are within 0.5 m of a circle vision had fitted (5 inside one; 14 in the robot's "
+        "own frame), though all 20 seeds arrive within 5,400 s; `mars_goals`: 17 of 20 reach "
+        "all three goals within 7,200 s (seeds 5 and 13 reach two and report A blocked four "
+        "times, seed 10 reaches C and reports B and A blocked), and 41 of its 87 "
+        "collisions are near a fitted circle (15 inside one; 41 in the robot's own frame)",
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",

@@ -109,3 +109,70 @@ def test_the_same_seed_gives_the_same_transcript(mission: str) -> None:
     again = run_mission(mission, until=300.0)
     assert first.transcript(cycles=False) == again.transcript(cycles=False)
     assert "(goal-chosen " in first.transcript(cycles=False)
+
+
+def test_the_walls_a_navigator_is_told_of_are_its_worlds() -> None:
+    # The Mars missions tell the navigator the world's walls (world_bounds), so that no grid
+    # path is planned outside them: each copy must be the world file's own bounds.
+    import tomllib
+    from pathlib import Path
+
+    robbie = Path(__file__).resolve().parents[1] / "robots" / "robbie" / "missions"
+    worlds = Path(__file__).resolve().parents[1] / "atlantis_py/atlantis/data/sim/worlds"
+    told = {}
+    for path in sorted(robbie.glob("*.toml")):
+        mission = tomllib.loads(path.read_text())
+        for process in mission.get("deliberative", {}).get("process", []):
+            bounds = process.get("options", {}).get("world_bounds")
+            if process.get("name") == "navigator" and bounds is not None:
+                world = tomllib.loads((worlds / f"{mission['mission']['world']}.toml").read_text())
+                assert bounds == world["world"]["bounds"], path.name
+                told[path.stem] = bounds
+    assert {"navigate", "mars_goals", "rocks_and_martians"} <= set(told)
+
+
+@pytest.mark.parametrize(
+    ("task", "facts"),
+    [("robbie-tour", '"(current-goal A 5.0 0.0)"'), ("robbie-go-to", "")],
+)
+def test_a_try_held_at_the_fuel_reserve_fails_once_and_says_why(
+    tmp_path: object, task: str, facts: str
+) -> None:
+    # The Arroyo's seeds 2-20: held at the reserve, the task went again every 2.5 s, its
+    # navigation failing at once each time, until the run's time was up.
+    from pathlib import Path
+
+    from atlantis.missions import Mission
+
+    schemas = Path(__file__).resolve().parents[1] / "robots" / "robbie" / "schemas"
+    args = "[]" if task == "robbie-tour" else "[5.0, 0.0]"
+    path = Path(str(tmp_path)) / "m.toml"
+    path.write_text(
+        f"""
+[mission]
+name = "held-at-the-reserve"
+robot = "robbie"
+backend = "scripted"
+cycle = 0.5
+until = 600.0
+schemas = ["{schemas}/navigate.schema", "{schemas}/goals.schema"]
+facts = [{facts}]
+
+[[primitive]]
+name = "robbie-navigate"
+outcomes = [{{ result = "failed", reason = "collision", after = 5.0 }},
+            {{ result = "failed", reason = "out-of-fuel", after = 5.0 }}]
+
+[[task]]
+name = "{task}"
+args = {args}
+"""
+    )
+    run = run_mission(Mission.from_file(path))
+    assert not run.succeeded and run.stopped_by == "done"
+    text = run.transcript(cycles=False)
+    # The collision was recovered from; the try held at the reserve was the last.
+    assert text.count("Invoking primitive ROBBIE-NAVIGATE") == 2
+    assert text.count("Robbie recovers") == 1
+    (failure,) = [line for line in text.splitlines() if line.startswith("*** Task")]
+    assert failure.endswith("primitive robbie-navigate: out-of-fuel"), failure

@@ -10,6 +10,7 @@ from test_sequencer_fake import new_facts
 
 from atlantis.sequencer import (
     AlfaBackend,
+    SchemaError,
     ScriptedBackend,
     ScriptedProcesses,
     ScriptTable,
@@ -166,6 +167,65 @@ def test_methods_in_priority_order_then_failure_to_parent_with_chain() -> None:
     assert chain[0].startswith("(parent)") and "no applicable method left" in chain[0]
     assert any("stuck" in line for line in chain)
     assert seq.tasks[0].status is TaskStatus.FAILED
+
+
+def test_a_method_unless_failed_is_left_out_after_those_failures_only() -> None:
+    # Robbie's recovery: after a collision it recovers and goes again; held at the fuel
+    # reserve there is nothing to recover, and the task fails at once, saying why.
+    text = """
+    (define-primitive go () (:timeout 5.0))
+    (define-primitive note () (:timeout 1.0))
+    (define-task trip ()
+      (:succeed (arrived))
+      (:method drive (:steps (primitive go) (assert (arrived))))
+      (:method recover (:priority -1) (:unless-failed out-of-fuel timeout)
+        (:steps (primitive note))))
+    (define-task mission () (:method only (:steps (subtask trip))))
+    """
+
+    def trip(outcomes: list[dict[str, Any]]) -> Sequencer:
+        script = {
+            "primitive": [
+                {"name": "go", "outcomes": outcomes},
+                {"name": "note", "outcomes": [{"result": "succeeded", "after": 0.5}]},
+            ]
+        }
+        seq = make(text, script)
+        seq.add_task("mission")
+        run(seq)
+        return seq
+
+    def failed(r: str) -> dict[str, Any]:
+        return {"result": "failed", "reason": r, "after": 1.0}
+
+    # Two collisions, each recovered from, then the way: the recovery ran twice.
+    seq = trip([failed("collision"), failed("collision"), {"result": "succeeded"}])
+    starts = [e.data["primitive"] for e in seq.events if e.kind == "primitive-start"]
+    assert starts == ["go", "note", "go", "note", "go"]
+    assert not seq.report
+    # A collision, recovered from; then out of fuel, the last try, reported to the root.
+    seq = trip([failed("collision"), failed("out-of-fuel")])
+    starts = [e.data["primitive"] for e in seq.events if e.kind == "primitive-start"]
+    assert starts == ["go", "note", "go"]
+    [failure] = seq.report
+    chain = failure.chain()
+    assert "no applicable method left" in chain[0]
+    assert chain[-1] == "primitive go: out-of-fuel"
+    # Either name keeps it out; and a new try after a recovery is not held to an old failure.
+    seq = trip([failed("timeout")])
+    assert [e.data["primitive"] for e in seq.events if e.kind == "primitive-start"] == ["go"]
+
+
+def test_unless_failed_needs_a_failure_name() -> None:
+    for clause, code in (
+        ("(:unless-failed)", "missing_argument"),
+        ("(:unless-failed 3)", "expected_symbol"),
+        ("(:unless-failed a) (:unless-failed b)", "duplicate_clause"),
+    ):
+        with pytest.raises(SchemaError) as err:
+            parse.parse(f'(define-task t () (:method m {clause} (:steps (say "x"))))', "bad.schema")
+        assert err.value.code == code, clause
+        assert "bad.schema:1:" in str(err.value), str(err.value)
 
 
 def test_constraints_are_inherited_by_subtasks() -> None:

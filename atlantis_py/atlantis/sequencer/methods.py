@@ -32,8 +32,13 @@ log = logging.getLogger("atlantis.sequencer.taskbin")  # one logger for the task
 def choose_method(seq: Sequencer, t: Task) -> None:
     candidates: list[tuple[float, int, Method, dict[str, Value]]] = []
     base = dict(zip(t.schema.params, t.args, strict=True))
+    # Why this try's last method failed, at the root (a task that runs again starts a new try,
+    # with nothing tried, and an older failure is not its business).
+    failed = _root_reason(t.progress.last_failure) if t.progress.tried else None
     for i, m in enumerate(t.schema.methods):
         if m.name in t.progress.tried:
+            continue
+        if failed is not None and failed in m.unless_failed:
             continue
         b = dict(base)
         if m.when is not None:
@@ -76,6 +81,15 @@ def choose_method(seq: Sequencer, t: Task) -> None:
         t.holdings.reserved.append(r)
     t.progress.frames = [Frame(m.steps)]
     seq._emit("method", t.depth, task=t.schema.name, method=m.name, id=t.id)
+
+
+def _root_reason(failure: Failure | None) -> str | None:
+    """The reason of the failure at the root of ``failure``'s chain (None without one)."""
+    if failure is None:
+        return None
+    while failure.cause is not None:
+        failure = failure.cause
+    return failure.reason
 
 
 def succeed(seq: Sequencer, t: Task) -> None:

@@ -259,7 +259,9 @@ Step = (
 @dataclass(frozen=True)
 class Method:
     """One way of achieving a task: when it applies, its priority among the task's methods,
-    the resources it reserves for the task, its steps and its clean-up."""
+    the resources it reserves for the task, its steps and its clean-up. ``unless_failed``
+    names the failures after which it does not apply: a method of the task that failed, in
+    the same try, for one of these reasons at its root (a primitive's named failure, say)."""
 
     name: str
     when: Template | None
@@ -268,6 +270,7 @@ class Method:
     steps: tuple[Step, ...]
     cleanup: tuple[Step, ...]
     where: Where
+    unless_failed: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

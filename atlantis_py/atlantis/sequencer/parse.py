@@ -324,6 +324,7 @@ def step(node: Node) -> Step:
 
 _METHOD_CLAUSES = {
     "when": False,
+    "unless-failed": False,
     "priority": False,
     "resources": False,
     "steps": False,
@@ -359,7 +360,17 @@ def method(node: Node) -> Method:
         raise fail(node, ErrorCode.MISSING_STEPS, f"method {name} has no (:steps step...)")
     steps = tuple(step(n) for n in _items(clauses["steps"])[1:])
     cleanup = tuple(step(n) for n in _items(clauses["cleanup"])[1:]) if "cleanup" in clauses else ()
-    return Method(name, when, priority, resources, steps, cleanup, where(node))
+    unless_failed: tuple[str, ...] = ()
+    if "unless-failed" in clauses:
+        names = _items(clauses["unless-failed"])[1:]
+        if not names:
+            raise fail(
+                clauses["unless-failed"],
+                ErrorCode.MISSING_ARGUMENT,
+                "expected (:unless-failed failure-name...): at least one name",
+            )
+        unless_failed = tuple(_symbol(n, "a failure name") for n in names)
+    return Method(name, when, priority, resources, steps, cleanup, where(node), unless_failed)
 
 
 def task(node: Node) -> TaskSchema:

@@ -343,7 +343,8 @@ fn neighbour(
 ) -> Option<(usize, usize, usize)> {
     let nx = x.wrapping_add_signed(dx);
     let ny = y.wrapping_add_signed(dy);
-    (nx < grid.nx && ny < grid.ny).then_some((ny * grid.nx + nx, nx, ny))
+    // Lazily: off the grid's edge a coordinate has wrapped, and its index would overflow.
+    (nx < grid.nx && ny < grid.ny).then(|| (ny * grid.nx + nx, nx, ny))
 }
 
 /// A* from cell `s` to cell `g` over the passable cells: the cells of the cheapest path, `s`
@@ -810,6 +811,24 @@ mod tests {
         let e = plan_path_known(&start, &goal, &wall, &p, Some(&known)).unwrap_err();
         assert_eq!(e.code(), "not_positive");
         assert!(e.to_string().contains("unknown ground"), "{e}");
+    }
+
+    #[test]
+    fn a_way_along_the_grids_edge_is_searched_without_overflow() {
+        // A wall from the top of the grid down to 0.7 m above its bottom edge: the only way
+        // is along the bottom row, whose cells have neighbours off the grid (their indices
+        // were computed, and overflowed, before the bounds were checked).
+        let wall: Vec<Obstacle> = (-8..=10)
+            .map(|k| Obstacle {
+                center: Point2::new(0.0, k as f64),
+                radius: 0.5,
+            })
+            .collect();
+        let (start, goal) = (Point2::new(-5.0, -9.9), Point2::new(5.0, -9.9));
+        for plan in [plan_path_known, plan_path_plain] {
+            let path = plan(&start, &goal, &wall, &params(), None).unwrap();
+            assert!(path.iter().all(|p| p.y < -9.0), "{path:?}");
+        }
     }
 
     #[test]
