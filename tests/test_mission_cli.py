@@ -119,8 +119,20 @@ def test_a_mission_that_fails_exits_1(tmp_path: Path, capsys: pytest.CaptureFixt
     ]
 
 
-@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "kill"])
-def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path, stop: int) -> None:
+@pytest.mark.parametrize(
+    ("stop", "ctrl_c"),
+    [
+        (signal.SIGINT, signal.SIG_DFL),
+        (signal.SIGTERM, signal.SIG_DFL),
+        # A background job of a shell without job control starts with Ctrl-C ignored; a
+        # kill must still stop the run at a cycle's end.
+        (signal.SIGTERM, signal.SIG_IGN),
+    ],
+    ids=["ctrl-c", "kill", "kill-with-ctrl-c-ignored"],
+)
+def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(
+    tmp_path: Path, stop: int, ctrl_c: signal.Handlers
+) -> None:
     mission = _forever(tmp_path)
     out = tmp_path / "o"
     screen = (tmp_path / "stdout.txt").open("w")  # a file, not a pipe nobody reads yet
@@ -140,6 +152,9 @@ def test_ctrl_c_keeps_everything_up_to_it_and_exits_130(tmp_path: Path, stop: in
         stdout=screen,
         stderr=subprocess.PIPE,
         text=True,
+        # Ctrl-C as the case says, however the suite was started: a shell's background job
+        # (`./scripts/test &`) starts with SIGINT ignored, and the child would inherit it.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, ctrl_c),
     )
     events = out / "events.jsonl"
     for _ in range(600):  # until the run has streamed a few hundred cycles
@@ -255,6 +270,7 @@ def test_ctrl_c_during_a_sweep_keeps_the_rows_and_exits_130(tmp_path: Path, stop
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as above
     )
     first = out / "seed1" / "events.jsonl"
     for _ in range(1200):  # until the first run is well under way

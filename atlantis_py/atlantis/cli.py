@@ -954,9 +954,13 @@ def terminate_as_interrupt() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    from atlantis.missions.run import interrupt_running
 
     def interrupt(signum: int, frame: Any) -> None:
-        # Whatever handles Ctrl-C now handles it (a mission run stops at the cycle's end).
+        # A mission run under way stops at the cycle's end, even where Ctrl-C is ignored (a
+        # shell's background job); else whatever handles Ctrl-C handles it.
+        if interrupt_running():
+            return
         handler = signal.getsignal(signal.SIGINT)
         if not callable(handler):
             raise KeyboardInterrupt

@@ -34,7 +34,21 @@ if TYPE_CHECKING:
 
     from atlantis.missions.metrics import Metrics
 
-__all__ = ["MissionRun", "run_mission"]
+__all__ = ["MissionRun", "interrupt_running", "run_mission"]
+
+#: The runs under way in the main thread, the innermost last (see :func:`interrupt_running`).
+_RUNNING: list[MissionRun] = []
+
+
+def interrupt_running() -> bool:
+    """Ask the run under way in the main thread to stop when its cycle ends, as Ctrl-C does
+    (asked twice, at once): True if one was under way. The command line's SIGTERM handler
+    calls it, so a ``kill`` stops a run at a cycle's end even where Ctrl-C is ignored."""
+    if not _RUNNING:
+        return False
+    _RUNNING[-1]._interrupt()
+    return True
+
 
 #: Simulated seconds between two samples of the believed path (the robot's odometry).
 BELIEF_PERIOD = 1.0
@@ -241,24 +255,41 @@ class MissionRun:
     def _interrupts_at_cycle_ends(self) -> Iterator[None]:
         """Ctrl-C takes effect when the cycle under way ends, so every sink holds the same
         whole cycles; a second Ctrl-C stops at once. Only where Python's own handler is in
-        place (the main thread, no handler of the caller's)."""
-        if (
-            threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
-        ):
+        place (the main thread, no handler of the caller's); in the main thread the run is
+        also the one :func:`interrupt_running` asks."""
+        if threading.current_thread() is not threading.main_thread():
             yield
             return
+        _RUNNING.append(self)
+        try:
+            if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+                # Ctrl-C is the caller's (or ignored: a shell's background job); a SIGTERM
+                # the command line turns into an interrupt still stops at the cycle's end.
+                yield
+                return
+            with self._sigint_at_cycle_ends():
+                yield
+        finally:
+            _RUNNING.remove(self)
+
+    @contextlib.contextmanager
+    def _sigint_at_cycle_ends(self) -> Iterator[None]:
+        """Python's Ctrl-C handler replaced by one that waits for the cycle's end."""
 
         def handler(signum: int, frame: object) -> None:
-            if self._interrupted:
-                raise KeyboardInterrupt
-            self._interrupted = True
+            self._interrupt()
 
         signal.signal(signal.SIGINT, handler)
         try:
             yield
         finally:
             signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    def _interrupt(self) -> None:
+        """Stop when the cycle under way ends; asked again, stop at once."""
+        if self._interrupted:
+            raise KeyboardInterrupt
+        self._interrupted = True
 
     def _why_stop(self) -> str | None:
         if self.sequencer.idle:
