@@ -173,7 +173,7 @@ def test_a_method_unless_failed_is_left_out_after_those_failures_only() -> None:
     # Robbie's recovery: after a collision it recovers and goes again; held at the fuel
     # reserve there is nothing to recover, and the task fails at once, saying why.
     text = """
-    (define-primitive go () (:timeout 5.0))
+    (define-primitive go () (:fail (out-of-fuel (> 0 1))) (:timeout 5.0))
     (define-primitive note () (:timeout 1.0))
     (define-task trip ()
       (:succeed (arrived))
@@ -226,6 +226,31 @@ def test_unless_failed_needs_a_failure_name() -> None:
             parse.parse(f'(define-task t () (:method m {clause} (:steps (say "x"))))', "bad.schema")
         assert err.value.code == code, clause
         assert "bad.schema:1:" in str(err.value), str(err.value)
+    # A name no primitive or fail step gives is a typo the check catches, with the names it knows.
+    lib = parse.parse(
+        "(define-primitive p () (:fail (out-of-fuel (> 1 0))) (:timeout 1.0))\n"
+        "(define-task t () (:method m (:unless-failed out-of-fule) (:steps (primitive p))))",
+        "typo.schema",
+    )
+    with pytest.raises(SchemaError) as err:
+        parse.check(lib)
+    assert err.value.code == "unknown_failure"
+    assert "typo.schema:2:" in str(err.value) and "out-of-fuel" in str(err.value), str(err.value)
+    for known in ("out-of-fuel", "timeout"):
+        parse.check(
+            parse.parse(
+                "(define-primitive p () (:fail (out-of-fuel (> 1 0))) (:timeout 1.0))\n"
+                f"(define-task t () (:method m (:unless-failed {known}) (:steps (primitive p))))",
+                "ok.schema",
+            )
+        )
+    parse.check(
+        parse.parse(
+            "(define-task t () (:method a (:steps (fail stuck)))"
+            " (:method b (:unless-failed stuck) (:steps (fail stuck))))",
+            "ok.schema",
+        )
+    )
 
 
 def test_constraints_are_inherited_by_subtasks() -> None:

@@ -73,6 +73,7 @@ class ErrorCode(enum.StrEnum):
     UNKNOWN_PRIMITIVE = "unknown_primitive"
     UNKNOWN_CACHABLE = "unknown_cachable"
     UNKNOWN_LABEL = "unknown_label"
+    UNKNOWN_FAILURE = "unknown_failure"
     ARITY = "arity"
     # found by the fact database
     BAD_QUERY = "bad_query"
@@ -138,6 +139,7 @@ _MEANINGS: dict[ErrorCode, str] = {
     ErrorCode.UNKNOWN_PRIMITIVE: "a primitive step naming a primitive the library does not define",
     ErrorCode.UNKNOWN_CACHABLE: "a cached step naming a cachable the library does not define",
     ErrorCode.UNKNOWN_LABEL: "a wait step on a label no step of its method defines",
+    ErrorCode.UNKNOWN_FAILURE: "an :unless-failed name no primitive or fail step gives",
     ErrorCode.ARITY: "a subtask, primitive or cached step with the wrong number of arguments",
     ErrorCode.BAD_QUERY: "the fact database refuses a query once its variables are substituted",
     ErrorCode.BAD_FACT: "the fact database refuses the fact an assert step built",

@@ -778,14 +778,46 @@ def check(lib: Library) -> None:
     in its method (the task's parameters, the method's ``:when``, a ``when`` step's query, a
     ``cached`` step); every ``wait`` names a label a step of its method defines. Raises
     SchemaError at the first step that does not. A ``retract`` pattern may hold unbound
-    variables: they match anything."""
+    variables: they match anything. Every ``:unless-failed`` name is a failure the library
+    can give: a primitive's named failure, ``timeout``, or a ``(fail reason)`` step's reason."""
+    failures = _failure_names(lib)
     for t in lib.tasks.values():
         for m in t.methods:
+            for name in m.unless_failed:
+                if name not in failures:
+                    raise SchemaError(
+                        ErrorCode.UNKNOWN_FAILURE,
+                        f"(:unless-failed {name}): no primitive of the library fails with "
+                        f"{name}, and no (fail ...) step (expected timeout or one of: "
+                        f"{', '.join(sorted(failures - {'timeout'})) or 'none'})",
+                        *_pos(m.where),
+                    )
             both = m.steps + m.cleanup
             scope = set(t.params) | (m.when.variables() if m.when is not None else set())
             scope |= _binders(both)
             labels = _labels(both)
             _check_steps(lib, both, scope, labels)
+
+
+def _failure_names(lib: Library) -> set[str]:
+    """The reasons a method of ``lib`` can fail with at the root: its primitives' named
+    failures, ``timeout``, and its ``(fail reason)`` steps' reasons."""
+    out = {"timeout"}
+    for p in lib.primitives.values():
+        out |= {name for name, _ in p.failures}
+
+    def steps(items: Iterable[Step]) -> None:
+        for s in items:
+            if isinstance(s, FailStep):
+                out.add(s.reason)
+            elif isinstance(s, WhenStep):
+                steps(s.then)
+                steps(s.otherwise)
+
+    for t in lib.tasks.values():
+        for m in t.methods:
+            steps(m.steps + m.cleanup)
+    return out
 
 
 def _binders(steps: Iterable[Step]) -> set[str]:
