@@ -9,7 +9,7 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from test_sequencer_fake import new_facts
 
@@ -110,8 +110,37 @@ def simulate(sc: Scenario, every_cycle: bool = False) -> Sequencer:
     return seq
 
 
+# Found by CI (2026-12-25): a :go subtask, its failed method's clean-up under way, interrupted
+# for drive, then its parent's tree interrupted for camera. The clean-up was queued in both
+# interruptions (the second found its method gone: an AssertionError), the subtask's status to
+# come back to was overwritten (it never resumed), and the outer interruption released the
+# inner one's reservation before its clean-up ended.
+NESTED = Scenario(
+    "(define-primitive p0 () (:timeout 50.0) (:resources drive))\n"
+    "(define-primitive p2 () (:timeout 50.0) (:resources camera))\n"
+    "(define-primitive p3 () (:timeout 50.0) (:resources camera))\n"
+    "(define-primitive stop-all () (:timeout 5.0) (:resources drive))\n"
+    "(define-task t0 () (:method m0 (:priority 0) (:steps (subtask t1))))\n"
+    "(define-task t1 () (:method m0 (:priority 0) (:steps (primitive p0))))\n"
+    "(define-task t2 () (:method m0 (:priority 0)"
+    " (:steps (subtask t3 :go) (primitive p0) (primitive p3))))\n"
+    "(define-task t3 () (:method m0 (:priority 0) (:steps (primitive p2) (primitive p0))"
+    " (:cleanup (primitive stop-all))))",
+    {
+        "primitive": [
+            {"name": "p0", "outcomes": [{"result": "succeeded", "after": 0.5}]},
+            {"name": "p2", "outcomes": [{"result": "succeeded", "after": 0.5}]},
+            {"name": "p3", "outcomes": [{"result": "succeeded", "after": 2.0}]},
+            {"name": "stop-all", "outcomes": [{"after": 1.5}]},
+        ]
+    },
+    [(0.0, "t0", 0.0), (4.0, "t1", 1.0), (2.5, "t2", 0.0), (4.0, "t3", 1.0)],
+)
+
+
 @settings(max_examples=int(os.environ.get("SEQ_EXAMPLES", "150")), deadline=None)
 @given(scenarios())
+@example(NESTED)
 def test_task_bin_laws(sc: Scenario) -> None:
     seq = simulate(sc)
     events = seq.events

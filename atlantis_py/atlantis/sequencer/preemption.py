@@ -52,6 +52,7 @@ def interrupt(seq: Sequencer, root: Task, by: Task, resource: str) -> None:
     )
     tree = root.subtree()
     held: list[str] = []
+    cleanups: list[Task] = []
     for t in tree:
         for act in list(t.holdings.activities.values()):
             if act.active and act.kind == "process":
@@ -74,14 +75,18 @@ def interrupt(seq: Sequencer, root: Task, by: Task, resource: str) -> None:
                     t.progress.result = None
         t.holdings.activities = {k: a for k, a in t.holdings.activities.items() if a.active}
         held.extend(t.holdings.reserved if t is not root else [])
+        if t.status is TaskStatus.INTERRUPTED:
+            # Already in a subtree interrupted before this one: that interruption keeps its
+            # status to come back to, and its clean-up.
+            continue
         t.interrupted.status_before = t.status
         t.status = TaskStatus.INTERRUPTED
+        if t.progress.method is not None and t.progress.method.cleanup:
+            cleanups.append(t)
     root.interrupted.held = sorted(set(held) | set(root.holdings.reserved))
     root.interrupted.by = by
     root.interrupted.state = Interruption.CLEANING_UP
-    root.interrupted.cleanups = [
-        t for t in reversed(tree) if t.progress.method is not None and t.progress.method.cleanup
-    ]
+    root.interrupted.cleanups = list(reversed(cleanups))  # innermost first
 
 
 def begin_cleanup(seq: Sequencer, t: Task, after: str) -> None:
@@ -110,6 +115,11 @@ def run_cleanup_of(seq: Sequencer, t: Task) -> None:
 def run_cleanups(seq: Sequencer, root: Task) -> None:
     while root.interrupted.cleanups:
         t = root.interrupted.cleanups[0]
+        if not t.cleanup.running and (t.progress.method is None or not t.progress.method.cleanup):
+            # Its method ended while the tree was cleaning up (a failed method's clean-up
+            # that was under way when the interruption came, say): nothing left to clean.
+            root.interrupted.cleanups.pop(0)
+            continue
         if not t.cleanup.running:
             seq._begin_cleanup(t, "interrupted")
         seq._execute(t, t.cleanup.frames, cleanup=True)
@@ -117,6 +127,8 @@ def run_cleanups(seq: Sequencer, root: Task) -> None:
             return  # waits for a clean-up step; more cycles
     root.interrupted.state = Interruption.WAITING
     for t in root.subtree():
+        if _inside_inner_interruption(t, root):
+            continue  # its own interruption releases what it reserved, after its clean-ups
         for r in list(t.holdings.reserved):
             if seq.reservations.get(r) is t:
                 del seq.reservations[r]
@@ -162,6 +174,17 @@ def cleanup_done(seq: Sequencer, t: Task) -> None:
             seq._next_method(t)
 
 
+def _inside_inner_interruption(t: Task, root: Task) -> bool:
+    """Whether ``t`` is in a subtree of ``root``'s that is interrupted on its own (its root,
+    ``t`` or an ancestor below ``root``, not yet resumed)."""
+    u: Task | None = t
+    while u is not None and u is not root:
+        if u.interrupted.state is not Interruption.NONE:
+            return True
+        u = u.parent
+    return False
+
+
 def try_resume(seq: Sequencer, root: Task) -> None:
     tree = root.subtree()
     for r in root.interrupted.held:
@@ -172,6 +195,8 @@ def try_resume(seq: Sequencer, root: Task) -> None:
     if not seq._constraints_hold(root):
         return
     for t in tree:
+        if _inside_inner_interruption(t, root):
+            continue  # it resumes with its own subtree's root
         t.status = t.interrupted.status_before
         if t.progress.method is not None:
             for r in t.progress.method.resources:
