@@ -383,13 +383,6 @@ def test_the_builder_refuses_what_it_cannot_use() -> None:
         navigator_builder(Context(Face(), mode="realtime"))
     with pytest.raises(ValueError, match="unknown navigator options: clearence"):
         navigator_builder(Context(Face(), clearence=1.0))
-    for bad in (
-        {"clearance": math.nan},
-        {"margin": math.inf},
-        {"world_bounds": [0, 0, math.nan, 1]},
-    ):
-        with pytest.raises(ValueError, match="must be a finite number"):
-            navigator_builder(Context(Face(), **bad))
     assert callable(navigator_builder(Context(Face(), clearance=2.0)))
     assert callable(navigator_builder(Context(Face(), world_bounds=[-28, -23.0, 28, 23])))
 

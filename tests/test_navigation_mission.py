@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from vision_events import believed_before
 
-from atlantis.missions import Mission, run_mission
+from atlantis.missions import Mission, MissionFileError, run_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBBIE = ROOT / "robots" / "robbie"
@@ -124,6 +124,30 @@ def test_robbie_reaches_other_goals_without_touching_a_boulder_it_had_seen(
         for bx, by, r in believed_before(events, float(t)):
             assert math.hypot(x - bx, y - by) > r + 0.5, (t, x, y, bx, by, r)
     assert run.metrics().undetected_collisions == 0
+
+
+@pytest.mark.parametrize(
+    ("shipped", "bad", "shown"),
+    [
+        ("contact_repeat = 4.0", "contact_repeat = nan", "options.contact_repeat"),
+        ("martian_clearance = 1.0", "martian_clearance = inf", "options.martian_clearance"),
+        ("[-28.0, -23.0, 28.0, 23.0]", "[-28.0, -23.0, nan, 23.0]", "options.world_bounds"),
+    ],
+)
+def test_a_navigator_option_that_is_not_a_finite_number_is_refused_where_it_is(
+    tmp_path: Path, shipped: str, bad: str, shown: str
+) -> None:
+    # The mission file's check (missions/spec.py), before any builder sees the options.
+    text = MISSION.read_text().replace('"../schemas/', f'"{ROBBIE}/schemas/')
+    lines = text.splitlines()
+    line = next(i for i, t in enumerate(lines, 1) if t.startswith("options = ") and shipped in t)
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(shipped, bad, 1))
+    with pytest.raises(MissionFileError) as err:
+        Mission.from_file(path)
+    message = str(err.value)
+    assert f"bad.toml:{line}" in message and shown in message, message
+    assert "expected a finite number" in message, message
 
 
 def test_the_same_seed_gives_the_same_transcript(crossing) -> None:  # type: ignore[no-untyped-def]

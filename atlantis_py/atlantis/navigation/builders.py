@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Mapping
 from typing import Any, Protocol
 
@@ -32,15 +31,6 @@ class ContextLike(Protocol):
     def options(self) -> Mapping[str, Any]: ...
 
 
-def _check_number(name: str, value: Any) -> None:
-    """Refuse a number the navigator cannot plan with: NaN or an infinity, alone or in a
-    tuple (``world_bounds``)."""
-    numbers = value if isinstance(value, tuple) else (value,)
-    for v in numbers:
-        if isinstance(v, int | float) and not isinstance(v, bool) and not math.isfinite(v):
-            raise ValueError(f"navigator option {name} must be a finite number, not {v}")
-
-
 def navigator_builder(context: ContextLike) -> Callable[..., NavigatorComputation]:
     """One navigator for the robot of the mission, as a process factory. The navigator sets
     parameters and enables modules from the layer's thread, so the mode must be
@@ -57,7 +47,6 @@ def navigator_builder(context: ContextLike) -> Callable[..., NavigatorComputatio
     options: dict[str, Any] = {}
     for key, value in context.options.items():
         options[key] = tuple(value) if isinstance(value, list) else value
-        _check_number(key, options[key])
     config = NavigatorConfig(**options)
     bumpers = [b for b in (config.front_bumper, config.rear_bumper) if b is not None]
     for sensor in (*config.pose_sensors, config.current_sensor, *config.tilt_sensors, *bumpers):
