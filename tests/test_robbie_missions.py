@@ -8,11 +8,16 @@ transcript."""
 from __future__ import annotations
 
 import math
+import tomllib
+from pathlib import Path
 
 import pytest
 from vision_events import believed_before
 
-from atlantis.missions import MissionRun, run_mission
+from atlantis.missions import Mission, MissionRun, run_mission
+from atlantis.resources import data_root
+
+ROBBIE = data_root() / "robots" / "robbie"
 
 
 def goal_story(run: MissionRun) -> list[str]:
@@ -114,13 +119,9 @@ def test_the_same_seed_gives_the_same_transcript(mission: str) -> None:
 def test_the_walls_a_navigator_is_told_of_are_its_worlds() -> None:
     # The Mars missions tell the navigator the world's walls (world_bounds), so that no grid
     # path is planned outside them: each copy must be the world file's own bounds.
-    import tomllib
-    from pathlib import Path
-
-    robbie = Path(__file__).resolve().parents[1] / "robots" / "robbie" / "missions"
-    worlds = Path(__file__).resolve().parents[1] / "atlantis_py/atlantis/data/sim/worlds"
+    worlds = data_root() / "sim" / "worlds"
     told = {}
-    for path in sorted(robbie.glob("*.toml")):
+    for path in sorted((ROBBIE / "missions").glob("*.toml")):
         mission = tomllib.loads(path.read_text())
         for process in mission.get("deliberative", {}).get("process", []):
             bounds = process.get("options", {}).get("world_bounds")
@@ -136,17 +137,13 @@ def test_the_walls_a_navigator_is_told_of_are_its_worlds() -> None:
     [("robbie-tour", '"(current-goal A 5.0 0.0)"'), ("robbie-go-to", "")],
 )
 def test_a_try_held_at_the_fuel_reserve_fails_once_and_says_why(
-    tmp_path: object, task: str, facts: str
+    tmp_path: Path, task: str, facts: str
 ) -> None:
     # The Arroyo's seeds 2-20: held at the reserve, the task went again every 2.5 s, its
     # navigation failing at once each time, until the run's time was up.
-    from pathlib import Path
-
-    from atlantis.missions import Mission
-
-    schemas = Path(__file__).resolve().parents[1] / "robots" / "robbie" / "schemas"
+    schemas = ROBBIE / "schemas"
     args = "[]" if task == "robbie-tour" else "[5.0, 0.0]"
-    path = Path(str(tmp_path)) / "m.toml"
+    path = tmp_path / "m.toml"
     path.write_text(
         f"""
 [mission]
