@@ -939,7 +939,12 @@ impl Simulation {
         for i in 0..self.scene.martians.len() {
             let (p, mut v) = self.scene.martian(i);
             if t >= self.martian_next[i] {
-                let speed = v[0].hypot(v[1]).max(0.01) * (0.5 + self.rng.random::<f64>());
+                // A new speed about the martian's own, never about the last one: a speed
+                // drawn as a fraction of the one before walks away multiplicatively, and
+                // on mars_rocks seed 7 one martian crossed the world at 0.7 m/s by 8 h
+                // (20 times Robbie's speed), its stereo trail a line of false boulders.
+                let own = self.world.martians[i].velocity;
+                let speed = own[0].hypot(own[1]).max(0.01) * (0.5 + self.rng.random::<f64>());
                 let dir = self.rng.random::<f64>() * std::f64::consts::TAU;
                 v = [speed * dir.cos(), speed * dir.sin()];
                 let mean = self.world.martians[i].turn_interval;

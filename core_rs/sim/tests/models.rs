@@ -401,6 +401,32 @@ fn a_martian_walks_past_the_robot_without_moving_it_and_the_sonar_still_sees_it(
     assert!(s.contacts().is_empty(), "no contact: {:?}", s.contacts());
 }
 
+#[test]
+fn a_martian_turning_often_keeps_to_about_its_own_speed_however_long_it_walks() {
+    // Each change of course draws a speed from half to one and a half times the martian's
+    // own (0.1 m/s), so two thousand turns later it still walks no faster than 0.15 m/s.
+    let w = world(
+        "[[martian]]\nposition = [10.0, 10.0]\nvelocity = [0.1, 0.0]\nturn_interval = 10.0\n",
+    );
+    let mut s = Simulation::new(w, robot("", ""), None, Options::default()).unwrap();
+    let (mut fastest, mut slowest) = (0.0_f64, f64::INFINITY);
+    let mut last = s.martian_positions()[0];
+    for k in 1..=2000 {
+        s.advance(k as f64 * 10.0);
+        let now = s.martian_positions()[0];
+        // A turn or a bounce inside the 10 s only shortens the way made good.
+        let made_good = (now[0] - last[0]).hypot(now[1] - last[1]) / 10.0;
+        (fastest, slowest) = (fastest.max(made_good), slowest.min(made_good));
+        last = now;
+    }
+    assert!(
+        fastest <= 0.15 + 1e-3,
+        "no faster than 1.5 times its own: {fastest}"
+    );
+    assert!(fastest > 0.12, "it still changes speed: {fastest}");
+    assert!(slowest > 0.0, "it never stops: {slowest}");
+}
+
 /// Whether a robot closing its gripper (with `miss`) on a toy between its jaws holds it.
 fn grasps(miss: f64, seed: u64) -> bool {
     let w = world("[[toy]]\nposition = [10.18, 10.0]\nradius = 0.025\n");
