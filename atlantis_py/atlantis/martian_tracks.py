@@ -11,11 +11,17 @@ turns, so a track extrapolates linearly from its last report.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
-__all__ = ["MartianTrack"]
+__all__ = ["MARTIAN_RADIUS", "MartianFeed", "MartianTrack"]
+
+#: A martian's radius, m (the simulator's 0.5 m ball).
+MARTIAN_RADIUS = 0.5
 
 Point = tuple[float, float]
+#: One report of the orbiter's feed, as a robot face gives it: name, x, y, the time it was seen.
+Report = tuple[str, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -41,3 +47,26 @@ class MartianTrack:
             return self
         dt = seen - self.seen
         return MartianTrack(x, y, seen, (x - self.x) / dt, (y - self.y) / dt, self.reports + 1)
+
+
+class MartianFeed:
+    """The orbiter's feed followed: each martian's track from the reports ``feed()`` gives
+    (the face's ``martians``, its latest report of each), read again at every :meth:`at`."""
+
+    def __init__(self, feed: Callable[[], Iterable[Report] | None]) -> None:
+        self._feed = feed
+        self.tracks: dict[str, MartianTrack] = {}
+
+    def at(self, t: float) -> list[tuple[str, float, float]]:
+        """Every martian reported so far, by name, where its track puts it at ``t`` (never
+        before its last report)."""
+        for name, x, y, seen in self._feed() or ():
+            track = self.tracks.get(name)
+            self.tracks[name] = (
+                MartianTrack(float(x), float(y), float(seen))
+                if track is None
+                else track.then(float(x), float(y), float(seen))
+            )
+        return [
+            (name, *track.at(max(t, track.seen))) for name, track in sorted(self.tracks.items())
+        ]

@@ -23,11 +23,13 @@ by name; a builder reads a feed only through its ``report(now)``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from atlantis.deliberative.layer import Factory
+from atlantis.martian_tracks import MARTIAN_RADIUS, MartianFeed
 
 __all__ = [
     "BUILTIN_BUILDERS",
@@ -128,8 +130,11 @@ def vision_builder(context: ProcessContext) -> Factory:
     ``_odo_y``, ``_odo_heading``).
 
     Options: ``pose``, ``pan`` (the channel the head's pan is read from, ``pan`` by default;
-    without it frames rescan nothing), ``frame_units``, ``wait_units`` (see
-    :func:`vision_process`) and the
+    without it frames rescan nothing), ``martian_clearance`` (m, 0 by default: off; a
+    robot with an orbiter keeps no point within a martian's 0.5 m and this of where the
+    feed's last two reports put it when the frame was grabbed: the cameras see a martian,
+    and one walking across the view would leave boulders along its way), ``frame_units``,
+    ``wait_units`` (see :func:`vision_process`) and the
     :class:`BoulderMapper` parameters (``cell``, ``min_points``, ...). One mapper is shared by
     every start of the process, since the robot keeps what it has seen. The frames are grabbed
     from the process's thread, so the layer must be deterministic.
@@ -141,7 +146,11 @@ def vision_builder(context: ProcessContext) -> Factory:
         # RobotFrameSource calls the face from the worker thread in real time.
         raise ValueError("the vision builder needs mode = deterministic")
     opts = dict(context.options)
-    unknown = sorted(set(opts) - {"pose", "pan", "frame_units", "wait_units", *_MAPPER_OPTIONS})
+    unknown = sorted(
+        set(opts)
+        - {"pose", "pan", "martian_clearance", "frame_units", "wait_units"}
+        - set(_MAPPER_OPTIONS)
+    )
     if unknown:
         raise ValueError(f"unknown vision options: {', '.join(unknown)}")
     pose_names = opts.pop("pose", _POSE)
@@ -174,6 +183,19 @@ def vision_builder(context: ProcessContext) -> Factory:
             return float(reader(pan_name))
 
         pan = pan_now
+    clearance = float(opts.pop("martian_clearance", 0.0))
+    if not clearance >= 0.0 or math.isinf(clearance):
+        raise ValueError(f"martian_clearance must be a finite number >= 0, not {clearance}")
+    feed = getattr(face, "martians", None)
+    movers: Callable[[float], list[tuple[float, float, float]]] | None = None
+    if clearance > 0.0 and feed is not None:
+        martians = MartianFeed(feed)
+        reach = MARTIAN_RADIUS + clearance
+
+        def movers_at(now: float) -> list[tuple[float, float, float]]:
+            return [(x, y, reach) for _, x, y in martians.at(now)]
+
+        movers = movers_at
     frame_units = int(opts.pop("frame_units", 1))
     wait_units = int(opts.pop("wait_units", 1))
     mapper = BoulderMapper(**opts)
@@ -182,7 +204,7 @@ def vision_builder(context: ProcessContext) -> Factory:
         return (face.sensor(px), face.sensor(py), face.sensor(ph))
 
     return vision_process(
-        RobotFrameSource(face, pose, pan),
+        RobotFrameSource(face, pose, pan, movers),
         mapper=mapper,
         frame_units=frame_units,
         wait_units=wait_units,

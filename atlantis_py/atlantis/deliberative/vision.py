@@ -92,13 +92,16 @@ MARGIN_PATTERN = "(boulder-margin ?_ ?_)"
 @dataclass(frozen=True)
 class Frame:
     """One stereo frame: points (n, 3) in the robot frame (x forward, y left, z up), the robot's
-    estimated pose ``(x, y, heading)`` when it was grabbed, that (simulated) time, and the
-    head's pan (rad, None when unknown: the frame then rescans nothing)."""
+    estimated pose ``(x, y, heading)`` when it was grabbed, that (simulated) time, the
+    head's pan (rad, None when unknown: the frame then rescans nothing), and the circles
+    ``(x, y, radius)`` in the world frame where something that moves was then (``movers``:
+    the martians the orbiter reports), whose points are not boulders."""
 
     points: FloatArray
     pose: Pose
     time: float = 0.0
     pan: float | None = None
+    movers: tuple[tuple[float, float, float], ...] = ()
 
 
 FrameSource = Callable[[], Frame | None]
@@ -961,11 +964,17 @@ class BoulderMapper:
         return dict(self._belief)
 
     def add_frame(
-        self, points: npt.ArrayLike, pose: Sequence[float], pan: float | None = None
+        self,
+        points: npt.ArrayLike,
+        pose: Sequence[float],
+        pan: float | None = None,
+        movers: Sequence[tuple[float, float, float]] = (),
     ) -> int:
         """Add one frame: ``points`` (n, 3) in the robot frame, seen from the estimated
         ``pose`` (x, y, heading in rad) with the head at ``pan`` (rad, None when unknown: the
-        frame then adds points but rescans nothing). Returns the work done, the points
+        frame then adds points but rescans nothing). A point inside one of the ``movers``
+        circles (x, y, radius, world frame) is something that moves: it still shows what
+        is in front of it empty, but is not kept. Returns the work done, the points
         processed (all of them, kept or not), the vision process's cost unit."""
         pts = np.asarray(points, dtype=np.float64)
         if pts.size == 0:
@@ -983,6 +992,17 @@ class BoulderMapper:
         world = np.column_stack(
             [x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1]]
         )
+        if movers and len(world):
+            # A martian walking across the view leaves a trail of points that clusters into
+            # boulders where none is (mars_rocks seed 4: 54 of the 80 boulders posted away
+            # from every obstacle were on a martian's track).
+            still = np.ones(len(world), dtype=bool)
+            for mx, my, mr in movers:
+                still &= np.hypot(world[:, 0] - mx, world[:, 1] - my) > mr
+            kept = np.flatnonzero(keep)
+            keep = keep.copy()
+            keep[kept[~still]] = False
+            local, world = local[still], world[still]
         if self._shelf:
             self._unshelve(world, pts[finite, :2], rng[finite], (x, y, heading), pan)
         if pan is not None and len(self._xy):
@@ -2568,6 +2588,8 @@ class RobotFrameSource:
 
     ``pan``, when given, reads the head's pan as the control program commands it (the robot
     knows where it aimed its cameras), so that each frame rescans what it takes in.
+    ``movers``, when given, says at a time where the things that move are then, as circles
+    (x, y, radius): each frame carries them (:attr:`Frame.movers`).
 
     It calls the face from whatever thread runs the process, so use it in deterministic mode;
     in real-time mode fill a :class:`FrameQueue` from the runner's thread instead.
@@ -2578,10 +2600,12 @@ class RobotFrameSource:
         face: _Face,
         pose: Callable[[], Sequence[float]],
         pan: Callable[[], float] | None = None,
+        movers: Callable[[float], Sequence[tuple[float, float, float]]] | None = None,
     ) -> None:
         self._face = face
         self._pose = pose
         self._pan = pan
+        self._movers = movers
         self._next: float | None = None
 
     def __call__(self) -> Frame | None:
@@ -2595,7 +2619,9 @@ class RobotFrameSource:
         self._next = now + float(cost)
         x, y, h = (float(v) for v in self._pose())
         pan = None if self._pan is None else float(self._pan())
-        return Frame(np.asarray(points, dtype=np.float64).reshape(-1, 3), (x, y, h), now, pan)
+        movers = () if self._movers is None else tuple(self._movers(now))
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        return Frame(points, (x, y, h), now, pan, movers)
 
 
 def vision_process(
@@ -2634,7 +2660,7 @@ def vision_process(
             if frame is None:
                 yield wait_units
                 continue
-            work = m.add_frame(frame.points, frame.pose, frame.pan) + frame_units
+            work = m.add_frame(frame.points, frame.pose, frame.pan, frame.movers) + frame_units
             if work:
                 yield work
             if frame.pan is not None:

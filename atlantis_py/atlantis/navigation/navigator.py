@@ -28,7 +28,7 @@ from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
 from atlantis.facts import generation_of
-from atlantis.martian_tracks import MartianTrack
+from atlantis.martian_tracks import MARTIAN_RADIUS, MartianTrack
 from atlantis.navigation.beliefs import (
     BeliefReader,
     Boulder,
@@ -223,9 +223,6 @@ class _Manoeuvre:
 
 #: How many poses of the way it came the navigator keeps (a quarter metre apart).
 TRAIL_POINTS = 12
-
-#: A martian's radius (m): the simulator's martians are balls of 0.5 m.
-MARTIAN_RADIUS = 0.5
 
 #: How far (m) a retrace backs up: held or tilted with no checked motion.
 RETRACE = 1.5
