@@ -126,12 +126,15 @@ EXPERIMENTS = (
         "backs up out of tight spots",
         ("robbie/mars_goals", "robbie/navigate", "robbie/look_and_plan"),
         "no mission yet",
-        "never touching a boulder vision had seen: on `navigate` 14 of 33 collisions over seeds"
-        " 1-20 are within 0.5 m of a circle vision had fitted (5 inside one; 14 in the robot's "
+        "never touching a boulder vision had seen: on `navigate` 23 of 59 collisions over seeds"
+        " 1-20 are within 0.5 m of a circle vision had fitted (15 inside one; 26 in the robot's "
         "own frame), though all 20 seeds arrive within 5,400 s; `mars_goals`: 17 of 20 reach "
-        "all three goals within 7,200 s (seeds 5 and 13 reach two and report A blocked four "
-        "times, seed 10 reaches C and reports B and A blocked), and 41 of its 87 "
-        "collisions are near a fitted circle (15 inside one; 41 in the robot's own frame)",
+        "all three goals within 7,200 s (seeds 5 and 15 reach C and B and report A blocked "
+        "three and four times, seed 10 reaches C and reports B blocked three times), and 48 of "
+        "its 97 collisions are near a fitted circle (17 inside one; 50 in the robot's own "
+        "frame); before the simulator's martians kept to their own speeds (014b8e8) those were"
+        " 14 of 33 on `navigate` and 41 of 87 on `mars_goals`, whose vision now keeps a "
+        "martian's points out of its boulders (a78971b; 61 of 115 without)",
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",
@@ -140,27 +143,27 @@ EXPERIMENTS = (
         "fuel outage in over twenty hours",
         ("robbie/rocks_and_martians", "robbie/intercept", "robbie/plan_rocks"),
         "no mission yet",
-        "the claim over 20 seeds: 19 of 20 complete their orders and none runs dry (at most "
-        "one outage in 20 is the claim): seed 7 reports the green quarry blocked after "
-        "touching the same boulders near (-23, -5) six times, and with the place marked every "
-        "later way to the quarry is a detour the progress watch reports blocked, until the "
-        "eight hours are up; on seeds none of the options was chosen on, 21-40: 18 of 20 "
-        "complete, two outages (seeds 21 and 38, on their way home with the blue rocks); 41-60:"
-        " 15 of 20 complete, seeds 46, 47, 57 and 58 run dry on their way home from the green "
-        "quarry and seed 55 never reaches it; 61-80: 19 of 20, seed 62 runs dry on its way home"
-        " from the green quarry; 81-100: 18 of 20, seed 93 runs dry on its way home from the "
-        "green quarry and seed 97 with the blue rocks; over the 100 seeds 89 complete and 9 run"
-        " dry, 6 of them on the way home from the green quarry, through the clutter of the "
-        "south-west; the robot still touches boulders it had seen: 27 of 68 "
-        "collisions are "
-        "within 0.5 m of a circle vision had fitted (14 inside one), one of them on the "
-        "default seed (a rear touch 0.32 m outside a fitted circle during a checked back-up); "
-        "in the robot's own frame, where vision placed the circles, 37 are within 0.5 m and 6 "
-        "inside one, two of them on the default seed (that touch, 0.146 m outside its circle, "
-        "and one at 2,495.7 s, 0.365 m outside another, both rear touches into a polygon's "
-        "corner that stands out of the circle fitted to the face seen), most of the rest front "
-        "touches while driving on a way checked clear and rear touches while backing (the fit "
-        "too small, or the arc driven not the one checked); orders arriving during the run are "
+        "the claim over 20 seeds: 17 of 20 complete their orders and two run dry (at most "
+        "one outage in 20 is the claim): seed 7 reports the green quarry blocked twice and "
+        "runs dry at 15,553 s on its way home with the red rocks, held near (-12.6, -6.3) by "
+        "its odometry for the last 1,500 s; seed 13 runs dry at 18,222 s on its way home with "
+        "the green rocks; seed 2 fills the green order first and is still on its way home with"
+        " the blue and red rocks when the eight hours are up; on seeds none of the options was"
+        " chosen on, 21-40: 19 of 20 complete, no outage (seed 38 runs out of time); 41-60: 18"
+        " of 20, seeds 47 and 54 run dry; 61-80: 17 of 20, seeds 66 and 72 run dry and 73 "
+        "runs out of time; 81-100: 18 of 20, seed 82 runs dry and 93 runs out of time; over "
+        "the 100 seeds 89 complete and 7 run dry; these are the figures since the simulator's"
+        " martians keep to their own speeds (014b8e8: before, their speeds walked away, to 0.7"
+        " m/s on seed 7, and the options had been chosen on those runs: 19 of 20 with no "
+        "outage, 89 of 100 with 9) and vision keeps a martian's points out of its boulders "
+        "(a78971b: without, 17 of 20 with two outages, 87 of 100 with 10); the robot still "
+        "touches boulders it had seen: 78 of 163 collisions on seeds 1-20 are within 0.5 m of"
+        " a circle vision had fitted (15 inside one), 85 in the robot's own frame, where vision"
+        " placed the circles (33 inside one), most of them front touches while driving on a "
+        "way checked clear and rear touches while backing (the fit too small, or the arc "
+        "driven not the one checked); the default seed completes at 9,604 s with 3 collisions,"
+        " none near a fitted circle; `intercept`: 19 of 20 photograph their martian (seed 17 "
+        "chases it for the hour, with 12 collisions); orders arriving during the run are "
         "built ([[order]] tables, tested with one more order at 300 s), the shipped mission "
         "gives the appendix's orders at the start",
         fresh=tuple(
