@@ -181,7 +181,7 @@ def test_the_navigators_kept_map_is_the_map_built_afresh(
         for margin in (None, cap / 2):
             fresh = Navigator(face, config)
             fresh.growth, fresh.marks = dict(nav.growth), list(nav.marks)
-            fresh.martian_tracks, fresh.last_update = dict(nav.martian_tracks), now
+            fresh.martian_feed.tracks, fresh.last_update = dict(nav.martian_feed.tracks), now
             fresh.spins = dict(nav.spins)
             kept = nav.obstacles(facts, margin)
             built = fresh.obstacles(facts, margin)

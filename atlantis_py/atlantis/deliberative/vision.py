@@ -999,9 +999,7 @@ class BoulderMapper:
             still = np.ones(len(world), dtype=bool)
             for mx, my, mr in movers:
                 still &= np.hypot(world[:, 0] - mx, world[:, 1] - my) > mr
-            kept = np.flatnonzero(keep)
-            keep = keep.copy()
-            keep[kept[~still]] = False
+            keep[np.flatnonzero(keep)[~still]] = False
             local, world = local[still], world[still]
         if self._shelf:
             self._unshelve(world, pts[finite, :2], rng[finite], (x, y, heading), pan)

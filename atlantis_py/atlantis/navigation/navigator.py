@@ -28,7 +28,7 @@ from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
 from atlantis.facts import generation_of
-from atlantis.martian_tracks import MARTIAN_RADIUS, MartianTrack
+from atlantis.martian_tracks import MARTIAN_RADIUS, MartianFeed
 from atlantis.navigation.beliefs import (
     BeliefReader,
     Boulder,
@@ -387,8 +387,8 @@ class Navigator:
         # After a contact ahead, the first move of the next start is to back away along it.
         self.retreat_curvature: float | None = None
         self.forward_first = False
-        # The martians the orbiter has reported, by name (with ``martian_clearance``).
-        self.martian_tracks: dict[str, MartianTrack] = {}
+        # The martians the orbiter has reported, each on its track (with ``martian_clearance``).
+        self.martian_feed = MartianFeed(getattr(face, "martians", None) or (lambda: None))
         # The goal the last update drove to (with ``plan_ahead``, a new one is planned for).
         self.last_goal: tuple[float, float] | None = None
         # ``obstacles`` but the martians, by margin cap: (what they were built from, by name,
@@ -693,24 +693,13 @@ class Navigator:
         and noisy, and a martian walks on regardless, so it is kept clear of rather than
         met and marked."""
         c = self.config
-        feed = getattr(self.face, "martians", None)
-        if c.martian_clearance <= 0.0 or feed is None:
+        if c.martian_clearance <= 0.0:
             return []
-        now = self.last_update or 0.0
-        out = []
-        for name, x, y, seen in feed() or []:
-            track = self.martian_tracks.get(name)
-            track = (
-                MartianTrack(float(x), float(y), float(seen))
-                if track is None
-                else track.then(float(x), float(y), float(seen))
-            )
-            self.martian_tracks[name] = track
-            px, py = track.at(max(now, track.seen))
-            out.append(
-                Boulder(f"martian-{name}", px, py, MARTIAN_RADIUS + c.martian_clearance, True)
-            )
-        return out
+        reach = MARTIAN_RADIUS + c.martian_clearance
+        return [
+            Boulder(f"martian-{name}", x, y, reach, True)
+            for name, x, y in self.martian_feed.at(self.last_update or 0.0)
+        ]
 
     def field(
         self, pose: Pose, goal: tuple[float, float], boulders: list[Boulder], facts: FactsLike

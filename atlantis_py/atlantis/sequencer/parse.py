@@ -805,18 +805,20 @@ def _failure_names(lib: Library) -> set[str]:
     out = {"timeout"}
     for p in lib.primitives.values():
         out |= {name for name, _ in p.failures}
-
-    def steps(items: Iterable[Step]) -> None:
-        for s in items:
-            if isinstance(s, FailStep):
-                out.add(s.reason)
-            elif isinstance(s, WhenStep):
-                steps(s.then)
-                steps(s.otherwise)
-
     for t in lib.tasks.values():
         for m in t.methods:
-            steps(m.steps + m.cleanup)
+            out |= _fail_reasons(m.steps + m.cleanup)
+    return out
+
+
+def _fail_reasons(steps: Iterable[Step]) -> set[str]:
+    """The reasons of the steps' ``(fail reason)`` steps."""
+    out: set[str] = set()
+    for s in steps:
+        if isinstance(s, FailStep):
+            out.add(s.reason)
+        elif isinstance(s, WhenStep):
+            out |= _fail_reasons(s.then) | _fail_reasons(s.otherwise)
     return out
 
 

@@ -127,7 +127,7 @@ def run_cleanups(seq: Sequencer, root: Task) -> None:
             return  # waits for a clean-up step; more cycles
     root.interrupted.state = Interruption.WAITING
     for t in root.subtree():
-        if _inside_inner_interruption(t, root):
+        if t.interrupted_root() is not root:
             continue  # its own interruption releases what it reserved, after its clean-ups
         for r in list(t.holdings.reserved):
             if seq.reservations.get(r) is t:
@@ -174,17 +174,6 @@ def cleanup_done(seq: Sequencer, t: Task) -> None:
             seq._next_method(t)
 
 
-def _inside_inner_interruption(t: Task, root: Task) -> bool:
-    """Whether ``t`` is in a subtree of ``root``'s that is interrupted on its own (its root,
-    ``t`` or an ancestor below ``root``, not yet resumed)."""
-    u: Task | None = t
-    while u is not None and u is not root:
-        if u.interrupted.state is not Interruption.NONE:
-            return True
-        u = u.parent
-    return False
-
-
 def try_resume(seq: Sequencer, root: Task) -> None:
     tree = root.subtree()
     for r in root.interrupted.held:
@@ -195,8 +184,8 @@ def try_resume(seq: Sequencer, root: Task) -> None:
     if not seq._constraints_hold(root):
         return
     for t in tree:
-        if _inside_inner_interruption(t, root):
-            continue  # it resumes with its own subtree's root
+        if t.interrupted_root() is not root:
+            continue  # in a subtree interrupted on its own: it resumes with that one's root
         t.status = t.interrupted.status_before
         if t.progress.method is not None:
             for r in t.progress.method.resources:
