@@ -396,6 +396,20 @@ def test_posting_what_changed_leaves_the_map_a_full_post_would(
         assert len(changed.query("(boulder ?b ?x ?y ?r)")) == len(truth)
 
 
+def test_a_margin_that_comes_from_zero_is_posted_however_small() -> None:
+    # The reader takes a margin of 0 for none, so 0 -> 0.008 is a margin that appears, not one
+    # within the 0.01 m tolerance of the last (hypothesis found it: the full post's map had
+    # b7's margin, the changed post's did not).
+    poster, facts = ChangePoster(0.01), FactBase()
+    for margin in (0.0, 5e-84, 0.0078):  # 5e-84 is written as 0
+        asserts, retracts = poster([Boulder("b7", 0.0, 0.0, 1.0)], {"b7": margin})
+        for pattern in retracts:
+            facts.retract(pattern)
+        for fact in asserts:
+            facts.assert_fact(fact)
+    assert boulder_margins(facts) == {"b7": 0.008}
+
+
 def test_a_bad_posting_tolerance_is_refused() -> None:
     with pytest.raises(ValueError, match="tolerance"):
         vision_process(lambda: None, tolerance=-0.1)

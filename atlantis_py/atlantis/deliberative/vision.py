@@ -2420,7 +2420,7 @@ class _FactWriter:
     LIMIT = 8192
 
     def __init__(self, digits: int = 3) -> None:
-        self._digits = digits
+        self.digits = digits
         self._boulders: dict[Boulder, str] = {}
         self._margins: dict[tuple[str, float], str] = {}
 
@@ -2429,7 +2429,7 @@ class _FactWriter:
         if len(self._boulders) > self.LIMIT or len(self._margins) > self.LIMIT:
             self._boulders.clear()
             self._margins.clear()
-        d = self._digits
+        d = self.digits
         out = []
         for b in boulders:
             text = self._boulders.get(b)
@@ -2487,6 +2487,10 @@ class ChangePoster:
         # mapper's Boulder it was posted for (the mapper keeps an unmoved boulder's).
         self._posted: dict[str, _Posted] | None = None
 
+    def _read(self, margin: float) -> bool:
+        """Whether a margin, as written, is one to the reader: more than 0 at its decimals."""
+        return float(_num(margin, self._write.digits)) > 0.0
+
     def __call__(
         self, boulders: Sequence[Boulder], margins: dict[str, float]
     ) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -2512,8 +2516,12 @@ class ChangePoster:
             was = entries[i]
             if was is not _UNPOSTED and not first:
                 x, y, r, m, texts, _ = was
+                # A margin written as 0 is none to the navigator's reader
+                # (navigation.beliefs), so one that comes or goes is a change, however small.
                 close_margin = (m is None) == (margin is None) and (
-                    m is None or margin is None or abs(m - margin) <= tol
+                    m is None
+                    or margin is None
+                    or (abs(m - margin) <= tol and self._read(m) == self._read(margin))
                 )
                 if (
                     abs(x - b.x) <= tol
