@@ -5,7 +5,7 @@ them while the robot drives the route (``corridor_process.corridor_guide_factory
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from atlantis.deliberative.corridor_planner import route_polyline, route_spins
@@ -39,6 +39,8 @@ def test_a_mirrored_world_gets_the_opposite_spins(
 
 @settings(max_examples=150, deadline=None)
 @given(points, points, boulder_lists, st.floats(0.5, 10.0))
+# A boulder touching the leg's end (found by hypothesis in a CI dry run).
+@example((6.0, 0.0), (1.56, 1.0), [Boulder("b0", 0.0, 1.0, 1.56)], 1.0)
 def test_one_leg_passes_each_boulder_on_its_side_and_back_the_other_way(
     a: tuple[float, float], b: tuple[float, float], boulders: list[Boulder], reach: float
 ) -> None:

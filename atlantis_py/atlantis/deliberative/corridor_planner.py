@@ -410,7 +410,14 @@ def route_spins(
             if length2 == 0.0:
                 continue
             t = max(0.0, min(1.0, ((b.x - ax) * dx + (b.y - ay) * dy) / length2))
-            d = math.hypot(b.x - (ax + t * dx), b.y - (ay + t * dy))
+            # The nearest point measured from the nearer end, so that a segment and its
+            # reverse agree to the bit at their ends: from the far end, 6 + (1.56 - 6) is not
+            # 1.56, and a boulder touching the end was passed one way and left out the other.
+            if t <= 0.5:
+                px, py = ax + t * dx, ay + t * dy
+            else:
+                px, py = bx - (1.0 - t) * dx, by - (1.0 - t) * dy
+            d = math.hypot(b.x - px, b.y - py)
             if best is None or d < best[0]:
                 best = (d, dx * (b.y - ay) - dy * (b.x - ax))
         if best is None or best[0] <= b.radius or best[0] - b.radius > reach or best[1] == 0:
