@@ -312,6 +312,23 @@ def test_robbie_turns_to_the_commanded_heading_no_tighter_than_its_turning_radiu
     assert run.robot.read("halted") == 0
 
 
+@pytest.mark.parametrize("legs_before", [0, 1])
+def test_robbie_s_skid_turn_starts_with_the_leg_its_start_time_gives(legs_before: int) -> None:
+    # The navigator starts a shuffle forwards by dating skid-start one leg back: the module's
+    # legs alternate from skid-start, backwards first, and both kinds turn the body the same way.
+    run = robbie_on(PLAIN, (10.0, 10.0, 0.0))
+    run.advance(until=1.0)
+    leg_time = 1.0 / ROBBIE_SPEED + 2.0 * ROBBIE_SPEED / 0.02
+    run.robot.set_parameter("skid-start", 1.0 - legs_before * leg_time)
+    run.robot.set_parameter("skid-direction", 1.0)
+    run.robot.set_parameter("skid-leg-time", leg_time)
+    run.robot.enable("skid-turn")
+    run.advance(until=21.0)
+    x, _, heading = run.world.pose()
+    assert (x > 10.3) if legs_before else (x < 9.7)
+    assert 0.1 < heading < 0.4
+
+
 def test_robbie_stops_on_a_large_rock() -> None:
     rock = PLAIN + "[[rock]]\ncenter = [8.0, 10.6]\nradius = 0.3\nheight = 0.3\n"
     run = robbie_on(rock, (2.0, 10.0, 0.0))

@@ -113,6 +113,28 @@ def test_the_tactical_planner_never_commits_to_a_turn_its_radius_cannot_make(
         last = pose
 
 
+def test_the_planner_tries_the_thesis_s_shuffle_first_then_forwards_then_half_legs() -> None:
+    # Forwards first and half legs only with forward_shuffles; the thesis's alone by default.
+    thesis = TacticalPlanner(length=LENGTH, width=WIDTH, min_turn_radius=RADIUS, skid_leg=1.0)
+    assert thesis.shuffles == [(False, 1.0)]
+    planner = TacticalPlanner(
+        length=LENGTH, width=WIDTH, min_turn_radius=RADIUS, skid_leg=1.0, forward_shuffles=True
+    )
+    assert planner.shuffles == [(False, 1.0), (True, 1.0), (False, 0.5), (True, 0.5)]
+    field = NatField([], goal=(0.0, -20.0))
+    start = (0.0, 0.0, 0.0)
+    turn, legs, back_first = planner.shuffle(field, start, 16)
+    assert (turn, legs, back_first) == planner.shuffle(field, start, 16, 1.0, False)
+    _turn, short_legs, ahead_first = planner.shuffle(field, start, 16, 0.5, True)
+    # The same turn, in twice the legs; the first leg goes forwards, not back.
+    assert short_legs == 2 * legs
+    assert back_first[0][0] < 0.0 < ahead_first[0][0]
+    assert math.isclose(ahead_first[-1][2], -short_legs * 0.5 / RADIUS)
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(NavigationError, match="leg"):
+            planner.shuffle(field, start, 16, bad)
+
+
 def test_a_boulder_across_the_turn_makes_the_planner_back_up() -> None:
     # Heading east, the goal due north, a boulder in the left turn with a clockwise spin (pass
     # it on its left): turning left at full lock would still sweep the box through it.

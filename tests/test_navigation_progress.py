@@ -694,6 +694,67 @@ def test_a_tilted_robot_backs_off_the_rock_rather_than_skid_turning_on_it(
     assert nav.update(40.0, db).manoeuvre == "skid-turn" and "skid-turn" in face.enabled
 
 
+@pytest.mark.parametrize(
+    ("ahead", "said", "leg"),
+    [
+        ((3.5, 0.0, 0.5), "skid-turn-ahead 6", 1.0),
+        ((3.0, 0.0, 0.5), "skid-turn-ahead-short 12", 0.5),
+    ],
+)
+def test_a_boulder_just_behind_turns_the_robot_by_a_shuffle_that_starts_forwards(
+    ahead: tuple[float, float, float], said: str, leg: float
+) -> None:
+    # The goal behind, a boulder 0.4 m behind the rear bumper and one ahead: the forward path,
+    # every back-up and the thesis's shuffle (a metre back first) meet one of them. Rocks and
+    # martians seed 72 stood so 6,000 s, retracing half a metre and driving it again, and ran
+    # dry; a shuffle that starts forwards (with half legs, if full ones are not clear) turns it.
+    db = FactBase()
+    db.assert_fact("(boulder b1 -2.4 0.0 0.5)", time=0.0, lifetime=None)
+    db.assert_fact(f"(boulder b2 {ahead[0]} {ahead[1]} {ahead[2]})", time=0.0, lifetime=None)
+    faces = [Face(), Face()]
+    for face in faces:
+        face.channels.update({"goal-x": -20.0, "goal-y": 0.5})
+    # The thesis's tactical planner (the default) is blocked there.
+    thesis = Navigator(faces[0])
+    thesis.start(0.0)
+    assert thesis.update(0.5, db).manoeuvre == "blocked"
+    face = faces[1]
+    nav = Navigator(face, NavigatorConfig(forward_shuffles=True))
+    nav.start(0.0)
+    out = nav.update(0.5, db)
+    assert out.manoeuvre == "skid-turn" and "skid-turn" in face.enabled
+    assert f"(nav-manoeuvre {said} 0.500)" in out.asserts
+    leg_time = leg / nav.config.cruise + 2.0 * nav.config.cruise / 0.02
+    assert face.channels["skid-leg-time"] == pytest.approx(leg_time)
+    # Dated one leg back, so that SKID-TURN's first leg is its forward one.
+    assert face.channels["skid-start"] == pytest.approx(0.5 - leg_time)
+    assert nav.manoeuvre is not None
+    assert nav.manoeuvre.until_time == pytest.approx(0.5 + int(said.split()[1]) * leg_time)
+    # The thesis's shuffle from there meets the boulder behind.
+    nat = nav.field(nav.pose(), nav.goal(), nav.obstacles(db), db)
+    _turn, _legs, backwards = nav.tactical.shuffle(nat, nav.pose(), 16)
+    assert nav.map.first_hit(backwards) is not None
+
+
+def test_a_shuffle_that_starts_forwards_never_pushes_into_what_the_robot_overlaps() -> None:
+    # The same pocket, with the robot's front inside a circle it believes in (a boulder just
+    # touched, a mark): the first leg forwards would push deeper into it. The check leaves
+    # out what the footprint overlaps (it is only approximate), so that moving away from it is
+    # judged without it, but the other shuffles may not reach deeper into it: on the Arroyo's
+    # seed 15, started right after touches ahead, they made 60 collisions where there were 2.
+    face = Face()
+    face.channels.update({"goal-x": -20.0, "goal-y": 0.5})
+    nav = Navigator(face, NavigatorConfig(forward_shuffles=True))
+    db = FactBase()
+    for fact in ("(boulder b1 -2.4 0.0 0.5)", "(boulder b2 3.5 0.0 0.5)"):
+        db.assert_fact(fact, time=0.0, lifetime=None)
+    db.assert_fact("(boulder b3 1.9 0.0 0.5)", time=0.0, lifetime=None)
+    nav.start(0.0)
+    out = nav.update(0.5, db)
+    assert nav._overlapping(nav.pose()) == [(1.9, 0.0, 0.5)]
+    assert out.manoeuvre == "blocked" and "skid-turn" not in face.enabled, out.asserts
+
+
 def _beside(circle: tuple[float, float, float], **options: object) -> Navigator:
     """A navigator at the origin heading east that believes in ``circle`` alone."""
     nav = Navigator(Face(), NavigatorConfig(**options))  # type: ignore[arg-type]

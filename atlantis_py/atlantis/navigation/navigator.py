@@ -137,7 +137,11 @@ class NavigatorConfig:
     contacts with no progress to the goal between them report the goal blocked at once, as
     the progress watch's third stage does; with ``jam_mark`` above 0 as well, the verdict also
     marks a circle of that radius at the mean of the touching ends' places (the clutter met
-    again and again, so that the grid plans the next way round it)."""
+    again and again, so that the grid plans the next way round it). With ``forward_shuffles``
+    (off by default; on in rocks and martians and in ``mars_goals``), where the thesis's skid
+    turn (a metre back first) is not clear, the tactical planner tries one that starts
+    forwards, then both with half legs, none reaching deeper into a circle the robot
+    overlaps."""
 
     length: float = 3.0
     width: float = 1.5
@@ -196,6 +200,7 @@ class NavigatorConfig:
     overlap_deeper: bool = False
     contacts_blocked: int = 0
     jam_mark: float = 0.0
+    forward_shuffles: bool = False
 
 
 WORLD_BOUNDS_QUERY = "(world-bounds ?x0 ?y0 ?x1 ?y1)"
@@ -219,6 +224,24 @@ class _Manoeuvre:
     start: tuple[float, float] = (0.0, 0.0)
     # Checked by the tactical planner together with the forward path after it.
     checked: bool = False
+
+
+@dataclass(frozen=True)
+class _Shuffle:
+    """The skid turn the tactical planner found clear: the turn it makes (rad, left
+    positive), its legs, each ``leg`` metres, and whether the first goes forwards."""
+
+    turn: float
+    legs: int
+    leg: float
+    forward_first: bool
+
+    def name(self, skid_leg: float) -> str:
+        """``skid-turn`` for the thesis's shuffle (a full leg back first); ``-ahead`` when
+        the first leg goes forwards, ``-short`` when the legs are shorter than ``skid_leg``."""
+        ahead = "-ahead" if self.forward_first else ""
+        short = "-short" if self.leg < skid_leg else ""
+        return f"skid-turn{ahead}{short}"
 
 
 #: How many poses of the way it came the navigator keeps (a quarter metre apart).
@@ -317,8 +340,11 @@ class Navigator:
             margin=c.margin,
             max_backup=c.max_backup,
             skid_leg=c.skid_leg,
+            forward_shuffles=c.forward_shuffles,
         )
         self.map = BoulderMap(c.length, c.width, margin=c.margin)
+        # The skid turn the last tactical check chose, for the manoeuvre that carries it out.
+        self.shuffle = _Shuffle(0.0, 1, c.skid_leg, False)
         self.spins: dict[str, Spin] = {}
         self.marks: list[Boulder] = []
         self.posted_marks = 0
@@ -1064,18 +1090,23 @@ class Navigator:
             k, _ = self.tactical.backing_arc(nat, pose, value)
             self._back_up(now, pose, out, "back-up", k, value, checked=True)
         elif kind == "skid-turn":
-            turn, legs, _ = self.tactical.shuffle(nat, pose, 16)
-            leg_time = c.skid_leg / c.cruise + 2.0 * c.cruise / 0.02
-            self.face.set_parameter("skid-start", now)
-            self.face.set_parameter("skid-direction", 1.0 if turn >= 0 else -1.0)
+            shuffle = self.shuffle
+            leg_time = shuffle.leg / c.cruise + 2.0 * c.cruise / 0.02
+            # SKID-TURN's legs alternate from skid-start, backwards first: a start one leg
+            # earlier makes the first leg the forward one.
+            start = now - leg_time if shuffle.forward_first else now
+            self.face.set_parameter("skid-start", start)
+            self.face.set_parameter("skid-direction", 1.0 if shuffle.turn >= 0 else -1.0)
             self.face.set_parameter("skid-leg-time", leg_time)
             self.face.enable("skid-turn")
             self.face.set_parameter(c.status_parameter, self.STATUS_MANOEUVRING)
             self.manoeuvre = _Manoeuvre(
-                "skid-turn", began=now, until_time=now + legs * leg_time, checked=True
+                "skid-turn", began=now, until_time=now + shuffle.legs * leg_time, checked=True
             )
             self.trail = []
-            out.asserts.append(f"(nav-manoeuvre skid-turn {legs} {_fmt(now)})")
+            out.asserts.append(
+                f"(nav-manoeuvre {shuffle.name(c.skid_leg)} {shuffle.legs} {_fmt(now)})"
+            )
         elif kind == "retrace":
             self._retrace(now, pose, out)
         elif kind == "pinned-arc":
@@ -1464,10 +1495,18 @@ class Navigator:
             if self._first_hit(pose, [*arc, *after], check, overlapped) is None:
                 return ("back-up", distance, [*arc, *after])
             distance += 1.0
-        _turn, legs, shuffle = self.tactical.shuffle(nat, pose, 16)
-        after = self.tactical.project(nat, shuffle[-1] if shuffle else pose, c.horizon)
-        if self._first_hit(pose, [*shuffle, *after], check, overlapped) is None:
-            return ("skid-turn", float(legs), [*shuffle, *after])
+        # The thesis's shuffle first (a metre back, then forwards); with ``forward_shuffles``
+        # the others only where it is not clear: starting forwards, then with half legs
+        # (TacticalPlanner.shuffles). Those may never reach deeper into a circle the robot
+        # overlaps: right after a touch ahead, a first leg forwards drove into the boulder just
+        # touched, again and again (the Arroyo's seed 15: 60 collisions against 2).
+        for n, (forward_first, leg) in enumerate(self.tactical.shuffles):
+            turn, legs, shuffle = self.tactical.shuffle(nat, pose, 16, leg, forward_first)
+            after = self.tactical.project(nat, shuffle[-1] if shuffle else pose, c.horizon)
+            deeper = None if n == 0 else True
+            if self._first_hit(pose, [*shuffle, *after], check, overlapped, deeper) is None:
+                self.shuffle = _Shuffle(turn, legs, leg, forward_first)
+                return ("skid-turn", float(legs), [*shuffle, *after])
         return ("blocked", 0.0, forward)
 
     def _check_without_overlapped(
@@ -1525,18 +1564,20 @@ class Navigator:
         poses: list[Pose],
         check: BoulderMap,
         overlapped: list[tuple[float, float, float]],
+        deeper: bool | None = None,
     ) -> int | None:
         """The first of ``poses`` (a motion from ``pose``) that meets ``check``, the map
         without ``overlapped``, what the footprint at ``pose`` overlaps (both as
-        ``_check_without_overlapped`` gives them); with ``overlap_deeper``, also the
-        first that reaches deeper into one of those than the motion has been so far (moving
-        away from a belief it overlaps is clear, backing or driving on into it is not: the
-        retrace and the checked back-up met, from inside its circle, the boulder they had
-        just touched, and the way on after a back-up the one touched ahead)."""
+        ``_check_without_overlapped`` gives them); with ``deeper`` (by default
+        ``overlap_deeper``), also the first that reaches deeper into one of those than the
+        motion has been so far (moving away from a belief it overlaps is clear, backing or
+        driving on into it is not: the retrace and the checked back-up met, from inside its
+        circle, the boulder they had just touched, and the way on after a back-up the one
+        touched ahead)."""
         if not poses:
             return None
         hit = check.first_hit(poses)
-        if not self.config.overlap_deeper:
+        if not (self.config.overlap_deeper if deeper is None else deeper):
             return hit
         for circle in overlapped:
             # Once clear of it, the circle is like any other: any overlap again meets it.

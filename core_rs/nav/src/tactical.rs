@@ -5,7 +5,9 @@
 //!
 //! Robbie's simulated drive steers by curvature and cannot turn on the spot, so its skid turn
 //! is a shuffle: short legs at full lock, backwards one way and forwards the other, each
-//! turning the body by leg / radius.
+//! turning the body by leg / radius. Where the first leg backwards is not clear (a boulder a
+//! few decimetres behind), the shuffle may start forwards, and where a metre's leg either way
+//! is not clear, legs half as long may be: [`SHUFFLES`] is the order they are tried in.
 
 use crate::geometry::{angle_between, unit, Footprint, Pose};
 use crate::nat::{Boulder, NatField};
@@ -29,6 +31,20 @@ pub struct TacticalParams {
     pub max_backup: f64,
     /// One leg of the skid turn's shuffle, m.
     pub skid_leg: f64,
+    /// Whether the shuffles after the thesis's (forwards first, half legs) are tried too.
+    pub forward_shuffles: bool,
+}
+
+impl TacticalParams {
+    /// The shuffles [`plan`] tries, in order: all of [`SHUFFLES`] with `forward_shuffles`,
+    /// else the thesis's alone.
+    pub fn shuffles(&self) -> &'static [(FirstLeg, f64)] {
+        if self.forward_shuffles {
+            &SHUFFLES
+        } else {
+            &SHUFFLES[..1]
+        }
+    }
 }
 
 /// What the tactical planner commits to.
@@ -49,12 +65,16 @@ pub enum Manoeuvre {
         /// The reversing arc's poses, then the forward projection after it.
         poses: Vec<Pose>,
     },
-    /// Shuffle on the spot by `legs` legs (the first backwards) until in line.
+    /// Shuffle on the spot by `legs` legs of `leg` metres, the first `first`, until in line.
     SkidTurn {
         /// Left positive, rad.
         turn: f64,
         /// Legs of the shuffle.
         legs: usize,
+        /// Which way the first leg goes.
+        first: FirstLeg,
+        /// One leg, m.
+        leg: f64,
         /// The poses of every leg, then the forward projection.
         poses: Vec<Pose>,
     },
@@ -86,6 +106,27 @@ impl Manoeuvre {
         }
     }
 }
+
+/// Which way a shuffle's first leg goes; the legs after it alternate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FirstLeg {
+    /// Backwards, the wheels turned away from the turn (the thesis's skid turn).
+    Backward,
+    /// Forwards, the wheels turned toward the turn.
+    Forward,
+}
+
+/// The shuffles [`plan`] may try, in order: which way the first leg goes, and a leg as a
+/// fraction of `skid_leg`. Backwards first with full legs is the thesis's; the others (with
+/// `forward_shuffles`) only where it is not clear (rocks and martians seed 72 dithered
+/// 6,000 s between a boulder 0.3 m behind it and the rock it had tilted on ahead, and ran
+/// dry).
+pub const SHUFFLES: [(FirstLeg, f64); 4] = [
+    (FirstLeg::Backward, 1.0),
+    (FirstLeg::Forward, 1.0),
+    (FirstLeg::Backward, 0.5),
+    (FirstLeg::Forward, 0.5),
+];
 
 /// Something that says where a swept path first meets an obstacle (the exact geometry here,
 /// or python-fcl's broad phase on the Python side).
@@ -168,26 +209,54 @@ pub fn backing_arc(
 }
 
 /// The skid turn's shuffle toward the gradient: legs at full lock until in line (at most
-/// `max_legs`), and its poses.
+/// `max_legs`), the first backwards, each `skid_leg` long, and its poses.
 pub fn shuffle(
     field: &NatField,
     pose: &Pose,
     max_legs: usize,
     params: &TacticalParams,
 ) -> (f64, usize, Vec<Pose>) {
+    shuffle_legs(
+        field,
+        pose,
+        max_legs,
+        params.skid_leg,
+        FirstLeg::Backward,
+        params,
+    )
+}
+
+/// The shuffle toward the gradient with legs of `leg` metres, the first `first`: `(turn,
+/// legs, poses)`, `turn` the heading error it removes (left positive, rad).
+pub fn shuffle_legs(
+    field: &NatField,
+    pose: &Pose,
+    max_legs: usize,
+    leg: f64,
+    first: FirstLeg,
+    params: &TacticalParams,
+) -> (f64, usize, Vec<Pose>) {
     let grad = field.gradient(&pose.position(), pose.heading());
     let turn = angle_between(&pose.forward(), &grad.direction);
-    let per_leg = params.skid_leg / params.min_turn_radius;
+    let per_leg = leg / params.min_turn_radius;
     let legs = ((turn.abs() / per_leg).ceil() as usize).clamp(1, max_legs);
     let k = turn.signum() / params.min_turn_radius;
-    let steps = (params.skid_leg / params.step).ceil().max(1.0) as usize;
-    let ds = params.skid_leg / steps as f64;
+    let steps = (leg / params.step).ceil().max(1.0) as usize;
+    let ds = leg / steps as f64;
+    let backward_parity = match first {
+        FirstLeg::Backward => 0,
+        FirstLeg::Forward => 1,
+    };
     let mut at = *pose;
     let mut poses = Vec::with_capacity(legs * steps);
-    for leg in 0..legs {
+    for n in 0..legs {
         // Backwards with the wheels one way, forwards the other: both legs turn the body the
         // same way.
-        let (dir, curvature) = if leg % 2 == 0 { (-1.0, -k) } else { (1.0, k) };
+        let (dir, curvature) = if n % 2 == backward_parity {
+            (-1.0, -k)
+        } else {
+            (1.0, k)
+        };
         for _ in 0..steps {
             at = at.drive(dir * ds, curvature);
             poses.push(at);
@@ -197,8 +266,8 @@ pub fn shuffle(
 }
 
 /// The tactical planner: forward if the projected path is clear by `check`, else the shortest
-/// clear backing-up alignment (tried in steps of a metre up to `max_backup`), else a skid turn,
-/// else blocked. Every manoeuvre is checked together with the forward path that follows it.
+/// clear backing-up alignment (tried in steps of a metre up to `max_backup`), else the first
+/// clear skid turn of [`TacticalParams::shuffles`], else blocked. Every manoeuvre is checked together with the forward path that follows it.
 pub fn plan(
     field: &NatField,
     pose: &Pose,
@@ -223,11 +292,20 @@ pub fn plan(
         }
         distance += 1.0;
     }
-    let (turn, legs, mut poses) = shuffle(field, pose, 16, params);
-    let end = *poses.last().unwrap_or(pose);
-    poses.extend(project(field, &end, params.horizon, params));
-    if check.first_hit(&poses).is_none() {
-        return Manoeuvre::SkidTurn { turn, legs, poses };
+    for &(first, fraction) in params.shuffles() {
+        let leg = params.skid_leg * fraction;
+        let (turn, legs, mut poses) = shuffle_legs(field, pose, 16, leg, first, params);
+        let end = *poses.last().unwrap_or(pose);
+        poses.extend(project(field, &end, params.horizon, params));
+        if check.first_hit(&poses).is_none() {
+            return Manoeuvre::SkidTurn {
+                turn,
+                legs,
+                first,
+                leg,
+                poses,
+            };
+        }
     }
     Manoeuvre::Blocked { poses: forward }
 }
@@ -257,6 +335,7 @@ mod tests {
             margin: 0.1,
             max_backup: 4.0,
             skid_leg: 1.0,
+            forward_shuffles: true,
         }
     }
 
@@ -348,5 +427,57 @@ mod tests {
         );
         // It stays near where it was.
         assert!(end.position().coords.norm() < 1.5);
+    }
+
+    #[test]
+    fn a_shuffle_that_starts_forwards_turns_the_body_as_much_by_its_last_leg() {
+        let f = field((0.0, -20.0), vec![]);
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        for leg in [1.0, 0.5] {
+            let (turn, legs, poses) =
+                shuffle_legs(&f, &pose, 16, leg, FirstLeg::Forward, &params());
+            let steps = poses.len() / legs;
+            // The first leg moves the body ahead of where it was, the second back.
+            assert!(poses[steps - 1].position().x > 0.0);
+            assert!(poses[2 * steps - 1].position().x < poses[steps - 1].position().x);
+            let end = poses.last().unwrap();
+            assert!(turn < 0.0);
+            assert!((end.heading() + legs as f64 * leg / 3.0).abs() < 1e-9);
+            assert!(legs as f64 * leg / 3.0 >= turn.abs() - 1e-9);
+        }
+    }
+
+    #[test]
+    fn a_boulder_just_behind_leaves_a_shuffle_that_starts_forwards() {
+        // The goal due behind; a boulder 0.4 m behind the rear bumper and one ahead: the
+        // forward path, the backing-up alignment and the thesis's shuffle (a metre back
+        // first) all meet one of them.
+        let behind = vec![
+            Boulder::new(-2.4, 0.0, 0.5, Spin::Clockwise).unwrap(),
+            Boulder::new(3.5, -0.5, 0.8, Spin::Clockwise).unwrap(),
+        ];
+        let f = field((-20.0, 0.5), behind.clone());
+        let check = ExactCheck {
+            boulders: &behind,
+            footprint: params().footprint,
+            margin: 0.1,
+        };
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let (_, _, backwards) = shuffle(&f, &pose, 16, &params());
+        assert!(check.first_hit(&backwards).is_some());
+        let thesis = TacticalParams {
+            forward_shuffles: false,
+            ..params()
+        };
+        assert_eq!(plan(&f, &pose, &thesis, &check).kind(), "blocked");
+        match plan(&f, &pose, &params(), &check) {
+            Manoeuvre::SkidTurn {
+                first, poses, leg, ..
+            } => {
+                assert_ne!((first, leg), (FirstLeg::Backward, 1.0));
+                assert!(check.first_hit(&poses).is_none());
+            }
+            m => panic!("expected a skid turn, got {}", m.kind()),
+        }
     }
 }

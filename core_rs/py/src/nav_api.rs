@@ -10,7 +10,7 @@ use nav::geometry::{Footprint, Pose};
 use nav::grid::{GridParams, Known, Obstacle};
 use nav::nat::{Boulder, NatField as Field, Spin, Substrate};
 use nav::spin::{SpinParams, SpinReason};
-use nav::tactical::{ExactCheck, Manoeuvre, TacticalParams};
+use nav::tactical::{ExactCheck, FirstLeg, Manoeuvre, TacticalParams};
 use nav::NavError;
 use pyo3::prelude::*;
 
@@ -59,6 +59,9 @@ fn boulders(py: Python<'_>, given: Vec<(f64, f64, f64, i64)>) -> PyResult<Vec<Bo
         .map(|(x, y, r, s)| Boulder::new(x, y, r, spin_of(s)).map_err(|e| nav_error(py, &e)))
         .collect()
 }
+
+/// A shuffle as Python sees it: `(turn, legs, poses)`.
+type ShuffleOut = (f64, usize, Vec<(f64, f64, f64)>);
 
 fn poses_out(poses: &[Pose]) -> Vec<(f64, f64, f64)> {
     poses.iter().map(Pose::to_tuple).collect()
@@ -177,7 +180,7 @@ pub struct TacticalPlanner {
 #[pymethods]
 impl TacticalPlanner {
     #[new]
-    #[pyo3(signature = (*, length, width, min_turn_radius, step=0.25, horizon=6.0, steer_gain=0.5, margin=0.1, max_backup=4.0, skid_leg=1.0))]
+    #[pyo3(signature = (*, length, width, min_turn_radius, step=0.25, horizon=6.0, steer_gain=0.5, margin=0.1, max_backup=4.0, skid_leg=1.0, forward_shuffles=false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -190,6 +193,7 @@ impl TacticalPlanner {
         margin: f64,
         max_backup: f64,
         skid_leg: f64,
+        forward_shuffles: bool,
     ) -> PyResult<TacticalPlanner> {
         let check =
             |v: f64, what: &str| nav::error::positive(v, what).map_err(|e| nav_error(py, &e));
@@ -212,6 +216,7 @@ impl TacticalPlanner {
                 margin,
                 max_backup,
                 skid_leg,
+                forward_shuffles,
             },
         })
     }
@@ -245,16 +250,40 @@ impl TacticalPlanner {
         (k, poses_out(&poses))
     }
 
-    /// `(turn, legs, poses)`: the skid turn's shuffle toward the gradient.
+    /// `(turn, legs, poses)`: the skid turn's shuffle toward the gradient, legs of `leg`
+    /// metres (default `skid_leg`), the first forwards when `forward_first`, else backwards.
+    #[pyo3(signature = (field, pose, max_legs, leg=None, forward_first=false))]
     fn shuffle(
         &self,
+        py: Python<'_>,
         field: &NatField,
         pose: (f64, f64, f64),
         max_legs: usize,
-    ) -> (f64, usize, Vec<(f64, f64, f64)>) {
+        leg: Option<f64>,
+        forward_first: bool,
+    ) -> PyResult<ShuffleOut> {
+        let leg = leg.unwrap_or(self.params.skid_leg);
+        nav::error::positive(leg, "the shuffle's leg").map_err(|e| nav_error(py, &e))?;
+        let first = if forward_first {
+            FirstLeg::Forward
+        } else {
+            FirstLeg::Backward
+        };
         let p = Pose::new(pose.0, pose.1, pose.2);
-        let (turn, legs, poses) = nav::tactical::shuffle(&field.field, &p, max_legs, &self.params);
-        (turn, legs, poses_out(&poses))
+        let (turn, legs, poses) =
+            nav::tactical::shuffle_legs(&field.field, &p, max_legs, leg, first, &self.params);
+        Ok((turn, legs, poses_out(&poses)))
+    }
+
+    /// The shuffles the planner tries, in order: `(forward_first, leg)`, leg in metres (the
+    /// thesis's alone unless `forward_shuffles`).
+    #[getter]
+    fn shuffles(&self) -> Vec<(bool, f64)> {
+        self.params
+            .shuffles()
+            .iter()
+            .map(|(first, fraction)| (*first == FirstLeg::Forward, self.params.skid_leg * fraction))
+            .collect()
     }
 
     /// The index of the first pose whose footprint (grown by the margin) meets a boulder of
