@@ -7,7 +7,7 @@ import itertools
 import math
 
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from atlantis.facts import FactBase
@@ -88,11 +88,21 @@ def test_the_gradient_never_points_into_a_known_boulder(
 
 
 @settings(max_examples=150, deadline=None)
-@given(scene, st.floats(-math.pi, math.pi), coordinate, coordinate)
+@given(scene, st.floats(-math.pi, math.pi), coordinate, coordinate, st.booleans())
 def test_the_tactical_planner_never_commits_to_a_turn_its_radius_cannot_make(
-    boulders: list[tuple[float, float, float, int]], heading: float, gx: float, gy: float
+    boulders: list[tuple[float, float, float, int]],
+    heading: float,
+    gx: float,
+    gy: float,
+    forward_shuffles: bool,
 ) -> None:
-    planner = TacticalPlanner(length=LENGTH, width=WIDTH, min_turn_radius=RADIUS, step=0.25)
+    planner = TacticalPlanner(
+        length=LENGTH,
+        width=WIDTH,
+        min_turn_radius=RADIUS,
+        step=0.25,
+        forward_shuffles=forward_shuffles,
+    )
     field = NatField(boulders, goal=(gx, gy), clearance=1.75, influence=4.0)
     start = (0.0, 0.0, heading)
     kind, _value, poses = planner.plan(field, start)
@@ -133,6 +143,43 @@ def test_the_planner_tries_the_thesis_s_shuffle_first_then_forwards_then_half_le
     for bad in (0.0, -1.0, math.nan):
         with pytest.raises(NavigationError, match="leg"):
             planner.shuffle(field, start, 16, bad)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.floats(-math.pi, math.pi),
+    coordinate,
+    coordinate,
+    st.floats(0.25, 2.0),
+    st.booleans(),
+)
+@example(0.0, 0.0, 2.0, 0.25000000000000006, False)
+def test_every_shuffle_turns_the_body_toward_the_gradient_leg_by_leg(
+    heading: float, gx: float, gy: float, leg: float, forward_first: bool
+) -> None:
+    # Whichever way it starts and however long its legs: each leg turns the body the same
+    # way by leg / radius, the legs alternate backwards and forwards from the first, and
+    # together they turn it at least as far as the gradient asks (at most 16 legs).
+    assume(math.hypot(gx, gy) > 1.0)
+    planner = TacticalPlanner(length=LENGTH, width=WIDTH, min_turn_radius=RADIUS, step=0.25)
+    field = NatField([], goal=(gx, gy))
+    start = (0.0, 0.0, heading)
+    turn, legs, poses = planner.shuffle(field, start, 16, leg, forward_first)
+    # Each leg in steps of at most 0.25 m (a leg a hair over 0.25 m is two steps).
+    steps = max(math.ceil(leg / 0.25), 1)
+    assert len(poses) == legs * steps
+    assert legs == 16 or legs * leg / RADIUS >= abs(turn) - 1e-9
+    last = start
+    for n in range(legs):
+        backwards = (n % 2 == 0) != forward_first
+        for p in poses[n * steps : (n + 1) * steps]:
+            dx, dy = p[0] - last[0], p[1] - last[1]
+            along = dx * math.cos(last[2]) + dy * math.sin(last[2])
+            assert (along < 0.0) == backwards
+            assert math.isclose(math.hypot(dx, dy), leg / steps, rel_tol=1e-3)
+            dtheta = math.remainder(p[2] - last[2], math.tau)
+            assert math.isclose(dtheta, math.copysign(leg / steps / RADIUS, turn), abs_tol=1e-9)
+            last = p
 
 
 def test_a_boulder_across_the_turn_makes_the_planner_back_up() -> None:
