@@ -7,7 +7,8 @@
 //! is a shuffle: short legs at full lock, backwards one way and forwards the other, each
 //! turning the body by leg / radius. Where the first leg backwards is not clear (a boulder a
 //! few decimetres behind), the shuffle may start forwards, and where a metre's leg either way
-//! is not clear, legs half as long may be: [`SHUFFLES`] is the order they are tried in.
+//! is not clear, legs half as long may be (with `forward_shuffles`): [`SHUFFLES`] is the
+//! order they are tried in.
 
 use crate::geometry::{angle_between, unit, Footprint, Pose};
 use crate::nat::{Boulder, NatField};
@@ -119,7 +120,7 @@ pub enum FirstLeg {
 /// The shuffles [`plan`] may try, in order: which way the first leg goes, and a leg as a
 /// fraction of `skid_leg`. Backwards first with full legs is the thesis's; the others (with
 /// `forward_shuffles`) only where it is not clear (rocks and martians seed 72 dithered
-/// 6,000 s between a boulder 0.3 m behind it and the rock it had tilted on ahead, and ran
+/// 6,700 s between a boulder 0.3 m behind it and the rock it had tilted on ahead, and ran
 /// dry).
 pub const SHUFFLES: [(FirstLeg, f64); 4] = [
     (FirstLeg::Backward, 1.0),
