@@ -184,7 +184,7 @@ def vision_builder(context: ProcessContext) -> Factory:
 
         pan = pan_now
     clearance = float(opts.pop("martian_clearance", 0.0))
-    if not clearance >= 0.0 or math.isinf(clearance):
+    if not (math.isfinite(clearance) and clearance >= 0.0):
         raise ValueError(f"martian_clearance must be a finite number >= 0, not {clearance}")
     feed = getattr(face, "martians", None)
     movers: Callable[[float], list[tuple[float, float, float]]] | None = None
