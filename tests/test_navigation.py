@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 
 import pytest
 from hypothesis import assume, example, given, settings
@@ -454,6 +455,34 @@ def test_the_builder_refuses_what_it_cannot_use() -> None:
         navigator_builder(Context(Face(), clearence=1.0))
     assert callable(navigator_builder(Context(Face(), clearance=2.0)))
     assert callable(navigator_builder(Context(Face(), world_bounds=[-28, -23.0, 28, 23])))
+
+
+@pytest.mark.parametrize(
+    ("options", "code", "message"),
+    [
+        ({"commit_reach": -1.0}, "not_positive", "commit_reach must be 0 or more, got -1.0"),
+        ({"horizon": 0.0}, "not_positive", "horizon must be positive, got 0.0"),
+        ({"clearance": math.inf}, "non_finite", "clearance must be a finite number"),
+        ({"jam_mark": "wide"}, "not_number", "jam_mark must be a number, got 'wide'"),
+        ({"contacts_blocked": 2.5}, "not_number", "contacts_blocked must be a whole number"),
+        ({"contacts_blocked": True}, "not_number", "contacts_blocked must be a whole number"),
+        ({"forward_shuffles": 1}, "not_boolean", "forward_shuffles must be true or false, got 1"),
+        ({"world_bounds": (5.0, 0.0, -5.0, 10.0)}, "bad_bounds", "x0 < x1 and y0 < y1"),
+        ({"world_bounds": (0.0, 0.0, math.nan, 10.0)}, "bad_bounds", "four finite numbers"),
+        ({"world_bounds": (0.0, 0.0, 10.0)}, "bad_bounds", "four finite numbers"),
+    ],
+)
+def test_the_navigator_refuses_settings_no_robot_could_have(
+    options: dict[str, object], code: str, message: str
+) -> None:
+    from atlantis.navigation import NavigationError, NavigatorConfig
+
+    with pytest.raises(NavigationError, match=re.escape(message)) as refused:
+        NavigatorConfig(**options)  # type: ignore[arg-type]
+    assert refused.value.code == code
+    # The defaults, and every mission's settings, pass.
+    NavigatorConfig()
+    NavigatorConfig(contacts_blocked=6, jam_mark=1.5, commit_reach=1.0, horizon=5)
 
 
 def test_a_goal_under_a_mark_is_still_a_place_to_go() -> None:

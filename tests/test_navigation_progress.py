@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from test_navigation import Face
 
@@ -981,3 +981,61 @@ def test_touches_with_progress_between_them_are_not_a_blocked_goal() -> None:
     for k in range(6):
         posted += _touch_and_restart(plain, face, db, 10.0 + 10 * k)
     assert not any(f.startswith("(nav-goal-blocked") for f in posted)
+
+
+@pytest.mark.parametrize(
+    ("reach", "ahead", "holds"), [(0.0, 2.5, True), (1.0, 2.5, False), (1.0, 6.0, True)]
+)
+def test_a_commitment_ends_where_a_believed_boulder_lies_within_its_reach(
+    reach: float, ahead: float, holds: bool
+) -> None:
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(commit_reach=reach))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    # Committed to 2.5 m of the way on, checked clear where it began; vision has fitted a
+    # circle since, straight ahead.
+    nav.commit = (0.0, 0.0, 2.5)
+    db.assert_fact(f"(boulder b1 {ahead} 0.0 0.3)", time=0.5, lifetime=None)
+    out = nav.update(1.0, db)
+    if holds:
+        # Off, or the circle beyond the reach (its edge 2.7 m past the front bumper): the
+        # commitment is driven unchecked.
+        assert nav.commit == (0.0, 0.0, 2.5) and out.manoeuvre == "forward"
+    else:
+        # Its edge 0.7 m past the front bumper: the tactical planner chooses, and not forward.
+        assert nav.commit is None and out.manoeuvre != "forward"
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    gap=st.floats(0.15, 3.0),
+    y=st.floats(-2.5, 2.5),
+    radius=st.floats(0.1, 1.0),
+    reach=st.floats(0.5, 2.5),
+)
+@example(gap=0.3, y=0.0, radius=0.5, reach=1.0)  # met within the reach: given up
+@example(gap=4.0, y=0.0, radius=0.5, reach=1.0)  # beyond it: kept
+def test_a_commitment_kept_has_its_reach_clear(
+    gap: float, y: float, radius: float, reach: float
+) -> None:
+    # Whatever vision fits ahead since a commitment began, the commitment is kept exactly
+    # when the first ``reach`` metres of the way on, projected along the field, are clear of
+    # the believed boulders. The circle begins ``gap`` beyond the front bumper, so the robot
+    # at the origin overlaps none of them.
+    x = 1.5 + gap + radius
+    face = Face()
+    nav = Navigator(face, NavigatorConfig(commit_reach=reach))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    nav.commit = (0.0, 0.0, 2.5)
+    db.assert_fact(f"(boulder b1 {x:.3f} {y:.3f} {radius:.3f})", time=0.5, lifetime=None)
+    out = nav.update(1.0, db)
+    pose = nav.pose()
+    boulders = nav.obstacles(db)
+    way_on = nav.tactical.project(nav.field(pose, nav.goal(), boulders, db), pose, reach)
+    clear = nav.map.first_hit(way_on) is None
+    assert (nav.commit is not None) == clear
+    assert clear or out.manoeuvre != "forward"

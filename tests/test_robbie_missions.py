@@ -76,6 +76,8 @@ def test_the_arroyo_b_then_a_dropped_for_c_then_back_to_a(arroyo: MissionRun) ->
         "chosen C",
         "reached C",
         "chosen A",  # back to A, the way replanned as vision closes the gaps in the gully
+        "blocked A",  # no progress for 900 s in the gully: the progress watch's verdict
+        "chosen A",  # the only goal left, chosen again; another way round
         "reached A",
     ], story
     # Reached by the world's ground truth too, within the tank (9,000 s; the reserve halts

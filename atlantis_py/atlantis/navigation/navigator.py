@@ -23,7 +23,7 @@ import itertools
 import logging
 import math
 import operator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
@@ -37,6 +37,7 @@ from atlantis.navigation.beliefs import (
     spin_name,
     spin_sign,
 )
+from atlantis.navigation.errors import refusal
 from atlantis.navigation.fcl_map import BoulderMap, Pose
 
 __all__ = ["Navigator", "NavigatorConfig", "RobotControl", "Update"]
@@ -141,7 +142,11 @@ class NavigatorConfig:
     (off by default; on in rocks and martians and in ``mars_goals``), where the thesis's skid
     turn (a metre back first) is not clear, the tactical planner tries one that starts
     forwards, then both with half legs, none reaching deeper into a circle the robot
-    overlaps."""
+    overlaps. With ``commit_reach`` above 0 (off by default), a commitment (the way on after
+    a checked manoeuvre, or the drive away from a touch behind, followed unchecked) ends as
+    soon as the first that many metres of the way on meet a believed boulder, and the
+    tactical planner chooses: the way on was checked where the commitment began, along the
+    field of then."""
 
     length: float = 3.0
     width: float = 1.5
@@ -201,6 +206,52 @@ class NavigatorConfig:
     contacts_blocked: int = 0
     jam_mark: float = 0.0
     forward_shuffles: bool = False
+    commit_reach: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Refuse what no robot could be set to (a mission's options come here unchecked): a
+        switch that is not true or false, a number that is not finite or is negative, a size,
+        speed or step of zero, bounds that enclose nothing."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type == "bool" and not isinstance(value, bool):
+                raise refusal(
+                    f"the navigator's {f.name} must be true or false, got {value!r}", "not_boolean"
+                )
+            if f.type not in ("float", "int"):
+                continue
+            whole = f.type == "int"
+            if isinstance(value, bool) or not isinstance(value, int if whole else (int, float)):
+                kind = "a whole number" if whole else "a number"
+                raise refusal(
+                    f"the navigator's {f.name} must be {kind}, got {value!r}", "not_number"
+                )
+            if not math.isfinite(value):
+                raise refusal(f"the navigator's {f.name} must be a finite number", "non_finite")
+            if value < 0.0 or (value == 0.0 and f.name in _POSITIVE_SETTINGS):
+                least = "positive" if f.name in _POSITIVE_SETTINGS else "0 or more"
+                raise refusal(
+                    f"the navigator's {f.name} must be {least}, got {value}", "not_positive"
+                )
+        if self.world_bounds is not None:
+            bounds = self.world_bounds
+            if (
+                len(bounds) != 4
+                or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in bounds)
+                or not (bounds[0] < bounds[2] and bounds[1] < bounds[3])
+            ):
+                raise refusal(
+                    "the navigator's world_bounds must be four finite numbers x0 y0 x1 y1 with "
+                    f"x0 < x1 and y0 < y1, got {list(bounds)!r}",
+                    "bad_bounds",
+                )
+
+
+#: The settings that must be above 0: the body, the turns it can make, its speed, the steps
+#: the tactical planner looks ahead in and the grid planner's cells.
+_POSITIVE_SETTINGS = frozenset(
+    {"length", "width", "min_turn_radius", "cruise", "step", "horizon", "skid_leg", "grid_cell"}
+)
 
 
 WORLD_BOUNDS_QUERY = "(world-bounds ?x0 ?y0 ?x1 ?y1)"
@@ -1055,8 +1106,13 @@ class Navigator:
         self.face.set_parameter(c.heading_parameter, heading)
         if self.commit is not None:
             cx, cy, distance = self.commit
-            # Driving on is away from what touches behind; anything else ends the commitment.
-            if math.hypot(pose[0] - cx, pose[1] - cy) < distance and not sensed - {"rear"}:
+            # Driving on is away from what touches behind; anything else ends the commitment,
+            # and so does a believed boulder within ``commit_reach`` of the way on.
+            if (
+                math.hypot(pose[0] - cx, pose[1] - cy) < distance
+                and not sensed - {"rear"}
+                and not self._commitment_meets(nat, pose)
+            ):
                 return out
             self.commit = None
         kind, value, _checked = self._tactical(nat, pose)
@@ -1508,6 +1564,19 @@ class Navigator:
                 self.shuffle = _Shuffle(turn, legs, leg, forward_first)
                 return ("skid-turn", float(legs), [*shuffle, *after])
         return ("blocked", 0.0, forward)
+
+    def _commitment_meets(self, nat: NatField, pose: Pose) -> bool:
+        """Whether the way on from ``pose`` meets a believed boulder within ``commit_reach``
+        (never, with it 0). A commitment was checked from where it began, along the field of
+        then: the path planned again since, a circle vision has fitted since, or the drive's
+        own curve may lead it into one (rocks and martians seeds 6, 11, 12 and 18 met the
+        boulder at (-22.9, 13.6), which they had seen, committed to a way on)."""
+        reach = self.config.commit_reach
+        if reach <= 0.0:
+            return False
+        ahead = self.tactical.project(nat, pose, reach)
+        check, overlapped = self._check_without_overlapped(pose)
+        return self._first_hit(pose, ahead, check, overlapped) is not None
 
     def _check_without_overlapped(
         self, pose: Pose

@@ -24,7 +24,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from atlantis.navigation.errors import NavigationError
+from atlantis.navigation.errors import refusal
 
 __all__ = [
     "ScanMatchedFace",
@@ -39,13 +39,6 @@ FloatArray = npt.NDArray[np.float64]
 
 #: The sensor interfaces :class:`ScanMatchedFace` adds: the scan-matched x, y and heading.
 SCAN_POSE = ("_scan_x", "_scan_y", "_scan_heading")
-
-
-def refusal(message: str, code: str) -> NavigationError:
-    """A :class:`NavigationError` with its stable ``code``, as the kernels raise them."""
-    err = NavigationError(message)
-    err.code = code
-    return err
 
 
 @dataclass(frozen=True)
