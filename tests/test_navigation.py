@@ -460,7 +460,7 @@ def test_the_builder_refuses_what_it_cannot_use() -> None:
 @pytest.mark.parametrize(
     ("options", "code", "message"),
     [
-        ({"commit_reach": -1.0}, "not_positive", "commit_reach must be 0 or more, got -1.0"),
+        ({"commit_reach": -1.0}, "negative", "commit_reach must be 0 or more, got -1.0"),
         ({"horizon": 0.0}, "not_positive", "horizon must be positive, got 0.0"),
         ({"clearance": math.inf}, "non_finite", "clearance must be a finite number"),
         ({"jam_mark": "wide"}, "not_number", "jam_mark must be a number, got 'wide'"),
@@ -480,7 +480,7 @@ def test_the_navigator_refuses_settings_no_robot_could_have(
     with pytest.raises(NavigationError, match=re.escape(message)) as refused:
         NavigatorConfig(**options)  # type: ignore[arg-type]
     assert refused.value.code == code
-    # The defaults, and every mission's settings, pass.
+    # The defaults pass, and so does a whole number where a number is asked for.
     NavigatorConfig()
     NavigatorConfig(contacts_blocked=6, jam_mark=1.5, commit_reach=1.0, horizon=5)
 

@@ -983,22 +983,26 @@ def test_touches_with_progress_between_them_are_not_a_blocked_goal() -> None:
     assert not any(f.startswith("(nav-goal-blocked") for f in posted)
 
 
+def _committed_then_seeing(reach: float, boulder: str) -> tuple[Navigator, FactBase, Update]:
+    """A navigator at the origin committed to 2.5 m of the way on (checked clear where it
+    began), then the update after vision has fitted ``boulder`` since."""
+    nav = Navigator(Face(), NavigatorConfig(commit_reach=reach))
+    db = FactBase()
+    nav.start(0.0)
+    nav.update(0.5, db)
+    nav.commit = (0.0, 0.0, 2.5)
+    db.assert_fact(boulder, time=0.5, lifetime=None)
+    return nav, db, nav.update(1.0, db)
+
+
 @pytest.mark.parametrize(
     ("reach", "ahead", "holds"), [(0.0, 2.5, True), (1.0, 2.5, False), (1.0, 6.0, True)]
 )
 def test_a_commitment_ends_where_a_believed_boulder_lies_within_its_reach(
     reach: float, ahead: float, holds: bool
 ) -> None:
-    face = Face()
-    nav = Navigator(face, NavigatorConfig(commit_reach=reach))
-    db = FactBase()
-    nav.start(0.0)
-    nav.update(0.5, db)
-    # Committed to 2.5 m of the way on, checked clear where it began; vision has fitted a
-    # circle since, straight ahead.
-    nav.commit = (0.0, 0.0, 2.5)
-    db.assert_fact(f"(boulder b1 {ahead} 0.0 0.3)", time=0.5, lifetime=None)
-    out = nav.update(1.0, db)
+    # A circle straight ahead.
+    nav, _db, out = _committed_then_seeing(reach, f"(boulder b1 {ahead} 0.0 0.3)")
     if holds:
         # Off, or the circle beyond the reach (its edge 2.7 m past the front bumper): the
         # commitment is driven unchecked.
@@ -1025,14 +1029,7 @@ def test_a_commitment_kept_has_its_reach_clear(
     # the believed boulders. The circle begins ``gap`` beyond the front bumper, so the robot
     # at the origin overlaps none of them.
     x = 1.5 + gap + radius
-    face = Face()
-    nav = Navigator(face, NavigatorConfig(commit_reach=reach))
-    db = FactBase()
-    nav.start(0.0)
-    nav.update(0.5, db)
-    nav.commit = (0.0, 0.0, 2.5)
-    db.assert_fact(f"(boulder b1 {x:.3f} {y:.3f} {radius:.3f})", time=0.5, lifetime=None)
-    out = nav.update(1.0, db)
+    nav, db, out = _committed_then_seeing(reach, f"(boulder b1 {x:.3f} {y:.3f} {radius:.3f})")
     pose = nav.pose()
     boulders = nav.obstacles(db)
     way_on = nav.tactical.project(nav.field(pose, nav.goal(), boulders, db), pose, reach)

@@ -228,10 +228,13 @@ class NavigatorConfig:
                 )
             if not math.isfinite(value):
                 raise refusal(f"the navigator's {f.name} must be a finite number", "non_finite")
-            if value < 0.0 or (value == 0.0 and f.name in _POSITIVE_SETTINGS):
-                least = "positive" if f.name in _POSITIVE_SETTINGS else "0 or more"
+            if f.name in _POSITIVE_SETTINGS and value <= 0.0:
                 raise refusal(
-                    f"the navigator's {f.name} must be {least}, got {value}", "not_positive"
+                    f"the navigator's {f.name} must be positive, got {value}", "not_positive"
+                )
+            if value < 0.0:
+                raise refusal(
+                    f"the navigator's {f.name} must be 0 or more, got {value}", "negative"
                 )
         if self.world_bounds is not None:
             bounds = self.world_bounds
