@@ -1578,6 +1578,11 @@ class Navigator:
         if reach <= 0.0:
             return False
         ahead = self.tactical.project(nat, pose, reach)
+        # Clear of the whole map is clear of the checked part and of every circle overlapped
+        # (reaching deeper into one overlaps it): the common case, without finding which
+        # circles the footprint overlaps (a pass over the map, most of the check's time).
+        if self.map.first_hit(ahead) is None:
+            return False
         check, overlapped = self._check_without_overlapped(pose)
         return self._first_hit(pose, ahead, check, overlapped) is not None
 
