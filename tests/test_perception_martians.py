@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from atlantis import alfa, sim
 from atlantis.facts import FactBase
+from atlantis.navigation import NavigationError
 from atlantis.navigation.intercept import InterceptConfig, Interceptor, intercept_point
 from atlantis.navigation.navigator import Navigator
 from atlantis.resources import data_root
@@ -189,5 +190,16 @@ def test_the_fitted_track_averages_the_feed_and_restarts_at_a_turn() -> None:
 def test_bad_intercept_options_are_refused() -> None:
     with pytest.raises(ValueError, match="uncatchable"):
         InterceptConfig(uncatchable="nearest")
-    with pytest.raises(ValueError, match="track_window"):
-        InterceptConfig(track_window=-1.0)
+    refused = [
+        ({"track_window": -1.0}, "negative", "track_window must be 0 or more, got -1.0"),
+        ({"aim_range": -12.0}, "not_positive", "aim_range must be positive, got -12.0"),
+        ({"reach_margin": 0.0}, "not_positive", "reach_margin must be positive, got 0.0"),
+        ({"switch_margin": math.nan}, "non_finite", "switch_margin must be a finite number"),
+        ({"speed": "fast"}, "not_number", "speed must be a number, got 'fast'"),
+        ({"pan_limits": (1.0, -1.0)}, "bad_limits", "two finite angles, the lower first"),
+    ]
+    for options, code, message in refused:
+        with pytest.raises(NavigationError, match=re.escape(message)) as err:
+            InterceptConfig(**options)  # type: ignore[arg-type]
+        assert err.value.code == code, options
+    InterceptConfig(track_window=0.0, switch_margin=0, aim_range=12)

@@ -22,6 +22,7 @@ from typing import Any, Protocol
 from atlantis.engines import Post, UpdateComputation
 from atlantis.martian_tracks import MartianTrack
 from atlantis.navigation.beliefs import FactsLike
+from atlantis.navigation.errors import refusal, refuse_bad_settings
 
 __all__ = [
     "CAMERA_PATTERN",
@@ -141,10 +142,24 @@ class InterceptConfig:
     turn_tolerance: float = 2.0
 
     def __post_init__(self) -> None:
+        """Refuse settings no chase could have: an unknown ``uncatchable``, a number that is
+        not finite or is negative, a zero speed, reach or horizon, pan limits out of order."""
         if self.uncatchable not in ("horizon", "closest"):
             raise ValueError(f"uncatchable = 'horizon' or 'closest', not {self.uncatchable!r}")
-        if self.horizon <= 0.0 or self.track_window < 0.0 or self.turn_tolerance <= 0.0:
-            raise ValueError("horizon and turn_tolerance must be > 0, track_window >= 0")
+        refuse_bad_settings(self, "interceptor", _POSITIVE_SETTINGS)
+        lo, hi = self.pan_limits
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise refusal(
+                f"the interceptor's pan_limits must be two finite angles, the lower first, "
+                f"got {list(self.pan_limits)!r}",
+                "bad_limits",
+            )
+
+
+#: The interceptor's settings that must be above 0.
+_POSITIVE_SETTINGS = frozenset(
+    {"speed", "photo_range", "reach_margin", "aim_range", "horizon", "turn_tolerance"}
+)
 
 
 @dataclass

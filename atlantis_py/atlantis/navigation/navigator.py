@@ -23,7 +23,7 @@ import itertools
 import logging
 import math
 import operator
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from atlantis._core import NatField, NavigationError, TacticalPlanner, grid_path, suggest_spins
@@ -37,7 +37,7 @@ from atlantis.navigation.beliefs import (
     spin_name,
     spin_sign,
 )
-from atlantis.navigation.errors import refusal
+from atlantis.navigation.errors import refusal, refuse_bad_settings
 from atlantis.navigation.fcl_map import BoulderMap, Pose
 
 __all__ = ["Navigator", "NavigatorConfig", "RobotControl", "Update"]
@@ -212,30 +212,7 @@ class NavigatorConfig:
         """Refuse what no robot could be set to (a mission's options come here unchecked): a
         switch that is not true or false, a number that is not finite or is negative, a size,
         speed or step of zero, bounds that enclose nothing."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type == "bool" and not isinstance(value, bool):
-                raise refusal(
-                    f"the navigator's {f.name} must be true or false, got {value!r}", "not_boolean"
-                )
-            if f.type not in ("float", "int"):
-                continue
-            whole = f.type == "int"
-            if isinstance(value, bool) or not isinstance(value, int if whole else (int, float)):
-                kind = "a whole number" if whole else "a number"
-                raise refusal(
-                    f"the navigator's {f.name} must be {kind}, got {value!r}", "not_number"
-                )
-            if not math.isfinite(value):
-                raise refusal(f"the navigator's {f.name} must be a finite number", "non_finite")
-            if f.name in _POSITIVE_SETTINGS and value <= 0.0:
-                raise refusal(
-                    f"the navigator's {f.name} must be positive, got {value}", "not_positive"
-                )
-            if value < 0.0:
-                raise refusal(
-                    f"the navigator's {f.name} must be 0 or more, got {value}", "negative"
-                )
+        refuse_bad_settings(self, "navigator", _POSITIVE_SETTINGS)
         if self.world_bounds is not None:
             bounds = self.world_bounds
             if (
