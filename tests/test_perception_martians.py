@@ -197,6 +197,8 @@ def test_bad_intercept_options_are_refused() -> None:
         ({"switch_margin": math.nan}, "non_finite", "switch_margin must be a finite number"),
         ({"speed": "fast"}, "not_number", "speed must be a number, got 'fast'"),
         ({"pan_limits": (1.0, -1.0)}, "bad_limits", "two finite angles, the lower first"),
+        ({"pan_limits": (-1.0, 0.0, 1.0)}, "bad_limits", "got [-1.0, 0.0, 1.0]"),
+        ({"pan_limits": ("left", 1.0)}, "bad_limits", "two finite angles"),
     ]
     for options, code, message in refused:
         with pytest.raises(NavigationError, match=re.escape(message)) as err:

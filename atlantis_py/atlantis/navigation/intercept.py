@@ -147,8 +147,12 @@ class InterceptConfig:
         if self.uncatchable not in ("horizon", "closest"):
             raise ValueError(f"uncatchable = 'horizon' or 'closest', not {self.uncatchable!r}")
         refuse_bad_settings(self, "interceptor", _POSITIVE_SETTINGS)
-        lo, hi = self.pan_limits
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        limits = self.pan_limits
+        if (
+            len(limits) != 2
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in limits)
+            or not limits[0] < limits[1]
+        ):
             raise refusal(
                 f"the interceptor's pan_limits must be two finite angles, the lower first, "
                 f"got {list(self.pan_limits)!r}",
