@@ -7,7 +7,7 @@ from typing import Any
 
 from atlantis._core import NavigationError
 
-__all__ = ["NavigationError", "refusal", "refuse_bad_settings"]
+__all__ = ["NavigationError", "finite_numbers", "refusal", "refuse_bad_settings"]
 
 
 def refusal(message: str, code: str) -> NavigationError:
@@ -15,6 +15,14 @@ def refusal(message: str, code: str) -> NavigationError:
     err = NavigationError(message)
     err.code = code
     return err
+
+
+def finite_numbers(values: Any, count: int) -> bool:
+    """Whether ``values`` (a setting given as a list of numbers: bounds, limits) holds exactly
+    ``count`` numbers, every one finite."""
+    return len(values) == count and all(
+        isinstance(v, (int, float)) and math.isfinite(v) for v in values
+    )
 
 
 def refuse_bad_settings(settings: Any, owner: str, positive: frozenset[str]) -> None:

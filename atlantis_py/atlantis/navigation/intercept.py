@@ -22,7 +22,7 @@ from typing import Any, Protocol
 from atlantis.engines import Post, UpdateComputation
 from atlantis.martian_tracks import MartianTrack
 from atlantis.navigation.beliefs import FactsLike
-from atlantis.navigation.errors import refusal, refuse_bad_settings
+from atlantis.navigation.errors import finite_numbers, refusal, refuse_bad_settings
 
 __all__ = [
     "CAMERA_PATTERN",
@@ -148,11 +148,7 @@ class InterceptConfig:
             raise ValueError(f"uncatchable = 'horizon' or 'closest', not {self.uncatchable!r}")
         refuse_bad_settings(self, "interceptor", _POSITIVE_SETTINGS)
         limits = self.pan_limits
-        if (
-            len(limits) != 2
-            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in limits)
-            or not limits[0] < limits[1]
-        ):
+        if not finite_numbers(limits, 2) or not limits[0] < limits[1]:
             raise refusal(
                 f"the interceptor's pan_limits must be two finite angles, the lower first, "
                 f"got {list(self.pan_limits)!r}",

@@ -37,7 +37,7 @@ from atlantis.navigation.beliefs import (
     spin_name,
     spin_sign,
 )
-from atlantis.navigation.errors import refusal, refuse_bad_settings
+from atlantis.navigation.errors import finite_numbers, refusal, refuse_bad_settings
 from atlantis.navigation.fcl_map import BoulderMap, Pose
 
 __all__ = ["Navigator", "NavigatorConfig", "RobotControl", "Update"]
@@ -215,10 +215,8 @@ class NavigatorConfig:
         refuse_bad_settings(self, "navigator", _POSITIVE_SETTINGS)
         if self.world_bounds is not None:
             bounds = self.world_bounds
-            if (
-                len(bounds) != 4
-                or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in bounds)
-                or not (bounds[0] < bounds[2] and bounds[1] < bounds[3])
+            if not finite_numbers(bounds, 4) or not (
+                bounds[0] < bounds[2] and bounds[1] < bounds[3]
             ):
                 raise refusal(
                     "the navigator's world_bounds must be four finite numbers x0 y0 x1 y1 with "
