@@ -66,6 +66,19 @@ class SearchResult:
     interrupted: bool = False
 
 
+@dataclass(frozen=True)
+class _Supply:
+    """Of each colour the rocks still wanted (``left``) and those the quarries still hold
+    (``have``), what each quarry can still give (``avail``: an unbounded quarry holds all that
+    is wanted), and of each colour the rocks collectable at most (``collectable``: those wanted
+    or those held, whichever is less)."""
+
+    left: dict[str, int]
+    have: dict[str, int]
+    avail: list[int]
+    collectable: dict[str, int]
+
+
 class _Stop(Exception):
     """The time or node limit ran out."""
 
@@ -214,6 +227,21 @@ class _Search:
         if self.deadline is not None and self.nodes % 512 == 0 and self.clock() > self.deadline:
             raise _Stop
 
+    def supply(self, need: tuple[int, ...], stock: tuple[int, ...]) -> _Supply:
+        """What the quarries can give toward the rocks still wanted, by colour and by quarry
+        (:class:`_Supply`)."""
+        left: dict[str, int] = {}
+        for c, n in zip(self.colour, need, strict=True):
+            left[c] = left.get(c, 0) + n
+        have: dict[str, int] = {}
+        avail = []
+        for q, b, k in zip(self.quarries, self.bounded, stock, strict=True):
+            a = k if b else left[q.colour]
+            avail.append(a)
+            have[q.colour] = have.get(q.colour, 0) + a
+        collectable = {c: min(n, have.get(c, 0)) for c, n in left.items()}
+        return _Supply(left, have, avail, collectable)
+
     def outlook(
         self, need: tuple[int, ...], load: tuple[int, ...], stock: tuple[int, ...]
     ) -> tuple[int, int, tuple[tuple[int, ...], int, int]]:
@@ -228,13 +256,8 @@ class _Search:
         known = self.outlooks.get(key)
         if known is not None:
             return known
-        left: dict[str, int] = {}
-        for c, n in zip(self.colour, need, strict=True):
-            left[c] = left.get(c, 0) + n
-        have: dict[str, int] = {}
-        for q, b, k in zip(self.quarries, self.bounded, stock, strict=True):
-            have[q.colour] = have.get(q.colour, 0) + (k if b else left[q.colour])
-        collectable = {c: min(n, have.get(c, 0)) for c, n in left.items()}
+        supply = self.supply(need, stock)
+        left, collectable = supply.left, supply.collectable
         storage = self.inst.storage
         work = 0
         for c, n in collectable.items():
@@ -469,16 +492,8 @@ class _Search:
         known = self.trip_states.get(key)
         if known is not None:
             return known
-        left: dict[str, int] = {}
-        for c, n in zip(self.colour, need, strict=True):
-            left[c] = left.get(c, 0) + n
-        have: dict[str, int] = {}
-        avail = []
-        for q, b, k in zip(self.quarries, self.bounded, stock, strict=True):
-            a = k if b else left[q.colour]  # an unbounded quarry holds all that is wanted
-            avail.append(a)
-            have[q.colour] = have.get(q.colour, 0) + a
-        collectable = {c: min(n, have.get(c, 0)) for c, n in left.items()}
+        supply = self.supply(need, stock)
+        left, have, avail, collectable = supply.left, supply.have, supply.avail, supply.collectable
         home = [0] * len(self.trip_colours)
         per_site = dict.fromkeys(self.sites, 0)
         for g in range(self.n):
