@@ -470,6 +470,7 @@ def test_the_builder_refuses_what_it_cannot_use() -> None:
         ({"world_bounds": (5.0, 0.0, -5.0, 10.0)}, "bad_bounds", "x0 < x1 and y0 < y1"),
         ({"world_bounds": (0.0, 0.0, math.nan, 10.0)}, "bad_bounds", "four finite numbers"),
         ({"world_bounds": (0.0, 0.0, 10.0)}, "bad_bounds", "four finite numbers"),
+        ({"world_bounds": 5}, "bad_bounds", "four finite numbers x0 y0 x1 y1 with x0 < x1"),
     ],
 )
 def test_the_navigator_refuses_settings_no_robot_could_have(

@@ -199,6 +199,7 @@ def test_bad_intercept_options_are_refused() -> None:
         ({"pan_limits": (1.0, -1.0)}, "bad_limits", "two finite angles, the lower first"),
         ({"pan_limits": (-1.0, 0.0, 1.0)}, "bad_limits", "got [-1.0, 0.0, 1.0]"),
         ({"pan_limits": ("left", 1.0)}, "bad_limits", "two finite angles"),
+        ({"pan_limits": 1.0}, "bad_limits", "the lower first, got 1.0"),
     ]
     for options, code, message in refused:
         with pytest.raises(NavigationError, match=re.escape(message)) as err:

@@ -7,7 +7,7 @@ from typing import Any
 
 from atlantis._core import NavigationError
 
-__all__ = ["NavigationError", "finite_numbers", "refusal", "refuse_bad_settings"]
+__all__ = ["NavigationError", "finite_numbers", "refusal", "refuse_bad_settings", "shown"]
 
 
 def refusal(message: str, code: str) -> NavigationError:
@@ -18,11 +18,19 @@ def refusal(message: str, code: str) -> NavigationError:
 
 
 def finite_numbers(values: Any, count: int) -> bool:
-    """Whether ``values`` (a setting given as a list of numbers: bounds, limits) holds exactly
-    ``count`` numbers, every one finite."""
-    return len(values) == count and all(
-        isinstance(v, (int, float)) and math.isfinite(v) for v in values
+    """Whether ``values`` (a setting given as a list of numbers: bounds, limits) is a list of
+    exactly ``count`` numbers, every one finite (a lone number or a string is not)."""
+    return (
+        isinstance(values, (list, tuple))
+        and len(values) == count
+        and all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
     )
+
+
+def shown(value: Any) -> Any:
+    """A setting as a refusal shows it: a sequence as the list a mission file gives, anything
+    else as it is."""
+    return list(value) if isinstance(value, (list, tuple)) else value
 
 
 def refuse_bad_settings(settings: Any, owner: str, positive: frozenset[str]) -> None:

@@ -22,7 +22,7 @@ from typing import Any, Protocol
 from atlantis.engines import Post, UpdateComputation
 from atlantis.martian_tracks import MartianTrack
 from atlantis.navigation.beliefs import FactsLike
-from atlantis.navigation.errors import finite_numbers, refusal, refuse_bad_settings
+from atlantis.navigation.errors import finite_numbers, refusal, refuse_bad_settings, shown
 
 __all__ = [
     "CAMERA_PATTERN",
@@ -151,7 +151,7 @@ class InterceptConfig:
         if not finite_numbers(limits, 2) or not limits[0] < limits[1]:
             raise refusal(
                 f"the interceptor's pan_limits must be two finite angles, the lower first, "
-                f"got {list(self.pan_limits)!r}",
+                f"got {shown(limits)!r}",
                 "bad_limits",
             )
 

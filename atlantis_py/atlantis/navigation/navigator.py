@@ -37,7 +37,7 @@ from atlantis.navigation.beliefs import (
     spin_name,
     spin_sign,
 )
-from atlantis.navigation.errors import finite_numbers, refusal, refuse_bad_settings
+from atlantis.navigation.errors import finite_numbers, refusal, refuse_bad_settings, shown
 from atlantis.navigation.fcl_map import BoulderMap, Pose
 
 __all__ = ["Navigator", "NavigatorConfig", "RobotControl", "Update"]
@@ -220,7 +220,7 @@ class NavigatorConfig:
             ):
                 raise refusal(
                     "the navigator's world_bounds must be four finite numbers x0 y0 x1 y1 with "
-                    f"x0 < x1 and y0 < y1, got {list(bounds)!r}",
+                    f"x0 < x1 and y0 < y1, got {shown(bounds)!r}",
                     "bad_bounds",
                 )
 
