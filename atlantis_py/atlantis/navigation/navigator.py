@@ -1559,6 +1559,9 @@ class Navigator:
         if self.map.first_hit(ahead) is None:
             return False
         check, overlapped = self._check_without_overlapped(pose)
+        if not overlapped:
+            # The check is the whole map, which the way on has just been found to meet.
+            return True
         return self._first_hit(pose, ahead, check, overlapped) is not None
 
     def _check_without_overlapped(
