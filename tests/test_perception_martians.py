@@ -188,9 +188,8 @@ def test_the_fitted_track_averages_the_feed_and_restarts_at_a_turn() -> None:
 
 
 def test_bad_intercept_options_are_refused() -> None:
-    with pytest.raises(ValueError, match="uncatchable"):
-        InterceptConfig(uncatchable="nearest")
     refused = [
+        ({"uncatchable": "nearest"}, "unknown_choice", "'horizon' or 'closest', got 'nearest'"),
         ({"track_window": -1.0}, "negative", "track_window must be 0 or more, got -1.0"),
         ({"aim_range": -12.0}, "not_positive", "aim_range must be positive, got -12.0"),
         ({"reach_margin": 0.0}, "not_positive", "reach_margin must be positive, got 0.0"),

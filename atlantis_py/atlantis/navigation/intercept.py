@@ -37,6 +37,16 @@ __all__ = [
 Point = tuple[float, float]
 
 
+def _refuse_unknown_uncatchable(uncatchable: object) -> None:
+    """Refuse an ``uncatchable`` that names no way of meeting a martian the robot cannot
+    catch, with a code, as every other refused setting of the chase is."""
+    if uncatchable not in ("horizon", "closest"):
+        raise refusal(
+            f"the interceptor's uncatchable must be 'horizon' or 'closest', got {uncatchable!r}",
+            "unknown_choice",
+        )
+
+
 def intercept_point(
     robot: Point,
     martian: Point,
@@ -53,8 +63,7 @@ def intercept_point(
     over [0, horizon] (a faster martian crossing ahead is met on its path, one fleeing is
     followed where it is now), so the goal stays near the martian's path, not an hour along it.
     """
-    if uncatchable not in ("horizon", "closest"):
-        raise ValueError(f"uncatchable must be 'horizon' or 'closest', not {uncatchable!r}")
+    _refuse_unknown_uncatchable(uncatchable)
     dx, dy = martian[0] - robot[0], martian[1] - robot[1]
     vx, vy = velocity
     a = vx * vx + vy * vy - speed * speed
@@ -144,8 +153,7 @@ class InterceptConfig:
     def __post_init__(self) -> None:
         """Refuse settings no chase could have: an unknown ``uncatchable``, a number that is
         not finite or is negative, a zero speed, reach or horizon, pan limits out of order."""
-        if self.uncatchable not in ("horizon", "closest"):
-            raise ValueError(f"uncatchable = 'horizon' or 'closest', not {self.uncatchable!r}")
+        _refuse_unknown_uncatchable(self.uncatchable)
         refuse_bad_settings(self, "interceptor", _POSITIVE_SETTINGS)
         limits = self.pan_limits
         if not finite_numbers(limits, 2) or not limits[0] < limits[1]:
