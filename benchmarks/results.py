@@ -133,15 +133,20 @@ EXPERIMENTS = (
         "no mission yet",
         "never touching a boulder vision had seen: on `navigate` 23 of 59 collisions over seeds"
         " 1-20 are within 0.5 m of a circle vision had fitted (15 inside one; 26 in the robot's "
-        "own frame), though all 20 seeds arrive within 5,400 s; `mars_goals`: 20 of 20 reach "
+        "own frame), though all 20 seeds arrive within 5,400 s (on seeds 21-40, which no "
+        "option was chosen on, all 20 too, and 23 of 52 near, 9 inside one); `mars_goals`: "
+        "20 of 20 reach "
         "all three goals within 7,200 s, and 45 of its 95 collisions are near a fitted circle "
         "(5 inside one; 46 in the robot's own frame), since its navigator also tries skid "
         "turns that start forwards where the thesis's is not clear (`forward_shuffles`; "
         "without them 17 of 20, seeds 5 and 15 reporting A blocked and seed 10 B, and 48 of 97 "
-        "near; on seeds 21-40, 17 of 20 against 16); before the simulator's martians kept to "
+        "near; on seeds 21-40, 17 of 20 against 16: seeds 21, 22 and 25 run out of the "
+        "7,200 s, and 45 of 100 collisions are near, 17 inside one); before the simulator's "
+        "martians kept to "
         "their own speeds (014b8e8) those were 14 of 33 on `navigate` and 41 of 87 on "
         "`mars_goals`, whose vision now keeps a martian's points out of its boulders (a78971b;"
         " 61 of 115 without)",
+        fresh=(("robbie/navigate", "21-40"), ("robbie/mars_goals", "21-40")),
     ),
     Experiment(
         "Simulated Robbie, Experiment 3: rocks and martians",
