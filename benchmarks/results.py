@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import re
 import subprocess
 import sys
@@ -60,6 +61,10 @@ class Experiment:
     #: A figure of every seed's outcome, the table's and the fresh ones, for this mission: the
     #: file under docs/images it is drawn to (none: no figure).
     outcomes: tuple[str, str] = ("", "")
+    #: A map of where this mission's collisions were, the table's seeds and the fresh ones,
+    #: each marked by how near a circle vision had fitted before it: the file under
+    #: docs/images it is drawn to (none: no map).
+    touches: tuple[str, str] = ("", "")
 
     def seeds_of(self, mission: str, default: str) -> str:
         """The seeds ``mission``'s sweep uses."""
@@ -188,6 +193,7 @@ EXPERIMENTS = (
             ("robbie/rocks_and_martians", few) for few in ("21-40", "41-60", "61-80", "81-100")
         ),
         outcomes=("robbie/rocks_and_martians", "rocks_and_martians_seeds.png"),
+        touches=("robbie/rocks_and_martians", "rocks_and_martians_touches.png"),
     ),
     Experiment(
         "Simulated Robbie, Experiment 4: corridors",
@@ -257,15 +263,21 @@ def split(entry: str) -> tuple[str, str | None]:
     return mission, rest or None
 
 
+def sweep_folder(entry: str, seeds: str, out: Path, fresh: bool = False) -> Path:
+    """Where ``sweep`` puts a mission's sweep: a ``fresh`` one (seeds beyond the table's) in
+    a folder of its own."""
+    mission, backend = split(entry)
+    folder = out / (mission.replace("/", "-") + (f"-{backend}" if backend else ""))
+    return folder.with_name(f"{folder.name}-seeds{seeds}") if fresh else folder
+
+
 def sweep(
     entry: str, seeds: str, out: Path, reuse: bool = False, fresh: bool = False
 ) -> list[dict[str, str]]:
     """``atlantis sweep MISSION --seeds SEEDS [--backend B]`` into ``out``; the rows of its
     summary.csv. A ``fresh`` sweep (seeds beyond the table's) has a folder of its own."""
     mission, backend = split(entry)
-    folder = out / (mission.replace("/", "-") + (f"-{backend}" if backend else ""))
-    if fresh:
-        folder = folder.with_name(f"{folder.name}-seeds{seeds}")
+    folder = sweep_folder(entry, seeds, out, fresh)
     command = [sys.executable, "-m", "atlantis.cli_mission", "sweep", mission]
     command += ["--seeds", seeds, "--out", str(folder), "--no-plot", "-q"]
     if backend:
@@ -425,6 +437,10 @@ def section(
     if image and mission in entries:
         alt = f"Every seed of {mission}: when it ended, and how"
         lines += [f"![{alt}](images/{image})", ""]
+    mission, image = e.touches
+    if image and mission in entries:
+        alt = f"Where the collisions of {mission} were, and how near a circle vision had fitted"
+        lines += [f"![{alt}](images/{image})", ""]
     return lines
 
 
@@ -491,6 +507,69 @@ def draw_outcomes(
     fig.savefig(path, dpi=90, metadata={"Software": None})
 
 
+#: How the touches map marks a collision, by how far outside the nearest circle vision had
+#: fitted before it the contact was (metrics.json's ``outside_seen``): (label, colour, marker).
+TOUCHES = (
+    ("inside a circle vision had fitted", "tab:red", "x"),
+    ("within 0.5 m of one", "tab:orange", "o"),
+    ("further, or none fitted", "0.35", "."),
+)
+
+
+def touch_kind(collision: dict[str, float | None]) -> int:
+    """Which of TOUCHES a collision of a run's metrics.json is."""
+    outside = collision.get("outside_seen")
+    if outside is None or outside > 0.5:
+        return 2
+    return 0 if outside < 0.0 else 1
+
+
+def draw_touches(mission: str, folders: list[Path], path: Path, seeds: str) -> None:
+    """Every collision of the runs in ``folders`` on the mission's world, marked by how near a
+    circle vision had fitted it was: a table counts them, the map shows where they gather (the
+    pockets the runs are wedged in)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from atlantis.missions.names import world_file
+    from atlantis.sim.plot import plot_world
+
+    spec = Mission.from_file(mission)
+    world = spec.spec.mission.world
+    if world is None:
+        raise SystemExit(f"{mission} runs on no world: its collisions have no map to go on")
+    fig = Figure(figsize=(10.0, 6.4))
+    FigureCanvasAgg(fig)
+    ax = plot_world(world_file(world, spec.base), fig.add_subplot())
+    world_legend = ax.get_legend()
+    points: list[list[tuple[float, float]]] = [[] for _ in TOUCHES]
+    for folder in folders:
+        metrics = json.loads((folder / "metrics.json").read_text())
+        for c in metrics["collisions"]:
+            points[touch_kind(c)].append((float(c["x"]), float(c["y"])))
+    handles = []
+    for (label, colour, marker), mine in zip(TOUCHES, points, strict=True):
+        xs, ys = [p[0] for p in mine], [p[1] for p in mine]
+        handles.append(
+            ax.scatter(xs, ys, c=colour, marker=marker, s=16, label=f"{label} ({len(mine)})")
+        )
+    ax.legend(
+        handles=handles,
+        loc="lower left",
+        bbox_to_anchor=(1.01, 0.0),
+        fontsize="small",
+        frameon=False,
+        title="collisions",
+    )
+    if world_legend is not None:
+        ax.add_artist(world_legend)
+    ax.set_title(f"{mission}, seeds {seeds}: where the collisions were", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # No software tag: the same sweeps draw the same bytes.
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+
+
 def main() -> int:
     """Sweep every experiment's missions and write (or ``--check``) docs/results.md."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -528,6 +607,18 @@ def main() -> int:
             every.sort(key=lambda r: int(r["seed"]))
             until = Mission.from_file(mission).spec.mission.until
             draw_outcomes(mission, every, IMAGES / image, until)
+            print(f"wrote {IMAGES / image}")
+        mission, image = e.touches
+        if image and mission in rows:
+            table = seeds_of[mission]
+            sets = [(table, False), *((few, True) for m, few in e.fresh if m == mission)]
+            folders = [
+                sweep_folder(mission, few, args.out, fresh) / f"seed{r['seed']}"
+                for few, fresh in sets
+                for r in (fresh_rows[mission, few] if fresh else rows[mission])
+            ]
+            first, last = sets[0][0].split("-")[0], sets[-1][0].split("-")[-1]
+            draw_touches(mission, folders, IMAGES / image, f"{first}-{last}")
             print(f"wrote {IMAGES / image}")
     return 0
 
