@@ -612,13 +612,15 @@ def main() -> int:
         if image and mission in rows:
             table = seeds_of[mission]
             sets = [(table, False), *((few, True) for m, few in e.fresh if m == mission)]
-            folders = [
-                sweep_folder(mission, few, args.out, fresh) / f"seed{r['seed']}"
+            runs = [
+                (int(r["seed"]), sweep_folder(mission, few, args.out, fresh) / f"seed{r['seed']}")
                 for few, fresh in sets
                 for r in (fresh_rows[mission, few] if fresh else rows[mission])
             ]
-            first, last = sets[0][0].split("-")[0], sets[-1][0].split("-")[-1]
-            draw_touches(mission, folders, IMAGES / image, f"{first}-{last}")
+            # Titled by the seeds the rows hold, as the outcome figure is.
+            numbers = [n for n, _ in runs]
+            shown = f"{min(numbers)}-{max(numbers)}"
+            draw_touches(mission, [f for _, f in runs], IMAGES / image, shown)
             print(f"wrote {IMAGES / image}")
     return 0
 
